@@ -1,0 +1,100 @@
+"""Checks at the boundary of the core: convert once, name the bad argument, trust inside."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armjog.errors import InputError
+
+
+def check_length(name: str, value: Any) -> float:
+    """Return ``value`` as a float if it is a finite, strictly positive number."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"{name} must be a positive finite number (a link length), got {value!r}", name
+        ) from None
+    if not math.isfinite(number) or number <= 0.0:
+        raise InputError(
+            f"{name} must be a positive finite number (a link length), got {number!r}", name
+        )
+    return number
+
+
+def check_finite_scalar(name: str, value: Any, what: str) -> float:
+    """Return ``value`` as a float if it is finite; ``what`` describes it for the message."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a finite number ({what}), got {value!r}", name) from None
+    if not math.isfinite(number):
+        raise InputError(f"{name} must be a finite number ({what}), got {number!r}", name)
+    return number
+
+
+def as_float_arrays(**arrays: Any) -> list[NDArray[np.float64]]:
+    """Convert keyword arguments to float64 arrays broadcast to one shape, all finite.
+
+    Raises:
+        InputError: naming the argument that does not convert, does not broadcast, or
+            holds NaN/inf (with the index of its first bad element).
+    """
+    converted: dict[str, NDArray[np.float64]] = {}
+    for name, value in arrays.items():
+        try:
+            converted[name] = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"{name} must be a number or an array of numbers, got {value!r}", name
+            ) from None
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in converted.values()))
+    except ValueError:
+        shapes = ", ".join(f"{n}{a.shape}" for n, a in converted.items())
+        raise InputError(
+            f"the arguments' shapes do not broadcast to one shape: {shapes}; "
+            "give arrays of equal shape or scalars",
+            next(iter(converted)),
+        ) from None
+    for name, array in converted.items():
+        if not np.isfinite(array).all():
+            bad = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+            raise InputError(
+                f"{name} must be finite, but element {bad} is {array[bad]!r}", name, bad
+            )
+    return [np.broadcast_to(a, shape) for a in converted.values()]
+
+
+def check_max_rate(max_rate: Any) -> tuple[float, float] | None:
+    """Turn ``max_rate`` (None, a scalar, or one value per joint, rad/s) into a pair."""
+    if max_rate is None:
+        return None
+    values: list[Any]
+    if isinstance(max_rate, (int, float)):
+        values = [max_rate, max_rate]
+    else:
+        try:
+            values = list(np.asarray(max_rate, dtype=np.float64).reshape(-1))
+        except (TypeError, ValueError):
+            values = []
+        if len(values) != 2:
+            raise InputError(
+                "max_rate must be None, one number, or two numbers (one per joint, rad/s), "
+                f"got {max_rate!r}",
+                "max_rate",
+            )
+    pair = []
+    for value in values:
+        number = float(value)
+        if math.isnan(number) or number <= 0.0:
+            raise InputError(
+                f"max_rate must be positive (rad/s; inf for no limit), got {max_rate!r}",
+                "max_rate",
+            )
+        pair.append(number)
+    return pair[0], pair[1]
