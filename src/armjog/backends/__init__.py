@@ -1,0 +1,5 @@
+"""Backends: the simulated arm and real hardware behind one interface."""
+
+from armjog.backends.base import Backend
+
+__all__ = ["Backend"]

@@ -1,0 +1,61 @@
+"""The interface every backend implements: a set of position-controlled joints.
+
+A backend knows nothing of Cartesian space. It takes joint targets in the arm model's
+angles (radians, in the config's elbow convention, keyed by joint name) and turns them
+into whatever its hardware wants (pulse widths, raw encoder ticks), applying the
+calibration. It does not assume two joints: a base, a wrist or a gripper are just more
+names in :attr:`Backend.joint_names`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+
+
+class Backend(ABC):
+    """Position-controlled joints.
+
+    Lifecycle: ``connect()`` once, then ``write_targets()`` every control tick (and
+    ``read_positions()`` where :attr:`can_read`), ``stop()`` to stop commanding motion,
+    ``close()`` at the end. Methods raise :class:`armjog.errors.BackendIOError` when the
+    hardware does not answer; the jog loop then stops commanding and tries
+    ``connect()`` again.
+    """
+
+    #: Short name used in configs and telemetry ("sim", "feetech", ...).
+    kind: str = "abstract"
+
+    def __init__(self, joint_names: tuple[str, ...]) -> None:
+        self.joint_names = tuple(joint_names)
+
+    @property
+    def can_read(self) -> bool:
+        """Whether :meth:`read_positions` reports real positions (bus servos do; hobby
+        servos on PWM cannot)."""
+        return False
+
+    @abstractmethod
+    def connect(self) -> None:
+        """Open the port or bus and make the joints ready. Must not move them."""
+
+    def read_positions(self) -> dict[str, float] | None:
+        """Present joint angles in rad, or None where the hardware cannot report them."""
+        return None
+
+    @abstractmethod
+    def write_targets(self, targets_rad: Mapping[str, float]) -> None:
+        """Command joint targets (rad, model angles). Missing names keep their target."""
+
+    @abstractmethod
+    def stop(self) -> None:
+        """Stop commanding motion: hold the present position, or release torque if the
+        backend was configured to."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Release the port or bus. Safe to call twice."""
+
+    def status(self) -> dict[str, object]:
+        """Backend-specific health for telemetry (connected, errors, clamped joints)."""
+        return {"kind": self.kind}

@@ -1,0 +1,53 @@
+"""Entry point of the ``armjog`` command: builds the parser from the subcommand modules."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from armjog import __version__
+from armjog.errors import ArmjogError
+
+#: Subcommand modules, each with ``register(subparsers)`` that adds its parser and sets
+#: ``func(args) -> int`` as the parser's default.
+SUBCOMMANDS = (
+    "armjog.cli.map_cmd",
+)
+
+
+class UsageError(ArmjogError):
+    """Bad command-line input; exits with status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="armjog",
+        description="Drive a robot arm's tip in Cartesian space.",
+    )
+    parser.add_argument("--version", action="version", version=f"armjog {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers.required = True
+    for name in SUBCOMMANDS:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"armjog {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except ArmjogError as exc:
+        print(f"armjog {args.command}: error: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, ValueError) else 1
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

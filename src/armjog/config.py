@@ -1,0 +1,395 @@
+"""Arm configuration: a TOML file read into frozen dataclasses, with every problem reported.
+
+The file's keys carry their units (``_deg``, ``_dps``, ``_m``, ``_s``); the dataclasses
+hold SI units and radians. :func:`load_config` reads a file, :func:`default_config`
+gives the built-in desk arm, :func:`check_config` lists every problem at once.
+Tables a backend owns (``[backend]`` and any key of a joint not listed in
+:data:`JOINT_KEYS`) are kept as raw dicts for the backend to read.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from armjog.core import TwoLinkArm
+from armjog.core.kinematics import DEFAULT_SINGULAR_BAND
+from armjog.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: The two joints the planar kinematics drive; other joints (base, wrist, gripper) may
+#: be added and are held still by the jog loop.
+ARM_JOINTS = ("alpha", "beta")
+
+ARM_KEYS = {
+    "l1": "link 1 length, m",
+    "l2": "link 2 length, m",
+    "elbow": '"absolute" or "relative"',
+    "elbow_preference": '"up" or "down"',
+    "singular_band": "damping band in |sin(beta - alpha)|, (0, 1)",
+    "link_angle_min_deg": "smallest allowed beta_abs - alpha, deg (parallel linkages)",
+    "link_angle_max_deg": "largest allowed beta_abs - alpha, deg (parallel linkages)",
+}
+JOINT_KEYS = {
+    "min_deg": "lower angle limit, deg",
+    "max_deg": "upper angle limit, deg",
+    "max_rate_dps": "speed limit, deg/s",
+    "max_accel_dps2": "acceleration limit, deg/s^2",
+}
+WORKSPACE_KEYS = {
+    "floor_m": "lowest allowed tip y, m",
+    "max_tip_speed_mps": "tip speed limit, m/s",
+    "box": "table with x_min_m, x_max_m, y_min_m, y_max_m",
+}
+BOX_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
+CONTROL_KEYS = {
+    "rate_hz": "control loop rate, Hz",
+    "command_timeout_s": "stop if no command for this long, s",
+    "correction_gain_per_s": "closed-loop gain on tip position error, 1/s",
+}
+START_KEYS = {"alpha_deg": "start angle, deg", "beta_deg": "start angle, deg"}
+TABLES = ("arm", "joints", "workspace", "control", "start", "backend")
+
+#: ISO 10218-1 reduced speed for teaching/jogging: 250 mm/s.
+ISO_REDUCED_SPEED_MPS = 0.25
+
+
+@dataclass(frozen=True)
+class JointConfig:
+    """Limits of one joint, in rad, rad/s, rad/s²; ``hardware`` holds backend keys."""
+
+    name: str
+    min_rad: float
+    max_rad: float
+    max_rate: float
+    max_accel: float
+    hardware: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box the tip must stay in, m."""
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """A whole arm: geometry, joint limits, workspace, control settings, start pose."""
+
+    l1: float
+    l2: float
+    elbow: str
+    elbow_preference: str
+    singular_band: float
+    joints: dict[str, JointConfig]
+    floor: float | None
+    max_tip_speed: float
+    box: Box | None
+    link_angle_min: float | None
+    link_angle_max: float | None
+    rate_hz: float
+    command_timeout: float
+    correction_gain: float
+    start: dict[str, float]
+    backend: dict[str, Any]
+    source: str = "<built-in>"
+
+    @property
+    def arm(self) -> TwoLinkArm:
+        """The kinematic model."""
+        return TwoLinkArm(self.l1, self.l2, self.elbow, self.singular_band)  # type: ignore[arg-type]
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return 1.0 / self.rate_hz
+
+    def to_dict(self) -> dict[str, Any]:
+        """Geometry and limits for clients (degrees where the file has degrees)."""
+        return {
+            "l1": self.l1,
+            "l2": self.l2,
+            "elbow": self.elbow,
+            "elbow_preference": self.elbow_preference,
+            "singular_band": self.singular_band,
+            "joints": {
+                j.name: {
+                    "min_deg": math.degrees(j.min_rad),
+                    "max_deg": math.degrees(j.max_rad),
+                    "max_rate_dps": math.degrees(j.max_rate),
+                    "max_accel_dps2": math.degrees(j.max_accel),
+                }
+                for j in self.joints.values()
+            },
+            "floor_m": self.floor,
+            "max_tip_speed_mps": self.max_tip_speed,
+            "box": None
+            if self.box is None
+            else dict(zip(BOX_KEYS, (self.box.x_min, self.box.x_max, self.box.y_min, self.box.y_max))),
+            "link_angle_min_deg": None
+            if self.link_angle_min is None
+            else math.degrees(self.link_angle_min),
+            "link_angle_max_deg": None
+            if self.link_angle_max is None
+            else math.degrees(self.link_angle_max),
+            "rate_hz": self.rate_hz,
+            "command_timeout_s": self.command_timeout,
+            "start_deg": {k: math.degrees(v) for k, v in self.start.items()},
+            "backend": self.backend.get("kind", "sim"),
+        }
+
+
+class _Reader:
+    """Collects problems while reading typed values out of nested tables."""
+
+    def __init__(self) -> None:
+        self.problems: list[tuple[str, str]] = []
+
+    def problem(self, key: str, message: str) -> None:
+        self.problems.append((key, message))
+
+    def table(self, data: dict[str, Any], key: str) -> dict[str, Any]:
+        value = data.get(key, {})
+        if not isinstance(value, dict):
+            self.problem(key, f"must be a table ([{key}]), got {type(value).__name__}")
+            return {}
+        return value
+
+    def unknown(self, table: dict[str, Any], prefix: str, known: Any) -> None:
+        for key in table:
+            if key not in known:
+                hint = ", ".join(sorted(known))
+                self.problem(f"{prefix}.{key}", f"unknown key; known keys here: {hint}")
+
+    def number(
+        self,
+        table: dict[str, Any],
+        prefix: str,
+        key: str,
+        default: float | None = None,
+        *,
+        positive: bool = False,
+        required: bool = False,
+        hint: str = "",
+    ) -> float | None:
+        full = f"{prefix}.{key}"
+        if key not in table:
+            if required:
+                self.problem(full, f"missing; give {hint or 'a number'}")
+            return default
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.problem(full, f"must be a number ({hint}), got {value!r}")
+            return default
+        number = float(value)
+        if not math.isfinite(number):
+            self.problem(full, f"must be finite ({hint}), got {value!r}")
+            return default
+        if positive and number <= 0:
+            self.problem(full, f"must be positive ({hint}), got {value!r}")
+            return default
+        return number
+
+    def choice(
+        self, table: dict[str, Any], prefix: str, key: str, options: tuple[str, ...], default: str
+    ) -> str:
+        value = table.get(key, default)
+        if value not in options:
+            allowed = " or ".join(repr(o) for o in options)
+            self.problem(f"{prefix}.{key}", f"must be {allowed}, got {value!r}")
+            return default
+        return str(value)
+
+
+DEFAULT_CONFIG_TOML = Path(__file__).with_name("data") / "desk_arm.toml"
+
+
+def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
+    """Build an :class:`ArmConfig` from parsed TOML, raising one :class:`ConfigError`
+    that lists every problem found."""
+    r = _Reader()
+    for key in data:
+        if key not in TABLES:
+            r.problem(key, f"unknown table; known tables: {', '.join(TABLES)}")
+    arm = r.table(data, "arm")
+    r.unknown(arm, "arm", ARM_KEYS)
+    l1 = r.number(arm, "arm", "l1", 0.2, positive=True, required=True, hint=ARM_KEYS["l1"])
+    l2 = r.number(arm, "arm", "l2", 0.15, positive=True, required=True, hint=ARM_KEYS["l2"])
+    elbow = r.choice(arm, "arm", "elbow", ("absolute", "relative"), "absolute")
+    preference = r.choice(arm, "arm", "elbow_preference", ("up", "down"), "up")
+    band = r.number(arm, "arm", "singular_band", DEFAULT_SINGULAR_BAND, positive=True)
+    if band is not None and band >= 1:
+        r.problem("arm.singular_band", f"must be below 1, got {band!r}")
+        band = DEFAULT_SINGULAR_BAND
+    link_min = r.number(arm, "arm", "link_angle_min_deg", hint=ARM_KEYS["link_angle_min_deg"])
+    link_max = r.number(arm, "arm", "link_angle_max_deg", hint=ARM_KEYS["link_angle_max_deg"])
+    if link_min is not None and link_max is not None and link_min >= link_max:
+        r.problem(
+            "arm.link_angle_min_deg",
+            f"must be below arm.link_angle_max_deg ({link_min} >= {link_max})",
+        )
+
+    joints_table = r.table(data, "joints")
+    joints: dict[str, JointConfig] = {}
+    for name in ARM_JOINTS:
+        if name not in joints_table:
+            r.problem(f"joints.{name}", f"missing; add a [joints.{name}] table with " + ", ".join(JOINT_KEYS))
+    for name, table in joints_table.items():
+        prefix = f"joints.{name}"
+        if not isinstance(table, dict):
+            r.problem(prefix, f"must be a table ([{prefix}])")
+            continue
+        lo = r.number(table, prefix, "min_deg", required=True, hint=JOINT_KEYS["min_deg"])
+        hi = r.number(table, prefix, "max_deg", required=True, hint=JOINT_KEYS["max_deg"])
+        rate = r.number(table, prefix, "max_rate_dps", 90.0, positive=True, hint="deg/s")
+        accel = r.number(table, prefix, "max_accel_dps2", 360.0, positive=True, hint="deg/s^2")
+        if lo is not None and hi is not None and lo >= hi:
+            r.problem(f"{prefix}.min_deg", f"must be below {prefix}.max_deg ({lo} >= {hi})")
+        hardware = {k: v for k, v in table.items() if k not in JOINT_KEYS}
+        joints[name] = JointConfig(
+            name,
+            math.radians(lo if lo is not None else -180.0),
+            math.radians(hi if hi is not None else 180.0),
+            math.radians(rate or 90.0),
+            math.radians(accel or 360.0),
+            hardware,
+        )
+
+    ws = r.table(data, "workspace")
+    r.unknown(ws, "workspace", WORKSPACE_KEYS)
+    floor = r.number(ws, "workspace", "floor_m", hint=WORKSPACE_KEYS["floor_m"])
+    tip_speed = r.number(
+        ws, "workspace", "max_tip_speed_mps", ISO_REDUCED_SPEED_MPS, positive=True, hint="m/s"
+    )
+    box = None
+    if "box" in ws:
+        bt = ws["box"]
+        if not isinstance(bt, dict):
+            r.problem("workspace.box", "must be a table with " + ", ".join(BOX_KEYS))
+        else:
+            r.unknown(bt, "workspace.box", BOX_KEYS)
+            vals = [r.number(bt, "workspace.box", k, required=True, hint="m") for k in BOX_KEYS]
+            if all(v is not None for v in vals):
+                x0, x1, y0, y1 = (float(v) for v in vals)  # type: ignore[arg-type]
+                if x0 >= x1:
+                    r.problem("workspace.box.x_min_m", f"must be below x_max_m ({x0} >= {x1})")
+                if y0 >= y1:
+                    r.problem("workspace.box.y_min_m", f"must be below y_max_m ({y0} >= {y1})")
+                box = Box(x0, x1, y0, y1)
+
+    control = r.table(data, "control")
+    r.unknown(control, "control", CONTROL_KEYS)
+    rate_hz = r.number(control, "control", "rate_hz", 200.0, positive=True, hint="Hz")
+    if rate_hz is not None and not 1 <= rate_hz <= 2000:
+        r.problem("control.rate_hz", f"must be within 1..2000 Hz, got {rate_hz}")
+        rate_hz = 200.0
+    timeout = r.number(control, "control", "command_timeout_s", 0.1, positive=True, hint="s")
+    gain = r.number(control, "control", "correction_gain_per_s", 20.0, positive=True, hint="1/s")
+
+    start_t = r.table(data, "start")
+    r.unknown(start_t, "start", {**START_KEYS, **{f"{n}_deg": "" for n in joints}})
+    start: dict[str, float] = {}
+    for name, jc in joints.items():
+        default = 0.5 * (math.degrees(jc.min_rad) + math.degrees(jc.max_rad))
+        value = r.number(start_t, "start", f"{name}_deg", default, hint="deg")
+        start[name] = math.radians(value if value is not None else default)
+        if not jc.min_rad <= start[name] <= jc.max_rad:
+            r.problem(
+                f"start.{name}_deg",
+                f"{math.degrees(start[name]):g} is outside joints.{name} limits "
+                f"[{math.degrees(jc.min_rad):g}, {math.degrees(jc.max_rad):g}]",
+            )
+
+    backend = r.table(data, "backend")
+    backend = dict(backend) if backend else {"kind": "sim"}
+    backend.setdefault("kind", "sim")
+
+    cfg = ArmConfig(
+        l1=l1 or 0.2,
+        l2=l2 or 0.15,
+        elbow=elbow,
+        elbow_preference=preference,
+        singular_band=band or DEFAULT_SINGULAR_BAND,
+        joints=joints,
+        floor=floor,
+        max_tip_speed=tip_speed or ISO_REDUCED_SPEED_MPS,
+        box=box,
+        link_angle_min=None if link_min is None else math.radians(link_min),
+        link_angle_max=None if link_max is None else math.radians(link_max),
+        rate_hz=rate_hz or 200.0,
+        command_timeout=timeout or 0.1,
+        correction_gain=gain or 20.0,
+        start=start,
+        backend=backend,
+        source=source,
+    )
+    if not r.problems and all(n in joints for n in ARM_JOINTS):
+        _check_start_pose(cfg, r)
+    if r.problems:
+        raise ConfigError(r.problems, source)
+    return cfg
+
+
+def _check_start_pose(cfg: ArmConfig, r: _Reader) -> None:
+    """The start pose must satisfy the workspace limits too."""
+    arm = cfg.arm
+    a, b = cfg.start["alpha"], cfg.start["beta"]
+    x, y = arm.tip(a, b)
+    if cfg.floor is not None and y < cfg.floor:
+        r.problem("start", f"the start pose puts the tip at y = {y:.4g} m, below workspace.floor_m")
+    if cfg.box is not None and not (
+        cfg.box.x_min <= x <= cfg.box.x_max and cfg.box.y_min <= y <= cfg.box.y_max
+    ):
+        r.problem("start", f"the start pose puts the tip at ({x:.4g}, {y:.4g}) m, outside workspace.box")
+    d = arm.to_absolute(a, b) - a
+    if cfg.link_angle_min is not None and d < cfg.link_angle_min:
+        r.problem("start", "the start pose's link angle is below arm.link_angle_min_deg")
+    if cfg.link_angle_max is not None and d > cfg.link_angle_max:
+        r.problem("start", "the start pose's link angle is above arm.link_angle_max_deg")
+
+
+def load_config(path: str | Path | None = None) -> ArmConfig:
+    """Read an arm file; ``None`` gives the built-in desk arm.
+
+    Raises:
+        ConfigError: listing every problem (a TOML syntax error is one problem, with its
+            line and column).
+    """
+    if path is None:
+        return default_config()
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError([("file", f"cannot read {p}: {exc.strerror or exc}")], str(p)) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError([("toml", f"not valid TOML: {exc}")], str(p)) from None
+    return parse_config(data, str(p))
+
+
+def default_config() -> ArmConfig:
+    """The built-in desk arm (the same as ``examples/desk_arm.toml``)."""
+    data = tomllib.loads(DEFAULT_CONFIG_TOML.read_text(encoding="utf-8"))
+    return parse_config(data, "<built-in desk arm>")
+
+
+def check_config(path: str | Path) -> list[tuple[str, str]]:
+    """Every problem in an arm file, as ``(key, message)`` pairs; empty if it is fine."""
+    try:
+        load_config(path)
+    except ConfigError as exc:
+        return exc.problems
+    return []
