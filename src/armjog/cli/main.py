@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
 
@@ -14,6 +15,8 @@ from armjog.errors import ArmjogError
 #: ``func(args) -> int`` as the parser's default.
 SUBCOMMANDS = (
     "armjog.cli.map_cmd",
+    "armjog.cli.config_cmd",
+    "armjog.cli.drive_cmd",
 )
 
 
@@ -37,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="armjog: %(levelname)s: %(message)s")
     try:
         return int(args.func(args) or 0)
     except UsageError as exc:

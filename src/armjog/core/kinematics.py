@@ -35,7 +35,19 @@ its eigenvectors, σ1 ≥ σ2),
 where w = |sin(β − α)|, w_b is the band and σb is σ2 at the band's edge. Only the weak
 direction (along the links) is damped: the strong one (perpendicular to the links) is
 produced exactly, even at the singularity itself. λ² is 0 at the band's edge, so rates
-are continuous in the angles, and σ2² + λ² ≥ min(σb², …) > 0, so they stay bounded.
+are continuous in the angles, and σ2² + λ² ≥ σb² min(1, σ1b²/σ1²) > 0 (σ1b is σ1 at the
+edge), so they stay bounded.
+
+:func:`_damped` evaluates this in a form that stays accurate for any pair of lengths: in
+the frame of the longer link (length L, the other ℓ = ρL, ρ ≤ 1, at angle d from it),
+with s = sin d, c = cos d and the velocity's components (v_n, v_t) along and across the
+longer link, everything is a function of ρ, s, c with no squares of lengths::
+
+    σ1²/L² = (1 + ρ²)/2 + √(((1 − ρ²)/2)² + ρ²c²),   σ2²/L² = ρ²s² L²/σ1²,  m = 1 − σ2²/L²
+    e1 = (m, ρc), e2 = (ρc, −m)  (eigenvectors of JᵀJ, |e1|² = |e2|² = m² + ρ²c²)
+    e1·Jᵀv/L = m v_t + ρ²c (c v_t − s v_n),      e2·Jᵀv/L = ρ (m s v_n + c v_t σ2²/L²)
+
+The weak term is exactly 0 at s = 0, and never divides by a vanishing σ2.
 """
 
 from __future__ import annotations

@@ -1,0 +1,283 @@
+"""What the hobby-servo backends (Firmata, PCA9685) share: calibration, slow start, hold.
+
+A hobby servo takes a pulse width and goes there at its own full speed; it cannot say
+where it is. So on connect this backend does not know the pose, unless it was told the
+pulses it sent last (a :class:`~armjog.backends.pose_state.PoseStateFile`, or the PCA9685's
+own registers). Until every joint has reached its first target once, it moves each known
+joint toward its target at no more than ``startup_speed_dps``; a joint whose pose is
+unknown gets its first target directly (it jumps; :meth:`status` lists it under
+``"jumped"``). After that, targets pass straight through, clamped to the calibrated range.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import abstractmethod
+from collections.abc import Callable, Mapping
+
+from armjog.backends.base import Backend
+from armjog.backends.calibration import Calibration
+from armjog.backends.pose_state import PoseStateFile
+from armjog.errors import BackendError, BackendIOError
+
+#: Longest time step the start ramp integrates at once, s: after a pause in the writes the
+#: ramp resumes slowly instead of catching up in one step.
+MAX_RAMP_STEP_S = 0.05
+
+
+class PwmServoBackend(Backend):
+    """Hobby servos driven by pulse widths in µs.
+
+    Args:
+        calibration: Maps model angles to pulse widths; its joints are this backend's.
+        clock: Time in s, for the start ramp.
+        addresses: ``{joint: "pin 9"}``, for messages and the state file.
+        startup_speed_dps: Speed of the start ramp, deg/s of motor angle.
+        on_stop: ``"hold"`` (keep sending the last pulse) or ``"torque_off"`` (stop pulsing).
+        pulse_bounds_us: What the hardware accepts at all (for ``armjog calibrate``).
+        state: Where to remember the last pulses, or None.
+    """
+
+    units = "us"
+
+    def __init__(
+        self,
+        calibration: Calibration,
+        clock: Callable[[], float],
+        addresses: Mapping[str, str],
+        *,
+        startup_speed_dps: float,
+        on_stop: str,
+        pulse_bounds_us: tuple[float, float],
+        state: PoseStateFile | None = None,
+    ) -> None:
+        super().__init__(calibration.names)
+        self.calibration = calibration
+        self._clock = clock
+        self.addresses = dict(addresses)
+        self._ramp_rad_s = math.radians(startup_speed_dps)
+        self.on_stop = on_stop
+        self.pulse_bounds_us = pulse_bounds_us
+        self._state = state
+        self.connected = False
+        self._sent: dict[str, float] = {}  # last pulse sent per joint, µs
+        self._target_units: dict[str, float] | None = None
+        self._target_model: dict[str, float] | None = None
+        self._ramping = True
+        self._ramp_t: float | None = None
+        self._released = False
+        self.clamped: tuple[str, ...] = ()
+        self.clamp_events = 0
+        self.jumped: tuple[str, ...] = ()
+        self.faults = 0
+        self.last_fault: str | None = None
+
+    # -- what a transport provides -------------------------------------------------------
+    @abstractmethod
+    def _open(self) -> None:
+        """Open the port or bus and check the device answers; raise BackendIOError."""
+
+    def _pulses_on_device(self) -> dict[str, float]:
+        """Pulse widths the device is already producing (µs), where it can tell."""
+        return {}
+
+    @abstractmethod
+    def _send(self, pulses_us: Mapping[str, float]) -> None:
+        """Produce these pulse widths (some or all joints). Skipping unchanged ones is up to
+        the transport, but after :meth:`_release` or :meth:`_open` every pulse is new."""
+
+    @abstractmethod
+    def _release(self) -> None:
+        """Stop producing pulses on every joint (servos go limp)."""
+
+    def _poll(self) -> None:
+        """Called on every write: check the device is still there (raise BackendIOError)."""
+
+    @abstractmethod
+    def _close_transport(self) -> None:
+        """Release the port or bus; must not raise."""
+
+    # -- Backend ---------------------------------------------------------------------------
+    def connect(self) -> None:
+        """Open the device. Sends nothing that moves a servo: the first pulses go out with
+        the first :meth:`write_targets`, ramping from the last known pulses."""
+        self._close_transport()
+        self.connected = False
+        try:
+            self._open()
+            known = {} if self._sent or self._state is None else self._state.load()
+            known.update(self._pulses_on_device())
+        except BackendIOError as exc:
+            self._fault(exc)
+            raise
+        for name, value in known.items():
+            self._sent.setdefault(name, value)
+        self.connected = True
+        self._start_ramp()
+
+    def _start_ramp(self) -> None:
+        self._ramping = True
+        self._ramp_t = None
+        self._released = False
+
+    def write_targets(self, targets_rad: Mapping[str, float]) -> None:
+        self._require_connected()
+        merged = dict(self._target_model or {})
+        for name, value in targets_rad.items():
+            if name not in self.calibration.joints:
+                raise BackendError(
+                    f"unknown joint {name!r}; this arm has {', '.join(self.joint_names)}"
+                )
+            if not math.isfinite(value):
+                raise BackendError(f"joint {name!r}: target must be finite, got {value!r}")
+            merged[name] = float(value)
+        missing = [n for n in self.joint_names if n not in merged]
+        if missing:
+            raise BackendError(
+                f"the first write must give every joint; missing {', '.join(missing)}"
+            )
+        command = self.calibration.units_from_model(merged)
+        if command.clamped:
+            self.clamp_events += 1
+        self.clamped = command.clamped
+        self._target_model = merged
+        self._target_units = command.units
+        self._output(command.units)
+
+    def _output(self, desired: Mapping[str, float]) -> None:
+        now = self._clock()
+        if self._ramping:
+            dt = 0.0 if self._ramp_t is None else min(MAX_RAMP_STEP_S, max(0.0, now - self._ramp_t))
+            self._ramp_t = now
+            out: dict[str, float] = {}
+            jumped = []
+            for name in self.joint_names:
+                goal = desired[name]
+                if name not in self._sent:
+                    jumped.append(name)
+                    out[name] = goal
+                    continue
+                step = self._ramp_rad_s * self.calibration.joints[name].units_per_rad * dt
+                last = self._sent[name]
+                out[name] = last + max(-step, min(step, goal - last))
+            if jumped:
+                self.jumped = tuple(sorted(set(self.jumped) | set(jumped)))
+            if all(abs(out[n] - desired[n]) < 1e-9 for n in self.joint_names):
+                self._ramping = False
+        else:
+            out = dict(desired)
+        self._transmit(out)
+
+    def _transmit(self, pulses: Mapping[str, float]) -> None:
+        try:
+            self._poll()
+            self._send(pulses)
+        except BackendIOError as exc:
+            self._fault(exc)
+            raise
+        self._sent.update(pulses)
+        self._released = False
+        if self._state is not None:
+            self._state.save(self._sent)
+
+    def stop(self) -> None:
+        """Hold: freeze at the last pulse sent (the servos keep it). Torque off: stop the
+        pulses. Raises BackendIOError if the device cannot be reached."""
+        if not self.connected:
+            return
+        if self._sent and len(self._sent) == len(self.joint_names):
+            self._target_units = dict(self._sent)
+            self._target_model = self.calibration.model_from_units(self._sent)
+        if self.on_stop == "torque_off":
+            try:
+                self._release()
+            except BackendIOError as exc:
+                self._fault(exc)
+                raise
+            self._start_ramp()  # limp servos may sag: ramp again from the last pulse
+            self._released = True
+        if self._state is not None:
+            self._state.save(self._sent, force=True)
+
+    def close(self) -> None:
+        try:
+            self.stop()
+        except BackendIOError:
+            pass
+        self._close_transport()
+        self.connected = False
+
+    def status(self) -> dict[str, object]:
+        return {
+            "kind": self.kind,
+            "connected": self.connected,
+            "can_read": False,
+            "startup_ramp": self._ramping,
+            "pose_known": sorted(self._sent),
+            "jumped": list(self.jumped),
+            "clamped": list(self.clamped),
+            "clamp_events": self.clamp_events,
+            "released": self._released,
+            "pulses_us": {k: round(v, 1) for k, v in self._sent.items()},
+            "faults": self.faults,
+            "last_fault": self.last_fault,
+        }
+
+    # -- raw access for armjog calibrate -----------------------------------------------------
+    def read_units(self) -> dict[str, float] | None:
+        """Hobby servos cannot report; the last pulses sent are in :meth:`sent_units`."""
+        return None
+
+    def sent_units(self) -> dict[str, float]:
+        """The last pulse sent per joint, µs (known ones only)."""
+        return dict(self._sent)
+
+    def write_units(self, pulses_us: Mapping[str, float]) -> None:
+        """Send pulse widths directly, bypassing the calibration (clamped only to what the
+        hardware accepts). Joints not given keep theirs."""
+        self._require_connected()
+        lo, hi = self.pulse_bounds_us
+        out = dict(self._sent)
+        for name, value in pulses_us.items():
+            out[name] = min(max(float(value), lo), hi)
+        missing = [n for n in self.joint_names if n not in out]
+        for name in missing:  # never sent, not asked for: keep it unpowered
+            out.pop(name, None)
+        self._ramping = False
+        self._transmit_partial(out)
+
+    def _transmit_partial(self, pulses: Mapping[str, float]) -> None:
+        try:
+            self._poll()
+            self._send(pulses)
+        except BackendIOError as exc:
+            self._fault(exc)
+            raise
+        self._sent.update(pulses)
+        if self._state is not None:
+            self._state.save(self._sent)
+
+    def set_torque(self, enabled: bool) -> None:
+        """Torque off stops the pulses; on resumes the last ones."""
+        self._require_connected()
+        if enabled:
+            self._transmit_partial(dict(self._sent))
+            self._released = False
+        else:
+            self._release()
+            self._released = True
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _fault(self, exc: BaseException) -> None:
+        self.faults += 1
+        self.last_fault = str(exc)
+        self.connected = False
+        self._close_transport()
+
+    def _require_connected(self) -> None:
+        if not self.connected:
+            raise BackendIOError(
+                f"the {self.kind} backend is not connected"
+                + (f" (last fault: {self.last_fault})" if self.last_fault else "")
+                + "; call connect()"
+            )

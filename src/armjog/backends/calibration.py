@@ -1,0 +1,410 @@
+r"""Calibration: model joint angles (rad) ↔ motor units (pulse µs or raw encoder ticks).
+
+Pure functions and frozen data, no I/O. Every hardware backend converts through a
+:class:`Calibration`; ``armjog calibrate`` writes its keys; ``armjog check-config``
+reports their problems through :func:`read_calibration`.
+
+The map, per motor ``i`` (a joint of the config), with the model angles ``q`` in rad::
+
+    m_i = q_i + Σ_j c_ij q_j                      motor angle, rad (the joint it turns)
+    u_i = zero_i + direction_i · k_i · m_i        motor units (µs or ticks)
+    u_i ← clip(u_i, lower_i, upper_i)             never outside the calibrated range
+
+``c_ij`` is the linkage coupling (zero for most joints). A parallel-linkage desk arm whose
+beta motor sits at the base turns link 2's *absolute* angle; a serial arm's elbow motor
+turns the angle *between* the links, β_abs − α. The inverse is
+``q = (I + C)⁻¹ m`` with ``m_i = (u_i − zero_i) / (direction_i · k_i)``.
+
+Keys in a ``[joints.NAME]`` table (besides the jog limits ``min_deg`` … ``max_accel_dps2``):
+
+============== ========================= =====================================================
+key            backends                  meaning
+============== ========================= =====================================================
+pin            firmata                   Arduino pin of the servo's signal wire
+channel        pca9685                   PCA9685 output 0..15
+id             feetech, dynamixel        servo id on the bus
+pulse_min_us   firmata, pca9685          calibrated range: smallest pulse ever sent, µs
+pulse_max_us   firmata, pca9685          calibrated range: largest pulse ever sent, µs
+pulse_zero_us  firmata, pca9685          pulse at motor angle 0 (may lie outside the range)
+us_per_deg     firmata, pca9685          pulse change per degree, µs/deg (default 2000/180)
+raw_min        feetech, dynamixel        calibrated range: smallest goal ever sent, ticks
+raw_max        feetech, dynamixel        calibrated range: largest goal ever sent, ticks
+raw_zero       feetech, dynamixel        ticks at motor angle 0 (may lie outside the range)
+ticks_per_rev  feetech, dynamixel        encoder ticks per turn (default 4096)
+direction      all                       +1 if units grow with the angle, −1 if they fall
+motor_angle    all (joint ``beta`` only) ``"absolute"``: the motor turns link 2's angle from
+                                         the horizontal; ``"relative"``: the angle between
+                                         link 2 and link 1. Default: the config's ``elbow``.
+coupling       all                       general linkage: ``{alpha = -1.0}`` means
+                                         m = q + (−1)·α. Do not combine with motor_angle.
+============== ========================= =====================================================
+
+Angles in the file are degrees; this module works in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+
+from armjog.errors import InputError
+
+Units = Literal["us", "ticks"]
+
+#: Default pulse change per degree of a hobby servo: 1000..2000 µs span 90°, or 500..2500
+#: µs span 180°, both 11.11 µs/deg.
+DEFAULT_US_PER_DEG = 2000.0 / 180.0
+#: Encoder ticks per turn of the Feetech STS3215 and Dynamixel X series.
+DEFAULT_TICKS_PER_REV = 4096
+
+#: Calibration keys for each kind of motor unit, with their meaning (for hints).
+PWM_KEYS = {
+    "pulse_min_us": "smallest pulse ever sent, µs",
+    "pulse_max_us": "largest pulse ever sent, µs",
+    "pulse_zero_us": "pulse at motor angle 0 deg, µs",
+    "us_per_deg": "pulse change per degree, µs/deg",
+}
+BUS_KEYS = {
+    "raw_min": "smallest goal ever sent, ticks",
+    "raw_max": "largest goal ever sent, ticks",
+    "raw_zero": "ticks at motor angle 0 deg",
+    "ticks_per_rev": "encoder ticks per turn",
+}
+COMMON_KEYS = {
+    "direction": "1 or -1",
+    "motor_angle": '"absolute" or "relative" (joint beta only)',
+    "coupling": "inline table {joint = factor}",
+}
+
+
+@dataclass(frozen=True)
+class JointCalibration:
+    """One motor's map from its motor angle to motor units.
+
+    Attributes:
+        name: Joint name, as in the config.
+        zero: Motor units at motor angle 0.
+        units_per_rad: Motor units per rad of motor angle, > 0.
+        direction: +1 if units grow with the angle, −1 if they fall.
+        lower: Smallest units ever sent.
+        upper: Largest units ever sent.
+        coupling: ``{joint: c}``: motor angle = own angle + Σ c · that joint's angle.
+    """
+
+    name: str
+    zero: float
+    units_per_rad: float
+    direction: int
+    lower: float
+    upper: float
+    coupling: Mapping[str, float] = field(default_factory=dict)
+
+    def units_from_motor_angle(self, motor_rad: float) -> float:
+        """u = zero + direction · k · m (not clamped)."""
+        return self.zero + self.direction * self.units_per_rad * motor_rad
+
+    def motor_angle_from_units(self, units: float) -> float:
+        """m = (u − zero) / (direction · k), rad."""
+        return (units - self.zero) / (self.direction * self.units_per_rad)
+
+
+class MotorCommand(NamedTuple):
+    """What :meth:`Calibration.units_from_model` gives.
+
+    Attributes:
+        units: Motor units per joint, inside the calibrated range.
+        clamped: Names of the joints whose units were clamped to the range, in order.
+    """
+
+    units: dict[str, float]
+    clamped: tuple[str, ...]
+
+
+class Calibration:
+    """The maps of a whole arm's motors (any number of joints).
+
+    Args:
+        joints: One :class:`JointCalibration` per motor.
+
+    Raises:
+        InputError: a coupling names an unknown joint, or the coupling matrix I + C is
+            singular (no way back from motor angles to model angles).
+    """
+
+    def __init__(self, joints: Mapping[str, JointCalibration]) -> None:
+        self.joints: dict[str, JointCalibration] = dict(joints)
+        self.names: tuple[str, ...] = tuple(self.joints)
+        index = {name: i for i, name in enumerate(self.names)}
+        matrix = np.eye(len(self.names))
+        for i, name in enumerate(self.names):
+            for other, c in self.joints[name].coupling.items():
+                if other not in index:
+                    raise InputError(
+                        f"joint {name!r} is coupled to unknown joint {other!r}; "
+                        f"known: {', '.join(self.names)}",
+                        "coupling",
+                    )
+                if other == name:
+                    raise InputError(f"joint {name!r} cannot be coupled to itself", "coupling")
+                matrix[i, index[other]] += float(c)
+        if abs(np.linalg.det(matrix)) < 1e-9:
+            raise InputError(
+                "the couplings make motor angles depend on model angles in a way that cannot "
+                "be undone (I + C is singular); check the coupling factors",
+                "coupling",
+            )
+        self._motor_from_model = matrix
+        self._model_from_motor = np.linalg.inv(matrix)
+
+    def motor_angles_from_model(self, q_rad: Mapping[str, float]) -> dict[str, float]:
+        """m = (I + C) q, rad. ``q_rad`` must hold every joint."""
+        q = self._vector(q_rad, "q_rad")
+        m = self._motor_from_model @ q
+        return {name: float(v) for name, v in zip(self.names, m)}
+
+    def units_from_model(self, q_rad: Mapping[str, float]) -> MotorCommand:
+        """Motor units for model angles, clamped to each motor's calibrated range.
+
+        Args:
+            q_rad: Model angle of every joint, rad.
+
+        Returns:
+            The units and the names of the joints that were clamped.
+        """
+        motor = self.motor_angles_from_model(q_rad)
+        units: dict[str, float] = {}
+        clamped: list[str] = []
+        for name in self.names:
+            j = self.joints[name]
+            u = j.units_from_motor_angle(motor[name])
+            if u < j.lower or u > j.upper:
+                clamped.append(name)
+                u = min(max(u, j.lower), j.upper)
+            units[name] = u
+        return MotorCommand(units, tuple(clamped))
+
+    def model_from_units(self, units: Mapping[str, float]) -> dict[str, float]:
+        """Model angles (rad) for motor units: q = (I + C)⁻¹ m. ``units`` must hold every
+        joint."""
+        m = np.array(
+            [self.joints[n].motor_angle_from_units(float(units[n])) for n in self._require(units)]
+        )
+        q = self._model_from_motor @ m
+        return {name: float(v) for name, v in zip(self.names, q)}
+
+    def _require(self, values: Mapping[str, float]) -> tuple[str, ...]:
+        missing = [n for n in self.names if n not in values]
+        if missing:
+            raise InputError(
+                f"missing joint(s) {', '.join(missing)}; the calibration covers "
+                f"{', '.join(self.names)}",
+                "joints",
+            )
+        return self.names
+
+    def _vector(self, values: Mapping[str, float], argument: str) -> np.ndarray:
+        self._require(values)
+        out = np.array([float(values[n]) for n in self.names])
+        bad = np.flatnonzero(~np.isfinite(out))
+        if bad.size:
+            name = self.names[int(bad[0])]
+            raise InputError(f"joint {name!r}: angle must be finite, got {out[bad[0]]!r}", argument)
+        return out
+
+
+def coupling_for_motor_angle(motor_angle: str, elbow: str) -> dict[str, float]:
+    """The coupling of joint ``beta`` for what its motor turns.
+
+    β_abs = β_rel + α, so a motor turning ``motor_angle`` in a model using ``elbow``:
+
+    * same convention: no coupling;
+    * ``motor_angle="relative"``, ``elbow="absolute"``: m = β_abs − α, coupling ``{alpha: -1}``;
+    * ``motor_angle="absolute"``, ``elbow="relative"``: m = β_rel + α, coupling ``{alpha: 1}``.
+    """
+    if motor_angle == elbow:
+        return {}
+    return {"alpha": -1.0 if motor_angle == "relative" else 1.0}
+
+
+def _is_number(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def read_calibration(
+    joints: Mapping[str, Any],
+    units: Units,
+    elbow: str,
+    *,
+    provisional: bool = False,
+    bounds: tuple[float, float] | None = None,
+) -> tuple[Calibration | None, list[tuple[str, str]]]:
+    """Build a :class:`Calibration` from the joints' hardware keys, collecting problems.
+
+    Args:
+        joints: ``{name: JointConfig}`` (anything with a ``hardware`` dict).
+        units: ``"us"`` for PWM servos, ``"ticks"`` for bus servos.
+        elbow: The config's elbow convention, for ``motor_angle``.
+        provisional: For ``armjog calibrate``: fill missing keys with placeholders (the
+            whole ``bounds`` as the range, zero at its middle) instead of reporting them.
+        bounds: What the hardware accepts at all, in units; a calibrated range outside it
+            is a problem.
+
+    Returns:
+        The calibration (None if there were problems) and the problems as
+        ``(dotted key, message)`` pairs.
+    """
+    problems: list[tuple[str, str]] = []
+    out: dict[str, JointCalibration] = {}
+    if units == "us":
+        lo_key, hi_key, zero_key, scale_key = (
+            "pulse_min_us",
+            "pulse_max_us",
+            "pulse_zero_us",
+            "us_per_deg",
+        )
+        unit_word = "µs"
+    else:
+        lo_key, hi_key, zero_key, scale_key = "raw_min", "raw_max", "raw_zero", "ticks_per_rev"
+        unit_word = "ticks"
+    lo_bound, hi_bound = bounds if bounds is not None else (-math.inf, math.inf)
+    for name, jc in joints.items():
+        hw: dict[str, Any] = dict(jc.hardware)
+        prefix = f"joints.{name}"
+
+        def number(key: str, *, required: bool, default: float | None = None) -> float | None:
+            if key not in hw:
+                if required and not provisional:
+                    problems.append(
+                        (
+                            f"{prefix}.{key}",
+                            f"missing; give the {(PWM_KEYS | BUS_KEYS)[key]} "
+                            "(armjog calibrate finds it)",
+                        )
+                    )
+                return default
+            value = hw[key]
+            if not _is_number(value):
+                problems.append((f"{prefix}.{key}", f"must be a finite number, got {value!r}"))
+                return default
+            return float(value)
+
+        lo = number(lo_key, required=True, default=lo_bound if provisional else None)
+        hi = number(hi_key, required=True, default=hi_bound if provisional else None)
+        for key, value in ((lo_key, lo), (hi_key, hi)):
+            if value is not None and not lo_bound <= value <= hi_bound:
+                problems.append(
+                    (
+                        f"{prefix}.{key}",
+                        f"{value:g} {unit_word} is outside what this hardware accepts "
+                        f"[{lo_bound:g}, {hi_bound:g}] {unit_word}",
+                    )
+                )
+        if lo is not None and hi is not None and lo >= hi:
+            problems.append((f"{prefix}.{lo_key}", f"must be below {hi_key} ({lo:g} >= {hi:g})"))
+        if units == "us":
+            scale = number(scale_key, required=False, default=DEFAULT_US_PER_DEG)
+            per_rad = None if scale is None else scale * 180.0 / math.pi
+        else:
+            scale = number(scale_key, required=False, default=DEFAULT_TICKS_PER_REV)
+            per_rad = None if scale is None else scale / (2.0 * math.pi)
+        if scale is not None and scale <= 0:
+            problems.append((f"{prefix}.{scale_key}", f"must be positive, got {scale:g}"))
+            per_rad = None
+        mid = None if lo is None or hi is None else 0.5 * (lo + hi)
+        zero = number(zero_key, required=True, default=mid if provisional else None)
+
+        direction = hw.get("direction", 1)
+        if direction not in (1, -1) or isinstance(direction, bool):
+            problems.append((f"{prefix}.direction", f"must be 1 or -1, got {direction!r}"))
+            direction = 1
+
+        coupling: dict[str, float] = {}
+        if "motor_angle" in hw:
+            value = hw["motor_angle"]
+            if name != "beta":
+                problems.append(
+                    (
+                        f"{prefix}.motor_angle",
+                        "only joint beta's motor can turn an absolute or relative angle; "
+                        "use coupling = {JOINT = factor} for other linkages",
+                    )
+                )
+            elif value not in ("absolute", "relative"):
+                problems.append(
+                    (f"{prefix}.motor_angle", f'must be "absolute" or "relative", got {value!r}')
+                )
+            elif "coupling" in hw:
+                problems.append(
+                    (f"{prefix}.coupling", "give either motor_angle or coupling, not both")
+                )
+            else:
+                coupling = coupling_for_motor_angle(str(value), elbow)
+        if "coupling" in hw and "motor_angle" not in hw:
+            table = hw["coupling"]
+            if not isinstance(table, Mapping) or not all(_is_number(v) for v in table.values()):
+                problems.append(
+                    (f"{prefix}.coupling", f"must be an inline table {{JOINT = factor}}, got {table!r}")
+                )
+            else:
+                for other in table:
+                    if other not in joints or other == name:
+                        problems.append(
+                            (
+                                f"{prefix}.coupling.{other}",
+                                f"must name another joint: {', '.join(n for n in joints if n != name)}",
+                            )
+                        )
+                coupling = {str(k): float(v) for k, v in table.items()}
+
+        if None not in (lo, hi, zero, per_rad):
+            out[name] = JointCalibration(
+                name,
+                float(zero),  # type: ignore[arg-type]
+                float(per_rad),  # type: ignore[arg-type]
+                int(direction),
+                float(lo),  # type: ignore[arg-type]
+                float(hi),  # type: ignore[arg-type]
+                coupling,
+            )
+    if problems:
+        return None, problems
+    try:
+        return Calibration(out), problems
+    except InputError as exc:
+        return None, [("joints", str(exc))]
+
+
+def limit_problems(
+    calibration: Calibration, joints: Mapping[str, Any], units: Units
+) -> list[tuple[str, str]]:
+    """Jog limits (``min_deg``/``max_deg``) that reach outside the calibrated range.
+
+    Only checked for uncoupled joints: a coupled motor's range depends on the other
+    joints (and on the link-angle limits), so the backend's clamp is the guard there.
+    """
+    problems: list[tuple[str, str]] = []
+    word = "µs" if units == "us" else "ticks"
+    for name, jc in joints.items():
+        j = calibration.joints.get(name)
+        if j is None or j.coupling:
+            continue
+        ends = sorted((j.units_from_motor_angle(jc.min_rad), j.units_from_motor_angle(jc.max_rad)))
+        tol = 1e-6 * max(1.0, abs(j.upper))
+        if ends[0] < j.lower - tol or ends[1] > j.upper + tol:
+            lo_deg, hi_deg = sorted(
+                math.degrees(j.motor_angle_from_units(u)) for u in (j.lower, j.upper)
+            )
+            problems.append(
+                (
+                    f"joints.{name}.min_deg",
+                    f"jog limits [{math.degrees(jc.min_rad):g}, {math.degrees(jc.max_rad):g}] deg "
+                    f"map to [{ends[0]:.6g}, {ends[1]:.6g}] {word}, outside the calibrated range "
+                    f"[{j.lower:g}, {j.upper:g}] {word}; narrow them to within "
+                    f"[{lo_deg:.4g}, {hi_deg:.4g}] deg or recalibrate",
+                )
+            )
+    return problems

@@ -1,0 +1,38 @@
+"""Pieces several subcommands share: loading the config and opening the backend."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+
+from armjog.backends.base import Backend
+from armjog.config import ArmConfig, load_config
+from armjog.control.clock import Clock
+from armjog.control.loop import make_sim_backend
+
+
+def add_config_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE", help="arm TOML file (default: the built-in desk arm)")
+    p.add_argument(
+        "--backend",
+        metavar="KIND",
+        help="override the config's [backend] kind, e.g. 'sim' to rehearse without hardware",
+    )
+
+
+def load(args: argparse.Namespace) -> ArmConfig:
+    return load_config(args.config)
+
+
+def open_backend(config: ArmConfig, clock: Clock, kind: str | None) -> Backend:
+    """The backend the config (or ``kind``) names; the simulated arm for "sim"."""
+    chosen = kind or str(config.backend.get("kind", "sim"))
+    if chosen == "sim":
+        return make_sim_backend(config, clock)
+    if importlib.util.find_spec("armjog.backends.registry") is None:  # pragma: no cover
+        from armjog.errors import BackendError
+
+        raise BackendError(f"backend {chosen!r} is not available in this version")
+    from armjog.backends import registry
+
+    return registry.make_backend(config, clock.now, chosen)

@@ -1,0 +1,212 @@
+"""``armjog drive``: run the jog loop on timed commands, write telemetry as JSON lines."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from typing import IO, Any
+
+from armjog.cli.common import add_config_arguments, load, open_backend
+from armjog.control.clock import RateLimiter, SimClock
+from armjog.control.commands import TimedCommand, parse_command
+from armjog.control.loop import JogLoop, Telemetry
+from armjog.errors import CommandError
+
+#: With the sim clock, give up waiting for the arm to come to rest after this long, s.
+MAX_SETTLE_S = 30.0
+
+#: Keys written per tick (the loop's telemetry has a few more).
+LOG_KEYS = (
+    "t", "alpha", "beta", "alpha_rate", "beta_rate", "x", "y", "cmd_vx", "cmd_vy",
+    "status", "limit", "scale", "fault",
+)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = subparsers.add_parser(
+        "drive",
+        help="run the jog loop on timed commands (JSON lines), write telemetry",
+        description='Read commands as JSON lines ({"t": 0.5, "vx": 0.05, "vy": 0.0}, '
+        '{"t": 2.0, "stop": true}), run the jog loop and write one telemetry JSON line per '
+        "tick. Lines with t are a script: each holds until the next. Lines without t "
+        "(real clock only) mean now, and the watchdog stops the arm if they go stale.",
+    )
+    add_config_arguments(p)
+    p.add_argument("--commands", metavar="FILE|-", default="-", help="command file, - for stdin")
+    p.add_argument("--log", metavar="FILE", help="telemetry file (default: stdout)")
+    p.add_argument(
+        "--clock",
+        choices=("real", "sim"),
+        default="real",
+        help="real: run in real time; sim: as fast as possible (default: real)",
+    )
+    p.set_defaults(func=run)
+
+
+def _lines(source: str) -> Iterator[tuple[int, str]]:
+    stream: IO[str]
+    with contextlib.ExitStack() as stack:
+        stream = sys.stdin if source == "-" else stack.enter_context(open(source, encoding="utf-8"))
+        for number, text in enumerate(stream, start=1):
+            if text.strip():
+                yield number, text
+
+
+class _Writer:
+    def __init__(self, out: IO[str]) -> None:
+        self.out = out
+        self.lock = threading.Lock()
+
+    def __call__(self, telemetry: Telemetry) -> None:
+        line = json.dumps({k: telemetry[k] for k in LOG_KEYS})
+        with self.lock:
+            self.out.write(line + "\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    config = load(args)
+    out: IO[str]
+    with contextlib.ExitStack() as stack:
+        if args.log:
+            out = stack.enter_context(open(args.log, "w", encoding="utf-8"))
+        else:
+            out = sys.stdout
+        try:
+            lines = _lines(args.commands)
+            if args.clock == "sim":
+                return _run_sim(config, args, lines, out)
+            return _run_real(config, args, lines, out)
+        except OSError as exc:
+            print(f"armjog drive: error: cannot read {args.commands}: {exc}", file=sys.stderr)
+            return 2
+
+
+def _parse(lines: Iterator[tuple[int, str]]) -> Iterator[TimedCommand | CommandError]:
+    for number, text in lines:
+        try:
+            yield parse_command(text, number)
+        except CommandError as exc:
+            yield exc
+
+
+def _report(exc: CommandError) -> None:
+    print(f"armjog drive: rejected {exc}; treated as stop", file=sys.stderr)
+
+
+def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
+    clock = SimClock(config.rate_hz)
+    loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
+    loop.add_listener(_Writer(out))
+    loop.connect()
+    items = list(_parse(lines))
+    last_t = 0.0
+    timeline: list[tuple[float, TimedCommand | CommandError]] = []
+    for item in items:
+        if isinstance(item, TimedCommand) and item.t is not None:
+            if item.t < last_t:
+                _report(CommandError(f"line {item.line}: t = {item.t} goes back in time (after {last_t})"))
+                timeline.append((last_t, CommandError(f"line {item.line}: time goes back")))
+                continue
+            last_t = item.t
+        timeline.append((last_t, item))
+    progress = _Progress(last_t)
+    for t, item in timeline:
+        _advance(loop, clock, t, progress)
+        if isinstance(item, CommandError):
+            _report(item)
+            loop.reject(str(item), source="commands", at=t)
+        elif item.stop:
+            loop.stop(source="commands", at=t)
+        else:
+            loop.jog(item.vx, item.vy, source="commands", hold=True, at=t)
+    # Then until the arm is at rest (a last command that keeps moving is stopped).
+    if not loop.at_rest() and timeline and not _is_stop(timeline[-1][1]):
+        print("armjog drive: the commands end without a stop; stopping", file=sys.stderr)
+        loop.stop(source="end of commands", at=clock.now())
+    deadline = clock.now() + MAX_SETTLE_S
+    loop.tick()
+    while not loop.at_rest() and clock.now() < deadline:
+        clock.sleep()
+        loop.tick()
+    progress.done()
+    loop.shutdown()
+    return 0
+
+
+def _is_stop(item: TimedCommand | CommandError) -> bool:
+    return isinstance(item, TimedCommand) and item.stop
+
+
+def _advance(loop: JogLoop, clock: SimClock, t: float, progress: _Progress) -> None:
+    while clock.now() < t - 1e-12:
+        clock.sleep()
+        loop.tick()
+        progress.update(clock.now())
+
+
+class _Progress:
+    """Progress of a sim-clock run on stderr, for runs longer than a few seconds."""
+
+    def __init__(self, total_s: float) -> None:
+        self.total = total_s
+        self.enabled = total_s >= 10.0
+        self.next_report = time.monotonic() + 1.0
+
+    def update(self, t: float) -> None:
+        if self.enabled and time.monotonic() >= self.next_report:
+            self.next_report = time.monotonic() + 1.0
+            pct = 100.0 * t / self.total if self.total else 100.0
+            print(f"armjog drive: simulated {t:.1f} of {self.total:.1f} s ({pct:.0f}%)", file=sys.stderr)
+
+    def done(self) -> None:
+        if self.enabled:
+            print("armjog drive: done", file=sys.stderr)
+
+
+def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
+    clock = RateLimiter(config.rate_hz)
+    loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
+    loop.add_listener(_Writer(out))
+    loop.connect()
+    start = clock.now()
+    finished = threading.Event()
+
+    def reader() -> None:
+        for item in _parse(lines):
+            if isinstance(item, CommandError):
+                _report(item)
+                loop.reject(str(item), source="commands")
+                continue
+            if item.t is not None:  # scripted: wait for its time, then hold
+                delay = start + item.t - clock.now()
+                if delay > 0 and finished.wait(delay):
+                    return
+            if item.stop:
+                loop.stop(source="commands")
+            else:
+                loop.jog(item.vx, item.vy, source="commands", hold=item.t is not None)
+        loop.stop(source="end of commands")
+        finished.set()
+
+    thread = threading.Thread(target=reader, name="armjog-commands", daemon=True)
+    thread.start()
+    try:
+        while not (finished.is_set() and loop.at_rest()):
+            clock.sleep()
+            loop.tick()
+    except KeyboardInterrupt:
+        print("armjog drive: interrupted; stopping the arm", file=sys.stderr)
+        finished.set()
+        loop.stop(source="interrupt")
+        deadline = clock.now() + 5.0
+        while not loop.at_rest() and clock.now() < deadline:
+            clock.sleep()
+            loop.tick()
+    finally:
+        loop.shutdown()
+    return 0

@@ -1,0 +1,1 @@
+"""The jog loop: the controller (time-free), the workspace, clocks and the loop."""

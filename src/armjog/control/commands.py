@@ -1,0 +1,59 @@
+"""Timed jog commands as JSON lines: ``{"t": 0.5, "vx": 0.05, "vy": 0.0}``.
+
+Keys: ``t`` (s from the start; optional with the real clock, where a line without it
+means now), ``vx`` and ``vy`` (m/s), or ``"stop": true``. Unknown keys are errors, so a
+typo never moves the arm.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+from armjog.control.loop import check_velocity
+from armjog.errors import CommandError
+
+KEYS = {"t", "vx", "vy", "stop"}
+
+
+@dataclass(frozen=True)
+class TimedCommand:
+    """One parsed line. ``t`` is None for "now"; ``stop`` means vx = vy = 0."""
+
+    t: float | None
+    vx: float
+    vy: float
+    stop: bool
+    line: int
+
+
+def parse_command(text: str, line: int) -> TimedCommand:
+    """Parse one JSON line; raise :class:`CommandError` naming the line and the problem."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CommandError(f"line {line}: not JSON ({exc.msg}): {text.strip()[:80]!r}") from None
+    if not isinstance(data, dict):
+        raise CommandError(f"line {line}: must be a JSON object like " '{"t": 0.5, "vx": 0.05, "vy": 0}')
+    unknown = sorted(set(data) - KEYS)
+    if unknown:
+        raise CommandError(f"line {line}: unknown key(s) {', '.join(unknown)}; known: t, vx, vy, stop")
+    t = data.get("t")
+    if t is not None:
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+            raise CommandError(f"line {line}: t must be a time in s, >= 0, got {t!r}")
+        t = float(t)
+    if data.get("stop") is True:
+        if "vx" in data or "vy" in data:
+            raise CommandError(f"line {line}: a stop line takes no vx/vy")
+        return TimedCommand(t, 0.0, 0.0, True, line)
+    if "stop" in data and data["stop"] is not False:
+        raise CommandError(f"line {line}: stop must be true or false, got {data['stop']!r}")
+    if "vx" not in data or "vy" not in data:
+        raise CommandError(f"line {line}: needs both vx and vy (m/s), or \"stop\": true")
+    try:
+        vx, vy = check_velocity(data["vx"], data["vy"])
+    except CommandError as exc:
+        raise CommandError(f"line {line}: {exc}") from None
+    return TimedCommand(t, vx, vy, False, line)

@@ -1,0 +1,339 @@
+"""The jog loop: the controller, a clock, a backend, a watchdog and telemetry.
+
+Thread model: :meth:`JogLoop.run` (or the thread :meth:`JogLoop.start` makes) owns the
+controller and the backend; :meth:`JogLoop.jog`, :meth:`JogLoop.stop` and
+:meth:`JogLoop.reject` may be called from any thread and only leave the latest
+command in a mailbox. Listeners get each tick's telemetry, in the loop's thread.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from armjog.backends.base import Backend
+from armjog.config import ARM_JOINTS, ArmConfig
+from armjog.control.clock import Clock, RateLimiter
+from armjog.control.controller import JogController
+from armjog.errors import BackendError, BackendIOError, CommandError
+
+log = logging.getLogger(__name__)
+
+#: Seconds between reconnect attempts after a backend fault.
+RECONNECT_INTERVAL_S = 1.0
+
+Telemetry = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Command:
+    """The latest command in the mailbox (velocity m/s; times on the loop's clock)."""
+
+    vx: float
+    vy: float
+    received: float
+    seq: int
+    #: "jog", "stop" or "rejected".
+    kind: str = "jog"
+    #: A scripted command holds until the next one; the watchdog ignores it.
+    hold: bool = False
+    source: str = ""
+
+
+def check_velocity(vx: Any, vy: Any) -> tuple[float, float]:
+    """Return (vx, vy) as floats, or raise :class:`CommandError` saying what is wrong."""
+    out = []
+    for name, value in (("vx", vx), ("vy", vy)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise CommandError(f"{name} must be a number in m/s, got {value!r}")
+        number = float(value)
+        if not math.isfinite(number):
+            raise CommandError(f"{name} must be finite (m/s), got {value!r}")
+        out.append(number)
+    return out[0], out[1]
+
+
+def make_sim_backend(config: ArmConfig, clock: Clock) -> Backend:
+    """The simulated arm for ``config``: servos 2× faster than the jog rate limits."""
+    from armjog.backends.sim import SimBackend
+
+    rates = {name: 2.0 * j.max_rate for name, j in config.joints.items()}
+    return SimBackend(config.start, rates, clock.now)
+
+
+class JogLoop:
+    """Runs the jog controller at the config's rate against a backend.
+
+    Args:
+        config: The arm.
+        backend: Where joint targets go; the simulated arm if None.
+        clock: A :class:`RateLimiter` at ``config.rate_hz`` if None; a
+            :class:`~armjog.control.clock.SimClock` runs as fast as possible.
+    """
+
+    def __init__(
+        self, config: ArmConfig, backend: Backend | None = None, clock: Clock | None = None
+    ) -> None:
+        self.config = config
+        self.clock: Clock = clock or RateLimiter(config.rate_hz)
+        self.backend = backend or make_sim_backend(config, self.clock)
+        self.dt = self.clock.dt
+        self._lock = threading.Lock()
+        self._command = Command(0.0, 0.0, self.clock.now(), 0, "stop")
+        self._seq = 0
+        self._listeners: list[Callable[[Telemetry], None]] = []
+        self._stop_event = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.rejected = 0
+        self.last_rejection: str | None = None
+        self.fault: str | None = None
+        self._next_reconnect = 0.0
+        self.ticks = 0
+        self.controller: JogController | None = None
+        self.targets: dict[str, float] = dict(config.start)
+        self.telemetry: Telemetry = {}
+        #: Clock time of the first connect; telemetry's ``t`` counts from it.
+        self.t0 = self.clock.now()
+
+    # ------------------------------------------------------------------ commands
+    def jog(
+        self, vx: Any, vy: Any, *, source: str = "", hold: bool = False, at: float | None = None
+    ) -> int:
+        """Command tip velocity (vx, vy) in m/s; returns the command's sequence number.
+
+        A malformed velocity is rejected (counted, reported) and treated as a stop, and
+        :class:`CommandError` is raised to the caller.
+        """
+        try:
+            fx, fy = check_velocity(vx, vy)
+        except CommandError as exc:
+            self.reject(str(exc), source=source)
+            raise
+        return self._post(fx, fy, "jog", source, hold, at)
+
+    def stop(self, *, source: str = "", at: float | None = None) -> int:
+        """Stop: decelerate to rest within the acceleration limits."""
+        return self._post(0.0, 0.0, "stop", source, True, at)
+
+    def reject(self, reason: str, *, source: str = "", at: float | None = None) -> int:
+        """Count and report a malformed command, and stop."""
+        with self._lock:
+            self.rejected += 1
+            self.last_rejection = reason
+        log.info("rejected command from %s: %s", source or "?", reason)
+        return self._post(0.0, 0.0, "rejected", source, True, at)
+
+    def _post(
+        self, vx: float, vy: float, kind: str, source: str, hold: bool, at: float | None
+    ) -> int:
+        with self._lock:
+            self._seq += 1
+            received = self.clock.now() if at is None else at
+            self._command = Command(vx, vy, received, self._seq, kind, hold, source)
+            return self._seq
+
+    # ------------------------------------------------------------------ lifecycle
+    def connect(self) -> None:
+        """Connect the backend and start the controller from where the arm is.
+
+        Where the backend reports positions, the controller starts from them (no jump);
+        otherwise from the config's start pose.
+        """
+        self.backend.connect()
+        # After a reconnect, servos that cannot report keep the last targets.
+        pose = dict(self.targets) if self.controller is not None else dict(self.config.start)
+        if self.backend.can_read:
+            measured = self.backend.read_positions()
+            if measured:
+                pose.update({k: v for k, v in measured.items() if k in pose})
+        self.targets = pose
+        self.controller = JogController(self.config, pose["alpha"], pose["beta"])
+        self.fault = None
+
+    def add_listener(self, callback: Callable[[Telemetry], None]) -> None:
+        """Call ``callback(telemetry)`` after every tick, in the loop's thread."""
+        self._listeners.append(callback)
+
+    def remove_listener(self, callback: Callable[[Telemetry], None]) -> None:
+        if callback in self._listeners:
+            self._listeners.remove(callback)
+
+    def start(self) -> None:
+        """Connect and run the loop in a background thread."""
+        if self.controller is None:
+            self.connect()
+        self._stop_event.clear()
+        self._thread = threading.Thread(target=self._run_forever, name="armjog-loop", daemon=True)
+        self._thread.start()
+
+    def _run_forever(self) -> None:
+        while not self._stop_event.is_set():
+            self.clock.sleep()
+            self.tick()
+
+    def run_until(self, t_end: float) -> None:
+        """Run ticks until the clock reaches ``t_end`` (s on the loop's clock)."""
+        if self.controller is None:
+            self.connect()
+        while self.clock.now() < t_end - 1e-12 and not self._stop_event.is_set():
+            self.clock.sleep()
+            self.tick()
+
+    def at_rest(self) -> bool:
+        """True when the targets no longer move and nothing is commanded."""
+        c = self.controller
+        return (
+            c is not None
+            and c.rate == (0.0, 0.0)
+            and c.v == (0.0, 0.0)
+            and self._command.vx == 0.0
+            and self._command.vy == 0.0
+        )
+
+    def shutdown(self, timeout_s: float = 2.0) -> None:
+        """Stop the arm (decelerating, up to ``timeout_s`` on the real clock), end the
+        loop, and leave the backend stopped and closed."""
+        self.stop(source="shutdown")
+        if self._thread is not None and self._thread.is_alive():
+            deadline = self.clock.now() + timeout_s
+            while not self.at_rest() and self.clock.now() < deadline:
+                threading.Event().wait(self.dt)
+            self._stop_event.set()
+            self._thread.join(timeout=timeout_s)
+        self._stop_event.set()
+        for action in (self.backend.stop, self.backend.close):
+            try:
+                action()
+            except BackendError as exc:  # already failing: nothing more to command
+                log.warning("backend %s during shutdown: %s", action.__name__, exc)
+
+    # ------------------------------------------------------------------ the tick
+    def tick(self) -> Telemetry:
+        """One control step: read the mailbox, step the controller, write the targets."""
+        if self.controller is None:
+            self.connect()
+        ctl = self.controller
+        assert ctl is not None  # set by connect()
+        now = self.clock.now()
+        with self._lock:
+            cmd = self._command
+        self.ticks += 1
+
+        if self.fault is not None:
+            return self._faulted(now, cmd)
+
+        status_override = None
+        vx, vy = cmd.vx, cmd.vy
+        if cmd.kind == "stop":
+            status_override = "stopped"
+        elif cmd.kind == "rejected":
+            status_override = "rejected"
+        elif not cmd.hold and now - cmd.received > self.config.command_timeout:
+            vx = vy = 0.0
+            status_override = "timeout"
+
+        t = ctl.step(vx, vy, self.dt)
+        self.targets["alpha"], self.targets["beta"] = t.alpha, t.beta
+        try:
+            self.backend.write_targets(self.targets)
+        except BackendIOError as exc:
+            self._enter_fault(now, str(exc))
+            return self._faulted(now, cmd)
+
+        status = t.status
+        if status_override is not None and status in ("ok", "scaled", "stopped", "near_singular"):
+            status = status_override
+        telemetry: Telemetry = {
+            "t": now - self.t0,
+            "tick": self.ticks,
+            "alpha": t.alpha,
+            "beta": t.beta,
+            "alpha_rate": t.alpha_rate,
+            "beta_rate": t.beta_rate,
+            "x": t.x,
+            "y": t.y,
+            "ref_x": t.ref_x,
+            "ref_y": t.ref_y,
+            "cmd_vx": vx,
+            "cmd_vy": vy,
+            "status": status,
+            "limit": t.limit,
+            "scale": t.scale,
+            "manipulability": abs(math.sin(ctl.arm.to_absolute(t.alpha, t.beta) - t.alpha)),
+            "joints": dict(self.targets),
+            "cmd_seq": cmd.seq,
+            "rejected": self.rejected,
+            "late_ticks": self.clock.late_ticks,
+            "fault": None,
+        }
+        self._publish(telemetry)
+        return telemetry
+
+    def _enter_fault(self, now: float, message: str) -> None:
+        log.error("backend fault: %s; motion stopped, reconnecting", message)
+        self.fault = message
+        self._next_reconnect = now + RECONNECT_INTERVAL_S
+        with self._lock:  # a fault cancels the command: nothing resumes by itself
+            self._seq += 1
+            self._command = Command(0.0, 0.0, now, self._seq, "stop", True, "fault")
+        try:
+            self.backend.stop()
+        except BackendError as exc:
+            log.warning("backend stop failed too: %s", exc)
+
+    def _faulted(self, now: float, cmd: Command) -> Telemetry:
+        if now >= self._next_reconnect:
+            self._next_reconnect = now + RECONNECT_INTERVAL_S
+            try:
+                self.backend.close()
+            except BackendError:
+                pass
+            try:
+                self.connect()
+                log.info("backend reconnected")
+            except BackendError as exc:
+                self.fault = f"{self.fault} (reconnect failed: {exc})" if self.fault else str(exc)
+        ctl = self.controller
+        assert ctl is not None
+        x, y = ctl.tip()
+        telemetry: Telemetry = {
+            "t": now - self.t0,
+            "tick": self.ticks,
+            "alpha": ctl.alpha,
+            "beta": ctl.beta,
+            "alpha_rate": 0.0,
+            "beta_rate": 0.0,
+            "x": x,
+            "y": y,
+            "ref_x": x,
+            "ref_y": y,
+            "cmd_vx": 0.0,
+            "cmd_vy": 0.0,
+            "status": "fault" if self.fault else "stopped",
+            "limit": None,
+            "scale": 1.0,
+            "manipulability": ctl.arm.manipulability(ctl.alpha, ctl.beta),
+            "joints": dict(self.targets),
+            "cmd_seq": cmd.seq,
+            "rejected": self.rejected,
+            "late_ticks": self.clock.late_ticks,
+            "fault": self.fault,
+        }
+        self._publish(telemetry)
+        return telemetry
+
+    def _publish(self, telemetry: Telemetry) -> None:
+        self.telemetry = telemetry
+        for callback in list(self._listeners):
+            try:
+                callback(telemetry)
+            except Exception:  # a broken listener must not stop the arm's loop
+                log.exception("telemetry listener failed; removing it")
+                self.remove_listener(callback)
+
+
+__all__ = ["ARM_JOINTS", "Command", "JogLoop", "check_velocity", "make_sim_backend"]
