@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import sys
 import threading
 import time
@@ -58,14 +59,22 @@ def _lines(source: str) -> Iterator[tuple[int, str]]:
 
 
 class _Writer:
+    """Writes telemetry lines; notes a closed pipe (``| head``) so the run can end."""
+
     def __init__(self, out: IO[str]) -> None:
         self.out = out
-        self.lock = threading.Lock()
+        self.broken = False
 
     def __call__(self, telemetry: Telemetry) -> None:
-        line = json.dumps({k: telemetry[k] for k in LOG_KEYS})
-        with self.lock:
-            self.out.write(line + "\n")
+        if self.broken:
+            return
+        try:
+            self.out.write(json.dumps({k: telemetry[k] for k in LOG_KEYS}) + "\n")
+        except BrokenPipeError:
+            self.broken = True
+            # Further writes, and the flush at exit, go nowhere instead of failing.
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self.out.fileno())
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,7 +110,8 @@ def _report(exc: CommandError) -> None:
 def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
     clock = SimClock(config.rate_hz)
     loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
-    loop.add_listener(_Writer(out))
+    writer = _Writer(out)
+    loop.add_listener(writer)
     loop.connect()
     items = list(_parse(lines))
     last_t = 0.0
@@ -117,6 +127,8 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
     progress = _Progress(last_t)
     for t, item in timeline:
         _advance(loop, clock, t, progress)
+        if writer.broken:
+            break
         if isinstance(item, CommandError):
             _report(item)
             loop.reject(str(item), source="commands", at=t)
@@ -130,7 +142,7 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
         loop.stop(source="end of commands", at=clock.now())
     deadline = clock.now() + MAX_SETTLE_S
     loop.tick()
-    while not loop.at_rest() and clock.now() < deadline:
+    while not loop.at_rest() and clock.now() < deadline and not writer.broken:
         clock.sleep()
         loop.tick()
     progress.done()
@@ -171,7 +183,8 @@ class _Progress:
 def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
     clock = RateLimiter(config.rate_hz)
     loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
-    loop.add_listener(_Writer(out))
+    writer = _Writer(out)
+    loop.add_listener(writer)
     loop.connect()
     start = clock.now()
     finished = threading.Event()
@@ -196,7 +209,7 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
     thread = threading.Thread(target=reader, name="armjog-commands", daemon=True)
     thread.start()
     try:
-        while not (finished.is_set() and loop.at_rest()):
+        while not (finished.is_set() and loop.at_rest()) and not writer.broken:
             clock.sleep()
             loop.tick()
     except KeyboardInterrupt:

@@ -48,6 +48,9 @@ BRANCH_EPS = 1e-6
 #: Largest lead of the reference over the tip, as a fraction of the reach.
 MAX_LEAD = 0.02
 
+#: A joint step below this (rad) from rest is no step: targets stay exactly unchanged.
+JOINT_EPS = 1e-12
+
 #: Rate limits are met with this margin, so second-order effects stay inside them.
 RATE_MARGIN = 0.98
 
@@ -116,6 +119,10 @@ class JogController:
         self.sign = self._branch_sign(self.alpha, self.beta, self.ref)
         self.goal = (self.alpha, self.beta)
 
+    def at_rest(self) -> bool:
+        """True when nothing moves: rates zero and the reference on the commanded point."""
+        return self.rate == (0.0, 0.0) and self.v == (0.0, 0.0) and self.ref == self.cmd
+
     def tip(self) -> tuple[float, float]:
         """The tip position of the current targets, m."""
         return self.arm.tip(self.alpha, self.beta)
@@ -148,6 +155,9 @@ class JogController:
         ws = self.ws
         limit: str | None = None
         scaled = False
+        if vx == 0.0 and vy == 0.0 and self.at_rest():
+            x, y = arm.tip(self.alpha, self.beta)
+            return Tick(self.alpha, self.beta, 0.0, 0.0, x, y, x, y, 0.0, 0.0, "stopped", None, 1.0)
 
         # 1. Speed limit, then rate limits by uniform scaling (direction kept).
         speed = math.hypot(vx, vy)
@@ -198,7 +208,41 @@ class JogController:
         self.v = ((nx - sx) / dt, (ny - sy) / dt)
         self.ref = (nx, ny)
 
-        # 4. Closed loop on the exact inverse kinematics of the reference.
+        return self._close_loop(nx, ny, dt, hit, limit, near_singular, scaled, k, vx, vy)
+
+    def track(self, x: float, y: float, dt: float) -> Tick:
+        """Advance one tick with the reference placed at (x, y) m directly.
+
+        For planned moves whose path is already smooth and within the limits (the
+        moves layer checks that): the point is still kept in the allowed region and
+        the joints still obey every rate, acceleration and position limit.
+        """
+        sx, sy = self.ref
+        nx, ny, hit = self._constrain(x, y)
+        self.cmd = (nx, ny)
+        self.v = ((nx - sx) / dt, (ny - sy) / dt)
+        self.ref = (nx, ny)
+        r = self.arm.joint_rates(self.alpha, self.beta, self.v[0], self.v[1])
+        return self._close_loop(
+            nx, ny, dt, hit, hit, r.status != STATUS_OK, False, 1.0, self.v[0], self.v[1]
+        )
+
+    def _close_loop(
+        self,
+        nx: float,
+        ny: float,
+        dt: float,
+        hit: str | None,
+        limit: str | None,
+        near_singular: bool,
+        scaled: bool,
+        k: float,
+        vx: float,
+        vy: float,
+    ) -> Tick:
+        """Step 4: joints toward the exact IK of the reference (nx, ny), within limits."""
+        arm = self.arm
+        ws = self.ws
         self.sign = self._branch_sign(self.alpha, self.beta, (nx, ny))
         ga, gb = ws.solve(nx, ny, self.sign, (self.alpha, self.beta))
         ga, gb, jhit = ws.clamp_joints(nx, ny, ga, gb)
@@ -278,6 +322,8 @@ class JogController:
         want = min(want, braking_speed(hi - q, a, dt))
         want = max(want, -braking_speed(q - lo, a, dt))
         rate = max(prev_rate - a * dt, min(prev_rate + a * dt, want))
+        if abs(rate) * dt < JOINT_EPS and abs(prev_rate) * dt < JOINT_EPS:
+            rate = 0.0  # arrived: hold the target exactly instead of dithering by ulps
         new_q = min(hi, max(lo, q + rate * dt))
         return new_q, (new_q - q) / dt
 

@@ -13,7 +13,7 @@ import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from armjog.backends.base import Backend
 from armjog.config import ARM_JOINTS, ArmConfig
@@ -27,6 +27,17 @@ log = logging.getLogger(__name__)
 RECONNECT_INTERVAL_S = 1.0
 
 Telemetry = dict[str, Any]
+
+
+class Trajectory(Protocol):
+    """A planned tip path the loop can follow (see :meth:`JogLoop.follow`)."""
+
+    def sample(self, dt: float) -> tuple[float, float] | None:
+        """Advance by ``dt`` s and return the tip reference (x, y) in m, or None when
+        the move is over. Pausing, speed changes and waits are the trajectory's own."""
+
+    def progress(self) -> float:
+        """Fraction done, 0 to 1."""
 
 
 @dataclass(frozen=True)
@@ -96,6 +107,9 @@ class JogLoop:
         self.controller: JogController | None = None
         self.targets: dict[str, float] = dict(config.start)
         self.telemetry: Telemetry = {}
+        self._trajectory: Trajectory | None = None
+        self._extra_goals: dict[str, float] = {}
+        self._trajectory_seq = -1
         #: Clock time of the first connect; telemetry's ``t`` counts from it.
         self.t0 = self.clock.now()
 
@@ -126,6 +140,40 @@ class JogLoop:
             self.last_rejection = reason
         log.info("rejected command from %s: %s", source or "?", reason)
         return self._post(0.0, 0.0, "rejected", source, True, at)
+
+    def follow(self, trajectory: Trajectory, *, source: str = "") -> int:
+        """Follow a planned path until it ends; any later jog or stop command ends it
+        (a stop decelerates from the path's speed). Returns the sequence number."""
+        seq = self._post(0.0, 0.0, "move", source, True, None)
+        with self._lock:
+            self._trajectory = trajectory
+            self._trajectory_seq = seq
+        return seq
+
+    def set_joint(self, name: str, angle_rad: float) -> None:
+        """Move a joint outside the planar pair (a gripper, a wrist) to ``angle_rad``,
+        at up to its rate limit, clamped to its limits.
+
+        Raises:
+            CommandError: for ``alpha``/``beta`` (jog those), an unknown joint, or a
+                non-finite angle.
+        """
+        if name in ARM_JOINTS or name not in self.config.joints:
+            others = [n for n in self.config.joints if n not in ARM_JOINTS]
+            raise CommandError(
+                f"joint {name!r} cannot be set directly; joints outside the planar pair: "
+                + (", ".join(others) or "none in this config")
+            )
+        if not math.isfinite(angle_rad):
+            raise CommandError(f"joint {name!r}: angle must be finite, got {angle_rad!r}")
+        j = self.config.joints[name]
+        with self._lock:
+            self._extra_goals[name] = min(j.max_rad, max(j.min_rad, float(angle_rad)))
+
+    @property
+    def moving_on_path(self) -> bool:
+        """True while a trajectory given to :meth:`follow` is being followed."""
+        return self._trajectory is not None
 
     def _post(
         self, vx: float, vy: float, kind: str, source: str, hold: bool, at: float | None
@@ -192,6 +240,9 @@ class JogLoop:
             and c.v == (0.0, 0.0)
             and self._command.vx == 0.0
             and self._command.vy == 0.0
+            and self._trajectory is None
+            and c.at_rest()
+            and not self._extra_goals
         )
 
     def shutdown(self, timeout_s: float = 2.0) -> None:
@@ -221,6 +272,9 @@ class JogLoop:
         now = self.clock.now()
         with self._lock:
             cmd = self._command
+            trajectory = self._trajectory if self._trajectory_seq == cmd.seq else None
+            if trajectory is None:
+                self._trajectory = None
         self.ticks += 1
 
         if self.fault is not None:
@@ -228,16 +282,29 @@ class JogLoop:
 
         status_override = None
         vx, vy = cmd.vx, cmd.vy
-        if cmd.kind == "stop":
-            status_override = "stopped"
+        if cmd.kind in ("stop", "move"):
+            status_override = "stopped" if cmd.kind == "stop" else None
         elif cmd.kind == "rejected":
             status_override = "rejected"
         elif not cmd.hold and now - cmd.received > self.config.command_timeout:
             vx = vy = 0.0
             status_override = "timeout"
 
-        t = ctl.step(vx, vy, self.dt)
+        point = trajectory.sample(self.dt) if trajectory is not None else None
+        if point is not None:
+            t = ctl.track(point[0], point[1], self.dt)
+        else:
+            if trajectory is not None:  # the move is over: rest where it ended
+                with self._lock:
+                    self._trajectory = None
+                    if self._command.seq == cmd.seq:
+                        self._command = Command(0.0, 0.0, now, cmd.seq, "stop", True, "move")
+                vx = vy = 0.0
+                status_override = "stopped"
+            t = ctl.step(vx, vy, self.dt)
         self.targets["alpha"], self.targets["beta"] = t.alpha, t.beta
+        if self._extra_goals:
+            self._step_extra_joints()
         try:
             self.backend.write_targets(self.targets)
         except BackendIOError as exc:
@@ -269,15 +336,30 @@ class JogLoop:
             "rejected": self.rejected,
             "late_ticks": self.clock.late_ticks,
             "fault": None,
+            "mode": "move" if trajectory is not None and point is not None else "jog",
+            "progress": trajectory.progress() if trajectory is not None else None,
         }
         self._publish(telemetry)
         return telemetry
+
+    def _step_extra_joints(self) -> None:
+        with self._lock:
+            goals = dict(self._extra_goals)
+        for name, goal in goals.items():
+            step = self.config.joints[name].max_rate * self.dt
+            q = self.targets[name]
+            self.targets[name] = q + max(-step, min(step, goal - q))
+            if self.targets[name] == goal:
+                with self._lock:
+                    if self._extra_goals.get(name) == goal:
+                        del self._extra_goals[name]
 
     def _enter_fault(self, now: float, message: str) -> None:
         log.error("backend fault: %s; motion stopped, reconnecting", message)
         self.fault = message
         self._next_reconnect = now + RECONNECT_INTERVAL_S
         with self._lock:  # a fault cancels the command: nothing resumes by itself
+            self._trajectory = None
             self._seq += 1
             self._command = Command(0.0, 0.0, now, self._seq, "stop", True, "fault")
         try:
@@ -322,6 +404,8 @@ class JogLoop:
             "rejected": self.rejected,
             "late_ticks": self.clock.late_ticks,
             "fault": self.fault,
+            "mode": "jog",
+            "progress": None,
         }
         self._publish(telemetry)
         return telemetry
@@ -336,4 +420,4 @@ class JogLoop:
                 self.remove_listener(callback)
 
 
-__all__ = ["ARM_JOINTS", "Command", "JogLoop", "check_velocity", "make_sim_backend"]
+__all__ = ["ARM_JOINTS", "Command", "JogLoop", "Trajectory", "check_velocity", "make_sim_backend"]

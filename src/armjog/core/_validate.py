@@ -74,27 +74,29 @@ def check_max_rate(max_rate: Any) -> tuple[float, float] | None:
     """Turn ``max_rate`` (None, a scalar, or one value per joint, rad/s) into a pair."""
     if max_rate is None:
         return None
-    values: list[Any]
-    if isinstance(max_rate, (int, float)):
-        values = [max_rate, max_rate]
-    else:
-        try:
-            values = list(np.asarray(max_rate, dtype=np.float64).reshape(-1))
-        except (TypeError, ValueError):
-            values = []
-        if len(values) != 2:
-            raise InputError(
-                "max_rate must be None, one number, or two numbers (one per joint, rad/s), "
-                f"got {max_rate!r}",
-                "max_rate",
-            )
-    pair = []
-    for value in values:
-        number = float(value)
-        if math.isnan(number) or number <= 0.0:
-            raise InputError(
-                f"max_rate must be positive (rad/s; inf for no limit), got {max_rate!r}",
-                "max_rate",
-            )
-        pair.append(number)
-    return pair[0], pair[1]
+    return check_max_rate_pair(max_rate)
+
+
+def check_max_rate_pair(max_rate: Any) -> tuple[float, float]:
+    """Turn ``max_rate`` (a scalar, or one value per joint, rad/s) into a pair.
+
+    Each value must be positive; ``math.inf`` means no limit on that joint.
+    """
+    try:
+        values = [float(v) for v in np.asarray(max_rate, dtype=np.float64).reshape(-1)]
+    except (TypeError, ValueError, OverflowError):
+        values = []
+    if len(values) == 1:
+        values = values * 2
+    if len(values) != 2:
+        raise InputError(
+            "max_rate must be None, one number, or two numbers (one per joint, rad/s), "
+            f"got {max_rate!r}",
+            "max_rate",
+        )
+    if not (values[0] > 0.0 and values[1] > 0.0):  # also rejects NaN
+        raise InputError(
+            f"max_rate must be positive (rad/s; inf for no limit), got {max_rate!r}",
+            "max_rate",
+        )
+    return values[0], values[1]

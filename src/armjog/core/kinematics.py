@@ -60,7 +60,12 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from armjog.core._validate import as_float_arrays, check_length, check_max_rate
+from armjog.core._validate import (
+    as_float_arrays,
+    check_length,
+    check_max_rate,
+    check_max_rate_pair,
+)
 from armjog.errors import InputError
 
 Elbow = Literal["absolute", "relative"]
@@ -142,7 +147,7 @@ class TwoLinkArm:
         (5.243, -23.391, 'ok')
     """
 
-    __slots__ = ("_band", "_lam2_max", "elbow", "l1", "l2")
+    __slots__ = ("_band", "_damp", "_fast", "elbow", "l1", "l2")
 
     def __init__(
         self,
@@ -158,17 +163,30 @@ class TwoLinkArm:
                 f"elbow must be 'absolute' or 'relative', got {elbow!r}", "elbow"
             )
         self.elbow: Elbow = elbow
-        band = float(singular_band)
+        try:
+            band = float(singular_band)
+        except (TypeError, ValueError):
+            band = math.nan
         if not 0.0 < band < 1.0:
             raise InputError(
-                f"singular_band must be in (0, 1) (a value of |sin(β − α)|), got {band!r}",
+                "singular_band must be a number in (0, 1) (a value of |sin(β − α)|), "
+                f"got {singular_band!r}",
                 "singular_band",
             )
         self._band = band
-        # σ2² at the band's edge: σ1σ2 = ℓ1ℓ2 w and σ1² + σ2² = ℓ1² + ℓ2².
-        half_trace = 0.5 * (self.l1**2 + self.l2**2)
-        disc = math.hypot(0.5 * (self.l1**2 - self.l2**2), self.l1 * self.l2 * math.sqrt(1 - band**2))
-        self._lam2_max = (self.l1 * self.l2 * band) ** 2 / (half_trace + disc)
+        # Constants of _damped, in the frame of the longer link: ρ = ℓ_short/ℓ_long,
+        # (1 + ρ²)/2, (1 − ρ²)/2 and σ1²/ℓ_long² at the band's edge (where c² = 1 − band²).
+        big1 = self.l1 >= self.l2
+        l_big, l_small = (self.l1, self.l2) if big1 else (self.l2, self.l1)
+        ratio = l_small / l_big
+        half_sum = 0.5 * (1.0 + ratio * ratio)
+        half_diff = 0.5 * (1.0 - ratio * ratio)
+        s1sq_band = half_sum + math.sqrt(half_diff**2 + ratio * ratio * (1.0 - band * band))
+        self._damp: tuple[bool, float, float, float, float, float, float, float] = (
+            big1, l_big, l_small, ratio, half_sum, half_diff, band, s1sq_band
+        )
+        # What the scalar path reads, in one attribute lookup.
+        self._fast = (self.l1, self.l2, band, elbow == "relative", self._damp)
 
     def __repr__(self) -> str:
         return (
@@ -258,12 +276,14 @@ class TwoLinkArm:
         Raises:
             InputError: if (x, y) is outside the annulus |ℓ1 − ℓ2| ≤ r ≤ ℓ1 + ℓ2.
         """
-        r2 = x * x + y * y
-        cos_d = (r2 - self.l1**2 - self.l2**2) / (2.0 * self.l1 * self.l2)
+        unit = max(self.l1, self.l2)  # work in units of the longer link: no overflow
+        xs, ys, a, b = x / unit, y / unit, self.l1 / unit, self.l2 / unit
+        cos_d = (xs * xs + ys * ys - a * a - b * b) / (2.0 * a * b)
         if not -1.0 - 1e-12 <= cos_d <= 1.0 + 1e-12:
             raise InputError(
                 f"point ({x!r}, {y!r}) is out of reach: its distance from the base "
-                f"{math.sqrt(r2):.6g} must be within [{self.inner_reach:.6g}, {self.reach:.6g}]",
+                f"{math.hypot(x, y):.6g} must be within "
+                f"[{self.inner_reach:.6g}, {self.reach:.6g}]",
                 "x, y",
             )
         d = math.copysign(math.acos(min(1.0, max(-1.0, cos_d))), elbow_sign)
@@ -279,15 +299,19 @@ class TwoLinkArm:
         Exact inverse of :meth:`jacobian` outside the damping band, selectively damped
         least squares inside it (see the module docstring). If ``max_rate`` (rad/s, one
         number or one per joint) is given and a joint would exceed it, both rates are
-        multiplied by the same factor ``scale`` = min_i(max_rate_i / |rate_i|), so the
-        tip keeps its direction.
+        multiplied by the same factor ``scale`` = min(1, min_i(max_rate_i / |rate_i|)), so
+        the tip keeps its direction.
+
+        For finite input the result is finite (never NaN) whenever the rates themselves
+        fit in a float, which holds for any |v| / (min(ℓ1, ℓ2) · singular_band) < 1e300.
 
         Args:
             alpha: Angle of link 1 from the horizontal, rad.
             beta: Second angle in this arm's convention, rad.
             vx: Requested tip velocity along x, length/s.
             vy: Requested tip velocity along y, length/s.
-            max_rate: None, or the largest allowed |rate| per joint in rad/s.
+            max_rate: None, or the largest allowed |rate| per joint in rad/s (one number
+                for both joints, or a pair; ``math.inf`` for no limit on a joint).
 
         Returns:
             :class:`JointRates` for scalar input, :class:`JointRatesArray` for arrays.
@@ -296,86 +320,128 @@ class TwoLinkArm:
             InputError: NaN/inf input (naming the argument and, for arrays, the index of
                 the first bad element), shapes that do not broadcast, a bad ``max_rate``.
         """
+        fast = _FAST_TYPES
         if (
-            isinstance(alpha, _SCALARS)
-            and isinstance(beta, _SCALARS)
-            and isinstance(vx, _SCALARS)
-            and isinstance(vy, _SCALARS)
-            and math.isfinite(alpha + beta + vx + vy)
+            type(alpha) in fast
+            and type(beta) in fast
+            and type(vx) in fast
+            and type(vy) in fast
         ):
-            return self._joint_rates_scalar(alpha, beta, vx, vy, max_rate)
+            total = alpha + beta + vx + vy
+            if total - total == 0.0:  # all four finite (inf − inf and NaN − NaN are NaN)
+                return self._joint_rates_scalar(alpha, beta, vx, vy, max_rate)
         return self._joint_rates_array(alpha, beta, vx, vy, max_rate)
 
     def _joint_rates_scalar(
         self, alpha: float, beta: float, vx: float, vy: float, max_rate: Any
     ) -> JointRates:
-        l1 = self.l1
-        l2 = self.l2
-        relative = self.elbow == "relative"
+        """The scalar path: finite floats in (not checked here), :class:`JointRates` out."""
+        l1, l2, band, relative, damp = self._fast
         b = alpha + beta if relative else beta
-        sa = math.sin(alpha)
-        ca = math.cos(alpha)
-        sb = math.sin(b)
-        cb = math.cos(b)
+        sa = _sin(alpha)
+        ca = _cos(alpha)
+        sb = _sin(b)
+        cb = _cos(b)
         sd = sb * ca - cb * sa  # sin(β − α)
-        if sd >= self._band or sd <= -self._band:
+        if sd >= band or sd <= -band:
             status = STATUS_OK
             ar = (cb * vx + sb * vy) / (l1 * sd)
             br = -(ca * vx + sa * vy) / (l2 * sd)
         else:
-            ar, br = _damped(l1, l2, self._band, self._lam2_max, sa, ca, sb, cb, sd, vx, vy)
-            status = STATUS_SINGULAR if abs(sd) <= SINGULAR_EPS else STATUS_NEAR_SINGULAR
+            ar, br = _damped(*damp, sa, ca, sb, cb, sd, vx, vy)
+            status = STATUS_SINGULAR if -SINGULAR_EPS <= sd <= SINGULAR_EPS else STATUS_NEAR_SINGULAR
         scale = 1.0
         if max_rate is not None:
-            mr = check_max_rate(max_rate) or (math.inf, math.inf)
+            if type(max_rate) is float and max_rate > 0.0:  # the common case, checked inline
+                mr0 = mr1 = max_rate
+            else:
+                mr0, mr1 = check_max_rate_pair(max_rate)
             own_br = br - ar if relative else br
-            if abs(ar) > mr[0]:
-                scale = mr[0] / abs(ar)
-            if abs(own_br) > mr[1]:
-                scale = min(scale, mr[1] / abs(own_br))
-            ar *= scale
-            br *= scale
+            abs_ar = abs(ar)
+            abs_br = abs(own_br)
+            if abs_ar > mr0:
+                scale = mr0 / abs_ar
+            if abs_br > mr1 and mr1 / abs_br < scale:
+                scale = mr1 / abs_br
+            if scale < 1.0:
+                ar *= scale
+                br *= scale
         achieved_vx = -l1 * sa * ar - l2 * sb * br
         achieved_vy = l1 * ca * ar + l2 * cb * br
         if relative:
             br = br - ar
-        return tuple.__new__(JointRates, (ar, br, status, scale, achieved_vx, achieved_vy))
+        return _new_tuple(JointRates, (ar, br, status, scale, achieved_vx, achieved_vy))
 
     def _joint_rates_array(
         self, alpha: Any, beta: Any, vx: Any, vy: Any, max_rate: Any
     ) -> Any:
         a, b, vx_, vy_ = as_float_arrays(alpha=alpha, beta=beta, vx=vx, vy=vy)
         mr = check_max_rate(max_rate)
-        if a.ndim == 0:  # 0-d arrays or numpy scalars that are not floats: scalar result
-            r = self._joint_rates_scalar(float(a), float(b), float(vx_), float(vy_), mr)
-            return r
+        if self.elbow == "relative":
+            a, b = _no_overflow(a, b)
+        if a.ndim == 0:  # 0-d arrays, numpy scalars, huge floats: the scalar path
+            return self._joint_rates_scalar(float(a), float(b), float(vx_), float(vy_), mr)
         from armjog.core import _batch
 
-        return _batch.joint_rates_batch(
-            self.l1, self.l2, self.elbow == "relative", self._band, self._lam2_max,
-            a, b, vx_, vy_, mr,
-        )
+        return _batch.joint_rates_batch(self, a, b, vx_, vy_, mr)
+
+
+_FAST_TYPES = frozenset((float, int))
+_sin = math.sin
+_cos = math.cos
+_new_tuple = tuple.__new__
+
+
+def _no_overflow(a: Any, b: Any) -> tuple[Any, Any]:
+    """Relative angles whose sum α + β_rel overflows, reduced mod 2π so it does not.
+
+    Such angles (|α|, |β| near 1e308) mean nothing physically; this only keeps the promise
+    that finite input never gives NaN. Anything else is returned unchanged.
+    """
+    with np.errstate(over="ignore"):
+        if np.isfinite(a + b).all():
+            return a, b
+    return np.fmod(a, 2 * math.pi), np.fmod(b, 2 * math.pi)
 
 
 def _damped(
-    l1: float, l2: float, band: float, lam2_max: float,
-    sa: float, ca: float, sb: float, cb: float, sd: float, vx: float, vy: float,
-) -> tuple[float, float]:
+    big1: Any, l_big: Any, l_small: Any, ratio: Any, half_sum: Any, half_diff: Any,
+    band: Any, s1sq_band: Any,
+    sa: Any, ca: Any, sb: Any, cb: Any, sd: Any, vx: Any, vy: Any,
+) -> tuple[Any, Any]:
     """Selectively damped least squares for absolute angles (see the module docstring).
 
-    Returns (dα/dt, dβ_abs/dt).
+    Arm constants first (as in ``TwoLinkArm._damp``), then sin/cos of α and β_abs,
+    sin(β − α) and the requested velocity. Uses only arithmetic, ``abs`` and ``** 0.5``,
+    so the same code runs on floats, on numpy arrays and compiled by numba.
+
+    Returns:
+        (dα/dt, dβ_abs/dt) in rad/s.
     """
-    w = abs(sd)
-    cd = ca * cb + sa * sb  # cos(β − α)
-    g1 = l1 * (ca * vy - sa * vx)  # (Jᵀ v)_1
-    g2 = l2 * (cb * vy - sb * vx)  # (Jᵀ v)_2
-    l1l2cd = l1 * l2 * cd
-    s1sq = 0.5 * (l1 * l1 + l2 * l2) + math.hypot(0.5 * (l1 * l1 - l2 * l2), l1l2cd)
-    s2sq = (l1 * l2 * sd) ** 2 / s1sq
-    lam2 = lam2_max * (1.0 - (w / band) ** 2)
-    # P2 = (JᵀJ − σ1² I) / (σ2² − σ1²), applied to g.
-    inv_gap = 1.0 / (s2sq - s1sq)
-    h1 = ((l1 * l1 - s1sq) * g1 + l1l2cd * g2) * inv_gap
-    h2 = (l1l2cd * g1 + (l2 * l2 - s1sq) * g2) * inv_gap
-    weak = 1.0 / (s2sq + lam2)
-    return (g1 - h1) / s1sq + h1 * weak, (g2 - h2) / s1sq + h2 * weak
+    c = ca * cb + sa * sb  # cos(β − α) = cos(α − β)
+    if big1:  # frame of link 1: n along it, t across it; s = sin(angle of link 2 from it)
+        vn = ca * vx + sa * vy
+        vt = ca * vy - sa * vx
+        s = sd
+    else:  # frame of link 2
+        vn = cb * vx + sb * vy
+        vt = cb * vy - sb * vx
+        s = -sd
+    rc = ratio * c
+    s1sq = half_sum + (half_diff * half_diff + rc * rc) ** 0.5  # σ1² / ℓ_long²
+    rs = ratio * s
+    s2sq = rs * rs / s1sq  # σ2² / ℓ_long²
+    m = 1.0 - s2sq
+    e_sq = m * m + rc * rc
+    strong = (m * vt + ratio * rc * (c * vt - s * vn)) / (e_sq * s1sq)
+    # (e2·Jᵀv) / (|e2|² (σ2² + λ²)), times ρ·ℓ_long (so no 1/ρ appears): with
+    # λ² = σb²(1 − k), k = (w/band)², σ2² = σb² k σ1b²/σ1², σb² = ρ²band²ℓ_long²/σ1b².
+    k = (s / band) * (s / band)
+    weak = ((m * s * vn + c * vt * s2sq) * s1sq_band) / (
+        band * band * e_sq * (1.0 - k * (1.0 - s1sq_band / s1sq))
+    )
+    rate_big = (m * strong + c * weak) / l_big
+    rate_small = rc * strong / l_big - m * weak / l_small
+    if big1:
+        return rate_big, rate_small
+    return rate_small, rate_big

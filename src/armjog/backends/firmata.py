@@ -1,0 +1,311 @@
+"""Hobby servos on an Arduino running StandardFirmata, over a serial port (pyserial).
+
+The Firmata messages are written here, not through a client library (the protocol is
+small and the maintained Python clients wrap it in their own threads):
+
+* ``SERVO_CONFIG`` sysex ``F0 70 pin minLSB minMSB maxLSB maxMSB F7`` attaches a servo;
+* pulse widths in **µs** go out as an analog message ``E0|pin LSB MSB`` (pins 0..15) or
+  an ``EXTENDED_ANALOG`` sysex ``F0 6F pin b0 b1 b2 F7`` (pins 16..127). StandardFirmata
+  passes them to ``Servo.write()``, which takes values ≥ 544 as µs (below that it would
+  read whole degrees: far too coarse for jogging), so pulses are kept ≥ 544 µs;
+* ``REPORT_VERSION`` (``F9``) is the heartbeat: the board answers ``F9 major minor``;
+  silence for ``io_timeout_s`` is a fault;
+* torque off: ``SET_PIN_MODE`` to OUTPUT (which detaches the servo) and the pin low.
+
+What it cannot do: know where a servo is. See :mod:`armjog.backends._pwm` for the slow
+start, and note that opening the port resets most Arduinos (DTR): servos go limp for
+the second or two the bootloader takes, and on ``SERVO_CONFIG`` the Arduino Servo
+library starts at its default 1500 µs until the first pulse width arrives a few
+milliseconds later — a twitch toward the middle that no host software can prevent.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
+from armjog.backends._pwm import PwmServoBackend
+from armjog.backends.calibration import Calibration
+from armjog.backends.pose_state import PoseStateFile
+from armjog.errors import BackendIOError, MissingExtraError
+
+ANALOG_MESSAGE = 0xE0
+REPORT_VERSION = 0xF9
+SET_PIN_MODE = 0xF4
+SET_DIGITAL_PIN_VALUE = 0xF5
+START_SYSEX = 0xF0
+END_SYSEX = 0xF7
+SERVO_CONFIG = 0x70
+EXTENDED_ANALOG = 0x6F
+PIN_MODE_OUTPUT = 0x01
+
+#: ``Servo.write(v)`` takes v < 544 as degrees, so the smallest pulse we can send in µs.
+MIN_PULSE_US = 544.0
+#: Largest pulse the AVR Servo library can be configured for (2400 + 127·4 µs).
+MAX_PULSE_US = 2908.0
+#: SERVO_CONFIG min/max must fit the AVR Servo library's int8 offsets in 4 µs steps from
+#: 544 and 2400: min in 36..1052, max in 1892..2908.
+CONFIG_MIN_RANGE_US = (36, 1052)
+CONFIG_MAX_RANGE_US = (1892, 2908)
+
+BACKEND_KEYS = {
+    **COMMON_BACKEND_KEYS,
+    "port": "the Arduino's serial port, e.g. /dev/ttyACM0 or COM3",
+    "baud_rate": "StandardFirmata's baud rate (57600)",
+    "connect_timeout_s": "how long to wait for the board after opening the port, s",
+    "io_timeout_s": "silence after a heartbeat that counts as a fault, s",
+    "heartbeat_s": "how often to ask the board for its version, s",
+    "startup_speed_dps": "speed of the slow start from the last known pose, deg/s",
+    "state_file": "JSON file remembering the last pulses (relative to the config file)",
+}
+JOINT_ADDRESS = ("pin", 2, 127, "the Arduino pin of the servo's signal wire, e.g. 9")
+
+
+def _require_serial() -> Any:
+    try:
+        import serial  # type: ignore[import-untyped]
+    except ImportError as exc:
+        raise MissingExtraError("the firmata backend", "firmata", exc) from exc
+    return serial
+
+
+def _lsb_msb(value: int) -> list[int]:
+    return [value & 0x7F, (value >> 7) & 0x7F]
+
+
+def servo_config_message(pin: int, min_us: int, max_us: int) -> bytes:
+    """``SERVO_CONFIG``: attach a servo on ``pin`` with the given pulse range, µs."""
+    return bytes([START_SYSEX, SERVO_CONFIG, pin, *_lsb_msb(min_us), *_lsb_msb(max_us), END_SYSEX])
+
+
+def pulse_message(pin: int, pulse_us: int) -> bytes:
+    """A pulse width in µs for a servo pin: analog message, or extended analog past pin 15."""
+    if pin <= 15:
+        return bytes([ANALOG_MESSAGE | pin, *_lsb_msb(pulse_us)])
+    return bytes(
+        [START_SYSEX, EXTENDED_ANALOG, pin, *_lsb_msb(pulse_us), (pulse_us >> 14) & 0x7F, END_SYSEX]
+    )
+
+
+class FirmataBackend(PwmServoBackend):
+    """Servos on StandardFirmata pins.
+
+    Args:
+        port: Serial port path.
+        pins: ``{joint: pin}``.
+        calibration: Model angles ↔ pulse widths.
+        clock: Time in s.
+        baud_rate: StandardFirmata's is 57600.
+        connect_timeout_s: Wait this long for the board to answer after opening the port
+            (an Uno resets and takes about 2 s).
+        io_timeout_s: A heartbeat unanswered this long is a fault.
+        heartbeat_s: Interval between heartbeats, s.
+        startup_speed_dps, on_stop, state: See :class:`PwmServoBackend`.
+    """
+
+    kind = "firmata"
+
+    def __init__(
+        self,
+        port: str,
+        pins: Mapping[str, int],
+        calibration: Calibration,
+        clock: Callable[[], float],
+        *,
+        baud_rate: int = 57600,
+        connect_timeout_s: float = 5.0,
+        io_timeout_s: float = 1.0,
+        heartbeat_s: float = 0.25,
+        startup_speed_dps: float = 20.0,
+        on_stop: str = "hold",
+        state: PoseStateFile | None = None,
+    ) -> None:
+        super().__init__(
+            calibration,
+            clock,
+            {name: f"pin {pin}" for name, pin in pins.items()},
+            startup_speed_dps=startup_speed_dps,
+            on_stop=on_stop,
+            pulse_bounds_us=(MIN_PULSE_US, MAX_PULSE_US),
+            state=state,
+        )
+        self._serial_mod = _require_serial()
+        self.port = port
+        self.pins = dict(pins)
+        self.baud_rate = baud_rate
+        self.connect_timeout_s = connect_timeout_s
+        self.io_timeout_s = io_timeout_s
+        self.heartbeat_s = heartbeat_s
+        self._ser: Any = None
+        self._rx = bytearray()
+        self._attached: set[str] = set()
+        self._on_board: dict[str, int] = {}
+        self._heartbeat_sent: float | None = None
+        self._last_heartbeat = 0.0
+        self.firmata_version: tuple[int, int] | None = None
+
+    # -- transport -------------------------------------------------------------------------
+    def _open(self) -> None:
+        try:
+            self._ser = self._serial_mod.Serial(
+                self.port, self.baud_rate, timeout=0, write_timeout=self.io_timeout_s
+            )
+        except (OSError, ValueError, self._serial_mod.SerialException) as exc:
+            raise BackendIOError(f"cannot open the Arduino's port {self.port}: {exc}") from exc
+        self._rx.clear()
+        self._attached.clear()
+        self._on_board.clear()
+        deadline = time.monotonic() + self.connect_timeout_s
+        next_query = time.monotonic() + 0.1
+        while True:
+            if self._read_versions():
+                break
+            now = time.monotonic()
+            if now >= deadline:
+                raise BackendIOError(
+                    f"no Firmata board answers on {self.port} within {self.connect_timeout_s:g} s; "
+                    "is StandardFirmata uploaded (Arduino IDE: File > Examples > Firmata) and "
+                    f"the baud rate {self.baud_rate}?"
+                )
+            if now >= next_query:
+                self._write(bytes([REPORT_VERSION]))
+                next_query = now + 0.5
+            time.sleep(0.005)
+        self._heartbeat_sent = None
+        self._last_heartbeat = time.monotonic()
+
+    def _write(self, data: bytes) -> None:
+        try:
+            self._ser.write(data)
+        except (OSError, self._serial_mod.SerialException) as exc:
+            raise BackendIOError(f"writing to the Arduino on {self.port} failed: {exc}") from exc
+
+    def _read_versions(self) -> bool:
+        """Read what the board sent; True if it contained a version report."""
+        try:
+            waiting = self._ser.in_waiting
+            if waiting:
+                self._rx += self._ser.read(waiting)
+        except (OSError, self._serial_mod.SerialException) as exc:
+            raise BackendIOError(f"reading from the Arduino on {self.port} failed: {exc}") from exc
+        found = False
+        buf = self._rx
+        i = 0
+        while i < len(buf):
+            byte = buf[i]
+            if byte == REPORT_VERSION:
+                if len(buf) - i < 3:
+                    break
+                self.firmata_version = (buf[i + 1], buf[i + 2])
+                found = True
+                i += 3
+            elif byte == START_SYSEX:
+                end = buf.find(END_SYSEX, i)
+                if end < 0:
+                    break
+                i = end + 1
+            elif 0x80 <= byte < 0xF0:
+                if len(buf) - i < 3:
+                    break
+                i += 3  # digital / analog reports: 3 bytes; not used
+            else:
+                i += 1
+        del buf[:i]
+        return found
+
+    def _poll(self) -> None:
+        now = time.monotonic()
+        if self._read_versions():
+            self._heartbeat_sent = None
+            self._last_heartbeat = now
+        if self._heartbeat_sent is not None and now - self._heartbeat_sent > self.io_timeout_s:
+            raise BackendIOError(
+                f"the Arduino on {self.port} stopped answering "
+                f"(no reply to a heartbeat within {self.io_timeout_s:g} s)"
+            )
+        if self._heartbeat_sent is None and now - self._last_heartbeat >= self.heartbeat_s:
+            self._write(bytes([REPORT_VERSION]))
+            self._heartbeat_sent = now
+
+    def _send(self, pulses_us: Mapping[str, float]) -> None:
+        out = bytearray()
+        for name, value in pulses_us.items():
+            pin = self.pins[name]
+            us = int(round(value))
+            if name not in self._attached:
+                j = self.calibration.joints[name]
+                lo = min(max(int(math.floor(j.lower)), CONFIG_MIN_RANGE_US[0]), CONFIG_MIN_RANGE_US[1])
+                hi = min(max(int(math.ceil(j.upper)), CONFIG_MAX_RANGE_US[0]), CONFIG_MAX_RANGE_US[1])
+                # config and first pulse in one write: the Servo library's 1500 µs default
+                # lasts as short as possible
+                out += servo_config_message(pin, lo, hi)
+                out += pulse_message(pin, us)
+                self._attached.add(name)
+            elif self._on_board.get(name) != us:
+                out += pulse_message(pin, us)
+            self._on_board[name] = us
+        if out:
+            self._write(bytes(out))
+
+    def _release(self) -> None:
+        out = bytearray()
+        for name, pin in self.pins.items():
+            out += bytes([SET_PIN_MODE, pin, PIN_MODE_OUTPUT, SET_DIGITAL_PIN_VALUE, pin, 0])
+        self._write(bytes(out))
+        self._attached.clear()
+        self._on_board.clear()
+
+    def _close_transport(self) -> None:
+        ser, self._ser = self._ser, None
+        if ser is not None:
+            try:
+                ser.close()
+            except Exception:  # closing a vanished port may fail; nothing left to do
+                pass
+
+    def status(self) -> dict[str, object]:
+        return {**super().status(), "port": self.port, "firmata_version": self.firmata_version}
+
+
+def problems(config: Any) -> list[tuple[str, str]]:
+    """Problems of the ``[backend]`` table and the joints' keys for Firmata."""
+    from armjog.backends._keys import joint_known_keys, unknown_joint_keys
+    from armjog.backends.calibration import PWM_KEYS, read_calibration
+
+    r = KeyReader(config.backend, "backend", BACKEND_KEYS)
+    r.unknown()
+    r.string("port", required=True)
+    r.integer("baud_rate", 57600, lo=300, hi=4_000_000)
+    for key in ("connect_timeout_s", "io_timeout_s", "heartbeat_s", "startup_speed_dps"):
+        r.number(key, 1.0)
+    r.choice("on_stop", ON_STOP, "hold")
+    r.string("state_file")
+    out = r.problems
+    out += unknown_joint_keys(config.joints, joint_known_keys("pin", PWM_KEYS), "firmata")
+    out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
+    out += read_calibration(config.joints, "us", config.elbow, bounds=(MIN_PULSE_US, MAX_PULSE_US))[1]
+    return out
+
+
+def from_config(
+    config: Any, clock: Callable[[], float], calibration: Calibration, state: PoseStateFile | None
+) -> FirmataBackend:
+    """Build from a config already checked with :func:`problems`."""
+    b = config.backend
+    pins, _ = read_addresses(config.joints, *JOINT_ADDRESS)
+    return FirmataBackend(
+        str(b["port"]),
+        pins,
+        calibration,
+        clock,
+        baud_rate=int(b.get("baud_rate", 57600)),
+        connect_timeout_s=float(b.get("connect_timeout_s", 5.0)),
+        io_timeout_s=float(b.get("io_timeout_s", 1.0)),
+        heartbeat_s=float(b.get("heartbeat_s", 0.25)),
+        startup_speed_dps=float(b.get("startup_speed_dps", 20.0)),
+        on_stop=str(b.get("on_stop", "hold")),
+        state=state,
+    )

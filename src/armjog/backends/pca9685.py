@@ -1,0 +1,255 @@
+"""Hobby servos on a PCA9685 16-channel PWM board over I²C (Adafruit's driver).
+
+The PCA9685 counts 4096 ticks per PWM period; at ``pwm_frequency_hz`` = 50 one tick is
+about 4.9 µs (the resolution of this backend, ≈ 0.44° on a 11.1 µs/deg servo). A pulse
+of ``p`` µs is ``round(p · f · 4096 / 10⁶)`` ticks, with the frequency ``f`` the chip
+really runs at: ``reference_clock_hz / 4096 / (prescale + 1)`` (the chip's oscillator
+is nominally 25 MHz; measure and set ``reference_clock_hz`` for exact pulses).
+
+Unlike Firmata, the board keeps producing its pulses while the host program restarts,
+and its registers say which: on connect the pulses already running are read back and
+the slow start begins from there (no jump). A board that lost power starts with every
+output off, and then the first pulse of each servo is a jump.
+
+Blinka (``board``/``busio``) finds the I²C pins of a Raspberry Pi; tests pass their
+own I²C bus object instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
+from armjog.backends._pwm import PwmServoBackend
+from armjog.backends.calibration import Calibration
+from armjog.backends.pose_state import PoseStateFile
+from armjog.errors import BackendError, BackendIOError, MissingExtraError
+
+MODE1_SLEEP = 0x10
+MODE1_AI = 0x20
+#: Pulse widths any hobby servo is given, µs (for armjog calibrate).
+PULSE_BOUNDS_US = (400.0, 2700.0)
+#: How often the chip's settings are checked while writing, s.
+CHECK_INTERVAL_S = 0.5
+
+BACKEND_KEYS = {
+    **COMMON_BACKEND_KEYS,
+    "i2c_address": "the board's I2C address (64 = 0x40 unless the A0..A5 pads are bridged)",
+    "pwm_frequency_hz": "servo pulse frequency, Hz (50)",
+    "reference_clock_hz": "the chip's oscillator, Hz (25000000 nominal)",
+    "startup_speed_dps": "speed of the slow start from the last known pose, deg/s",
+    "state_file": "JSON file remembering the last pulses (relative to the config file)",
+}
+JOINT_ADDRESS = ("channel", 0, 15, "the PCA9685 output 0..15 the servo is plugged into")
+
+
+def _require_driver() -> Any:
+    try:
+        import adafruit_pca9685
+    except ImportError as exc:
+        raise MissingExtraError("the pca9685 backend", "pca9685", exc) from exc
+    return adafruit_pca9685
+
+
+def _default_i2c() -> Any:
+    """The Raspberry Pi's I²C bus through Blinka."""
+    try:
+        import board
+        import busio
+    except (ImportError, NotImplementedError, RuntimeError) as exc:
+        raise BackendError(
+            f"cannot find this computer's I2C pins through Blinka ({exc}); the pca9685 backend "
+            "runs on a Raspberry Pi (or another board Blinka supports) with I2C enabled "
+            "(sudo raspi-config > Interface Options > I2C)"
+        ) from exc
+    try:
+        return busio.I2C(board.SCL, board.SDA)
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise BackendIOError(f"cannot open the I2C bus: {exc}") from exc
+
+
+class PCA9685Backend(PwmServoBackend):
+    """Servos on PCA9685 channels.
+
+    Args:
+        channels: ``{joint: channel}``.
+        calibration: Model angles ↔ pulse widths.
+        clock: Time in s.
+        i2c_address: The board's address (0x40 by default).
+        pwm_frequency_hz: Servo frame rate, Hz.
+        reference_clock_hz: The chip's oscillator frequency, Hz.
+        i2c_factory: Makes the ``busio.I2C``-like bus; default: Blinka's on a Pi.
+        startup_speed_dps, on_stop, state: See :class:`PwmServoBackend`.
+    """
+
+    kind = "pca9685"
+
+    def __init__(
+        self,
+        channels: Mapping[str, int],
+        calibration: Calibration,
+        clock: Callable[[], float],
+        *,
+        i2c_address: int = 0x40,
+        pwm_frequency_hz: float = 50.0,
+        reference_clock_hz: int = 25_000_000,
+        i2c_factory: Callable[[], Any] | None = None,
+        startup_speed_dps: float = 20.0,
+        on_stop: str = "hold",
+        state: PoseStateFile | None = None,
+    ) -> None:
+        super().__init__(
+            calibration,
+            clock,
+            {name: f"channel {ch}" for name, ch in channels.items()},
+            startup_speed_dps=startup_speed_dps,
+            on_stop=on_stop,
+            pulse_bounds_us=PULSE_BOUNDS_US,
+            state=state,
+        )
+        self._driver = _require_driver()
+        self.channels = dict(channels)
+        self.i2c_address = i2c_address
+        self.pwm_frequency_hz = pwm_frequency_hz
+        self.reference_clock_hz = reference_clock_hz
+        self._i2c_factory = i2c_factory or _default_i2c
+        self._i2c: Any = None
+        self._pca: Any = None
+        self._prescale = int(reference_clock_hz / 4096.0 / pwm_frequency_hz + 0.5) - 1
+        self.frequency_hz = reference_clock_hz / 4096.0 / (self._prescale + 1)
+        self._on_chip: dict[str, int] = {}
+        self._running: dict[str, float] = {}
+        self._last_check = 0.0
+
+    def ticks_from_pulse(self, pulse_us: float) -> int:
+        """LEDn_OFF count for a pulse: round(p · f · 4096 / 10⁶), with ON at 0."""
+        return max(1, min(4095, int(round(pulse_us * 1e-6 * self.frequency_hz * 4096))))
+
+    def _open(self) -> None:
+        try:
+            self._i2c = self._i2c_factory()
+            # the driver's constructor probes the address and writes MODE1 = 0 (awake, no
+            # auto-increment); the outputs keep whatever they were producing
+            self._pca = self._driver.PCA9685(
+                self._i2c, address=self.i2c_address, reference_clock_speed=self.reference_clock_hz
+            )
+            running = self._prescale == self._pca.prescale_reg
+            self._running = self._read_running() if running else {}
+            if running:
+                self._pca.mode1_reg = MODE1_AI  # keep running; multi-byte writes need AI
+            else:
+                self._pca.frequency = self.pwm_frequency_hz  # sleeps ~5 ms, then restarts
+        except ValueError as exc:  # the driver's "No I2C device at address"
+            raise BackendIOError(f"no PCA9685 answers at I2C address 0x{self.i2c_address:02x}: {exc}") from exc
+        except OSError as exc:
+            raise BackendIOError(f"I2C error talking to the PCA9685: {exc}") from exc
+        self._on_chip.clear()
+        self._last_check = self._clock()
+
+    def _read_running(self) -> dict[str, float]:
+        """Pulses the chip already produces, µs (channels full-off or full-on are left out)."""
+        out = {}
+        for name, ch in self.channels.items():
+            on, off = self._pca.pwm_regs[ch]
+            if on & 0x1000 or off & 0x1000:
+                continue
+            ticks = (off - on) % 4096
+            if ticks:
+                out[name] = ticks * 1e6 / (4096 * self.frequency_hz)
+        return out
+
+    def _pulses_on_device(self) -> dict[str, float]:
+        return dict(self._running)
+
+    def _poll(self) -> None:
+        now = self._clock()
+        if now - self._last_check < CHECK_INTERVAL_S:
+            return
+        self._last_check = now
+        try:
+            mode1, prescale = self._pca.mode1_reg, self._pca.prescale_reg
+        except (OSError, ValueError) as exc:
+            raise BackendIOError(f"the PCA9685 stopped answering on I2C: {exc}") from exc
+        if mode1 & MODE1_SLEEP or prescale != self._prescale:
+            raise BackendIOError(
+                "the PCA9685 lost its settings (a power glitch on its logic supply?); "
+                f"MODE1 = 0x{mode1:02x}, prescale = {prescale}"
+            )
+
+    def _send(self, pulses_us: Mapping[str, float]) -> None:
+        try:
+            for name, value in pulses_us.items():
+                ticks = self.ticks_from_pulse(value)
+                if self._on_chip.get(name) != ticks:
+                    self._pca.channels[self.channels[name]].duty_cycle = ticks << 4
+                    self._on_chip[name] = ticks
+        except OSError as exc:
+            raise BackendIOError(f"I2C error writing to the PCA9685: {exc}") from exc
+
+    def _release(self) -> None:
+        try:
+            for ch in self.channels.values():
+                self._pca.channels[ch].duty_cycle = 0  # LEDn_OFF full-off bit
+        except OSError as exc:
+            raise BackendIOError(f"I2C error writing to the PCA9685: {exc}") from exc
+        self._on_chip.clear()
+
+    def _close_transport(self) -> None:
+        i2c, self._i2c, self._pca = self._i2c, None, None
+        if i2c is not None and hasattr(i2c, "deinit"):
+            try:
+                i2c.deinit()
+            except Exception:  # nothing left to do with a bus that is going away
+                pass
+
+    def status(self) -> dict[str, object]:
+        return {
+            **super().status(),
+            "i2c_address": self.i2c_address,
+            "frequency_hz": round(self.frequency_hz, 3),
+        }
+
+
+def problems(config: Any) -> list[tuple[str, str]]:
+    """Problems of the ``[backend]`` table and the joints' keys for the PCA9685."""
+    from armjog.backends._keys import joint_known_keys, unknown_joint_keys
+    from armjog.backends.calibration import PWM_KEYS, read_calibration
+
+    r = KeyReader(config.backend, "backend", BACKEND_KEYS)
+    r.unknown()
+    r.integer("i2c_address", 0x40, lo=0x03, hi=0x77)
+    r.number("pwm_frequency_hz", 50.0, lo=24, hi=1526)
+    r.integer("reference_clock_hz", 25_000_000, lo=1_000_000, hi=50_000_000)
+    r.number("startup_speed_dps", 20.0)
+    r.choice("on_stop", ON_STOP, "hold")
+    r.string("state_file")
+    out = r.problems
+    out += unknown_joint_keys(config.joints, joint_known_keys("channel", PWM_KEYS), "pca9685")
+    out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
+    out += read_calibration(config.joints, "us", config.elbow, bounds=PULSE_BOUNDS_US)[1]
+    return out
+
+
+def from_config(
+    config: Any,
+    clock: Callable[[], float],
+    calibration: Calibration,
+    state: PoseStateFile | None,
+    i2c_factory: Callable[[], Any] | None = None,
+) -> PCA9685Backend:
+    """Build from a config already checked with :func:`problems`."""
+    b = config.backend
+    channels, _ = read_addresses(config.joints, *JOINT_ADDRESS)
+    return PCA9685Backend(
+        channels,
+        calibration,
+        clock,
+        i2c_address=int(b.get("i2c_address", 0x40)),
+        pwm_frequency_hz=float(b.get("pwm_frequency_hz", 50.0)),
+        reference_clock_hz=int(b.get("reference_clock_hz", 25_000_000)),
+        i2c_factory=i2c_factory,
+        startup_speed_dps=float(b.get("startup_speed_dps", 20.0)),
+        on_stop=str(b.get("on_stop", "hold")),
+        state=state,
+    )
