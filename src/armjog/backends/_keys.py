@@ -58,7 +58,11 @@ class KeyReader:
         if key not in self.table:
             return default
         value = self.table[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             self.problems.append(
                 (self._key(key), f"must be a number ({self.known.get(key, '')}), got {value!r}")
             )
@@ -81,7 +85,11 @@ class KeyReader:
         value = self.table[key]
         if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
             self.problems.append(
-                (self._key(key), f"must be a whole number in {lo}..{hi} ({self.known.get(key, '')}), got {value!r}")
+                (
+                    self._key(key),
+                    f"must be a whole number in {lo}..{hi} ({self.known.get(key, '')}), "
+                    f"got {value!r}",
+                )
             )
             return default
         return int(value)

@@ -11,6 +11,7 @@ unknown gets its first target directly (it jumps; :meth:`status` lists it under
 
 from __future__ import annotations
 
+import contextlib
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
@@ -200,10 +201,8 @@ class PwmServoBackend(Backend):
             self._state.save(self._sent, force=True)
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(BackendIOError):
             self.stop()
-        except BackendIOError:
-            pass
         self._close_transport()
         self.connected = False
 

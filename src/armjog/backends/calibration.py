@@ -164,7 +164,7 @@ class Calibration:
         """m = (I + C) q, rad. ``q_rad`` must hold every joint."""
         q = self._vector(q_rad, "q_rad")
         m = self._motor_from_model @ q
-        return {name: float(v) for name, v in zip(self.names, m)}
+        return {name: float(v) for name, v in zip(self.names, m, strict=False)}
 
     def units_from_model(self, q_rad: Mapping[str, float]) -> MotorCommand:
         """Motor units for model angles, clamped to each motor's calibrated range.
@@ -194,7 +194,7 @@ class Calibration:
             [self.joints[n].motor_angle_from_units(float(units[n])) for n in self._require(units)]
         )
         q = self._model_from_motor @ m
-        return {name: float(v) for name, v in zip(self.names, q)}
+        return {name: float(v) for name, v in zip(self.names, q, strict=False)}
 
     def _require(self, values: Mapping[str, float]) -> tuple[str, ...]:
         missing = [n for n in self.names if n not in values]
@@ -275,7 +275,14 @@ def read_calibration(
         hw: dict[str, Any] = dict(jc.hardware)
         prefix = f"joints.{name}"
 
-        def number(key: str, *, required: bool, default: float | None = None) -> float | None:
+        def number(
+            key: str,
+            *,
+            required: bool,
+            default: float | None = None,
+            hw: dict[str, Any] = hw,
+            prefix: str = prefix,
+        ) -> float | None:
             if key not in hw:
                 if required and not provisional:
                     problems.append(
@@ -347,15 +354,19 @@ def read_calibration(
             table = hw["coupling"]
             if not isinstance(table, Mapping) or not all(_is_number(v) for v in table.values()):
                 problems.append(
-                    (f"{prefix}.coupling", f"must be an inline table {{JOINT = factor}}, got {table!r}")
+                    (
+                        f"{prefix}.coupling",
+                        f"must be an inline table {{JOINT = factor}}, got {table!r}",
+                    )
                 )
             else:
+                others = ", ".join(n for n in joints if n != name)
                 for other in table:
                     if other not in joints or other == name:
                         problems.append(
                             (
                                 f"{prefix}.coupling.{other}",
-                                f"must name another joint: {', '.join(n for n in joints if n != name)}",
+                                f"must name another joint: {others}",
                             )
                         )
                 coupling = {str(k): float(v) for k, v in table.items()}

@@ -21,6 +21,7 @@ milliseconds later — a twitch toward the middle that no host software can prev
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -66,7 +67,7 @@ JOINT_ADDRESS = ("pin", 2, 127, "the Arduino pin of the servo's signal wire, e.g
 
 def _require_serial() -> Any:
     try:
-        import serial  # type: ignore[import-untyped]
+        import serial
     except ImportError as exc:
         raise MissingExtraError("the firmata backend", "firmata", exc) from exc
     return serial
@@ -234,11 +235,11 @@ class FirmataBackend(PwmServoBackend):
         out = bytearray()
         for name, value in pulses_us.items():
             pin = self.pins[name]
-            us = int(round(value))
+            us = round(value)
             if name not in self._attached:
                 j = self.calibration.joints[name]
-                lo = min(max(int(math.floor(j.lower)), CONFIG_MIN_RANGE_US[0]), CONFIG_MIN_RANGE_US[1])
-                hi = min(max(int(math.ceil(j.upper)), CONFIG_MAX_RANGE_US[0]), CONFIG_MAX_RANGE_US[1])
+                lo = min(max(math.floor(j.lower), CONFIG_MIN_RANGE_US[0]), CONFIG_MIN_RANGE_US[1])
+                hi = min(max(math.ceil(j.upper), CONFIG_MAX_RANGE_US[0]), CONFIG_MAX_RANGE_US[1])
                 # config and first pulse in one write: the Servo library's 1500 µs default
                 # lasts as short as possible
                 out += servo_config_message(pin, lo, hi)
@@ -252,7 +253,7 @@ class FirmataBackend(PwmServoBackend):
 
     def _release(self) -> None:
         out = bytearray()
-        for name, pin in self.pins.items():
+        for _name, pin in self.pins.items():
             out += bytes([SET_PIN_MODE, pin, PIN_MODE_OUTPUT, SET_DIGITAL_PIN_VALUE, pin, 0])
         self._write(bytes(out))
         self._attached.clear()
@@ -261,10 +262,10 @@ class FirmataBackend(PwmServoBackend):
     def _close_transport(self) -> None:
         ser, self._ser = self._ser, None
         if ser is not None:
-            try:
+            with contextlib.suppress(
+                Exception
+            ):  # closing a vanished port may fail; nothing left to do
                 ser.close()
-            except Exception:  # closing a vanished port may fail; nothing left to do
-                pass
 
     def status(self) -> dict[str, object]:
         return {**super().status(), "port": self.port, "firmata_version": self.firmata_version}
@@ -286,7 +287,9 @@ def problems(config: Any) -> list[tuple[str, str]]:
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("pin", PWM_KEYS), "firmata")
     out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
-    out += read_calibration(config.joints, "us", config.elbow, bounds=(MIN_PULSE_US, MAX_PULSE_US))[1]
+    out += read_calibration(config.joints, "us", config.elbow, bounds=(MIN_PULSE_US, MAX_PULSE_US))[
+        1
+    ]
     return out
 
 

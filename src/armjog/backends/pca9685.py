@@ -17,6 +17,7 @@ own I²C bus object instead.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -124,7 +125,7 @@ class PCA9685Backend(PwmServoBackend):
 
     def ticks_from_pulse(self, pulse_us: float) -> int:
         """LEDn_OFF count for a pulse: round(p · f · 4096 / 10⁶), with ON at 0."""
-        return max(1, min(4095, int(round(pulse_us * 1e-6 * self.frequency_hz * 4096))))
+        return max(1, min(4095, round(pulse_us * 1e-6 * self.frequency_hz * 4096)))
 
     def _open(self) -> None:
         try:
@@ -141,7 +142,9 @@ class PCA9685Backend(PwmServoBackend):
             else:
                 self._pca.frequency = self.pwm_frequency_hz  # sleeps ~5 ms, then restarts
         except ValueError as exc:  # the driver's "No I2C device at address"
-            raise BackendIOError(f"no PCA9685 answers at I2C address 0x{self.i2c_address:02x}: {exc}") from exc
+            raise BackendIOError(
+                f"no PCA9685 answers at I2C address 0x{self.i2c_address:02x}: {exc}"
+            ) from exc
         except OSError as exc:
             raise BackendIOError(f"I2C error talking to the PCA9685: {exc}") from exc
         self._on_chip.clear()
@@ -198,10 +201,8 @@ class PCA9685Backend(PwmServoBackend):
     def _close_transport(self) -> None:
         i2c, self._i2c, self._pca = self._i2c, None, None
         if i2c is not None and hasattr(i2c, "deinit"):
-            try:
+            with contextlib.suppress(Exception):  # nothing left to do with a bus that is going away
                 i2c.deinit()
-            except Exception:  # nothing left to do with a bus that is going away
-                pass
 
     def status(self) -> dict[str, object]:
         return {

@@ -1,0 +1,366 @@
+"""What the serial bus-servo backends (Feetech, Dynamixel) share.
+
+Both vendors' SDKs have the same shape — ``PortHandler``, ``PacketHandler``,
+``GroupSyncWrite``, ``GroupSyncRead`` and ``COMM_SUCCESS`` — so one class drives both,
+told the addresses and sizes by a :class:`BusSpec`.
+
+Connect never moves a joint: it pings every id, reads the present positions, writes them
+as the goals, and only then enables torque. A sync write has no reply, so while
+writing, the present positions are also read every ``check_interval_s``; a servo that
+does not answer, or reports overload or overheating, raises
+:class:`~armjog.errors.BackendIOError` and the backend stops talking until
+:meth:`connect` succeeds again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from abc import abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from armjog.backends.base import Backend
+from armjog.backends.calibration import Calibration
+from armjog.errors import BackendError, BackendIOError
+
+
+@dataclass(frozen=True)
+class BusSpec:
+    """A servo family's control table, as far as this backend uses it.
+
+    Attributes:
+        vendor: For messages ("Feetech", "Dynamixel").
+        torque_address: Torque enable register (1 byte).
+        goal_address: Goal position register.
+        goal_size: Its size in bytes.
+        present_address: Present position register.
+        present_size: Its size in bytes.
+        raw_bounds: Goal positions the servo accepts in position mode, ticks.
+    """
+
+    vendor: str
+    torque_address: int
+    goal_address: int
+    goal_size: int
+    present_address: int
+    present_size: int
+    raw_bounds: tuple[int, int]
+
+
+class BusServoBackend(Backend):
+    """Serial bus servos with position feedback.
+
+    Args:
+        port: Serial port path.
+        baud_rate: The servos' baud rate.
+        ids: ``{joint: servo id}``.
+        calibration: Model angles ↔ ticks.
+        clock: Time in s (for the periodic check).
+        on_stop: ``"hold"`` or ``"torque_off"``.
+        check_interval_s: How often :meth:`write_targets` also reads positions, s.
+    """
+
+    spec: BusSpec
+
+    def __init__(
+        self,
+        port: str,
+        baud_rate: int,
+        ids: Mapping[str, int],
+        calibration: Calibration,
+        clock: Callable[[], float],
+        *,
+        on_stop: str = "hold",
+        check_interval_s: float = 0.1,
+    ) -> None:
+        super().__init__(calibration.names)
+        self.sdk = self._load_sdk()
+        self.port = port
+        self.baud_rate = baud_rate
+        self.ids = dict(ids)
+        self.calibration = calibration
+        self._clock = clock
+        self.on_stop = on_stop
+        self.check_interval_s = check_interval_s
+        self.connected = False
+        self._port: Any = None
+        self._ph: Any = None
+        self._writer: Any = None
+        self._reader: Any = None
+        self._target_model: dict[str, float] = {}
+        self._last_check = -math.inf
+        self.models: dict[str, int] = {}
+        self.present_ticks: dict[str, int] = {}
+        self.servo_warnings: dict[str, str] = {}
+        self.clamped: tuple[str, ...] = ()
+        self.clamp_events = 0
+        self.faults = 0
+        self.last_fault: str | None = None
+        self.torque_on = False
+
+    units = "ticks"
+
+    # -- what a vendor provides --------------------------------------------------------------
+    @staticmethod
+    @abstractmethod
+    def _load_sdk() -> Any:
+        """Import the vendor SDK (raise MissingExtraError)."""
+
+    @abstractmethod
+    def _packet_handler(self) -> Any:
+        """The SDK's packet handler for this protocol."""
+
+    @abstractmethod
+    def _decode_present(self, data: list[int]) -> int:
+        """Present position bytes → ticks."""
+
+    @abstractmethod
+    def _check_status(self, name: str, error: int) -> None:
+        """Look at a status packet's error byte; raise BackendIOError on a fault."""
+
+    def _connect_checks(self) -> None:
+        """Vendor checks after the ping (operating mode, homing offset); raise on a problem."""
+
+    # -- SDK helpers -----------------------------------------------------------------------
+    def _where(self, name: str) -> str:
+        return f"{self.spec.vendor} servo id {self.ids[name]} (joint {name}) on {self.port}"
+
+    def _comm(self, result: int, what: str) -> None:
+        if result != self.sdk.COMM_SUCCESS:
+            raise BackendIOError(f"{what}: {self._ph.getTxRxResult(result)}")
+
+    def read_register(self, name: str, address: int, size: int) -> int:
+        """One register of one servo, unsigned little-endian (raises BackendIOError)."""
+        data, result, error = self._ph.readTxRx(self._port, self.ids[name], address, size)
+        self._comm(result, f"reading address {address} of {self._where(name)}")
+        self._check_status(name, error)
+        return int.from_bytes(bytes(data[:size]), "little")
+
+    def write_register(self, name: str, address: int, size: int, value: int) -> None:
+        """Write one register of one servo and wait for its status (raises BackendIOError)."""
+        data = list(int(value).to_bytes(size, "little", signed=value < 0))
+        result, error = self._ph.writeTxRx(self._port, self.ids[name], address, size, data)
+        self._comm(result, f"writing address {address} of {self._where(name)}")
+        self._check_status(name, error)
+
+    def _sync_write(self, address: int, size: int, values: Mapping[str, int]) -> None:
+        writer = self.sdk.GroupSyncWrite(self._port, self._ph, address, size)
+        for name, value in values.items():
+            data = list(int(value).to_bytes(size, "little", signed=value < 0))
+            writer.addParam(self.ids[name], data)
+        self._comm(writer.txPacket(), f"sync write to the {self.spec.vendor} servos on {self.port}")
+
+    def _read_present(self) -> dict[str, int]:
+        reader = self._reader
+        self._comm(reader.txPacket(), f"sync read request on {self.port}")
+        out: dict[str, int] = {}
+        for name, sid in self.ids.items():
+            data, result, error = self._ph.readRx(self._port, sid, self.spec.present_size)
+            if result != self.sdk.COMM_SUCCESS:
+                self._port.is_using = False
+                raise BackendIOError(
+                    f"{self._where(name)} did not answer a position read: "
+                    f"{self._ph.getTxRxResult(result)}"
+                )
+            self._check_status(name, error)
+            out[name] = self._decode_present(list(data))
+        self.present_ticks = out
+        self._last_check = self._clock()
+        return out
+
+    # -- Backend ---------------------------------------------------------------------------
+    @property
+    def can_read(self) -> bool:
+        return True
+
+    def connect(self) -> None:
+        """Open the port, ping every servo, set goal = present, then enable torque."""
+        self._close_port()
+        self.connected = False
+        try:
+            self._open_port()
+            for name, sid in self.ids.items():
+                model, result, error = self._ph.ping(self._port, sid)
+                self._comm(result, f"{self._where(name)} does not answer a ping")
+                self._check_status(name, error)
+                self.models[name] = int(model)
+            self._connect_checks()
+            present = self._read_present()
+            self._sync_write(self.spec.goal_address, self.spec.goal_size, present)
+            self._sync_write(self.spec.torque_address, 1, dict.fromkeys(self.ids, 1))
+            self.torque_on = True
+        except BackendIOError as exc:
+            self._fault(exc)
+            raise
+        except OSError as exc:  # pyserial's SerialException when the adapter vanishes
+            error = BackendIOError(f"the {self.spec.vendor} bus on {self.port} failed: {exc}")
+            self._fault(error)
+            raise error from exc
+        except BackendError:
+            self._close_port()
+            raise
+        self._target_model = self.calibration.model_from_units(present)
+        self.connected = True
+
+    def _open_port(self) -> None:
+        self._port = self.sdk.PortHandler(self.port)
+        try:
+            opened = self._port.openPort()
+        except Exception as exc:  # pyserial raises SerialException (an OSError) or ValueError
+            self._port = None
+            raise BackendIOError(
+                f"cannot open the {self.spec.vendor} bus port {self.port}: {exc}"
+            ) from exc
+        if not opened:
+            self._port = None
+            raise BackendIOError(f"cannot open the {self.spec.vendor} bus port {self.port}")
+        try:
+            ok = self._port.setBaudRate(self.baud_rate)
+        except Exception as exc:
+            raise BackendIOError(f"cannot set {self.baud_rate} baud on {self.port}: {exc}") from exc
+        if not ok:
+            raise BackendError(
+                f"{self.baud_rate} baud is not one the {self.spec.vendor} SDK supports"
+            )
+        self._ph = self._packet_handler()
+        self._reader = self.sdk.GroupSyncRead(
+            self._port, self._ph, self.spec.present_address, self.spec.present_size
+        )
+        for sid in self.ids.values():
+            self._reader.addParam(sid)
+
+    def read_positions(self) -> dict[str, float]:
+        """Present model angles, rad (one sync read)."""
+        self._require_connected()
+        return self.calibration.model_from_units(self._guard(self._read_present))
+
+    def write_targets(self, targets_rad: Mapping[str, float]) -> None:
+        self._require_connected()
+        merged = dict(self._target_model)
+        for name, value in targets_rad.items():
+            if name not in self.ids:
+                raise BackendError(
+                    f"unknown joint {name!r}; this arm has {', '.join(self.joint_names)}"
+                )
+            if not math.isfinite(value):
+                raise BackendError(f"joint {name!r}: target must be finite, got {value!r}")
+            merged[name] = float(value)
+        command = self.calibration.units_from_model(merged)
+        if command.clamped:
+            self.clamp_events += 1
+        self.clamped = command.clamped
+        goals = {name: round(u) for name, u in command.units.items()}
+        self._guard(lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, goals))
+        self._target_model = merged
+        if not self.torque_on:
+            self._guard(
+                lambda: self._sync_write(self.spec.torque_address, 1, dict.fromkeys(self.ids, 1))
+            )
+            self.torque_on = True
+        if self._clock() - self._last_check >= self.check_interval_s:
+            self._guard(self._read_present)
+
+    def stop(self) -> None:
+        """Hold: goal = present position. Torque off: release every servo."""
+        if not self.connected:
+            return
+        if self.on_stop == "torque_off":
+            self._guard(
+                lambda: self._sync_write(self.spec.torque_address, 1, dict.fromkeys(self.ids, 0))
+            )
+            self.torque_on = False
+            present = self._guard(self._read_present)
+        else:
+            present = self._guard(self._read_present)
+            self._guard(
+                lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, present)
+            )
+        self._target_model = self.calibration.model_from_units(present)
+
+    def close(self) -> None:
+        with contextlib.suppress(BackendIOError):
+            self.stop()
+        self._close_port()
+        self.connected = False
+
+    def status(self) -> dict[str, object]:
+        return {
+            "kind": self.kind,
+            "connected": self.connected,
+            "can_read": True,
+            "port": self.port,
+            "torque_on": self.torque_on,
+            "present_ticks": dict(self.present_ticks),
+            "models": dict(self.models),
+            "servo_warnings": dict(self.servo_warnings),
+            "clamped": list(self.clamped),
+            "clamp_events": self.clamp_events,
+            "faults": self.faults,
+            "last_fault": self.last_fault,
+        }
+
+    # -- raw access for armjog calibrate -----------------------------------------------------
+    def read_units(self) -> dict[str, float]:
+        """Present positions, ticks."""
+        self._require_connected()
+        return {k: float(v) for k, v in self._guard(self._read_present).items()}
+
+    def write_units(self, ticks: Mapping[str, float]) -> None:
+        """Goal positions in ticks, bypassing the calibration (clamped to what the servo
+        accepts); enables torque on the joints given."""
+        self._require_connected()
+        lo, hi = self.spec.raw_bounds
+        goals = {n: round(min(max(float(v), lo), hi)) for n, v in ticks.items()}
+        self._guard(lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, goals))
+        self._guard(lambda: self._sync_write(self.spec.torque_address, 1, dict.fromkeys(goals, 1)))
+
+    def set_torque(self, enabled: bool) -> None:
+        """Torque on (after goal = present, so nothing jumps) or off on every joint."""
+        self._require_connected()
+        if enabled:
+            present = self._guard(self._read_present)
+            self._guard(
+                lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, present)
+            )
+        self._guard(
+            lambda: self._sync_write(
+                self.spec.torque_address, 1, dict.fromkeys(self.ids, int(enabled))
+            )
+        )
+        self.torque_on = enabled
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _guard(self, action: Callable[[], Any]) -> Any:
+        try:
+            return action()
+        except BackendIOError as exc:
+            self._fault(exc)
+            raise
+        except OSError as exc:  # pyserial's SerialException when the adapter vanishes
+            error = BackendIOError(f"the {self.spec.vendor} bus on {self.port} failed: {exc}")
+            self._fault(error)
+            raise error from exc
+
+    def _fault(self, exc: BaseException) -> None:
+        self.faults += 1
+        self.last_fault = str(exc)
+        self.connected = False
+        self._close_port()
+
+    def _close_port(self) -> None:
+        port, self._port = self._port, None
+        if port is not None and getattr(port, "ser", None) is not None:
+            with contextlib.suppress(
+                Exception
+            ):  # a vanished adapter may fail to close; nothing left to do
+                port.closePort()
+
+    def _require_connected(self) -> None:
+        if not self.connected:
+            raise BackendIOError(
+                f"the {self.kind} backend is not connected"
+                + (f" (last fault: {self.last_fault})" if self.last_fault else "")
+                + "; call connect()"
+            )

@@ -1,0 +1,190 @@
+"""Feetech STS serial bus servos (STS3215 as in the LeRobot SO-100/SO-101) via
+``feetech-servo-sdk`` (``scservo_sdk``).
+
+STS control table (little-endian, "protocol end" 0): Torque_Enable 40 (1 byte),
+Goal_Position 42 (2), Present_Position 56 (2), Operating_Mode 33 (1; 0 = position),
+Min/Max_Position_Limit 9/11 (2), Homing_Offset 31 (2, sign-magnitude, sign bit 11).
+Positions are 0..4095 ticks per turn. Goals go out in one ``GroupSyncWrite``, positions
+come back through ``GroupSyncRead`` (one status packet per servo; the error byte flags
+voltage 1, angle 2, overheat 4, overcurrent 8, overload 32).
+
+A joint may give ``homing_offset_raw`` (written by ``armjog calibrate --import-lerobot``):
+connect then checks the servo still holds that offset, since ticks mean nothing
+otherwise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from armjog.backends._bus import BusServoBackend, BusSpec
+from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
+from armjog.backends.calibration import Calibration
+from armjog.errors import BackendError, BackendIOError, MissingExtraError
+
+STS_SPEC = BusSpec(
+    vendor="Feetech",
+    torque_address=40,
+    goal_address=42,
+    goal_size=2,
+    present_address=56,
+    present_size=2,
+    raw_bounds=(0, 4095),
+)
+ADDR_MIN_POSITION_LIMIT = 9
+ADDR_MAX_POSITION_LIMIT = 11
+ADDR_HOMING_OFFSET = 31
+ADDR_OPERATING_MODE = 33
+#: STS3215's model number (address 3).
+STS3215_MODEL = 777
+
+ERROR_FAULTS = {4: "overheating", 8: "overcurrent", 32: "overload"}
+ERROR_WARNINGS = {1: "input voltage out of range", 2: "angle sensor error"}
+
+BACKEND_KEYS = {
+    **COMMON_BACKEND_KEYS,
+    "port": "the bus adapter's serial port, e.g. /dev/ttyACM0",
+    "baud_rate": "the servos' baud rate (1000000 as shipped)",
+    "check_interval_s": "how often positions are read back while writing, s",
+}
+JOINT_ADDRESS = ("id", 0, 252, "the servo's id on the bus (1..6 on an SO-101)")
+EXTRA_JOINT_KEYS = {"homing_offset_raw": "Homing_Offset the servo must hold, ticks"}
+
+
+def decode_sign_magnitude(value: int, sign_bit: int) -> int:
+    """Feetech's signed registers: bit ``sign_bit`` is the sign, the bits below the size."""
+    magnitude = value & ((1 << sign_bit) - 1)
+    return -magnitude if value & (1 << sign_bit) else magnitude
+
+
+class FeetechBackend(BusServoBackend):
+    """STS-series servos on one bus. Arguments as :class:`~armjog.backends._bus.BusServoBackend`,
+    plus ``homing_offsets`` (``{joint: ticks}``) to verify on connect."""
+
+    kind = "feetech"
+    spec = STS_SPEC
+
+    def __init__(
+        self,
+        port: str,
+        baud_rate: int,
+        ids: dict[str, int],
+        calibration: Calibration,
+        clock: Callable[[], float],
+        *,
+        on_stop: str = "hold",
+        check_interval_s: float = 0.1,
+        homing_offsets: dict[str, int] | None = None,
+    ) -> None:
+        super().__init__(
+            port,
+            baud_rate,
+            ids,
+            calibration,
+            clock,
+            on_stop=on_stop,
+            check_interval_s=check_interval_s,
+        )
+        self.homing_offsets = dict(homing_offsets or {})
+
+    @staticmethod
+    def _load_sdk() -> Any:
+        try:
+            import scservo_sdk
+        except ImportError as exc:
+            raise MissingExtraError("the feetech backend", "feetech", exc) from exc
+        return scservo_sdk
+
+    def _packet_handler(self) -> Any:
+        return self.sdk.PacketHandler(0)  # STS: little-endian words
+
+    def _decode_present(self, data: list[int]) -> int:
+        return decode_sign_magnitude(data[0] | (data[1] << 8), 15)
+
+    def _check_status(self, name: str, error: int) -> None:
+        faults = [text for bit, text in ERROR_FAULTS.items() if error & bit]
+        if faults:
+            raise BackendIOError(
+                f"{self._where(name)} reports {', '.join(faults)} and protects itself; "
+                "let it cool down or lighten the load, then reconnect"
+            )
+        warnings = [text for bit, text in ERROR_WARNINGS.items() if error & bit]
+        if warnings:
+            self.servo_warnings[name] = ", ".join(warnings)
+        else:
+            self.servo_warnings.pop(name, None)
+
+    def _connect_checks(self) -> None:
+        for name in self.ids:
+            mode = self.read_register(name, ADDR_OPERATING_MODE, 1)
+            if mode != 0:
+                raise BackendError(
+                    f"{self._where(name)} is in operating mode {mode}, not 0 (position); "
+                    "set Operating_Mode to 0 (e.g. with lerobot-setup-motors or FD.exe)"
+                )
+            lo = self.read_register(name, ADDR_MIN_POSITION_LIMIT, 2)
+            hi = self.read_register(name, ADDR_MAX_POSITION_LIMIT, 2)
+            j = self.calibration.joints[name]
+            if (lo or hi) and not (lo <= j.lower and j.upper <= hi):
+                raise BackendError(
+                    f"{self._where(name)} limits its goals to [{lo}, {hi}] ticks, but the "
+                    f"calibrated range is [{j.lower:g}, {j.upper:g}]; narrow raw_min/raw_max or "
+                    "widen the servo's Min/Max_Position_Limit"
+                )
+            if name in self.homing_offsets:
+                raw = self.read_register(name, ADDR_HOMING_OFFSET, 2)
+                offset = decode_sign_magnitude(raw, 11)
+                if offset != self.homing_offsets[name]:
+                    raise BackendError(
+                        f"{self._where(name)} holds Homing_Offset {offset}, but the calibration "
+                        f"was made with {self.homing_offsets[name]}; its ticks no longer mean the "
+                        "same angles. Recalibrate (armjog calibrate, or lerobot-calibrate and "
+                        "--import-lerobot)"
+                    )
+
+
+def problems(config: Any) -> list[tuple[str, str]]:
+    """Problems of the ``[backend]`` table and the joints' keys for Feetech."""
+    from armjog.backends._keys import joint_known_keys, unknown_joint_keys
+    from armjog.backends.calibration import BUS_KEYS, read_calibration
+
+    r = KeyReader(config.backend, "backend", BACKEND_KEYS)
+    r.unknown()
+    r.string("port", required=True)
+    r.integer("baud_rate", 1_000_000, lo=4800, hi=1_000_000)
+    r.number("check_interval_s", 0.1)
+    r.choice("on_stop", ON_STOP, "hold")
+    out = r.problems
+    known = {**joint_known_keys("id", BUS_KEYS), **EXTRA_JOINT_KEYS}
+    out += unknown_joint_keys(config.joints, known, "feetech")
+    out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
+    for name, jc in config.joints.items():
+        jr = KeyReader(jc.hardware, f"joints.{name}", EXTRA_JOINT_KEYS)
+        jr.integer("homing_offset_raw", None, lo=-2047, hi=2047)
+        out += jr.problems
+    out += read_calibration(config.joints, "ticks", config.elbow, bounds=STS_SPEC.raw_bounds)[1]
+    return out
+
+
+def from_config(
+    config: Any, clock: Callable[[], float], calibration: Calibration
+) -> FeetechBackend:
+    """Build from a config already checked with :func:`problems`."""
+    b = config.backend
+    ids, _ = read_addresses(config.joints, *JOINT_ADDRESS)
+    offsets = {
+        name: int(jc.hardware["homing_offset_raw"])
+        for name, jc in config.joints.items()
+        if "homing_offset_raw" in jc.hardware
+    }
+    return FeetechBackend(
+        str(b["port"]),
+        int(b.get("baud_rate", 1_000_000)),
+        ids,
+        calibration,
+        clock,
+        on_stop=str(b.get("on_stop", "hold")),
+        check_interval_s=float(b.get("check_interval_s", 0.1)),
+        homing_offsets=offsets,
+    )
