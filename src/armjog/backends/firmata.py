@@ -160,7 +160,7 @@ class FirmataBackend(PwmServoBackend):
         self._attached.clear()
         self._on_board.clear()
         deadline = time.monotonic() + self.connect_timeout_s
-        next_query = time.monotonic() + 0.1
+        next_query = time.monotonic()  # a stray byte only hurries a bootloader on
         while True:
             if self._read_versions():
                 break

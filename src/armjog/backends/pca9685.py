@@ -136,10 +136,11 @@ class PCA9685Backend(PwmServoBackend):
                 self._i2c, address=self.i2c_address, reference_clock_speed=self.reference_clock_hz
             )
             running = self._prescale == self._pca.prescale_reg
-            self._running = self._read_running() if running else {}
             if running:
-                self._pca.mode1_reg = MODE1_AI  # keep running; multi-byte writes need AI
+                self._pca.mode1_reg = MODE1_AI  # keep running; multi-byte access needs AI
+                self._running = self._read_running()
             else:
+                self._running = {}
                 self._pca.frequency = self.pwm_frequency_hz  # sleeps ~5 ms, then restarts
         except ValueError as exc:  # the driver's "No I2C device at address"
             raise BackendIOError(
