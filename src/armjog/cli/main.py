@@ -14,6 +14,7 @@ from armjog.errors import ArmjogError
 #: Subcommand modules, each with ``register(subparsers)`` that adds its parser and sets
 #: ``func(args) -> int`` as the parser's default.
 SUBCOMMANDS = (
+    "armjog.cli.calibrate_cmd",
     "armjog.cli.map_cmd",
     "armjog.cli.config_cmd",
     "armjog.cli.drive_cmd",
