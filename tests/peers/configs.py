@@ -1,0 +1,88 @@
+"""Arm files for backend tests, written inline so each test shows what it configures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from armjog.config import ArmConfig, load_config
+
+HEAD = """
+[arm]
+l1 = 0.20
+l2 = 0.15
+elbow = "absolute"
+
+[start]
+alpha_deg = 60.0
+beta_deg = 120.0
+"""
+
+
+def write_config(tmp_path: Path, joints: str, backend: str, name: str = "arm.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(HEAD + joints + "\n[backend]\n" + backend, encoding="utf-8")
+    return path
+
+
+def config(tmp_path: Path, joints: str, backend: str) -> ArmConfig:
+    return load_config(write_config(tmp_path, joints, backend))
+
+
+PWM_JOINTS = """
+[joints.alpha]   # link 1
+min_deg = 5.0
+max_deg = 175.0
+{alpha_addr}
+pulse_min_us = 550.0
+pulse_max_us = 2450.0
+pulse_zero_us = 500.0
+us_per_deg = 11.1111
+
+[joints.beta]
+min_deg = 20.0
+max_deg = 160.0
+{beta_addr}
+pulse_min_us = 700.0
+pulse_max_us = 2300.0
+pulse_zero_us = 2500.0
+us_per_deg = 11.1111
+direction = -1
+"""
+
+BUS_JOINTS = """
+[joints.alpha]
+min_deg = 5.0
+max_deg = 175.0
+id = 1
+raw_min = 1000
+raw_max = 3100
+raw_zero = 1024
+
+[joints.beta]
+min_deg = -30.0
+max_deg = 210.0
+id = 2
+raw_min = 200
+raw_max = 3900
+raw_zero = 2048
+motor_angle = "relative"
+
+[joints.gripper]
+min_deg = 0.0
+max_deg = 90.0
+id = 6
+raw_min = 2000
+raw_max = 3200
+raw_zero = 2048
+direction = -1
+"""
+
+
+class ManualClock:
+    """A clock the test advances by hand, s."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t

@@ -1,0 +1,170 @@
+"""The calibration map (pure: no I/O): model angles ↔ motor units, clamping, and the
+problems reported for the joints' calibration keys."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from armjog.backends.calibration import (
+    Calibration,
+    JointCalibration,
+    coupling_for_motor_angle,
+    limit_problems,
+    read_calibration,
+)
+from armjog.errors import InputError
+from peers.configs import BUS_JOINTS, PWM_JOINTS, config
+
+K_TICKS = 4096 / (2 * math.pi)
+
+
+def four_joints() -> Calibration:
+    """Base, shoulder, a relative-elbow motor, a gripper: nothing assumes two joints."""
+    return Calibration(
+        {
+            "base": JointCalibration("base", 2048, K_TICKS, 1, 0, 4095),
+            "alpha": JointCalibration("alpha", 1024, K_TICKS, 1, 900, 3200),
+            "beta": JointCalibration("beta", 2048, K_TICKS, -1, 100, 4000, {"alpha": -1.0}),
+            "gripper": JointCalibration("gripper", 3000, K_TICKS, -1, 1500, 3100),
+        }
+    )
+
+
+def test_pinned_values_of_the_map():
+    """u = zero + direction · k · (q_own + Σ c q_other), in ticks."""
+    cal = four_joints()
+    q = {"base": 0.0, "alpha": math.pi / 2, "beta": math.pi / 2 + math.pi / 4, "gripper": 0.5}
+    cmd = cal.units_from_model(q)
+    assert cmd.units["alpha"] == pytest.approx(1024 + 1024)
+    # the elbow motor turns beta_abs - alpha = 45 deg, direction -1: 2048 - 512
+    assert cmd.units["beta"] == pytest.approx(2048 - 512)
+    assert cmd.units["gripper"] == pytest.approx(3000 - 0.5 * K_TICKS)
+    assert cmd.clamped == ()
+
+
+def test_round_trip_within_range():
+    rng = np.random.default_rng(2345)
+    cal = four_joints()
+    for _ in range(200):
+        q = {
+            "base": rng.uniform(-1.5, 1.5),
+            "alpha": rng.uniform(0.2, 2.5),
+            "gripper": rng.uniform(-0.1, 0.5),
+        }
+        q["beta"] = q["alpha"] + rng.uniform(-2.5, 2.5)
+        cmd = cal.units_from_model(q)
+        if cmd.clamped:
+            continue
+        back = cal.model_from_units(cmd.units)
+        for name in q:
+            assert back[name] == pytest.approx(q[name], abs=1e-12)
+
+
+def test_clamps_to_the_calibrated_range_and_says_which():
+    cal = four_joints()
+    cmd = cal.units_from_model({"base": 0.0, "alpha": 4.0, "beta": 4.0, "gripper": -2.0})
+    assert cmd.clamped == ("alpha", "gripper")
+    assert cmd.units["alpha"] == 3200
+    assert cmd.units["gripper"] == 3100
+    for name, j in cal.joints.items():
+        assert j.lower <= cmd.units[name] <= j.upper
+
+
+def test_non_finite_and_missing_angles_are_rejected():
+    cal = four_joints()
+    with pytest.raises(InputError, match="'alpha': angle must be finite"):
+        cal.units_from_model({"base": 0.0, "alpha": math.nan, "beta": 0.0, "gripper": 0.0})
+    with pytest.raises(InputError, match="missing joint"):
+        cal.units_from_model({"alpha": 0.0})
+
+
+def test_a_coupling_that_cannot_be_undone_is_rejected():
+    joints = {
+        "a": JointCalibration("a", 0, 1, 1, -10, 10, {"b": 1.0}),
+        "b": JointCalibration("b", 0, 1, 1, -10, 10, {"a": 1.0}),
+    }
+    with pytest.raises(InputError, match="singular"):
+        Calibration(joints)
+
+
+@pytest.mark.parametrize(
+    ("motor", "elbow", "expected"),
+    [
+        ("absolute", "absolute", {}),
+        ("relative", "relative", {}),
+        ("relative", "absolute", {"alpha": -1.0}),
+        ("absolute", "relative", {"alpha": 1.0}),
+    ],
+)
+def test_motor_angle_coupling(motor, elbow, expected):
+    assert coupling_for_motor_angle(motor, elbow) == expected
+
+
+def test_config_keys_read_into_a_calibration(tmp_path):
+    cfg = config(tmp_path, BUS_JOINTS, 'kind = "sim"')
+    cal, problems = read_calibration(cfg.joints, "ticks", cfg.elbow)
+    assert problems == []
+    assert cal is not None and cal.names == ("alpha", "beta", "gripper")
+    assert cal.joints["beta"].coupling == {"alpha": -1.0}
+    assert cal.joints["gripper"].direction == -1
+
+
+def test_every_problem_of_the_keys_is_reported(tmp_path):
+    joints = """
+[joints.alpha]
+min_deg = 0.0
+max_deg = 180.0
+pulse_min_us = 2400.0
+pulse_max_us = 600.0
+direction = 2
+motor_angle = "relative"
+
+[joints.beta]
+min_deg = -30.0
+max_deg = 210.0
+pulse_min_us = 300.0
+pulse_max_us = 2400.0
+pulse_zero_us = "1500"
+coupling = {gamma = 1.0}
+"""
+    cfg = config(tmp_path, joints, 'kind = "sim"')
+    cal, problems = read_calibration(cfg.joints, "us", cfg.elbow, bounds=(544, 2908))
+    keys = [k for k, _ in problems]
+    assert cal is None
+    assert "joints.alpha.pulse_zero_us" in keys  # missing
+    assert "joints.alpha.pulse_min_us" in keys  # min >= max
+    assert "joints.alpha.direction" in keys
+    assert "joints.alpha.motor_angle" in keys  # only beta's motor
+    assert "joints.beta.pulse_min_us" in keys  # below what the hardware accepts
+    assert "joints.beta.pulse_zero_us" in keys  # not a number
+    assert "joints.beta.coupling.gamma" in keys
+    messages = dict(problems)
+    assert "armjog calibrate" in messages["joints.alpha.pulse_zero_us"]
+
+
+def test_provisional_fills_missing_keys_for_calibrating(tmp_path):
+    joints = "[joints.alpha]\nmin_deg = 0.0\nmax_deg = 180.0\n"
+    joints += "[joints.beta]\nmin_deg = 0.0\nmax_deg = 180.0\n"
+    cfg = config(tmp_path, joints, 'kind = "sim"')
+    cal, problems = read_calibration(
+        cfg.joints, "ticks", cfg.elbow, provisional=True, bounds=(0, 4095)
+    )
+    assert problems == [] and cal is not None
+    assert (cal.joints["alpha"].lower, cal.joints["alpha"].upper) == (0, 4095)
+
+
+def test_jog_limits_outside_the_calibrated_range_are_a_problem(tmp_path):
+    cfg = config(tmp_path, PWM_JOINTS.format(alpha_addr="", beta_addr=""), 'kind = "sim"')
+    cal, _ = read_calibration(cfg.joints, "us", cfg.elbow)
+    assert cal is not None
+    assert limit_problems(cal, cfg.joints, "us") == []
+    wide = PWM_JOINTS.format(alpha_addr="", beta_addr="").replace(
+        "max_deg = 175.0", "max_deg = 180.0"
+    )
+    cfg = config(tmp_path, wide, 'kind = "sim"')
+    ((key, message),) = limit_problems(cal, cfg.joints, "us")
+    assert key == "joints.alpha.min_deg"
+    assert "outside the calibrated range" in message and "narrow them" in message
