@@ -1,0 +1,144 @@
+"""The PCA9685 backend: Adafruit's real ``adafruit_pca9685`` driver runs against an
+in-memory I²C bus holding the chip's registers (mocked hardware: no Raspberry Pi or
+Blinka board detection here). The pulse widths are checked from the LEDn registers and
+the prescaler alone, as a scope on the output would."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from armjog.backends import registry
+from armjog.backends.calibration import Calibration, JointCalibration
+from armjog.backends.pca9685 import PCA9685Backend
+from armjog.errors import BackendIOError
+from peers.configs import PWM_JOINTS, ManualClock, config
+from peers.i2c_pca9685 import FakeI2C, PCA9685Chip
+
+K_US = 2000 / 180 * 180 / math.pi
+CHANNELS = {"alpha": 0, "beta": 1, "wrist": 15}
+
+
+def calibration() -> Calibration:
+    return Calibration(
+        {
+            "alpha": JointCalibration("alpha", 500, K_US, 1, 600, 2400),
+            "beta": JointCalibration("beta", 2500, K_US, -1, 700, 2300),
+            "wrist": JointCalibration("wrist", 1500, K_US, 1, 1000, 2000),
+        }
+    )
+
+
+def make(bus, clock=None, **kw) -> PCA9685Backend:
+    return PCA9685Backend(
+        CHANNELS, calibration(), clock or ManualClock(), i2c_factory=lambda: bus, **kw
+    )
+
+
+@pytest.fixture
+def chip():
+    return PCA9685Chip()
+
+
+@pytest.fixture
+def bus(chip):
+    return FakeI2C({0x40: chip})
+
+
+def test_pulse_widths_at_50_hz(chip, bus):
+    backend = make(bus)
+    backend.connect()
+    assert chip.frequency_hz() == pytest.approx(50.0, rel=1e-3)
+    assert chip.pulse_us(0) is None  # nothing sent yet: the outputs stay off
+    for alpha_deg in (10.0, 45.0, 90.0, 137.3, 170.0):
+        backend.write_targets({"alpha": math.radians(alpha_deg), "beta": 1.0, "wrist": 0.0})
+        want = 500 + alpha_deg * 2000 / 180
+        tick_us = 1e6 / 50.0 / 4096
+        assert chip.pulse_us(0) == pytest.approx(want, abs=tick_us / 2 + 0.2)
+    assert chip.pulse_us(1) == pytest.approx(2500 - math.degrees(1.0) * 2000 / 180, abs=2.6)
+    assert chip.pulse_us(15) == pytest.approx(1500, abs=2.6)
+    assert chip.regs[0x00] & 0x20  # auto-increment on, or LEDn writes would go astray
+    backend.close()
+
+
+def test_clamped_to_the_calibrated_range(chip, bus):
+    backend = make(bus)
+    backend.connect()
+    backend.write_targets({"alpha": math.radians(250), "beta": math.radians(-80), "wrist": 0.0})
+    assert chip.pulse_us(0) == pytest.approx(2400, abs=2.6)
+    assert chip.pulse_us(1) == pytest.approx(2300, abs=2.6)
+    assert backend.status()["clamped"] == ["alpha", "beta"]
+
+
+def test_a_restart_picks_up_the_running_pulses(chip, bus):
+    """The board keeps pulsing while the program restarts: the new backend reads the
+    registers and ramps from there instead of jumping."""
+    clock = ManualClock()
+    first = make(bus, clock)
+    first.connect()
+    first.write_targets({"alpha": math.radians(30), "beta": 1.0, "wrist": 0.0})
+    first.close()  # hold: the pulses keep running
+    assert chip.pulse_us(0) == pytest.approx(500 + 30 * 2000 / 180, abs=2.6)
+
+    second = make(bus, clock, startup_speed_dps=30.0)
+    second.connect()
+    assert second.status()["pose_known"] == ["alpha", "beta", "wrist"]
+    before = chip.pulse_us(0)
+    second.write_targets({"alpha": math.radians(90), "beta": 1.0, "wrist": 0.0})
+    assert chip.pulse_us(0) == pytest.approx(before, abs=2.6)  # no jump
+    for _ in range(300):
+        clock.t += 0.01
+        second.write_targets({"alpha": math.radians(90)})
+    assert chip.pulse_us(0) == pytest.approx(1500, abs=2.6)
+    assert second.status()["jumped"] == []
+
+
+def test_torque_off_turns_the_outputs_off(chip, bus):
+    backend = make(bus, on_stop="torque_off")
+    backend.connect()
+    backend.write_targets({"alpha": 1.0, "beta": 1.0, "wrist": 0.0})
+    backend.stop()
+    assert [chip.pulse_us(ch) for ch in (0, 1, 15)] == [None, None, None]
+
+
+def test_a_lost_bus_and_a_power_glitch_are_faults(chip, bus):
+    clock = ManualClock()
+    backend = make(bus, clock)
+    backend.connect()
+    backend.write_targets({"alpha": 1.0, "beta": 1.0, "wrist": 0.0})
+    bus.fail = True
+    with pytest.raises(BackendIOError, match="I2C"):
+        backend.write_targets({"alpha": 1.1})
+    with pytest.raises(BackendIOError, match="PCA9685"):
+        backend.connect()
+    bus.fail = False
+    backend.connect()
+    backend.write_targets({"alpha": 1.0})
+
+    chip.power_on()  # the chip's logic supply dipped: asleep, outputs off
+    clock.t += 1.0
+    with pytest.raises(BackendIOError, match="lost its settings"):
+        backend.write_targets({"alpha": 1.0})
+    backend.connect()
+    backend.write_targets({"alpha": 1.0})
+    assert chip.pulse_us(0) == pytest.approx(500 + math.degrees(1.0) * 2000 / 180, abs=2.6)
+
+
+def test_no_chip_at_the_address():
+    backend = make(FakeI2C({}))
+    with pytest.raises(BackendIOError, match="0x40"):
+        backend.connect()
+
+
+def test_built_from_a_config(chip, bus, tmp_path):
+    cfg = config(
+        tmp_path,
+        PWM_JOINTS.format(alpha_addr="channel = 0", beta_addr="channel = 1"),
+        'kind = "pca9685"\npwm_frequency_hz = 60',
+    )
+    backend = registry.make_backend(cfg, ManualClock(), i2c_factory=lambda: bus)
+    backend.connect()
+    backend.write_targets(dict(cfg.start))
+    assert chip.frequency_hz() == pytest.approx(60.0, rel=5e-3)
+    assert chip.pulse_us(0) == pytest.approx(500 + 60 * 11.1111, abs=1e6 / 60 / 4096)
