@@ -17,12 +17,13 @@ _FLAGS = {
     "beta": "--beta",
     "vx": "--vx",
     "vy": "--vy",
+    "vx, vy": "--vx/--vy",
     "max_rate": "--max-rate",
     "elbow": "--elbow",
 }
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser(
         "map",
         help="joint rates (deg/s) for one tip velocity",
@@ -47,15 +48,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print the joint rates for the state and velocity in ``args``; 2 on bad input."""
     try:
         arm = TwoLinkArm(args.l1, args.l2, args.elbow)
         for name in ("alpha", "beta", "vx", "vy"):
             if not math.isfinite(getattr(args, name)):
                 raise InputError(f"must be a finite number, got {getattr(args, name)!r}", name)
-        max_rate = None if args.max_rate is None else math.radians(args.max_rate)
+        max_rate = None
+        if args.max_rate is not None:
+            if not args.max_rate > 0.0:  # also rejects NaN
+                raise InputError(
+                    f"must be a positive number of deg/s (inf for no limit), got {args.max_rate!r}",
+                    "max_rate",
+                )
+            max_rate = math.radians(args.max_rate)
         r = arm.joint_rates(
             math.radians(args.alpha), math.radians(args.beta), args.vx, args.vy, max_rate
         )
+        if not all(map(math.isfinite, (r.alpha_rate, r.beta_rate, r.achieved_vx, r.achieved_vy))):
+            raise InputError(
+                "the joint rates for this velocity overflow a float: "
+                "give a smaller velocity (or longer links)",
+                "vx, vy",
+            )
     except InputError as exc:
         flag = _FLAGS.get(exc.argument, exc.argument)
         print(f"armjog map: error: {flag}: {exc}", file=sys.stderr)
@@ -73,12 +88,15 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"dalpha/dt = {out['alpha_rate']:+.6g} deg/s")
     print(f"dbeta/dt  = {out['beta_rate']:+.6g} deg/s")
-    print(f"status    = {r.status}" + {
-        "ok": " (exact inverse)",
-        "near_singular": " (near a singularity: the part along the links is damped)",
-        "singular": " (at a singularity: the part along the links cannot be produced)",
-    }[r.status])
+    print(f"status    = {r.status}{_STATUS_NOTES[r.status]}")
     if r.scale < 1.0:
         print(f"scale     = {r.scale:.6g} (both rates scaled down to respect --max-rate)")
     print(f"achieved  = ({r.achieved_vx:+.6g}, {r.achieved_vy:+.6g}) per s")
     return 0
+
+
+_STATUS_NOTES = {
+    "ok": " (exact inverse)",
+    "near_singular": " (near a singularity: the part along the links is damped)",
+    "singular": " (at a singularity: the part along the links cannot be produced)",
+}

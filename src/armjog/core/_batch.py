@@ -3,59 +3,65 @@
 Two implementations of the same equations as the scalar path:
 
 * :func:`joint_rates_numpy`: plain numpy, always available.
-* a numba kernel (``pip install "armjog[fast]"``), compiled on first use, that runs in
-  one pass over the data on every core. Used automatically when numba imports and
-  ``ARMJOG_NO_NUMBA`` is unset; both give the same results (the tests run both).
+* :func:`joint_rates_numba`: ``armjog.core._rates.kernel`` compiled by numba
+  (``pip install "armjog[fast]"``) on first use and cached on disk; one parallel pass
+  over the data on every core, with a vectorised sin/cos. Used automatically for large
+  batches when numba imports and ``ARMJOG_NO_NUMBA`` is unset.
+
+Both give the same results to rounding (the tests run both).
 """
 
 from __future__ import annotations
 
 import math
 import os
-from typing import Any
+import types
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from armjog.core.kinematics import SINGULAR_EPS, JointRatesArray
+from armjog.core import _rates
+from armjog.core.kinematics import JointRatesArray
+
+if TYPE_CHECKING:
+    from armjog.core.kinematics import TwoLinkArm
 
 F64 = NDArray[np.float64]
 
+#: Below this many elements the numpy path is used even when numba is available (the
+#: compiled call costs about 20 µs to start its threads).
+NUMBA_MIN_SIZE = 2048
+
 
 def joint_rates_numpy(
-    l1: float, l2: float, relative: bool, band: float, lam2_max: float,
-    a: F64, b: F64, vx: F64, vy: F64, max_rate: tuple[float, float] | None,
+    arm: TwoLinkArm, a: F64, b: F64, vx: F64, vy: F64, max_rate: tuple[float, float] | None
 ) -> JointRatesArray:
-    """Vectorised joint rates; the equations of the scalar path, element by element."""
+    """Vectorised joint rates; the equations of the scalar path, element by element.
+
+    Args:
+        arm: The arm.
+        a, b: Angles in the arm's convention, rad; finite, all of one shape.
+        vx, vy: Requested tip velocity, length/s; finite, of the same shape.
+        max_rate: None or a validated (dα/dt, dβ/dt) limit pair, rad/s.
+    """
+    l1, l2, band, relative, damp = arm._fast
     if relative:
         b = a + b
     sa, ca, sb, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)
     sd = sb * ca - cb * sa
-    w = np.abs(sd)
-    near = w < band
+    near = np.abs(sd) < band
     with np.errstate(divide="ignore", invalid="ignore"):
         ar = (cb * vx + sb * vy) / (l1 * sd)
         br = -(ca * vx + sa * vy) / (l2 * sd)
     code = near.astype(np.uint8)
     if near.any():
         idx = np.nonzero(near)
-        sa_, ca_, sb_, cb_, sd_ = sa[idx], ca[idx], sb[idx], cb[idx], sd[idx]
-        vx_, vy_ = vx[idx], vy[idx]
-        w_ = w[idx]
-        cd = ca_ * cb_ + sa_ * sb_
-        g1 = l1 * (ca_ * vy_ - sa_ * vx_)
-        g2 = l2 * (cb_ * vy_ - sb_ * vx_)
-        l1l2cd = l1 * l2 * cd
-        s1sq = 0.5 * (l1 * l1 + l2 * l2) + np.hypot(0.5 * (l1 * l1 - l2 * l2), l1l2cd)
-        s2sq = (l1 * l2 * sd_) ** 2 / s1sq
-        lam2 = lam2_max * (1.0 - (w_ / band) ** 2)
-        inv_gap = 1.0 / (s2sq - s1sq)
-        h1 = ((l1 * l1 - s1sq) * g1 + l1l2cd * g2) * inv_gap
-        h2 = (l1l2cd * g1 + (l2 * l2 - s1sq) * g2) * inv_gap
-        weak = 1.0 / (s2sq + lam2)
-        ar[idx] = (g1 - h1) / s1sq + h1 * weak
-        br[idx] = (g2 - h2) / s1sq + h2 * weak
-        code[idx] += (w_ <= SINGULAR_EPS).astype(np.uint8)
+        sd_ = sd[idx]
+        ar[idx], br[idx] = _rates.damped(
+            damp, sa[idx], ca[idx], sb[idx], cb[idx], sd_, vx[idx], vy[idx]
+        )
+        code[idx] += np.abs(sd_) <= _rates.SINGULAR_EPS
     if max_rate is not None:
         own_br = br - ar if relative else br
         with np.errstate(divide="ignore"):
@@ -73,66 +79,6 @@ def joint_rates_numpy(
     return JointRatesArray(ar, br, code, scale, achieved_vx, achieved_vy)
 
 
-def _make_numba_kernel() -> Any:
-    import numba
-
-    @numba.njit(parallel=True, cache=True, fastmath=False)
-    def kernel(  # pragma: no cover - compiled
-        l1, l2, relative, band, lam2_max, mr0, mr1, a, b, vx, vy,
-        ar_out, br_out, code_out, scale_out, avx_out, avy_out,
-    ):
-        n = a.shape[0]
-        for i in numba.prange(n):
-            al = a[i]
-            be = b[i] + al if relative else b[i]
-            sa = math.sin(al)
-            ca = math.cos(al)
-            sb = math.sin(be)
-            cb = math.cos(be)
-            x = vx[i]
-            y = vy[i]
-            sd = sb * ca - cb * sa
-            w = abs(sd)
-            code = 0
-            if w >= band:
-                ar = (cb * x + sb * y) / (l1 * sd)
-                br = -(ca * x + sa * y) / (l2 * sd)
-            else:
-                code = 2 if w <= SINGULAR_EPS else 1
-                cd = ca * cb + sa * sb
-                g1 = l1 * (ca * y - sa * x)
-                g2 = l2 * (cb * y - sb * x)
-                l1l2cd = l1 * l2 * cd
-                s1sq = 0.5 * (l1 * l1 + l2 * l2) + math.hypot(0.5 * (l1 * l1 - l2 * l2), l1l2cd)
-                s2sq = (l1 * l2 * sd) ** 2 / s1sq
-                lam2 = lam2_max * (1.0 - (w / band) ** 2)
-                inv_gap = 1.0 / (s2sq - s1sq)
-                h1 = ((l1 * l1 - s1sq) * g1 + l1l2cd * g2) * inv_gap
-                h2 = (l1l2cd * g1 + (l2 * l2 - s1sq) * g2) * inv_gap
-                weak = 1.0 / (s2sq + lam2)
-                ar = (g1 - h1) / s1sq + h1 * weak
-                br = (g2 - h2) / s1sq + h2 * weak
-            scale = 1.0
-            own = br - ar if relative else br
-            if abs(ar) > mr0:
-                scale = mr0 / abs(ar)
-            if abs(own) > mr1:
-                scale = min(scale, mr1 / abs(own))
-            ar *= scale
-            br *= scale
-            ar_out[i] = ar
-            br_out[i] = br - ar if relative else br
-            code_out[i] = code
-            scale_out[i] = scale
-            avx_out[i] = -l1 * sa * ar - l2 * sb * br
-            avy_out[i] = l1 * ca * ar + l2 * cb * br
-
-    return kernel
-
-
-_kernel: Any = None
-
-
 def numba_available() -> bool:
     """True if the compiled path can be used (numba imports, ARMJOG_NO_NUMBA unset)."""
     if os.environ.get("ARMJOG_NO_NUMBA"):
@@ -144,36 +90,72 @@ def numba_available() -> bool:
     return True
 
 
+_kernels: Any = None
+
+
+def compiled_kernels() -> Any:
+    """``_rates.kernel`` and ``_rates.redo`` compiled by numba (parallel, cached on disk).
+
+    numba compiles a copy of each function of ``_rates`` whose globals see compiled
+    helpers and ``numba.prange`` in place of the plain Python ones, so the module itself
+    stays plain Python (used by the scalar and numpy paths) and is the single source.
+    """
+    global _kernels
+    if _kernels is None:
+        import numba
+
+        env: dict[str, Any] = dict(vars(_rates))
+        env["prange"] = numba.prange
+        for name in ("sincos_poly", "damped", "finish", "element"):
+            env[name] = numba.njit(inline="always")(_copy(getattr(_rates, name), env))
+        _kernels = tuple(
+            numba.njit(parallel=True, cache=True)(_copy(f, env))
+            for f in (_rates.kernel, _rates.redo)
+        )
+    return _kernels
+
+
+def _copy(func: Any, env: dict[str, Any]) -> Any:
+    """``func`` with ``env`` as its globals (same code, file and name: numba caches it)."""
+    new = types.FunctionType(func.__code__, env, func.__name__, func.__defaults__)
+    new.__qualname__ = func.__qualname__
+    new.__module__ = func.__module__
+    return new
+
+
 def joint_rates_numba(
-    l1: float, l2: float, relative: bool, band: float, lam2_max: float,
-    a: F64, b: F64, vx: F64, vy: F64, max_rate: tuple[float, float] | None,
+    arm: TwoLinkArm, a: F64, b: F64, vx: F64, vy: F64, max_rate: tuple[float, float] | None
 ) -> JointRatesArray:
-    """The compiled path: one parallel pass, outputs written in place."""
-    global _kernel
-    if _kernel is None:
-        _kernel = _make_numba_kernel()
+    """The compiled path; same arguments as :func:`joint_rates_numpy`.
+
+    1-d inputs are read in place whatever their strides (a scalar broadcast to the batch
+    is not copied); n-d inputs are flattened, which copies only non-contiguous ones.
+    """
+    kernel, redo = compiled_kernels()
+    l1, l2, band, relative, damp = arm._fast
     shape = a.shape
-    flat = [np.ascontiguousarray(x).reshape(-1) for x in (a, b, vx, vy)]
-    n = flat[0].size
-    outs = [np.empty(n) for _ in range(2)]
+    flat = (a, b, vx, vy) if a.ndim == 1 else tuple(np.reshape(x, -1) for x in (a, b, vx, vy))
+    n = flat[0].shape[0]
+    ar, br, scale, avx, avy = (np.empty(n) for _ in range(5))
     code = np.empty(n, dtype=np.uint8)
-    rest = [np.empty(n) for _ in range(3)]
     mr0, mr1 = max_rate if max_rate is not None else (math.inf, math.inf)
-    _kernel(l1, l2, relative, band, lam2_max, mr0, mr1, *flat, *outs, code, *rest)
-    ar, br = (x.reshape(shape) for x in outs)
-    scale, avx, avy = (x.reshape(shape) for x in rest)
-    return JointRatesArray(ar, br, code.reshape(shape), scale, avx, avy)
-
-
-#: Below this many elements the numpy path is used even when numba is available.
-NUMBA_MIN_SIZE = 2048
+    args = (damp, l1, l2, relative, band, mr0, mr1, *flat, ar, br, code, scale, avx, avy)
+    kernel(*args)
+    redo(*args)
+    return JointRatesArray(
+        ar.reshape(shape),
+        br.reshape(shape),
+        code.reshape(shape),
+        scale.reshape(shape),
+        avx.reshape(shape),
+        avy.reshape(shape),
+    )
 
 
 def joint_rates_batch(
-    l1: float, l2: float, relative: bool, band: float, lam2_max: float,
-    a: F64, b: F64, vx: F64, vy: F64, max_rate: tuple[float, float] | None,
+    arm: TwoLinkArm, a: F64, b: F64, vx: F64, vy: F64, max_rate: tuple[float, float] | None
 ) -> JointRatesArray:
     """Dispatch to the compiled path for large batches when it is available."""
     if a.size >= NUMBA_MIN_SIZE and numba_available():
-        return joint_rates_numba(l1, l2, relative, band, lam2_max, a, b, vx, vy, max_rate)
-    return joint_rates_numpy(l1, l2, relative, band, lam2_max, a, b, vx, vy, max_rate)
+        return joint_rates_numba(arm, a, b, vx, vy, max_rate)
+    return joint_rates_numpy(arm, a, b, vx, vy, max_rate)

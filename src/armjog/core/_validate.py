@@ -62,7 +62,11 @@ def as_float_arrays(**arrays: Any) -> list[NDArray[np.float64]]:
             next(iter(converted)),
         ) from None
     for name, array in converted.items():
-        if not np.isfinite(array).all():
+        # A sum of finite numbers is finite unless it overflows: one fast pass in the
+        # common case, the exact (slower) test only when the sum says to look.
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = float(np.sum(array))
+        if not math.isfinite(total) and not np.isfinite(array).all():
             bad = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
             raise InputError(
                 f"{name} must be finite, but element {bad} is {array[bad]!r}", name, bad

@@ -38,16 +38,16 @@ produced exactly, even at the singularity itself. λ² is 0 at the band's edge, 
 are continuous in the angles, and σ2² + λ² ≥ σb² min(1, σ1b²/σ1²) > 0 (σ1b is σ1 at the
 edge), so they stay bounded.
 
-:func:`_damped` evaluates this in a form that stays accurate for any pair of lengths: in
-the frame of the longer link (length L, the other ℓ = ρL, ρ ≤ 1, at angle d from it),
-with s = sin d, c = cos d and the velocity's components (v_n, v_t) along and across the
-longer link, everything is a function of ρ, s, c with no squares of lengths::
+:func:`armjog.core._rates.damped` evaluates this in a form that stays accurate for any
+pair of lengths. In the frame of the longer link (length L; the other has length ρL,
+ρ ≤ 1, at angle d from it; s = sin d, c = cos d; (v_n, v_t) the velocity along and across
+the longer link) nothing squares a length::
 
-    σ1²/L² = (1 + ρ²)/2 + √(((1 − ρ²)/2)² + ρ²c²),   σ2²/L² = ρ²s² L²/σ1²,  m = 1 − σ2²/L²
-    e1 = (m, ρc), e2 = (ρc, −m)  (eigenvectors of JᵀJ, |e1|² = |e2|² = m² + ρ²c²)
-    e1·Jᵀv/L = m v_t + ρ²c (c v_t − s v_n),      e2·Jᵀv/L = ρ (m s v_n + c v_t σ2²/L²)
+    σ1²/L² = (1 + ρ²)/2 + √(((1 − ρ²)/2)² + ρ²c²)      σ2²/L² = ρ²s² / (σ1²/L²)
+    e1 = (m, ρc),  e2 = (ρc, −m),  m = 1 − σ2²/L²      (eigenvectors of JᵀJ)
+    e1·Jᵀv = L (m v_t + ρ²c (c v_t − s v_n))          e2·Jᵀv = ρL (m s v_n + c v_t σ2²/L²)
 
-The weak term is exactly 0 at s = 0, and never divides by a vanishing σ2.
+so the weak term is exactly 0 at s = 0 and nothing divides by a vanishing σ2.
 """
 
 from __future__ import annotations
@@ -60,6 +60,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from armjog.core._rates import SINGULAR_EPS, damped
 from armjog.core._validate import (
     as_float_arrays,
     check_length,
@@ -78,8 +79,6 @@ Elbow = Literal["absolute", "relative"]
 STATUSES: tuple[str, ...] = ("ok", "near_singular", "singular")
 STATUS_OK, STATUS_NEAR_SINGULAR, STATUS_SINGULAR = STATUSES
 
-#: |sin(β − α)| at or below which a pose counts as exactly singular.
-SINGULAR_EPS = 1e-9
 
 #: Default half-width of the damping band, in |sin(β − α)| (about 2.9 degrees).
 DEFAULT_SINGULAR_BAND = 0.05
@@ -159,9 +158,7 @@ class TwoLinkArm:
         self.l1 = check_length("l1", l1)
         self.l2 = check_length("l2", l2)
         if elbow not in ("absolute", "relative"):
-            raise InputError(
-                f"elbow must be 'absolute' or 'relative', got {elbow!r}", "elbow"
-            )
+            raise InputError(f"elbow must be 'absolute' or 'relative', got {elbow!r}", "elbow")
         self.elbow: Elbow = elbow
         try:
             band = float(singular_band)
@@ -174,7 +171,7 @@ class TwoLinkArm:
                 "singular_band",
             )
         self._band = band
-        # Constants of _damped, in the frame of the longer link: ρ = ℓ_short/ℓ_long,
+        # Constants of _rates.damped, in the frame of the longer link: ρ = ℓ_short/ℓ_long,
         # (1 + ρ²)/2, (1 − ρ²)/2 and σ1²/ℓ_long² at the band's edge (where c² = 1 − band²).
         big1 = self.l1 >= self.l2
         l_big, l_small = (self.l1, self.l2) if big1 else (self.l2, self.l1)
@@ -183,7 +180,14 @@ class TwoLinkArm:
         half_diff = 0.5 * (1.0 - ratio * ratio)
         s1sq_band = half_sum + math.sqrt(half_diff**2 + ratio * ratio * (1.0 - band * band))
         self._damp: tuple[bool, float, float, float, float, float, float, float] = (
-            big1, l_big, l_small, ratio, half_sum, half_diff, band, s1sq_band
+            big1,
+            l_big,
+            l_small,
+            ratio,
+            half_sum,
+            half_diff,
+            band,
+            s1sq_band,
         )
         # What the scalar path reads, in one attribute lookup.
         self._fast = (self.l1, self.l2, band, elbow == "relative", self._damp)
@@ -287,13 +291,13 @@ class TwoLinkArm:
                 "x, y",
             )
         d = math.copysign(math.acos(min(1.0, max(-1.0, cos_d))), elbow_sign)
-        alpha = math.atan2(y, x) - math.atan2(self.l2 * math.sin(d), self.l1 + self.l2 * math.cos(d))
+        alpha = math.atan2(y, x) - math.atan2(
+            self.l2 * math.sin(d), self.l1 + self.l2 * math.cos(d)
+        )
         return alpha, self.from_absolute(alpha, alpha + d)
 
     # ------------------------------------------------------------------ velocities
-    def joint_rates(
-        self, alpha: Any, beta: Any, vx: Any, vy: Any, max_rate: Any = None
-    ) -> Any:
+    def joint_rates(self, alpha: Any, beta: Any, vx: Any, vy: Any, max_rate: Any = None) -> Any:
         """Joint rates (dα/dt, dβ/dt) that move the tip with velocity (vx, vy).
 
         Exact inverse of :meth:`jacobian` outside the damping band, selectively damped
@@ -321,12 +325,7 @@ class TwoLinkArm:
                 the first bad element), shapes that do not broadcast, a bad ``max_rate``.
         """
         fast = _FAST_TYPES
-        if (
-            type(alpha) in fast
-            and type(beta) in fast
-            and type(vx) in fast
-            and type(vy) in fast
-        ):
+        if type(alpha) in fast and type(beta) in fast and type(vx) in fast and type(vy) in fast:
             total = alpha + beta + vx + vy
             if total - total == 0.0:  # all four finite (inf − inf and NaN − NaN are NaN)
                 return self._joint_rates_scalar(alpha, beta, vx, vy, max_rate)
@@ -348,8 +347,10 @@ class TwoLinkArm:
             ar = (cb * vx + sb * vy) / (l1 * sd)
             br = -(ca * vx + sa * vy) / (l2 * sd)
         else:
-            ar, br = _damped(*damp, sa, ca, sb, cb, sd, vx, vy)
-            status = STATUS_SINGULAR if -SINGULAR_EPS <= sd <= SINGULAR_EPS else STATUS_NEAR_SINGULAR
+            ar, br = damped(damp, sa, ca, sb, cb, sd, vx, vy)
+            status = (
+                STATUS_SINGULAR if -SINGULAR_EPS <= sd <= SINGULAR_EPS else STATUS_NEAR_SINGULAR
+            )
         scale = 1.0
         if max_rate is not None:
             if type(max_rate) is float and max_rate > 0.0:  # the common case, checked inline
@@ -372,9 +373,7 @@ class TwoLinkArm:
             br = br - ar
         return _new_tuple(JointRates, (ar, br, status, scale, achieved_vx, achieved_vy))
 
-    def _joint_rates_array(
-        self, alpha: Any, beta: Any, vx: Any, vy: Any, max_rate: Any
-    ) -> Any:
+    def _joint_rates_array(self, alpha: Any, beta: Any, vx: Any, vy: Any, max_rate: Any) -> Any:
         a, b, vx_, vy_ = as_float_arrays(alpha=alpha, beta=beta, vx=vx, vy=vy)
         mr = check_max_rate(max_rate)
         if self.elbow == "relative":
@@ -402,46 +401,3 @@ def _no_overflow(a: Any, b: Any) -> tuple[Any, Any]:
         if np.isfinite(a + b).all():
             return a, b
     return np.fmod(a, 2 * math.pi), np.fmod(b, 2 * math.pi)
-
-
-def _damped(
-    big1: Any, l_big: Any, l_small: Any, ratio: Any, half_sum: Any, half_diff: Any,
-    band: Any, s1sq_band: Any,
-    sa: Any, ca: Any, sb: Any, cb: Any, sd: Any, vx: Any, vy: Any,
-) -> tuple[Any, Any]:
-    """Selectively damped least squares for absolute angles (see the module docstring).
-
-    Arm constants first (as in ``TwoLinkArm._damp``), then sin/cos of α and β_abs,
-    sin(β − α) and the requested velocity. Uses only arithmetic, ``abs`` and ``** 0.5``,
-    so the same code runs on floats, on numpy arrays and compiled by numba.
-
-    Returns:
-        (dα/dt, dβ_abs/dt) in rad/s.
-    """
-    c = ca * cb + sa * sb  # cos(β − α) = cos(α − β)
-    if big1:  # frame of link 1: n along it, t across it; s = sin(angle of link 2 from it)
-        vn = ca * vx + sa * vy
-        vt = ca * vy - sa * vx
-        s = sd
-    else:  # frame of link 2
-        vn = cb * vx + sb * vy
-        vt = cb * vy - sb * vx
-        s = -sd
-    rc = ratio * c
-    s1sq = half_sum + (half_diff * half_diff + rc * rc) ** 0.5  # σ1² / ℓ_long²
-    rs = ratio * s
-    s2sq = rs * rs / s1sq  # σ2² / ℓ_long²
-    m = 1.0 - s2sq
-    e_sq = m * m + rc * rc
-    strong = (m * vt + ratio * rc * (c * vt - s * vn)) / (e_sq * s1sq)
-    # (e2·Jᵀv) / (|e2|² (σ2² + λ²)), times ρ·ℓ_long (so no 1/ρ appears): with
-    # λ² = σb²(1 − k), k = (w/band)², σ2² = σb² k σ1b²/σ1², σb² = ρ²band²ℓ_long²/σ1b².
-    k = (s / band) * (s / band)
-    weak = ((m * s * vn + c * vt * s2sq) * s1sq_band) / (
-        band * band * e_sq * (1.0 - k * (1.0 - s1sq_band / s1sq))
-    )
-    rate_big = (m * strong + c * weak) / l_big
-    rate_small = rc * strong / l_big - m * weak / l_small
-    if big1:
-        return rate_big, rate_small
-    return rate_small, rate_big
