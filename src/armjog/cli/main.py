@@ -18,6 +18,7 @@ SUBCOMMANDS = (
     "armjog.cli.map_cmd",
     "armjog.cli.config_cmd",
     "armjog.cli.drive_cmd",
+    "armjog.cli.sim_cmd",
 )
 
 

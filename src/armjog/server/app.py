@@ -1,0 +1,398 @@
+"""The ASGI app: one page, ``GET /api/state`` and the WebSocket ``/ws``.
+
+The app owns the jog loop it is given: its lifespan starts the loop and, at shutdown,
+stops the arm and closes the backend (:meth:`~armjog.control.loop.JogLoop.shutdown`).
+It uses only the loop's thread-safe calls (``jog``, ``stop``, ``reject``) and reads
+``loop.telemetry``, the latest tick's dict, which the loop replaces and never
+mutates. Nothing here blocks the event loop: the loop runs in its own thread, the
+workspace picture is computed in a worker thread, and each socket has one sender task
+that sends only the newest state, so a slow client costs one pending message.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import math
+import mimetypes
+import re
+from collections.abc import AsyncIterator, Awaitable, Callable, MutableMapping
+from pathlib import Path
+from typing import Any
+
+from fastapi import FastAPI, WebSocket, WebSocketDisconnect
+from fastapi.responses import FileResponse, PlainTextResponse, Response
+from fastapi.staticfiles import StaticFiles
+
+from armjog.control.loop import JogLoop
+from armjog.errors import CommandError
+from armjog.server import schema
+from armjog.server.auth import AccessPolicy, cookie_name
+from armjog.server.region import workspace_picture
+from armjog.server.session import (
+    MAX_CLIENTS,
+    RATE_NOTICE_INTERVAL_S,
+    Client,
+    Session,
+    client_label,
+)
+
+log = logging.getLogger(__name__)
+
+STATIC_DIR = Path(__file__).with_name("static")
+
+# Module scripts must be served as JavaScript whatever the system's MIME table says.
+mimetypes.add_type("text/javascript", ".js")
+
+Scope = MutableMapping[str, Any]
+Message = MutableMapping[str, Any]
+Receive = Callable[[], Awaitable[Message]]
+Send = Callable[[Message], Awaitable[None]]
+ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
+
+_SAFE_HOST = re.compile(r"[A-Za-z0-9.\-:\[\]]{1,255}")
+
+
+class ArmServer:
+    """The state behind the app: the loop, the session and the workspace picture.
+
+    Args:
+        loop: The jog loop; the app starts it and shuts it down.
+        state_hz: State messages per second to each client.
+        max_clients: Most WebSocket clients at once.
+    """
+
+    def __init__(
+        self, loop: JogLoop, *, state_hz: float = schema.STATE_HZ, max_clients: int = MAX_CLIENTS
+    ) -> None:
+        self.loop = loop
+        self.state_hz = state_hz
+        self.session = Session(max_clients)
+        self.picture: dict[str, Any] | None = None
+        self.refused_sockets = 0
+        self._broadcaster: asyncio.Task[None] | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    async def start(self) -> None:
+        self.picture = await asyncio.to_thread(workspace_picture, self.loop.config)
+        self.loop.start()
+        self._broadcaster = asyncio.create_task(self._broadcast(), name="armjog-broadcast")
+
+    async def stop(self) -> None:
+        self.loop.stop(source="server shutdown")
+        if self._broadcaster is not None:
+            self._broadcaster.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._broadcaster
+        await asyncio.to_thread(self.loop.shutdown)
+
+    # ------------------------------------------------------------------ state
+    def state(self) -> dict[str, Any]:
+        """What ``GET /api/state`` returns."""
+        arm = self.loop.config.to_dict()
+        return {
+            "telemetry": self.loop.telemetry,
+            "arm": arm,
+            "workspace": self.picture,
+            "session": self.session.describe(),
+            "server": {
+                "protocol": schema.PROTOCOL_VERSION,
+                "state_hz": self.state_hz,
+                "max_message_bytes": schema.MAX_MESSAGE_BYTES,
+                "backend": self.loop.backend.kind,
+            },
+        }
+
+    async def _broadcast(self) -> None:
+        """Send the newest telemetry and the session to every client."""
+        period = 1.0 / self.state_hz
+        last: tuple[Any, int] | None = None
+        while True:
+            telemetry = self.loop.telemetry
+            key = (telemetry.get("tick"), self.session.version)
+            if telemetry and key != last and self.session.clients:
+                last = key
+                text = _dumps(
+                    {"type": "state", "telemetry": telemetry, "session": self.session.describe()}
+                )
+                for client in self.session.clients:
+                    client.outbox.put_state(text)
+            await asyncio.sleep(period)
+
+    # ------------------------------------------------------------------ sockets
+    async def serve_socket(self, websocket: WebSocket) -> None:
+        address = websocket.client.host if websocket.client else "?"
+        label = client_label(address, websocket.headers.get("user-agent", ""))
+        client = self.session.join(label)
+        await websocket.accept()
+        if client is None:
+            await websocket.send_text(
+                json.dumps(
+                    schema.error(
+                        "too_many_clients",
+                        f"{self.session.max_clients} clients are connected already; "
+                        "close another page and reload",
+                        stopped=False,
+                    )
+                )
+            )
+            await websocket.close(code=1013)
+            return
+        log.info("client %d connected (%s) as %s", client.id, label, self.session.role_of(client))
+        sender = asyncio.create_task(self._send_loop(websocket, client))
+        try:
+            while True:
+                message = await websocket.receive()
+                if message["type"] == "websocket.disconnect":
+                    break
+                self.handle(client, message.get("text"), message.get("bytes"))
+        except (WebSocketDisconnect, RuntimeError):
+            pass
+        finally:
+            sender.cancel()
+            if self.session.leave(client):
+                self.loop.stop(source=f"{client.source} disconnected")
+            log.info("client %d disconnected", client.id)
+
+    async def _send_loop(self, websocket: WebSocket, client: Client) -> None:
+        with contextlib.suppress(WebSocketDisconnect, RuntimeError, ConnectionError):
+            while True:
+                batch = await client.outbox.get()
+                if not batch:
+                    return
+                for text in batch:
+                    await websocket.send_text(text)
+
+    def handle(self, client: Client, text: str | None, data: bytes | None = None) -> None:
+        """Act on one frame from ``client``. Never raises; never blocks."""
+        if text is None:
+            size = len(data or b"")
+            if size > schema.MAX_MESSAGE_BYTES:
+                self._too_large(client, size)
+            else:
+                self._invalid(client, "binary frames are not accepted; send JSON text")
+            return
+        size = len(text) if len(text) * 4 <= schema.MAX_MESSAGE_BYTES else len(text.encode())
+        if size > schema.MAX_MESSAGE_BYTES:
+            self._too_large(client, size)
+            return
+        try:
+            message = schema.parse_client_message(text)
+        except CommandError as exc:
+            if self._allow(client):
+                self._invalid(client, str(exc))
+            return
+        if isinstance(message, schema.StopMessage):  # never rate-limited
+            self._stop(client)
+            return
+        if not self._allow(client):
+            return
+        if isinstance(message, schema.JogMessage):
+            self._jog(client, message)
+        elif isinstance(message, schema.TakeOverMessage):
+            self.session.take_over(client)
+            self.loop.stop(source=f"{client.source} took over")
+        elif isinstance(message, schema.ReleaseMessage) and self.session.release(
+            client, "you released the arm"
+        ):
+            self.loop.stop(source=f"{client.source} released")
+
+    def _allow(self, client: Client) -> bool:
+        if client.bucket.take():
+            return True
+        now = asyncio.get_running_loop().time()
+        if now >= client.next_rate_notice:
+            client.next_rate_notice = now + RATE_NOTICE_INTERVAL_S
+            client.outbox.put_notice(
+                schema.error(
+                    "rate_limited",
+                    "too many messages: some were dropped (send jog at 20-50 per second)",
+                    stopped=False,
+                )
+            )
+        return False
+
+    def _jog(self, client: Client, message: schema.JogMessage) -> None:
+        if not self.session.is_driver(client):
+            driver = self.session.driver
+            who = f"{driver.label} drives" if driver else "nobody drives"
+            client.outbox.put_notice(
+                schema.error(
+                    "not_driver",
+                    f"you are viewing ({who}); send take_over to drive",
+                    stopped=False,
+                )
+            )
+            return
+        try:
+            self.loop.jog(message.vx, message.vy, source=client.source)
+        except CommandError as exc:  # pragma: no cover - the schema checked the numbers
+            client.outbox.put_notice(schema.error("invalid", str(exc), stopped=True))
+
+    def _stop(self, client: Client) -> None:
+        """Anyone may stop the arm; a viewer's stop also takes the seat from the driver,
+        so the driver has to take over again on purpose."""
+        self.loop.stop(source=client.source)
+        driver = self.session.driver
+        if driver is not None and driver is not client:
+            self.session.release(driver, f"{client.label} pressed STOP")
+
+    def _invalid(self, client: Client, problem: str) -> None:
+        driving = self.session.is_driver(client)
+        if driving:
+            self.loop.reject(problem, source=client.source)
+        client.outbox.put_notice(schema.error("invalid", problem, stopped=driving))
+
+    def _too_large(self, client: Client, size: int) -> None:
+        client.outbox.put_notice(
+            schema.error(
+                "too_large",
+                f"a message of {size} bytes was refused; the limit is "
+                f"{schema.MAX_MESSAGE_BYTES} bytes",
+                stopped=False,
+            )
+        )
+
+
+def _dumps(message: dict[str, Any]) -> str:
+    try:
+        return json.dumps(message, allow_nan=False)
+    except ValueError:  # a non-finite number: send null, as JSON has no NaN
+        return json.dumps(_finite(message))
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+# ---------------------------------------------------------------------- access
+class AccessMiddleware:
+    """Applies the :class:`AccessPolicy` to every request and handshake, sets the token
+    cookie when the token came in the URL, and adds the security headers."""
+
+    def __init__(self, app: ASGIApp, policy: AccessPolicy, server: ArmServer) -> None:
+        self.app = app
+        self.policy = policy
+        self.server = server
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        kind = scope["type"]
+        if kind not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in scope["headers"]}
+        port = int((scope.get("server") or ("", 0))[1] or 0)
+        query = scope.get("query_string", b"")
+        if kind == "websocket":
+            decision = self.policy.check_websocket(query, headers, port)
+            if not decision.allowed:
+                self.server.refused_sockets += 1
+                log.warning("WebSocket refused: %s", decision.reason)
+                await receive()  # websocket.connect
+                await send({"type": "websocket.close", "code": 1008, "reason": "refused"})
+                return
+            await self.app(scope, receive, send)
+            return
+
+        decision = self.policy.check_request(query, headers, port)
+        if not decision.allowed:
+            response = PlainTextResponse(
+                decision.reason + "\n", status_code=decision.status, headers=_SECURITY_HEADERS
+            )
+            await response(scope, receive, send)
+            return
+        set_cookie = None
+        if self.policy.token is not None and b"token=" in query:
+            set_cookie = (
+                f"{cookie_name(port)}={self.policy.token}; Path=/; HttpOnly; SameSite=Strict"
+            )
+        host = headers.get("host", "")
+        csp = _csp(host if _SAFE_HOST.fullmatch(host) else "")
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                extra = [(k.encode(), v.encode()) for k, v in _SECURITY_HEADERS.items()]
+                extra.append((b"content-security-policy", csp.encode()))
+                if set_cookie is not None:
+                    extra.append((b"set-cookie", set_cookie.encode()))
+                message["headers"] = [*message.get("headers", []), *extra]
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)
+
+
+_SECURITY_HEADERS = {
+    "x-content-type-options": "nosniff",
+    "referrer-policy": "no-referrer",
+    "x-frame-options": "DENY",
+    "cache-control": "no-store",
+}
+
+
+def _csp(host: str) -> str:
+    sockets = f" ws://{host} wss://{host}" if host else ""
+    return (
+        "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+        f"connect-src 'self'{sockets}; frame-ancestors 'none'; base-uri 'none'; "
+        "form-action 'none'"
+    )
+
+
+# ---------------------------------------------------------------------- the app
+def create_app(
+    loop: JogLoop,
+    policy: AccessPolicy | None = None,
+    *,
+    state_hz: float = schema.STATE_HZ,
+    max_clients: int = MAX_CLIENTS,
+) -> FastAPI:
+    """The ASGI app driving ``loop``; it starts the loop and shuts it down.
+
+    Args:
+        loop: A jog loop that has not been started (it may be connected already).
+        policy: Who may connect; loopback only, without a token, if None.
+        state_hz: State messages per second to each client (at least 30).
+        max_clients: Most WebSocket clients at once.
+    """
+    if state_hz < 30:
+        raise ValueError(
+            f"state_hz must be at least 30 (the page animates from it), got {state_hz}"
+        )
+    server = ArmServer(loop, state_hz=state_hz, max_clients=max_clients)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        await server.start()
+        try:
+            yield
+        finally:
+            await server.stop()
+
+    app = FastAPI(
+        title="armjog", lifespan=lifespan, docs_url=None, redoc_url=None, openapi_url=None
+    )
+    app.state.arm_server = server
+
+    @app.get("/", include_in_schema=False)
+    async def index() -> FileResponse:
+        return FileResponse(STATIC_DIR / "index.html", media_type="text/html")
+
+    @app.get("/api/state")
+    async def api_state() -> Response:
+        return Response(_dumps(server.state()), media_type="application/json")
+
+    @app.websocket("/ws")
+    async def ws(websocket: WebSocket) -> None:
+        await server.serve_socket(websocket)
+
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    app.add_middleware(AccessMiddleware, policy=policy or AccessPolicy(None), server=server)
+    return app
