@@ -25,6 +25,13 @@ from armjog.backends.base import Backend
 from armjog.backends.calibration import Calibration
 from armjog.errors import BackendError, BackendIOError
 
+try:  # pyserial's flush() raises termios.error, not an OSError, when the adapter vanishes
+    from termios import error as _termios_error
+
+    IO_ERRORS: tuple[type[BaseException], ...] = (OSError, _termios_error)
+except ImportError:  # pragma: no cover - Windows
+    IO_ERRORS = (OSError,)
+
 
 @dataclass(frozen=True)
 class BusSpec:
@@ -194,7 +201,7 @@ class BusServoBackend(Backend):
         except BackendIOError as exc:
             self._fault(exc)
             raise
-        except OSError as exc:  # pyserial's SerialException when the adapter vanishes
+        except IO_ERRORS as exc:  # pyserial's SerialException when the adapter vanishes
             error = BackendIOError(f"the {self.spec.vendor} bus on {self.port} failed: {exc}")
             self._fault(error)
             raise error from exc
@@ -237,7 +244,13 @@ class BusServoBackend(Backend):
         return self.calibration.model_from_units(self._guard(self._read_present))
 
     def write_targets(self, targets_rad: Mapping[str, float]) -> None:
+        """Sync-write goals (clamped). After a torque-off stop, joints not given are
+        re-based on their present position first (they may have been moved by hand), so
+        turning torque back on moves only the joints asked for."""
         self._require_connected()
+        if not self.torque_on:
+            present = self._guard(self._read_present)
+            self._target_model = self.calibration.model_from_units(present)
         merged = dict(self._target_model)
         for name, value in targets_rad.items():
             if name not in self.ids:
@@ -338,7 +351,7 @@ class BusServoBackend(Backend):
         except BackendIOError as exc:
             self._fault(exc)
             raise
-        except OSError as exc:  # pyserial's SerialException when the adapter vanishes
+        except IO_ERRORS as exc:  # pyserial's SerialException when the adapter vanishes
             error = BackendIOError(f"the {self.spec.vendor} bus on {self.port} failed: {exc}")
             self._fault(error)
             raise error from exc
