@@ -214,21 +214,23 @@ def import_lerobot(
         entry = data[motor]
         direction = -1 if entry["drive_mode"] else 1
         if joint in given:
-            angle = given[joint]
+            zero = LEROBOT_HOMING_TICKS - direction * k_deg * given[joint]
         else:
             jc = config.joints[joint]
             angle = 0.5 * (math.degrees(jc.min_rad) + math.degrees(jc.max_rad))
+            middle = 0.5 * (entry["range_min"] + entry["range_max"])
+            zero = middle - direction * k_deg * angle
             notes.append(
-                f"CHECK {joint}: the zero assumes the homing pose was at {angle:g} deg (the middle "
-                f"of its jog limits) and the direction {direction:+d} is a guess; run "
-                f"'armjog calibrate --config {path} --joint {joint}', 'free', and mark two "
-                "angles with 'at DEG'"
+                f"CHECK {joint}: the zero is a guess (the middle of its jog limits, {angle:g} deg, "
+                f"at the middle of the recorded range, {middle:g} ticks) and so is the "
+                f"direction {direction:+d}; give --angle-at-homing, or run 'armjog calibrate "
+                f"--config {path} --joint {joint}', 'free', and mark two angles with 'at DEG'"
             )
         keys: dict[str, Any] = {
             "id": entry["id"],
             "raw_min": entry["range_min"],
             "raw_max": entry["range_max"],
-            "raw_zero": round(LEROBOT_HOMING_TICKS - direction * k_deg * angle, 1),
+            "raw_zero": round(zero, 1),
             "direction": direction,
             "homing_offset_raw": entry["homing_offset"],
         }
