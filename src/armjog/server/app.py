@@ -102,6 +102,7 @@ class ArmServer:
                 "state_hz": self.state_hz,
                 "max_message_bytes": schema.MAX_MESSAGE_BYTES,
                 "backend": self.loop.backend.kind,
+                "arm_name": _arm_name(self.loop.config.source),
             },
         }
 
@@ -254,6 +255,13 @@ class ArmServer:
                 stopped=False,
             )
         )
+
+
+def _arm_name(source: str) -> str:
+    """ "built-in desk arm" for ``<built-in desk arm>``, the file name for a file."""
+    if source.startswith("<") and source.endswith(">"):
+        return source[1:-1]
+    return Path(source).name
 
 
 def _dumps(message: dict[str, Any]) -> str:

@@ -1,0 +1,109 @@
+// Turns the inputs into jog messages, with dead-man behaviour.
+//
+// Each input has `demand()`: null when it is not held, else a vector {x, y} of length
+// at most 1 (a fraction of the speed), and `reset()` to forget what is held. While any
+// input is held, this sends {"type": "jog"} SEND_HZ times a second (the server stops
+// the arm when jogs go stale); when the last one is released it sends {"type": "stop"}.
+// STOP latches: inputs are ignored until every one of them has been released, so a
+// held key or a deflected stick does not restart the arm.
+
+export const SEND_HZ = 30;
+
+/** Fraction of the speed for fine moves (Shift, or the Fine button). */
+export const FINE = 0.2;
+
+export class Drive {
+  constructor(connection, { maxSpeed }) {
+    this.connection = connection;
+    this.maxSpeed = maxSpeed;
+    this.speed = Math.min(0.1, maxSpeed);
+    this.fineToggle = false;
+    this.fineKey = false;
+    this.inputs = [];
+    this.enabled = false; // the socket is open and this client drives
+    this.latched = false;
+    this.moving = false; // the last message sent was a jog
+    this.command = { vx: 0, vy: 0 };
+    this.listeners = new Set();
+    setInterval(() => this.update(), 1000 / SEND_HZ);
+  }
+
+  add(input) {
+    this.inputs.push(input);
+    return input;
+  }
+
+  get fine() {
+    return this.fineToggle || this.fineKey;
+  }
+
+  /** The tip velocity the inputs ask for, m/s, or null when nothing is held. */
+  wanted() {
+    let x = 0;
+    let y = 0;
+    let held = false;
+    for (const input of this.inputs) {
+      const d = input.demand();
+      if (d === null) continue;
+      held = true;
+      x += d.x;
+      y += d.y;
+    }
+    if (!held) return null;
+    const n = Math.hypot(x, y);
+    if (n > 1) {
+      x /= n;
+      y /= n;
+    }
+    const speed = this.effectiveSpeed();
+    return { vx: x * speed, vy: y * speed };
+  }
+
+  /** The speed an input at full deflection asks for, m/s. */
+  effectiveSpeed() {
+    return this.speed * (this.fine ? FINE : 1);
+  }
+
+  /** Send what the inputs want now; called SEND_HZ times a second and on every change. */
+  update() {
+    const wanted = this.enabled ? this.wanted() : null;
+    if (this.latched && wanted === null) this.latched = false;
+    if (wanted !== null && !this.latched) {
+      this.command = wanted;
+      this.moving = this.connection.send({ type: "jog", vx: wanted.vx, vy: wanted.vy });
+    } else if (this.moving) {
+      this.command = { vx: 0, vy: 0 };
+      this.connection.send({ type: "stop" });
+      this.moving = false;
+    }
+    for (const listener of this.listeners) listener(this);
+  }
+
+  /** STOP: send stop now, forget held inputs, and ignore them until all are released. */
+  stop() {
+    this.connection.send({ type: "stop" });
+    this.moving = false;
+    this.latched = true;
+    this.command = { vx: 0, vy: 0 };
+    for (const input of this.inputs) input.reset();
+    this.update();
+  }
+
+  /** Forget every held input (hidden page, lost focus, lost the driver's seat). */
+  releaseAll() {
+    for (const input of this.inputs) input.reset();
+    this.update();
+  }
+
+  setEnabled(enabled) {
+    if (enabled === this.enabled) return;
+    this.enabled = enabled;
+    if (!enabled) this.releaseAll();
+    else this.latched = true; // start from rest: whatever is held now must be let go
+    this.update();
+  }
+
+  setSpeed(speed) {
+    this.speed = Math.max(0, Math.min(this.maxSpeed, speed));
+  }
+}

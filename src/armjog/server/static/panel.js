@@ -1,0 +1,165 @@
+// The readouts, the status and limit chips, the fault banner and the session pills.
+
+const DEG = 180 / Math.PI;
+
+export const STATUS_TEXT = {
+  ok: "moving as commanded",
+  scaled: "slowed to a speed limit",
+  near_singular: "near a singularity: damped",
+  at_limit: "at a limit: sliding along it",
+  stopped: "stopped",
+  timeout: "no input: stopped by the watchdog",
+  rejected: "bad message: stopped",
+  fault: "backend fault: stopped",
+};
+
+/** A limit's name from the telemetry, in words (with its value from the arm's config). */
+export function limitText(name, arm) {
+  if (!name) return "";
+  const joint = /^joints\.(\w+)\.(min|max)_deg$/.exec(name);
+  if (joint) {
+    const [, j, side] = joint;
+    const value = arm.joints[j] ? arm.joints[j][`${side}_deg`] : null;
+    const where = side === "min" ? "minimum" : "maximum";
+    return `${greek(j)} at its ${where}${value === null ? "" : ` (${fmt(value, 0)}°)`}`;
+  }
+  switch (name) {
+    case "reach":
+      return "reach: the arm is fully stretched or folded";
+    case "workspace.floor_m":
+      return `floor (y ≥ ${fmt(arm.floor_m * 1000, 0)} mm)`;
+    case "workspace.box":
+      return "edge of the allowed box";
+    case "workspace.max_tip_speed_mps":
+      return `tip speed limit (${fmt(arm.max_tip_speed_mps * 1000, 0)} mm/s)`;
+    case "joint_rate":
+      return "joint speed limit";
+    case "arm.link_angle_min_deg":
+      return `link angle at its minimum (${fmt(arm.link_angle_min_deg, 0)}°)`;
+    case "arm.link_angle_max_deg":
+      return `link angle at its maximum (${fmt(arm.link_angle_max_deg, 0)}°)`;
+    default:
+      return name;
+  }
+}
+
+function greek(joint) {
+  return { alpha: "α", beta: "β" }[joint] || joint;
+}
+
+function fmt(value, digits = 1) {
+  if (value === null || value === undefined || !Number.isFinite(value)) return "—";
+  const text = value.toFixed(digits);
+  return text === `-${(0).toFixed(digits)}` ? (0).toFixed(digits) : text;
+}
+
+export class Panel {
+  constructor(arm) {
+    this.arm = arm;
+    this.el = Object.fromEntries(
+      [
+        "alpha", "beta", "alpha-rate", "beta-rate", "tip-x", "tip-y", "tip-speed", "scale",
+        "manip", "manip-fill", "manip-band", "status", "status-text", "limit", "fault",
+        "loop-info", "extra-joints", "conn", "role", "take-over", "viewing", "viewing-text",
+        "offline",
+      ].map((id) => [id, document.getElementById(id)]),
+    );
+    this.el["manip-band"].style.width = `${100 * arm.singular_band}%`;
+    this.extraShown = "";
+  }
+
+  update(t) {
+    const e = this.el;
+    e.alpha.textContent = fmt(t.alpha * DEG);
+    e.beta.textContent = fmt(t.beta * DEG);
+    e["alpha-rate"].textContent = fmt(t.alpha_rate * DEG);
+    e["beta-rate"].textContent = fmt(t.beta_rate * DEG);
+    e["tip-x"].textContent = fmt(t.x * 1000);
+    e["tip-y"].textContent = fmt(t.y * 1000);
+    e["tip-speed"].textContent = fmt(this.tipSpeed(t) * 1000, 0);
+    e.scale.textContent = fmt(t.scale, 2);
+    e.manip.textContent = fmt(t.manipulability, 3);
+    e["manip-fill"].style.width = `${Math.max(0, Math.min(1, t.manipulability)) * 100}%`;
+
+    e.status.dataset.status = t.status;
+    document.body.dataset.status = t.status;
+    e["status-text"].textContent = STATUS_TEXT[t.status] || t.status;
+    const limit = limitText(t.limit, this.arm);
+    e.limit.hidden = !limit;
+    e.limit.textContent = limit ? `limit: ${limit}` : "";
+
+    e.fault.hidden = !t.fault;
+    if (t.fault) {
+      e.fault.textContent = `Backend fault: ${t.fault}. Motion is stopped; reconnecting to the arm…`;
+    }
+    const late = t.late_ticks ? ` · ${t.late_ticks} late ticks` : "";
+    const rejected = t.rejected ? ` · ${t.rejected} rejected` : "";
+    e["loop-info"].textContent =
+      `loop ${fmt(this.arm.rate_hz, 0)} Hz · tick ${t.tick} · ${t.mode}${rejected}${late}`;
+    this.updateExtraJoints(t.joints || {});
+  }
+
+  /** |v| of the tip from the joint rates: v = J(α, β) · (α̇, β̇). */
+  tipSpeed(t) {
+    const { l1, l2 } = this.arm;
+    const bAbs = this.arm.elbow === "absolute" ? t.beta : t.alpha + t.beta;
+    const bRate = this.arm.elbow === "absolute" ? t.beta_rate : t.alpha_rate + t.beta_rate;
+    const vx = -l1 * Math.sin(t.alpha) * t.alpha_rate - l2 * Math.sin(bAbs) * bRate;
+    const vy = l1 * Math.cos(t.alpha) * t.alpha_rate + l2 * Math.cos(bAbs) * bRate;
+    return Math.hypot(vx, vy);
+  }
+
+  updateExtraJoints(joints) {
+    const names = Object.keys(joints).filter((n) => n !== "alpha" && n !== "beta");
+    const el = this.el["extra-joints"];
+    el.hidden = names.length === 0;
+    if (names.length === 0) return;
+    const key = names.join(",");
+    if (key !== this.extraShown) {
+      el.replaceChildren(
+        ...names.flatMap((n) => {
+          const dt = document.createElement("dt");
+          dt.textContent = n;
+          const dd = document.createElement("dd");
+          dd.dataset.joint = n;
+          return [dt, dd];
+        }),
+      );
+      this.extraShown = key;
+    }
+    for (const dd of el.querySelectorAll("dd")) {
+      dd.textContent = `${fmt(joints[dd.dataset.joint] * DEG)}°`;
+    }
+  }
+
+  connection(state) {
+    const e = this.el;
+    document.body.dataset.conn = state;
+    e.conn.className = `pill ${state === "open" ? "ok" : state === "connecting" ? "warn" : "bad"}`;
+    e.conn.textContent = { open: "connected", connecting: "connecting…", closed: "disconnected" }[state];
+    e.offline.hidden = state !== "closed";
+  }
+
+  session(role, session) {
+    const e = this.el;
+    document.body.dataset.role = role;
+    const driver = session ? session.driver : null;
+    const count = session ? session.clients : 0;
+    const others = Math.max(0, count - 1);
+    const watching = others ? ` · ${others} watching` : "";
+    if (role === "driver") {
+      e.role.className = "pill info";
+      e.role.textContent = `you drive${watching}`;
+    } else {
+      e.role.className = "pill";
+      e.role.textContent = driver ? `viewing: ${driver.label} drives` : "viewing: nobody drives";
+    }
+    const viewer = role !== "driver" && role !== "none";
+    e["take-over"].hidden = !viewer;
+    e["take-over"].textContent = driver ? "Take over" : "Drive";
+    e.viewing.hidden = !viewer;
+    e["viewing-text"].textContent = driver
+      ? `You are watching; ${driver.label} drives. Take over to drive.`
+      : "You are watching; nobody drives. Press Drive to drive.";
+  }
+}
