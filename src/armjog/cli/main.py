@@ -19,6 +19,7 @@ SUBCOMMANDS = (
     "armjog.cli.config_cmd",
     "armjog.cli.drive_cmd",
     "armjog.cli.sim_cmd",
+    "armjog.cli.run_cmd",
 )
 
 

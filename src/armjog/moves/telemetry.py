@@ -1,0 +1,106 @@
+"""Reading telemetry logs: the JSON lines ``armjog drive --log`` and ``armjog run --log``
+write, one object per control tick (``t`` s, ``alpha``/``beta`` rad, ``alpha_rate``/
+``beta_rate`` rad/s, ``x``/``y`` m, ``cmd_vx``/``cmd_vy`` m/s, ``status``, ...)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armjog.errors import ArmjogError
+
+#: Keys every record must have, as finite numbers.
+REQUIRED = ("t", "alpha", "beta", "x", "y")
+#: Numeric keys read when present (NaN where a record lacks one).
+OPTIONAL = ("alpha_rate", "beta_rate", "cmd_vx", "cmd_vy", "scale")
+
+
+class TelemetryError(ArmjogError, ValueError):
+    """A telemetry log cannot be read; the message names the line and the key."""
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """A log as arrays, one entry per tick.
+
+    Attributes:
+        columns: ``t``, ``alpha``, ``beta``, ``x``, ``y`` and the :data:`OPTIONAL` keys,
+            as float arrays (units as in the log).
+        status: The ``status`` of each tick ("" where absent).
+        limit: The ``limit`` of each tick ("" where absent).
+        source: The file's name.
+    """
+
+    columns: dict[str, NDArray[np.float64]]
+    status: list[str]
+    limit: list[str]
+    source: str = "telemetry"
+
+    def __getitem__(self, key: str) -> NDArray[np.float64]:
+        return self.columns[key]
+
+    def __len__(self) -> int:
+        return len(self.columns["t"])
+
+    @property
+    def xy(self) -> NDArray[np.float64]:
+        """Tip positions, shape (n, 2), m."""
+        return np.stack([self.columns["x"], self.columns["y"]], axis=-1)
+
+
+def parse_telemetry(lines: list[str], source: str = "telemetry") -> Telemetry:
+    """Parse JSON lines (blank lines are skipped).
+
+    Raises:
+        TelemetryError: a line that is not a JSON object, lacks a required key or has a
+            non-finite number, naming the line; or no records at all.
+    """
+    records: list[dict[str, Any]] = []
+    for number, text in enumerate(lines, start=1):
+        if not text.strip():
+            continue
+        try:
+            rec = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise TelemetryError(f"{source}:{number}: not JSON ({exc.msg})") from None
+        if not isinstance(rec, dict):
+            raise TelemetryError(f"{source}:{number}: must be a JSON object per line")
+        for key in REQUIRED:
+            value = rec.get(key)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+            ):
+                raise TelemetryError(
+                    f"{source}:{number}: key {key!r} must be a finite number, got {value!r} "
+                    f"(a telemetry line has {', '.join(REQUIRED)}; write one with "
+                    "`armjog drive --log FILE`)"
+                )
+        records.append(rec)
+    if not records:
+        raise TelemetryError(f"{source}: no telemetry records (JSON lines) in it")
+    columns = {k: np.array([float(r[k]) for r in records]) for k in REQUIRED}
+    for key in OPTIONAL:
+        columns[key] = np.array(
+            [float(r[key]) if isinstance(r.get(key), (int, float)) else math.nan for r in records]
+        )
+    status = [str(r.get("status") or "") for r in records]
+    limit = [str(r.get("limit") or "") for r in records]
+    return Telemetry(columns, status, limit, source)
+
+
+def load_telemetry(path: str | Path) -> Telemetry:
+    """Read a telemetry file (see :func:`parse_telemetry`)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise TelemetryError(f"{p}: cannot read it: {exc.strerror or exc}") from None
+    return parse_telemetry(text.splitlines(), str(p))
