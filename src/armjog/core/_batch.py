@@ -90,29 +90,45 @@ def numba_available() -> bool:
     return True
 
 
-_kernels: Any = None
+_dispatchers: Any = None
 
 
-def compiled_kernels() -> Any:
+def compiled_kernels(layout: str = "C") -> tuple[Any, Any]:
     """``_rates.kernel`` and ``_rates.redo`` compiled by numba (parallel, cached on disk).
 
     numba compiles a copy of each function of ``_rates`` whose globals see compiled
     helpers and ``numba.prange`` in place of the plain Python ones, so the module itself
     stays plain Python (used by the scalar and numpy paths) and is the single source.
-    """
-    global _kernels
-    if _kernels is None:
-        import numba
 
+    Each is compiled for exactly two signatures, on first need: read-only 1-d inputs
+    that are all contiguous (``layout="C"``, the fast one), or of any strides
+    (``layout="A"``; numba converts the contiguous ones). Nothing else is ever compiled,
+    so a new mix of layouts costs no compile time.
+    """
+    global _dispatchers
+    import numba
+
+    if _dispatchers is None:
         env: dict[str, Any] = dict(vars(_rates))
         env["prange"] = numba.prange
         for name in ("sincos_poly", "damped", "finish", "element"):
             env[name] = numba.njit(inline="always")(_copy(getattr(_rates, name), env))
-        _kernels = tuple(
+        _dispatchers = tuple(
             numba.njit(parallel=True, cache=True)(_copy(f, env))
             for f in (_rates.kernel, _rates.redo)
         )
-    return _kernels
+    f64, boolean = numba.types.float64, numba.types.boolean
+    inp = numba.types.Array(f64, 1, layout, readonly=True)
+    out = numba.types.Array(f64, 1, "C")
+    damp = numba.types.Tuple((boolean,) + (f64,) * 7)
+    sig = (damp, f64, f64, boolean, f64, f64, f64, inp, inp, inp, inp, out, out)
+    sig += (numba.types.Array(numba.types.uint8, 1, "C"), out, out, out)
+    for dispatcher in _dispatchers:
+        if not any(tuple(s) == sig for s in dispatcher.signatures):
+            dispatcher.disable_compile(False)
+            dispatcher.compile(sig)
+            dispatcher.disable_compile(True)
+    return _dispatchers
 
 
 def _copy(func: Any, env: dict[str, Any]) -> Any:
@@ -131,10 +147,11 @@ def joint_rates_numba(
     1-d inputs are read in place whatever their strides (a scalar broadcast to the batch
     is not copied); n-d inputs are flattened, which copies only non-contiguous ones.
     """
-    kernel, redo = compiled_kernels()
     l1, l2, band, relative, damp = arm._fast
     shape = a.shape
-    flat = (a, b, vx, vy) if a.ndim == 1 else tuple(np.reshape(x, -1) for x in (a, b, vx, vy))
+    flat = [_read_only(np.reshape(x, -1)) for x in (a, b, vx, vy)]
+    contiguous = all(x.flags.c_contiguous for x in flat)
+    kernel, redo = compiled_kernels("C" if contiguous else "A")
     n = flat[0].shape[0]
     ar, br, scale, avx, avy = (np.empty(n) for _ in range(5))
     code = np.empty(n, dtype=np.uint8)
@@ -150,6 +167,14 @@ def joint_rates_numba(
         avx.reshape(shape),
         avy.reshape(shape),
     )
+
+
+def _read_only(x: F64) -> F64:
+    """``x`` itself if it is read-only, else a read-only view of it (never a copy)."""
+    if x.flags.writeable:
+        x = x.view()
+        x.flags.writeable = False
+    return x
 
 
 def joint_rates_batch(

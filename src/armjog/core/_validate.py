@@ -69,7 +69,7 @@ def as_float_arrays(**arrays: Any) -> list[NDArray[np.float64]]:
         if not math.isfinite(total) and not np.isfinite(array).all():
             bad = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
             raise InputError(
-                f"{name} must be finite, but element {bad} is {array[bad]!r}", name, bad
+                f"{name} must be finite, but element {bad} is {float(array[bad])!r}", name, bad
             )
     return [np.broadcast_to(a, shape) for a in converted.values()]
 

@@ -282,6 +282,12 @@ class TwoLinkArm:
         """
         unit = max(self.l1, self.l2)  # work in units of the longer link: no overflow
         xs, ys, a, b = x / unit, y / unit, self.l1 / unit, self.l2 / unit
+        if a * b == 0.0:
+            raise InputError(
+                f"the link lengths {self.l1!r} and {self.l2!r} differ by too much (a ratio "
+                "beyond 1e308) for a position inverse",
+                "l1, l2",
+            )
         cos_d = (xs * xs + ys * ys - a * a - b * b) / (2.0 * a * b)
         if not -1.0 - 1e-12 <= cos_d <= 1.0 + 1e-12:
             raise InputError(

@@ -1,0 +1,15 @@
+"""Shared test setup.
+
+Hypothesis runs derandomized: every run draws the same examples, so a failure seen once
+is seen again. Set HYPOTHESIS_PROFILE=explore to search with fresh random examples.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import settings
+
+settings.register_profile("armjog", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("explore", deadline=None, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "armjog"))
