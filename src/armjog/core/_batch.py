@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import os
 import types
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -93,7 +93,7 @@ def numba_available() -> bool:
 _dispatchers: Any = None
 
 
-def compiled_kernels(layout: str = "C") -> tuple[Any, Any]:
+def compiled_kernels(layout: Literal["C", "A"] = "C") -> tuple[Any, Any]:
     """``_rates.kernel`` and ``_rates.redo`` compiled by numba (parallel, cached on disk).
 
     numba compiles a copy of each function of ``_rates`` whose globals see compiled
@@ -121,7 +121,7 @@ def compiled_kernels(layout: str = "C") -> tuple[Any, Any]:
     inp = numba.types.Array(f64, 1, layout, readonly=True)
     out = numba.types.Array(f64, 1, "C")
     damp = numba.types.Tuple((boolean,) + (f64,) * 7)
-    sig = (damp, f64, f64, boolean, f64, f64, f64, inp, inp, inp, inp, out, out)
+    sig: tuple[Any, ...] = (damp, f64, f64, boolean, f64, f64, f64, inp, inp, inp, inp, out, out)
     sig += (numba.types.Array(numba.types.uint8, 1, "C"), out, out, out)
     for dispatcher in _dispatchers:
         if not any(tuple(s) == sig for s in dispatcher.signatures):
