@@ -339,3 +339,23 @@ def test_import_rejects_a_malformed_file(tmp_path):
     )
     assert result.returncode == 2
     assert "shoulder_lift.range_min" in result.stderr
+
+
+def test_a_step_after_moving_by_hand_starts_from_where_the_joint_is(tmp_path):
+    """Torque off, moved by hand to 1000, then '+': the goal is 1010, not the old position
+    plus a step (which would make the joint jump back)."""
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = tmp_path / "so101.toml"
+        path.write_text(FEETECH_FILE.format(port=peer.path), encoding="utf-8")
+        cli = Cli("--config", str(path), "--joint", "alpha", "--step", "10")
+        cli.expect("]> ")
+        cli.send("free")
+        cli.expect("]> ")
+        with peer.lock:
+            peer.set_present(2, 1000)
+        cli.send("+")
+        cli.expect("]> ")
+        assert peer.wait_for(lambda: peer.torque(2) == 1 and peer.goal(2) == 1010)
+        assert 2058 not in peer.goal_history[2]
+        cli.send("quit")
+        assert cli.finish() == 1

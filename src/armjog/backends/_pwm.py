@@ -239,10 +239,7 @@ class PwmServoBackend(Backend):
         out = dict(self._sent)
         for name, value in pulses_us.items():
             out[name] = min(max(float(value), lo), hi)
-        missing = [n for n in self.joint_names if n not in out]
-        for name in missing:  # never sent, not asked for: keep it unpowered
-            out.pop(name, None)
-        self._ramping = False
+        self._ramping = False  # joints never sent and not asked for stay unpowered
         self._transmit_partial(out)
 
     def _transmit_partial(self, pulses: Mapping[str, float]) -> None:

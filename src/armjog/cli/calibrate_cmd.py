@@ -386,6 +386,10 @@ def _joint_loop(
         pos = start
     _say(stdout, f"  at {pos:g} {word}")
 
+    def now(last: float) -> float:
+        current = where()
+        return last if current is None else current
+
     def go(target: float) -> float:
         target = min(max(target, lo), hi)
         current = where()
@@ -409,11 +413,12 @@ def _joint_loop(
         cmd = line.strip()
         try:
             if cmd == "":
-                pos = where() or pos
+                pos = now(pos)
                 _say(stdout, f"  at {pos:g} {word}")
             elif set(cmd) == {"+"} or set(cmd) == {"-"}:
                 sign = 1 if cmd[0] == "+" else -1
-                pos = min(max(pos + sign * step * len(cmd), lo), hi)
+                # from where the joint is now: it may have been moved by hand
+                pos = min(max(now(pos) + sign * step * len(cmd), lo), hi)
                 backend.write_units({s.name: pos})
             elif cmd.startswith("g "):
                 pos = go(float(cmd[2:]))
@@ -427,14 +432,14 @@ def _joint_loop(
                 backend.set_torque(cmd == "hold")
                 _say(stdout, "  torque " + ("on" if cmd == "hold" else "off: move it by hand"))
             elif cmd in ("low", "high"):
-                pos = where() or pos
+                pos = now(pos)
                 setattr(s, cmd, pos)
                 _say(stdout, f"  {cmd} limit = {pos:g} {word}")
             elif cmd.startswith("at "):
                 deg = float(cmd[3:])
                 if not math.isfinite(deg):
                     raise ValueError("the angle must be a finite number of degrees")
-                pos = where() or pos
+                pos = now(pos)
                 s.angles.append((pos, deg))
                 _say(stdout, f"  marked {deg:g} deg at {pos:g} {word}")
             elif cmd == "done":
