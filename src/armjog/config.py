@@ -46,6 +46,7 @@ JOINT_KEYS = {
 WORKSPACE_KEYS = {
     "floor_m": "lowest allowed tip y, m",
     "max_tip_speed_mps": "tip speed limit, m/s",
+    "max_tip_accel_mps2": "tip acceleration limit, m/s^2 (default from the joints)",
     "box": "table with x_min_m, x_max_m, y_min_m, y_max_m",
 }
 BOX_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
@@ -95,6 +96,7 @@ class ArmConfig:
     joints: dict[str, JointConfig]
     floor: float | None
     max_tip_speed: float
+    max_tip_accel: float | None
     box: Box | None
     link_angle_min: float | None
     link_angle_max: float | None
@@ -134,9 +136,16 @@ class ArmConfig:
             },
             "floor_m": self.floor,
             "max_tip_speed_mps": self.max_tip_speed,
+            "max_tip_accel_mps2": self.max_tip_accel,
             "box": None
             if self.box is None
-            else dict(zip(BOX_KEYS, (self.box.x_min, self.box.x_max, self.box.y_min, self.box.y_max))),
+            else dict(
+                zip(
+                    BOX_KEYS,
+                    (self.box.x_min, self.box.x_max, self.box.y_min, self.box.y_max),
+                    strict=False,
+                )
+            ),
             "link_angle_min_deg": None
             if self.link_angle_min is None
             else math.degrees(self.link_angle_min),
@@ -244,7 +253,10 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
     joints: dict[str, JointConfig] = {}
     for name in ARM_JOINTS:
         if name not in joints_table:
-            r.problem(f"joints.{name}", f"missing; add a [joints.{name}] table with " + ", ".join(JOINT_KEYS))
+            r.problem(
+                f"joints.{name}",
+                f"missing; add a [joints.{name}] table with " + ", ".join(JOINT_KEYS),
+            )
     for name, table in joints_table.items():
         prefix = f"joints.{name}"
         if not isinstance(table, dict):
@@ -272,6 +284,7 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
     tip_speed = r.number(
         ws, "workspace", "max_tip_speed_mps", ISO_REDUCED_SPEED_MPS, positive=True, hint="m/s"
     )
+    tip_accel = r.number(ws, "workspace", "max_tip_accel_mps2", None, positive=True, hint="m/s^2")
     box = None
     if "box" in ws:
         bt = ws["box"]
@@ -324,6 +337,7 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         joints=joints,
         floor=floor,
         max_tip_speed=tip_speed or ISO_REDUCED_SPEED_MPS,
+        max_tip_accel=tip_accel,
         box=box,
         link_angle_min=None if link_min is None else math.radians(link_min),
         link_angle_max=None if link_max is None else math.radians(link_max),
@@ -351,7 +365,9 @@ def _check_start_pose(cfg: ArmConfig, r: _Reader) -> None:
     if cfg.box is not None and not (
         cfg.box.x_min <= x <= cfg.box.x_max and cfg.box.y_min <= y <= cfg.box.y_max
     ):
-        r.problem("start", f"the start pose puts the tip at ({x:.4g}, {y:.4g}) m, outside workspace.box")
+        r.problem(
+            "start", f"the start pose puts the tip at ({x:.4g}, {y:.4g}) m, outside workspace.box"
+        )
     d = arm.to_absolute(a, b) - a
     if cfg.link_angle_min is not None and d < cfg.link_angle_min:
         r.problem("start", "the start pose's link angle is below arm.link_angle_min_deg")

@@ -12,7 +12,9 @@ from armjog.control.loop import make_sim_backend
 
 
 def add_config_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="FILE", help="arm TOML file (default: the built-in desk arm)")
+    p.add_argument(
+        "--config", metavar="FILE", help="arm TOML file (default: the built-in desk arm)"
+    )
     p.add_argument(
         "--backend",
         metavar="KIND",

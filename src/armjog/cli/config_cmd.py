@@ -9,7 +9,7 @@ from armjog.config import load_config
 from armjog.errors import ConfigError
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "check-config",
         help="check an arm file and list every problem",

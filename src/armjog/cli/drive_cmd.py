@@ -23,12 +23,23 @@ MAX_SETTLE_S = 30.0
 
 #: Keys written per tick (the loop's telemetry has a few more).
 LOG_KEYS = (
-    "t", "alpha", "beta", "alpha_rate", "beta_rate", "x", "y", "cmd_vx", "cmd_vy",
-    "status", "limit", "scale", "fault",
+    "t",
+    "alpha",
+    "beta",
+    "alpha_rate",
+    "beta_rate",
+    "x",
+    "y",
+    "cmd_vx",
+    "cmd_vy",
+    "status",
+    "limit",
+    "scale",
+    "fault",
 )
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "drive",
         help="run the jog loop on timed commands (JSON lines), write telemetry",
@@ -81,10 +92,7 @@ def run(args: argparse.Namespace) -> int:
     config = load(args)
     out: IO[str]
     with contextlib.ExitStack() as stack:
-        if args.log:
-            out = stack.enter_context(open(args.log, "w", encoding="utf-8"))
-        else:
-            out = sys.stdout
+        out = stack.enter_context(open(args.log, "w", encoding="utf-8")) if args.log else sys.stdout
         try:
             lines = _lines(args.commands)
             if args.clock == "sim":
@@ -119,7 +127,11 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
     for item in items:
         if isinstance(item, TimedCommand) and item.t is not None:
             if item.t < last_t:
-                _report(CommandError(f"line {item.line}: t = {item.t} goes back in time (after {last_t})"))
+                _report(
+                    CommandError(
+                        f"line {item.line}: t = {item.t} goes back in time (after {last_t})"
+                    )
+                )
                 timeline.append((last_t, CommandError(f"line {item.line}: time goes back")))
                 continue
             last_t = item.t
@@ -173,7 +185,10 @@ class _Progress:
         if self.enabled and time.monotonic() >= self.next_report:
             self.next_report = time.monotonic() + 1.0
             pct = 100.0 * t / self.total if self.total else 100.0
-            print(f"armjog drive: simulated {t:.1f} of {self.total:.1f} s ({pct:.0f}%)", file=sys.stderr)
+            print(
+                f"armjog drive: simulated {t:.1f} of {self.total:.1f} s ({pct:.0f}%)",
+                file=sys.stderr,
+            )
 
     def done(self) -> None:
         if self.enabled:

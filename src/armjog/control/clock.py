@@ -16,6 +16,8 @@ class Clock(Protocol):
     """What the loop needs of a clock: the time, and a way to wait for the next tick."""
 
     dt: float
+    #: Ticks that began late (always 0 on a simulated clock).
+    late_ticks: int
 
     def now(self) -> float:
         """Seconds on this clock."""

@@ -35,10 +35,14 @@ def parse_command(text: str, line: int) -> TimedCommand:
     except json.JSONDecodeError as exc:
         raise CommandError(f"line {line}: not JSON ({exc.msg}): {text.strip()[:80]!r}") from None
     if not isinstance(data, dict):
-        raise CommandError(f"line {line}: must be a JSON object like " '{"t": 0.5, "vx": 0.05, "vy": 0}')
+        raise CommandError(
+            f'line {line}: must be a JSON object like {{"t": 0.5, "vx": 0.05, "vy": 0}}'
+        )
     unknown = sorted(set(data) - KEYS)
     if unknown:
-        raise CommandError(f"line {line}: unknown key(s) {', '.join(unknown)}; known: t, vx, vy, stop")
+        raise CommandError(
+            f"line {line}: unknown key(s) {', '.join(unknown)}; known: t, vx, vy, stop"
+        )
     t = data.get("t")
     if t is not None:
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
@@ -51,7 +55,7 @@ def parse_command(text: str, line: int) -> TimedCommand:
     if "stop" in data and data["stop"] is not False:
         raise CommandError(f"line {line}: stop must be true or false, got {data['stop']!r}")
     if "vx" not in data or "vy" not in data:
-        raise CommandError(f"line {line}: needs both vx and vy (m/s), or \"stop\": true")
+        raise CommandError(f'line {line}: needs both vx and vy (m/s), or "stop": true')
     try:
         vx, vy = check_velocity(data["vx"], data["vy"])
     except CommandError as exc:

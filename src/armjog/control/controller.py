@@ -39,7 +39,14 @@ from armjog.core.kinematics import STATUS_OK
 #: the arm (no fresh command). rejected: the last command was malformed; treated as stop.
 #: fault: the backend failed; no motion is commanded.
 TICK_STATUSES = (
-    "ok", "scaled", "near_singular", "at_limit", "stopped", "timeout", "rejected", "fault",
+    "ok",
+    "scaled",
+    "near_singular",
+    "at_limit",
+    "stopped",
+    "timeout",
+    "rejected",
+    "fault",
 )
 
 #: |sin(β − α)| below which the elbow branch is taken from the preference.
@@ -78,11 +85,29 @@ class Tick:
 
 
 def braking_speed(distance: float, accel: float, dt: float) -> float:
-    """Largest speed from which a stop within ``distance`` is possible at ``accel``,
-    decelerating by accel·Δt per tick: v·Δt/2 + v²/(2a) = d."""
+    """Largest speed v from which a stop within ``distance`` is possible when the speed
+    drops by u = accel·Δt each tick.
+
+    Moving v, v − u, …, v − n·u for n + 1 ticks (n = ⌊v/u⌋) covers
+    Δt·((n + 1)·v − u·n(n + 1)/2); setting that to the distance d gives
+    v = (d/Δt + u·n(n + 1)/2) / (n + 1), with n chosen so that n·u ≤ v ≤ (n + 1)·u.
+    It is exact for the discrete ticks (≈ √(2·a·d) for large d), so a joint or the
+    reference arrives at a limit with every deceleration within the limit.
+    """
     if distance <= 0.0:
         return 0.0
-    return accel * (math.sqrt(0.25 * dt * dt + 2.0 * distance / accel) - 0.5 * dt)
+    u = accel * dt
+    d = distance / dt
+    n = max(0, int(math.sqrt(2.0 * d / u + 0.25) - 0.5))
+    for _ in range(4):
+        v = (d + u * n * (n + 1) / 2.0) / (n + 1)
+        if v < n * u and n > 0:
+            n -= 1
+        elif v > (n + 1) * u:
+            n += 1
+        else:
+            break
+    return v
 
 
 class JogController:
@@ -102,9 +127,15 @@ class JogController:
         self.max_rate = (ja.max_rate, jb.max_rate)
         self.max_accel = (ja.max_accel, jb.max_accel)
         self.v_max = config.max_tip_speed
-        # Tip acceleration the joints can give at mid reach.
-        self.a_tip = min(self.max_accel) * 0.5 * self.arm.reach
+        # Tip acceleration: the configured one, or half of what the weaker joint gives
+        # through the shorter link, so the joints can follow it away from singularities.
+        self.a_tip = config.max_tip_accel or 0.5 * min(self.max_accel) * min(
+            self.arm.l1, self.arm.l2
+        )
         self.max_lead = MAX_LEAD * self.arm.reach
+        # The commanded point may lead the reference by the braking distance at full
+        # speed (the follower's natural lag) plus the same margin.
+        self.cmd_lead = self.v_max**2 / (2.0 * self.a_tip) + self.max_lead
         self.reset(alpha, beta)
 
     # ------------------------------------------------------------------ state
@@ -184,7 +215,7 @@ class JogController:
             cx, cy, hit = self._constrain(cx + vx * dt, cy + vy * dt)
             if hit is not None:
                 limit = hit
-            cx, cy = self._leash(cx, cy, tx, ty)
+            cx, cy = self._leash(cx, cy, *self.ref, self.cmd_lead)
             self.cmd = (cx, cy)
 
         # 3. The reference: bounded acceleration, braking speed toward the point.
@@ -195,6 +226,14 @@ class JogController:
         if dist > 0.0:
             want = min(self.v_max, braking_speed(dist, self.a_tip, dt), dist / dt)
             wx, wy = ex * want / dist, ey * want / dist
+            wx, wy = self._brake_walls(sx, sy, wx, wy, dt)
+            # The reference's own velocity must be one the joints can give.
+            rw = arm.joint_rates(self.alpha, self.beta, wx, wy)
+            f = 1.0
+            for w, m in ((rw.alpha_rate, self.max_rate[0]), (rw.beta_rate, self.max_rate[1])):
+                if abs(w) * f > RATE_MARGIN * m:
+                    f = RATE_MARGIN * m / abs(w)
+            wx, wy = wx * f, wy * f
         dvx, dvy = wx - self.v[0], wy - self.v[1]
         dv = math.hypot(dvx, dvy)
         dv_max = self.a_tip * dt
@@ -204,7 +243,7 @@ class JogController:
         if math.hypot(cx - nx, cy - ny) <= SNAP * arm.reach:
             nx, ny = cx, cy
         nx, ny, _ = ws.project_tip(nx, ny)
-        nx, ny = self._leash(nx, ny, tx, ty)
+        nx, ny = self._leash(nx, ny, tx, ty, self.max_lead)
         self.v = ((nx - sx) / dt, (ny - sy) / dt)
         self.ref = (nx, ny)
 
@@ -248,13 +287,38 @@ class JogController:
         ga, gb, jhit = ws.clamp_joints(nx, ny, ga, gb)
         ff_a, ff_b = (ga - self.goal[0]) / dt, (gb - self.goal[1]) / dt
         self.goal = (ga, gb)
-        new_a, rate_a = self._joint_step(0, self.alpha, ga, ff_a, self.rate[0], dt)
-        new_b, rate_b = self._joint_step(1, self.beta, gb, ff_b, self.rate[1], dt)
+        want_a = self._want_rate(0, self.alpha, ga, ff_a, dt)
+        want_b = self._want_rate(1, self.beta, gb, ff_b, dt)
+        # The tip speed limit holds for the joints' own motion too (catching up after
+        # a limit, bending out of a singularity): slow both wanted rates alike.
+        j00, j01, j10, j11 = self._jac()
+        tip_speed = math.hypot(j00 * want_a + j01 * want_b, j10 * want_a + j11 * want_b)
+        if tip_speed > self.v_max:
+            f = self.v_max / tip_speed
+            want_a, want_b = want_a * f, want_b * f
+            limit = limit or "workspace.max_tip_speed_mps"
+            scaled = True
+        new_a, new_b, rate_a, rate_b = self._apply_rates(want_a, want_b, dt)
+        # ... and exactly, for the chord of the step (second order in Δt).
+        x0, y0 = arm.tip(self.alpha, self.beta)
+        x1, y1 = arm.tip(new_a, new_b)
+        chord = math.hypot(x1 - x0, y1 - y0)
+        for _ in range(3):  # the chord is nonlinear in the step: iterate
+            if chord <= self.v_max * dt:
+                break
+            f = self.v_max * dt / chord
+            new_a = self.alpha + f * (new_a - self.alpha)
+            new_b = self.beta + f * (new_b - self.beta)
+            rate_a, rate_b = rate_a * f, rate_b * f
+            limit = "workspace.max_tip_speed_mps"  # it cut the step last
+            scaled = True
+            x1, y1 = arm.tip(new_a, new_b)
+            chord = math.hypot(x1 - x0, y1 - y0)
         broken = ws.violation(new_a, new_b)
         if broken is not None:
-            new_a, new_b = self._bisect(new_a, new_b)
+            new_a, new_b = self._slide_step(new_a, new_b)
             rate_a, rate_b = (new_a - self.alpha) / dt, (new_b - self.beta) / dt
-            jhit = jhit or broken
+            jhit = broken  # this limit cut the step: it is the one to report
         if jhit is not None:
             limit = jhit
         self.alpha, self.beta = new_a, new_b
@@ -275,12 +339,45 @@ class JogController:
         return Tick(new_a, new_b, rate_a, rate_b, x, y, nx, ny, vx, vy, status, limit, k)
 
     # ------------------------------------------------------------------ helpers
-    def _leash(self, x: float, y: float, tx: float, ty: float) -> tuple[float, float]:
-        """Keep (x, y) within ``max_lead`` of the tip (tx, ty): never run away from an
-        arm that cannot follow (this is the one place a limit may cost exactness)."""
+    def _brake_walls(
+        self, px: float, py: float, vx: float, vy: float, dt: float
+    ) -> tuple[float, float]:
+        """Cap the velocity component toward each Cartesian wall (floor, box sides,
+        outer and inner reach) by the braking speed for the distance to it, so the
+        reference comes to a wall at rest even when it chases a point sliding along."""
+        ws = self.ws
+        a = self.a_tip
+        if ws.floor is not None and vy < 0.0:
+            vy = -min(-vy, braking_speed(py - ws.floor, a, dt))
+        b = ws.box
+        if b is not None:
+            if vx > 0.0:
+                vx = min(vx, braking_speed(b.x_max - px, a, dt))
+            elif vx < 0.0:
+                vx = -min(-vx, braking_speed(px - b.x_min, a, dt))
+            if vy > 0.0:
+                vy = min(vy, braking_speed(b.y_max - py, a, dt))
+            elif vy < 0.0:
+                vy = -min(-vy, braking_speed(py - b.y_min, a, dt))
+        r = math.hypot(px, py)
+        if r > 0.0:
+            ux, uy = px / r, py / r
+            vr = vx * ux + vy * uy
+            cap = vr
+            if vr > 0.0:
+                cap = min(vr, braking_speed(ws.r_max - r, a, dt))
+            elif vr < 0.0 and ws.r_min > 0.0:
+                cap = -min(-vr, braking_speed(r - ws.r_min, a, dt))
+            vx, vy = vx + (cap - vr) * ux, vy + (cap - vr) * uy
+        return vx, vy
+
+    @staticmethod
+    def _leash(x: float, y: float, tx: float, ty: float, length: float) -> tuple[float, float]:
+        """Keep (x, y) within ``length`` of (tx, ty): never run away from an arm that
+        cannot follow (the one place where a limit costs the integral its exactness)."""
         lead = math.hypot(x - tx, y - ty)
-        if lead > self.max_lead:
-            return tx + (x - tx) * self.max_lead / lead, ty + (y - ty) * self.max_lead / lead
+        if lead > length:
+            return tx + (x - tx) * length / lead, ty + (y - ty) * length / lead
         return x, y
 
     def _constrain(self, x: float, y: float) -> tuple[float, float, str | None]:
@@ -299,15 +396,23 @@ class JogController:
             hit = jhit
         return x, y, hit
 
-    def _joint_step(
-        self, i: int, q: float, goal: float, goal_rate: float, prev_rate: float, dt: float
-    ) -> tuple[float, float]:
-        """Move joint i from q toward a goal moving at goal_rate.
+    def _jac(self) -> tuple[float, float, float, float]:
+        """The Jacobian at the current targets, row-major, in the config's convention."""
+        l1, l2 = self.arm.l1, self.arm.l2
+        a = self.alpha
+        b = self.arm.to_absolute(a, self.beta)
+        j00, j01 = -l1 * math.sin(a), -l2 * math.sin(b)
+        j10, j11 = l1 * math.cos(a), l2 * math.cos(b)
+        if self.arm.elbow == "relative":
+            return j00 + j01, j01, j10 + j11, j11
+        return j00, j01, j10, j11
 
-        rate = goal_rate + e/Δt with the error part e/Δt capped by the braking speed
-        for |e|, so a jump of the goal is approached without overshoot; then
-        |rate| ≤ max rate, |Δrate| ≤ a·Δt, and braking before both position limits.
-        Returns (new q, rate).
+    def _want_rate(self, i: int, q: float, goal: float, goal_rate: float, dt: float) -> float:
+        """Rate joint i wants toward a goal moving at goal_rate.
+
+        rate = goal_rate + e/Δt, with the error part capped by the braking speed for
+        |e| (a jump of the goal is approached without overshoot), then capped by the
+        max rate and by the braking speeds before both position limits.
         """
         ws = self.ws
         lo, hi = (ws.a_lo, ws.a_hi) if i == 0 else (ws.b_lo, ws.b_hi)
@@ -317,15 +422,69 @@ class JogController:
         brake = braking_speed(abs(e), a, dt)
         if abs(correction) > brake:
             correction = math.copysign(brake, e)
-        want = goal_rate + correction
-        want = max(-m, min(m, want))
+        want = max(-m, min(m, goal_rate + correction))
         want = min(want, braking_speed(hi - q, a, dt))
-        want = max(want, -braking_speed(q - lo, a, dt))
-        rate = max(prev_rate - a * dt, min(prev_rate + a * dt, want))
-        if abs(rate) * dt < JOINT_EPS and abs(prev_rate) * dt < JOINT_EPS:
-            rate = 0.0  # arrived: hold the target exactly instead of dithering by ulps
-        new_q = min(hi, max(lo, q + rate * dt))
-        return new_q, (new_q - q) / dt
+        return max(want, -braking_speed(q - lo, a, dt))
+
+    def _keep_braking(self, i: int, q: float, rate: float, prev: float, dt: float) -> float:
+        """Joint i's rate within its braking speeds before both position limits (as far
+        as its own acceleration allows): uniform scaling must not spoil a stop."""
+        ws = self.ws
+        lo, hi = (ws.a_lo, ws.a_hi) if i == 0 else (ws.b_lo, ws.b_hi)
+        a = self.max_accel[i]
+        up = braking_speed(hi - q, a, dt)
+        down = braking_speed(q - lo, a, dt)
+        if rate > up:
+            rate = max(up, prev - a * dt)
+        elif rate < -down:
+            rate = min(-down, prev + a * dt)
+        return rate
+
+    def _apply_rates(
+        self, want_a: float, want_b: float, dt: float
+    ) -> tuple[float, float, float, float]:
+        """New rates toward the wanted ones with |Δrate_i| ≤ a_i·Δt, the change scaled
+        uniformly so its direction is kept (clipping each joint alone would bend the
+        tip's path, e.g. into a wall); then the steps, kept within the position limits.
+        Returns (new alpha, new beta, alpha rate, beta rate)."""
+        ws = self.ws
+        (pa, pb), (aa, ab) = self.rate, self.max_accel
+        da, db = want_a - pa, want_b - pb
+        g = 1.0
+        if abs(da) > aa * dt:
+            g = aa * dt / abs(da)
+        if abs(db) * g > ab * dt:
+            g = ab * dt / abs(db)
+        rate_a = self._keep_braking(0, self.alpha, pa + g * da, pa, dt)
+        rate_b = self._keep_braking(1, self.beta, pb + g * db, pb, dt)
+        if abs(rate_a) * dt < JOINT_EPS and abs(pa) * dt < JOINT_EPS:
+            rate_a = 0.0  # arrived: hold the target exactly instead of dithering by ulps
+        if abs(rate_b) * dt < JOINT_EPS and abs(pb) * dt < JOINT_EPS:
+            rate_b = 0.0
+        new_a = min(ws.a_hi, max(ws.a_lo, self.alpha + rate_a * dt))
+        new_b = min(ws.b_hi, max(ws.b_lo, self.beta + rate_b * dt))
+        return new_a, new_b, (new_a - self.alpha) / dt, (new_b - self.beta) / dt
+
+    def _slide_step(self, a1: float, b1: float) -> tuple[float, float]:
+        """A step toward (a1, b1) that breaks no limit.
+
+        A straight step in joint space bends the tip's path, so on a wall it may poke
+        out even when its end point would not. First try the pose whose tip is the end
+        point's tip projected back onto the allowed region (the tip slides along the
+        wall); if that pose breaks a limit too, shorten the joint step by bisection.
+        """
+        ws = self.ws
+        x1, y1 = self.arm.tip(a1, b1)
+        px, py, _ = ws.project_tip(x1, y1)
+        sign = self._branch_sign(self.alpha, self.beta, (px, py))
+        a2, b2 = ws.solve(px, py, sign, (self.alpha, self.beta))
+        if (
+            ws.violation(a2, b2) is None
+            and abs(a2 - self.alpha) <= abs(a1 - self.alpha) + 1e-12
+            and abs(b2 - self.beta) <= abs(b1 - self.beta) + 1e-12
+        ):
+            return a2, b2
+        return self._bisect(a1, b1)
 
     def _bisect(self, a1: float, b1: float) -> tuple[float, float]:
         """Largest fraction of the step from the current pose toward (a1, b1) that

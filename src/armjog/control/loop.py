@@ -8,6 +8,7 @@ command in a mailbox. Listeners get each tick's telemetry, in the loop's thread.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
@@ -370,10 +371,8 @@ class JogLoop:
     def _faulted(self, now: float, cmd: Command) -> Telemetry:
         if now >= self._next_reconnect:
             self._next_reconnect = now + RECONNECT_INTERVAL_S
-            try:
+            with contextlib.suppress(BackendError):
                 self.backend.close()
-            except BackendError:
-                pass
             try:
                 self.connect()
                 log.info("backend reconnected")

@@ -1,0 +1,128 @@
+"""Helpers for the jog-loop tests: configs written inline, and invariant checks."""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+from typing import Any
+
+from armjog.config import ArmConfig, parse_config
+from armjog.control.controller import JogController, Tick
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+DESK = """
+[arm]
+l1 = 0.20
+l2 = 0.15
+elbow = "absolute"
+elbow_preference = "up"
+[joints.alpha]
+min_deg = 0.0
+max_deg = 180.0
+max_rate_dps = 90.0
+max_accel_dps2 = 360.0
+[joints.beta]
+min_deg = -30.0
+max_deg = 210.0
+max_rate_dps = 90.0
+max_accel_dps2 = 360.0
+[workspace]
+floor_m = 0.0
+max_tip_speed_mps = 0.25
+[control]
+rate_hz = 200
+command_timeout_s = 0.1
+[start]
+alpha_deg = 60.0
+beta_deg = 120.0
+"""
+
+
+def config_from(toml_text: str = DESK, **overrides: dict[str, Any]) -> ArmConfig:
+    """A config from TOML text, with whole tables merged over it: ``workspace={...}``."""
+    data = tomllib.loads(toml_text)
+    for table, values in overrides.items():
+        merged = copy.deepcopy(data.get(table, {}))
+        merged.update(values)
+        data[table] = merged
+    return parse_config(data, "test")
+
+
+#: A relative-elbow arm with a box and link-angle limits, like an SO-101's shoulder/elbow.
+BOXED = config_from(
+    arm={"elbow": "relative", "link_angle_min_deg": -170.0, "link_angle_max_deg": -5.0},
+    joints={
+        "alpha": {
+            "min_deg": -10.0,
+            "max_deg": 190.0,
+            "max_rate_dps": 120.0,
+            "max_accel_dps2": 600.0,
+        },
+        "beta": {
+            "min_deg": -170.0,
+            "max_deg": -5.0,
+            "max_rate_dps": 120.0,
+            "max_accel_dps2": 600.0,
+        },
+    },
+    workspace={
+        "floor_m": 0.02,
+        "box": {"x_min_m": -0.25, "x_max_m": 0.3, "y_min_m": 0.0, "y_max_m": 0.3},
+    },
+    start={"alpha_deg": 80.0, "beta_deg": -90.0},
+)
+
+TOL = 1e-9
+
+#: The limits the acceleration limit yields to.
+YIELD_TO = ("workspace.floor_m", "workspace.box", "workspace.max_tip_speed_mps")
+
+
+class InvariantChecker:
+    """Feeds ticks and asserts every limit the jog-loop issue promises."""
+
+    def __init__(self, ctl: JogController) -> None:
+        self.ctl = ctl
+        self.cfg = ctl.config
+        self.prev_rate = (0.0, 0.0)
+        self.prev_tip = ctl.tip()
+        self.accel_yields = 0
+
+    def check(self, t: Tick, dt: float) -> None:
+        cfg = self.cfg
+        ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+        values = (t.alpha, t.beta, t.alpha_rate, t.beta_rate, t.x, t.y, t.ref_x, t.ref_y)
+        assert all(math.isfinite(v) for v in values), t
+        assert ja.min_rad - 1e-12 <= t.alpha <= ja.max_rad + 1e-12, t
+        assert jb.min_rad - 1e-12 <= t.beta <= jb.max_rad + 1e-12, t
+        d = t.beta if cfg.elbow == "relative" else t.beta - t.alpha
+        if cfg.link_angle_min is not None:
+            assert d >= cfg.link_angle_min - 1e-12, t
+        if cfg.link_angle_max is not None:
+            assert d <= cfg.link_angle_max + 1e-12, t
+        assert abs(t.alpha_rate) <= ja.max_rate * (1 + TOL), t
+        assert abs(t.beta_rate) <= jb.max_rate * (1 + TOL), t
+        if cfg.floor is not None:
+            assert t.y >= cfg.floor - 1e-12, t
+        if cfg.box is not None:
+            b = cfg.box
+            assert b.x_min - 1e-12 <= t.x <= b.x_max + 1e-12, t
+            assert b.y_min - 1e-12 <= t.y <= b.y_max + 1e-12, t
+        speed = math.hypot(t.x - self.prev_tip[0], t.y - self.prev_tip[1]) / dt
+        assert speed <= cfg.max_tip_speed * (1 + 1e-6), (speed, t)
+        acc = max(
+            abs(t.alpha_rate - self.prev_rate[0]) / dt / ja.max_accel,
+            abs(t.beta_rate - self.prev_rate[1]) / dt / jb.max_accel,
+        )
+        if acc > 1 + 1e-6:
+            # Documented: the floor, the box and the tip speed limit take priority over
+            # the acceleration limit where the joints cannot brake in time.
+            assert t.limit in YIELD_TO, (acc, t)
+            self.accel_yields += 1
+        self.prev_rate = (t.alpha_rate, t.beta_rate)
+        self.prev_tip = (t.x, t.y)

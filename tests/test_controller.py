@@ -1,0 +1,204 @@
+"""The jog controller's promises, over random command streams and at the hard poses."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from armjog.config import ArmConfig, default_config
+from armjog.control.controller import JogController, braking_speed
+from jog_support import BOXED, DESK, InvariantChecker, config_from
+
+DESK_CFG = config_from(DESK)
+RELATIVE_CFG = config_from(
+    arm={"elbow": "relative"},
+    joints={
+        "alpha": {"min_deg": 0.0, "max_deg": 180.0},
+        "beta": {"min_deg": -150.0, "max_deg": 150.0},
+    },
+    start={"alpha_deg": 60.0, "beta_deg": 60.0},
+)
+
+velocity = st.floats(-0.4, 0.4, allow_nan=False)
+segment = st.tuples(velocity, velocity, st.integers(1, 300))
+
+
+def _run(cfg: ArmConfig, segments: list[tuple[float, float, int]]) -> InvariantChecker:
+    ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
+    checker = InvariantChecker(ctl)
+    for vx, vy, n in segments:
+        for _ in range(n):
+            checker.check(ctl.step(vx, vy, cfg.dt), cfg.dt)
+    # A zero command brings everything to rest, within the limits, and then nothing moves.
+    for _ in range(2000):
+        t = ctl.step(0.0, 0.0, cfg.dt)
+        checker.check(t, cfg.dt)
+        if ctl.at_rest():
+            break
+    assert ctl.at_rest(), (
+        f"no rest on a zero command: rate={ctl.rate} v={ctl.v} ref={ctl.ref} cmd={ctl.cmd} "
+        f"q={(ctl.alpha, ctl.beta)}"
+    )
+    pose = (ctl.alpha, ctl.beta)
+    for _ in range(5):
+        t = ctl.step(0.0, 0.0, cfg.dt)
+        assert (t.alpha, t.beta) == pose and t.status == "stopped"
+    return checker
+
+
+@pytest.mark.parametrize("cfg", [DESK_CFG, RELATIVE_CFG, BOXED], ids=["desk", "relative", "boxed"])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(segments=st.lists(segment, min_size=5, max_size=15))
+def test_random_streams_keep_every_limit(cfg: ArmConfig, segments: list) -> None:
+    """Thousands of ticks of random commands: joint, link-angle, rate and tip-speed
+    limits, floor and box always hold; acceleration holds except where a workspace
+    position limit must win; everything is finite; a zero command brings rest."""
+    checker = _run(cfg, segments)
+    total = sum(n for _, _, n in segments)
+    assert checker.accel_yields <= max(3, total // 100)
+
+
+small = st.floats(-0.05, 0.05, allow_nan=False)
+
+
+@settings(max_examples=30, deadline=None)
+@given(steps=st.lists(st.tuples(small, small, st.integers(1, 60)), min_size=1, max_size=6))
+def test_commands_summing_to_zero_return_to_start(steps: list) -> None:
+    """No drift: a command sequence whose integral is zero, inside the free workspace,
+    brings the tip back to its start within 1e-6 of the reach."""
+    cfg = DESK_CFG
+    ctl = JogController(cfg, math.radians(80.0), math.radians(10.0))
+    start = ctl.tip()
+    sequence = steps + [(-vx, -vy, n) for vx, vy, n in reversed(steps)]
+    statuses = set()
+    for vx, vy, n in sequence:
+        for _ in range(n):
+            statuses.add(ctl.step(vx, vy, cfg.dt).status)
+    for _ in range(3000):
+        ctl.step(0.0, 0.0, cfg.dt)
+        if ctl.at_rest():
+            break
+    assert "at_limit" not in statuses  # the sequence stayed clear of every limit
+    x, y = ctl.tip()
+    assert math.hypot(x - start[0], y - start[1]) <= 1e-6 * ctl.arm.reach
+
+
+def test_jog_moves_the_tip_the_commanded_way_and_straight() -> None:
+    cfg = DESK_CFG
+    ctl = JogController(cfg, math.radians(80.0), math.radians(10.0))
+    x0, y0 = ctl.tip()
+    for _ in range(200):  # 1 s at 0.03 m/s along +x
+        t = ctl.step(0.03, 0.0, cfg.dt)
+        assert abs(t.y - y0) < 1e-4 * cfg.arm.reach  # the path stays straight
+    assert t.status == "ok"
+    assert t.x - x0 == pytest.approx(0.03 * 1.0, abs=0.002)  # less the ramp-up lag
+
+
+def test_stretched_pose_bends_toward_preference_within_a_tenth_of_a_second() -> None:
+    for preference, sign in (("up", -1.0), ("down", 1.0)):
+        cfg = config_from(arm={"elbow_preference": preference})
+        ctl = JogController(cfg, math.radians(30.0), math.radians(30.0))  # straight out
+        r0 = math.hypot(*ctl.tip())
+        assert r0 == pytest.approx(cfg.arm.reach)
+        ux, uy = math.cos(math.radians(30)), math.sin(math.radians(30))
+        for _ in range(round(0.1 / cfg.dt)):
+            t = ctl.step(-0.05 * ux, -0.05 * uy, cfg.dt)
+        r1 = math.hypot(t.x, t.y)
+        assert r1 < r0 - 1e-6, "the tip is not moving inward after 0.1 s"
+        speed_in = -(t.alpha_rate * 0 + (r1 - r0))  # moved inward
+        assert speed_in > 0
+        s = math.sin(t.beta - t.alpha)
+        assert math.copysign(1.0, s) == sign  # "up" puts the elbow above the line
+
+
+def test_folded_pose_unfolds() -> None:
+    cfg = DESK_CFG
+    ctl = JogController(cfg, math.radians(20.0), math.radians(200.0))  # folded back
+    r0 = math.hypot(*ctl.tip())
+    assert r0 == pytest.approx(cfg.arm.inner_reach)
+    ux, uy = math.cos(math.radians(20)), math.sin(math.radians(20))
+    for _ in range(round(0.1 / cfg.dt)):
+        t = ctl.step(0.05 * ux, 0.05 * uy, cfg.dt)
+    assert math.hypot(t.x, t.y) > r0 + 1e-6
+
+
+def test_passing_near_the_singularity_is_smooth() -> None:
+    """Sweep tangentially past the stretched pose: the scale and speed never jump."""
+    cfg = config_from(workspace={"floor_m": -1.0})
+    ctl = JogController(cfg, math.radians(90.0), math.radians(88.0))
+    prev = None
+    for _ in range(600):
+        x, y = ctl.tip()
+        r = math.hypot(x, y)
+        t = ctl.step(0.05 * y / r, -0.05 * x / r, cfg.dt)  # clockwise, tangential
+        speed = math.hypot(t.alpha_rate, t.beta_rate)
+        if prev is not None:
+            assert abs(t.scale - prev[0]) < 0.05
+            assert abs(speed - prev[1]) < 0.05
+        prev = (t.scale, speed)
+
+
+def test_joint_limit_slows_smoothly_then_slides() -> None:
+    cfg = DESK_CFG
+    # alpha near its upper limit (180): pushing left along the floor direction.
+    ctl = JogController(cfg, math.radians(170.0), math.radians(100.0))
+    checker = InvariantChecker(ctl)
+    statuses = []
+    for _ in range(400):
+        t = ctl.step(-0.05, 0.0, cfg.dt)
+        checker.check(t, cfg.dt)
+        statuses.append((t.status, t.limit))
+    assert ("at_limit", "joints.alpha.max_deg") in statuses
+    assert ctl.alpha <= math.radians(180.0) + 1e-12
+    assert abs(t.alpha_rate) < 1e-9 and abs(t.beta_rate) > 0.01  # sliding on beta
+
+
+def test_floor_stops_the_tip_and_it_slides_along() -> None:
+    cfg = DESK_CFG
+    ctl = JogController(cfg, math.radians(45.0), math.radians(-20.0))
+    checker = InvariantChecker(ctl)
+    for _ in range(800):
+        t = ctl.step(0.02, -0.1, cfg.dt)
+        checker.check(t, cfg.dt)
+    assert t.y == pytest.approx(0.0, abs=1e-9)
+    assert t.status == "at_limit" and t.limit == "workspace.floor_m"
+    x_before = t.x
+    for _ in range(100):
+        t = ctl.step(0.02, -0.1, cfg.dt)
+        checker.check(t, cfg.dt)
+    assert t.x > x_before + 0.001  # sliding right along the floor
+
+
+def test_speed_limit_scales_uniformly() -> None:
+    cfg = DESK_CFG
+    ctl = JogController(cfg, math.radians(80.0), math.radians(10.0))
+    for _ in range(400):
+        t = ctl.step(3.0, 4.0, cfg.dt)  # 5 m/s, far over the limit, direction (0.6, 0.8)
+        if t.status == "at_limit":
+            break
+        assert t.vx / t.vy == pytest.approx(0.75)
+        assert math.hypot(t.vx, t.vy) <= cfg.max_tip_speed * (1 + 1e-12)
+    assert t.status in ("scaled", "at_limit")
+
+
+def test_braking_speed_lands_exactly() -> None:
+    accel, dt = 6.0, 0.005
+    for distance in (1e-9, 1e-4, 0.01, 0.5, 3.0):
+        d, v = distance, braking_speed(distance, accel, dt)
+        for _ in range(100000):
+            d -= v * dt
+            new_v = braking_speed(d, accel, dt)
+            assert v - new_v <= accel * dt * (1 + 1e-9)
+            v = new_v
+            if v == 0.0:
+                break
+        assert d == pytest.approx(0.0, abs=1e-12)
+    assert braking_speed(1.0, 2.0, 1e-6) == pytest.approx(math.sqrt(2 * 2.0 * 1.0), rel=1e-3)
+
+
+def test_default_config_is_the_shipped_example() -> None:
+    cfg = default_config()
+    assert cfg.to_dict() == config_from(DESK).to_dict() | {"backend": "sim"}
