@@ -20,6 +20,7 @@ SUBCOMMANDS = (
     "armjog.cli.drive_cmd",
     "armjog.cli.sim_cmd",
     "armjog.cli.run_cmd",
+    "armjog.cli.plot_cmd",
 )
 
 

@@ -1,0 +1,61 @@
+"""Lazy matplotlib: imported on first use, with the Agg backend (no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from armjog.errors import InputError, MissingExtraError
+
+#: Output formats the picture commands write.
+FORMATS = (".png", ".svg")
+
+#: Colours of the tick statuses in plots.
+STATUS_COLOURS = {
+    "ok": "#2ca02c",
+    "scaled": "#bcbd22",
+    "near_singular": "#ff7f0e",
+    "at_limit": "#d62728",
+    "stopped": "#c7c7c7",
+    "timeout": "#9467bd",
+    "rejected": "#000000",
+    "fault": "#8c0000",
+}
+
+
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend.
+
+    Raises:
+        MissingExtraError: matplotlib is not installed (install ``armjog[plot]``).
+    """
+    try:
+        import matplotlib
+    except ImportError as exc:
+        raise MissingExtraError("drawing pictures", "plot", exc) from None
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def check_output(path: str | Path, formats: tuple[str, ...] = FORMATS) -> Path:
+    """``path`` as a Path if its suffix is one of ``formats``, else :class:`InputError`."""
+    p = Path(path)
+    if p.suffix.lower() not in formats:
+        raise InputError(
+            f"output {str(p)!r} must end in {' or '.join(formats)} (the format is taken "
+            "from the name)",
+            "output",
+        )
+    return p
+
+
+def save(fig: Any, path: Path, dpi: int = 120) -> Path:
+    """Write ``fig`` to ``path`` (PNG or SVG by its suffix) and close it."""
+    plt = pyplot()
+    try:
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    return path
