@@ -1,0 +1,217 @@
+"""The jog loop on the simulated clock: watchdog, stop, rejected commands, faults."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import pytest
+
+from armjog.backends.sim import SimBackend
+from armjog.control.clock import RateLimiter, SimClock
+from armjog.control.controller import Tick
+from armjog.control.loop import JogLoop
+from armjog.errors import BackendIOError, CommandError
+from jog_support import DESK, InvariantChecker, config_from
+
+CFG = config_from(DESK)
+
+
+def make_loop(cfg=CFG, backend=None):
+    clock = SimClock(cfg.rate_hz)
+    loop = JogLoop(cfg, backend, clock)
+    loop.connect()
+    return loop, clock
+
+
+def run_ticks(loop: JogLoop, clock: SimClock, n: int) -> list[dict]:
+    out = []
+    for _ in range(n):
+        clock.sleep()
+        out.append(loop.tick())
+    return out
+
+
+def speed(t: dict) -> float:
+    return math.hypot(t["alpha_rate"], t["beta_rate"])
+
+
+def test_watchdog_decelerates_to_a_stop_within_the_limits() -> None:
+    loop, clock = make_loop()
+    loop.jog(0.05, 0.0)  # one live command, never refreshed
+    ticks = run_ticks(loop, clock, 200)
+    assert ticks[2]["status"] == "ok" and ticks[2]["cmd_vx"] == 0.05
+    timed_out = [t for t in ticks if t["status"] == "timeout"]
+    assert timed_out, "the watchdog never fired"
+    first = ticks.index(timed_out[0])
+    assert first * CFG.dt == pytest.approx(CFG.command_timeout, abs=2 * CFG.dt)
+    assert ticks[-1]["alpha_rate"] == 0.0 and ticks[-1]["beta_rate"] == 0.0
+    for a, b in zip(ticks, ticks[1:], strict=False):
+        for key, joint in (("alpha_rate", "alpha"), ("beta_rate", "beta")):
+            accel = abs(b[key] - a[key]) / CFG.dt
+            assert accel <= CFG.joints[joint].max_accel * (1 + 1e-6)
+
+
+def test_refreshed_commands_keep_moving() -> None:
+    loop, clock = make_loop()
+    x0 = loop.controller.tip()[0]
+    for _ in range(100):  # 0.5 s, refreshed every 10 ms
+        loop.jog(0.05, 0.0)
+        ticks = run_ticks(loop, clock, 2)
+    assert all(t["status"] == "ok" for t in ticks)
+    assert ticks[-1]["x"] - x0 > 0.02
+
+
+def test_stop_stops_within_one_tick_plus_the_deceleration() -> None:
+    loop, clock = make_loop()
+    for _ in range(60):
+        loop.jog(0.1, 0.0)
+        run_ticks(loop, clock, 1)
+    assert speed(loop.telemetry) > 0
+    tip_speed = math.hypot(*loop.controller.v)
+    assert tip_speed > 0.05
+    loop.stop()
+    ticks = run_ticks(loop, clock, 200)
+    assert ticks[0]["status"] == "stopped" and ticks[0]["cmd_vx"] == 0.0
+    # Deceleration time bound: the tip speed over the tip acceleration, plus one tick.
+    bound = tip_speed / loop.controller.a_tip + 2 * CFG.dt
+    rest = next(i for i, t in enumerate(ticks) if speed(t) == 0.0)
+    assert rest * CFG.dt <= bound + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("vx", "vy", "match"),
+    [
+        (float("nan"), 0.0, "vx must be finite"),
+        (0.0, float("inf"), "vy must be finite"),
+        ("fast", 0.0, "vx must be a number"),
+        (None, 0.0, "vx must be a number"),
+        (True, 0.0, "vx must be a number"),
+    ],
+)
+def test_malformed_commands_are_rejected_counted_and_stop(vx, vy, match) -> None:
+    loop, clock = make_loop()
+    for _ in range(40):
+        loop.jog(0.05, 0.0)
+        run_ticks(loop, clock, 1)
+    with pytest.raises(CommandError, match=match):
+        loop.jog(vx, vy)
+    ticks = run_ticks(loop, clock, 150)
+    assert ticks[0]["status"] == "rejected" and ticks[0]["rejected"] == 1
+    assert ticks[0]["cmd_vx"] == 0.0
+    assert speed(ticks[-1]) == 0.0
+    assert loop.last_rejection and match.split()[0] in loop.last_rejection
+
+
+def test_zero_command_leaves_targets_unchanged() -> None:
+    loop, clock = make_loop()
+    before = dict(loop.backend.targets())
+    ticks = run_ticks(loop, clock, 50)
+    assert all(t["status"] == "stopped" for t in ticks)
+    assert loop.backend.targets() == before
+    assert all(t["alpha"] == ticks[0]["alpha"] for t in ticks)
+
+
+class FlakyBackend(SimBackend):
+    """The simulated arm with a switchable I/O failure.
+
+    A stand-in for a servo bus that stops answering: the real fault paths (a silent
+    Feetech/Dynamixel bus, a pulled cable) are tested against protocol peers in
+    test_backend_*.py; this one exercises the loop's reaction alone.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.failing = False
+
+    def write_targets(self, targets_rad) -> None:
+        if self.failing:
+            raise BackendIOError("servo bus: no answer from id 2")
+        super().write_targets(targets_rad)
+
+    def connect(self) -> None:
+        if self.failing:
+            raise BackendIOError("servo bus: port is gone")
+        super().connect()
+
+
+def test_fault_stops_commanding_reports_and_reconnects() -> None:
+    clock = SimClock(CFG.rate_hz)
+    rates = {n: 2 * j.max_rate for n, j in CFG.joints.items()}
+    backend = FlakyBackend(CFG.start, rates, clock.now)
+    loop = JogLoop(CFG, backend, clock)
+    loop.connect()
+    for _ in range(40):
+        loop.jog(0.05, 0.0)
+        run_ticks(loop, clock, 1)
+    backend.failing = True
+    writes = backend.writes
+    ticks = run_ticks(loop, clock, 100)
+    assert ticks[0]["status"] == "fault" and "no answer" in ticks[0]["fault"]
+    assert backend.writes == writes  # nothing more was commanded
+    assert all(t["status"] == "fault" for t in ticks)
+    backend.failing = False
+    ticks = run_ticks(loop, clock, round(1.5 / CFG.dt))
+    assert ticks[-1]["status"] == "stopped" and ticks[-1]["fault"] is None
+    # The command was cancelled by the fault: the arm does not resume by itself.
+    assert speed(ticks[-1]) == 0.0
+    # It can be driven again.
+    for _ in range(20):
+        loop.jog(0.05, 0.0)
+        t = run_ticks(loop, clock, 1)[0]
+    assert t["status"] == "ok"
+
+
+def test_invariants_hold_through_the_loop_with_the_simulated_servos() -> None:
+    loop, clock = make_loop()
+    checker = InvariantChecker(loop.controller)
+    for i in range(3000):
+        if i % 2 == 0:
+            loop.jog(0.2 * math.cos(i / 300), -0.2 * abs(math.sin(i / 170)))
+        clock.sleep()
+        loop.tick()
+        ctl = loop.controller
+        tel = loop.telemetry
+        checker.check(
+            Tick(
+                tel["alpha"],
+                tel["beta"],
+                tel["alpha_rate"],
+                tel["beta_rate"],
+                tel["x"],
+                tel["y"],
+                tel["ref_x"],
+                tel["ref_y"],
+                tel["cmd_vx"],
+                tel["cmd_vy"],
+                tel["status"],
+                tel["limit"],
+                tel["scale"],
+            ),
+            CFG.dt,
+        )
+        # The simulated servos follow the targets.
+        pos = loop.backend.read_positions()
+        assert abs(pos["alpha"] - ctl.alpha) < 0.05
+
+
+def test_real_clock_thread_runs_and_shuts_down() -> None:
+    loop = JogLoop(CFG, None, RateLimiter(CFG.rate_hz))
+    seen = []
+    loop.add_listener(seen.append)
+    loop.start()
+    try:
+        deadline = time.monotonic() + 5
+        while len(seen) < 20 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        t_end = time.monotonic() + 0.3
+        while time.monotonic() < t_end:
+            loop.jog(0.05, 0.0)
+            time.sleep(0.02)
+    finally:
+        loop.shutdown()
+    assert len(seen) >= 20
+    assert any(t["status"] == "ok" for t in seen)
+    assert not any(th.name == "armjog-loop" and th.is_alive() for th in threading.enumerate())
+    assert loop.telemetry["alpha_rate"] == 0.0 or loop.at_rest()
