@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 import time
@@ -47,7 +48,7 @@ def test_watchdog_decelerates_to_a_stop_within_the_limits() -> None:
     first = ticks.index(timed_out[0])
     assert first * CFG.dt == pytest.approx(CFG.command_timeout, abs=2 * CFG.dt)
     assert ticks[-1]["alpha_rate"] == 0.0 and ticks[-1]["beta_rate"] == 0.0
-    for a, b in zip(ticks, ticks[1:], strict=False):
+    for a, b in itertools.pairwise(ticks):
         for key, joint in (("alpha_rate", "alpha"), ("beta_rate", "beta")):
             accel = abs(b[key] - a[key]) / CFG.dt
             assert accel <= CFG.joints[joint].max_accel * (1 + 1e-6)
