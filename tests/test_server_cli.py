@@ -1,0 +1,221 @@
+"""``armjog sim`` and ``armjog serve`` through the real entry point, in a subprocess."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import httpx
+import pytest
+from websockets.sync.client import connect
+
+from armjog.cli.main import main
+from browser_support import TIMEOUT_S
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "desk_arm.toml"
+TOKEN = "cli-test-token-0123456789abcdef"
+
+
+def armjog_command() -> list[str]:
+    """The installed console script if it is next to this Python, else the same main."""
+    script = Path(sys.executable).with_name("armjog")
+    if script.exists():
+        return [str(script)]
+    found = shutil.which("armjog")
+    return [found] if found else [sys.executable, "-m", "armjog.cli.main"]
+
+
+class Running:
+    """An armjog process whose output lines are collected as they come."""
+
+    def __init__(self, args: list[str], env: dict[str, str] | None = None) -> None:
+        inherited = {k: v for k, v in os.environ.items() if k != "ARMJOG_TOKEN"}
+        full_env = {**inherited, "PYTHONUNBUFFERED": "1", **(env or {})}
+        self.process = subprocess.Popen(
+            [*armjog_command(), *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=full_env,
+            cwd=ROOT,
+        )
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str | None] = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            self._queue.put(line)
+        self._queue.put(None)
+
+    def wait_for(self, pattern: str, timeout_s: float = TIMEOUT_S) -> re.Match[str]:
+        deadline = time.monotonic() + timeout_s
+        regex = re.compile(pattern)
+        for line in self.lines:
+            if m := regex.search(line):
+                return m
+        while True:
+            try:
+                line = self._queue.get(timeout=max(0.01, deadline - time.monotonic()))
+            except queue.Empty:
+                line = ""
+            if line is None:
+                raise AssertionError(f"armjog exited before printing {pattern!r}:\n{self.output}")
+            if line:
+                self.lines.append(line)
+                if m := regex.search(line):
+                    return m
+            if time.monotonic() > deadline:
+                raise AssertionError(f"no {pattern!r} within {timeout_s} s:\n{self.output}")
+
+    def finish(self, timeout_s: float = TIMEOUT_S) -> int:
+        rc = self.process.wait(timeout_s)
+        while (line := self._queue.get(timeout=TIMEOUT_S)) is not None:
+            self.lines.append(line)
+        return rc
+
+    @property
+    def output(self) -> str:
+        return "".join(self.lines)
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait(TIMEOUT_S)
+
+
+@contextmanager
+def armjog(*args: str, env: dict[str, str] | None = None) -> Iterator[Running]:
+    running = Running(list(args), env)
+    try:
+        yield running
+    finally:
+        running.kill()
+
+
+def url_of(running: Running) -> str:
+    return running.wait_for(r"open (http://\S+)").group(1)
+
+
+def drive_briefly(ws_url: str, seconds: float = 0.3) -> None:
+    with connect(ws_url, open_timeout=TIMEOUT_S, max_queue=None) as ws:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ws.send(json.dumps({"type": "jog", "vx": 0.05, "vy": 0.0}))
+            time.sleep(0.025)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_sim_serves_the_page_and_a_signal_stops_the_arm_first(sig: signal.Signals) -> None:
+    with armjog("sim", "--no-browser", "--port", "0") as running:
+        url = url_of(running)
+        assert re.fullmatch(r"http://127\.0\.0\.1:\d+/", url)
+        assert "token" not in url
+        state = httpx.get(url + "api/state", timeout=TIMEOUT_S).json()
+        assert state["server"]["backend"] == "sim"
+        ws_url = url.replace("http://", "ws://") + "ws"
+        with connect(ws_url, open_timeout=TIMEOUT_S, max_queue=None) as ws:
+            for _ in range(12):  # moving when the signal arrives
+                ws.send(json.dumps({"type": "jog", "vx": 0.05, "vy": 0.0}))
+                time.sleep(0.025)
+            running.process.send_signal(sig)
+            for _ in range(4):
+                try:
+                    ws.send(json.dumps({"type": "jog", "vx": 0.05, "vy": 0.0}))
+                except Exception:
+                    break
+                time.sleep(0.025)
+        assert running.finish() == 0, running.output
+    out = running.output
+    assert "arm stopped at alpha" in out and "backend closed" in out, out
+    assert "still moving" not in out and "Traceback" not in out, out
+
+
+def test_serve_off_loopback_needs_the_token_and_never_logs_it() -> None:
+    with armjog(
+        "serve",
+        "--config",
+        str(EXAMPLE),
+        "--host",
+        "127.0.0.2",
+        "--port",
+        "0",
+        "--no-browser",
+        "-v",
+    ) as running:
+        url = url_of(running)
+        m = re.fullmatch(r"(http://127\.0\.0\.2:\d+)/\?token=([A-Za-z0-9_\-]+)", url)
+        assert m, url
+        base, token = m.groups()
+        assert httpx.get(base + "/", timeout=TIMEOUT_S).status_code == 401
+        assert httpx.get(base + "/api/state", timeout=TIMEOUT_S).status_code == 401
+        assert httpx.get(url, timeout=TIMEOUT_S).status_code == 200
+        assert httpx.get(f"{base}/api/state?token={token}", timeout=TIMEOUT_S).status_code == 200
+        ws_base = base.replace("http://", "ws://") + "/ws"
+        with pytest.raises(Exception, match="403"):
+            connect(ws_base, open_timeout=TIMEOUT_S)
+        drive_briefly(f"{ws_base}?token={token}")
+        running.wait_for(r'"WebSocket /ws\?token=<redacted>"')  # the access log, redacted
+        running.wait_for(r'"GET /\?token=<redacted> HTTP/1.1" 200')
+        running.process.send_signal(signal.SIGTERM)
+        assert running.finish() == 0, running.output
+    out = running.output
+    assert out.count(token) == 1, out  # only in the URL printed at start
+    assert "arm stopped at alpha" in out
+
+
+def test_a_given_token_is_used_and_not_printed() -> None:
+    with armjog("sim", "--no-browser", "--port", "0", env={"ARMJOG_TOKEN": TOKEN}) as running:
+        url = url_of(running)
+        assert "token" not in url
+        running.wait_for(r"add \?token=<your token>")
+        assert httpx.get(url, timeout=TIMEOUT_S).status_code == 401
+        assert httpx.get(f"{url}?token={TOKEN}", timeout=TIMEOUT_S).status_code == 200
+        running.process.send_signal(signal.SIGTERM)
+        assert running.finish() == 0
+    assert TOKEN not in running.output
+
+
+@pytest.mark.parametrize(
+    ("args", "rc", "message"),
+    [
+        (["serve", "--no-browser"], 2, "serve needs --config FILE"),
+        (["sim", "--no-browser", "--token", "short"], 2, "at least 16 characters"),
+        (["sim", "--no-browser", "--port", "70000"], 2, "within 0..65535"),
+        (["serve", "--config", "nope.toml", "--no-browser"], 2, "cannot read"),
+    ],
+)
+def test_bad_arguments_are_explained(
+    args: list[str],
+    rc: int,
+    message: str,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv("ARMJOG_TOKEN", raising=False)
+    assert main(args) == rc
+    assert message in capsys.readouterr().err
+
+
+def test_a_taken_port_is_explained(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["sim", "--no-browser", "--port", str(port)]) == 1
+    err = capsys.readouterr().err
+    assert "cannot listen on 127.0.0.1" in err and "--port 0" in err
