@@ -206,6 +206,10 @@ class PwmServoBackend(Backend):
         self._close_transport()
         self.connected = False
 
+    @property
+    def settling(self) -> bool:
+        return self._ramping
+
     def status(self) -> dict[str, object]:
         return {
             "kind": self.kind,

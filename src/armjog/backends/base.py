@@ -35,6 +35,12 @@ class Backend(ABC):
         servos on PWM cannot)."""
         return False
 
+    @property
+    def settling(self) -> bool:
+        """True while the backend is still bringing the joints to the loop's targets on
+        its own (a slow start of hobby servos); the loop holds jog commands meanwhile."""
+        return False
+
     @abstractmethod
     def connect(self) -> None:
         """Open the port or bus and make the joints ready. Must not move them."""

@@ -37,8 +37,10 @@ from armjog.core.kinematics import STATUS_OK
 #: at_limit: a position limit (joint, link angle, floor, box, reach) is active and the
 #: tip slides along it. stopped: no motion is commanded. timeout: the watchdog stopped
 #: the arm (no fresh command). rejected: the last command was malformed; treated as stop.
-#: fault: the backend failed; no motion is commanded.
+#: fault: the backend failed; no motion is commanded. starting: hobby servos are
+#: still creeping to the start pose; jog commands wait.
 TICK_STATUSES = (
+    "starting",
     "ok",
     "scaled",
     "near_singular",

@@ -27,6 +27,9 @@ log = logging.getLogger(__name__)
 #: Seconds between reconnect attempts after a backend fault.
 RECONNECT_INTERVAL_S = 1.0
 
+#: Ticks between refreshes of the backend's status in telemetry.
+STATUS_EVERY_TICKS = 20
+
 Telemetry = dict[str, Any]
 
 
@@ -110,6 +113,8 @@ class JogLoop:
         self.telemetry: Telemetry = {}
         self._trajectory: Trajectory | None = None
         self._extra_goals: dict[str, float] = {}
+        self._status: dict[str, Any] = {}
+        self._status_tick = 0
         self._trajectory_seq = -1
         #: Clock time of the first connect; telemetry's ``t`` counts from it.
         self.t0 = self.clock.now()
@@ -302,6 +307,9 @@ class JogLoop:
                         self._command = Command(0.0, 0.0, now, cmd.seq, "stop", True, "move")
                 vx = vy = 0.0
                 status_override = "stopped"
+            if self.backend.settling:  # hobby servos still creeping to the start pose
+                vx = vy = 0.0
+                status_override = "starting"
             t = ctl.step(vx, vy, self.dt)
         self.targets["alpha"], self.targets["beta"] = t.alpha, t.beta
         if self._extra_goals:
@@ -311,9 +319,13 @@ class JogLoop:
         except BackendIOError as exc:
             self._enter_fault(now, str(exc))
             return self._faulted(now, cmd)
+        except BackendError as exc:  # not an I/O hiccup: a setup problem; say so
+            self._enter_fault(now, f"{exc} (a setup problem: check the config)")
+            return self._faulted(now, cmd)
 
         status = t.status
         if status_override is not None and status in ("ok", "scaled", "stopped", "near_singular"):
+            # The command's state tells more than the motion's while it decelerates.
             status = status_override
         telemetry: Telemetry = {
             "t": now - self.t0,
@@ -337,11 +349,23 @@ class JogLoop:
             "rejected": self.rejected,
             "late_ticks": self.clock.late_ticks,
             "fault": None,
+            "backend": self._backend_status(),
             "mode": "move" if trajectory is not None and point is not None else "jog",
             "progress": trajectory.progress() if trajectory is not None else None,
         }
         self._publish(telemetry)
         return telemetry
+
+    def _backend_status(self) -> dict[str, Any]:
+        """The backend's own health (clamped joints, warnings, faults), refreshed ten
+        times a second: bus backends build it from state they keep, but not for free."""
+        if self.ticks - self._status_tick >= STATUS_EVERY_TICKS or not self._status:
+            self._status_tick = self.ticks
+            try:
+                self._status = dict(self.backend.status())
+            except BackendError as exc:
+                self._status = {"kind": self.backend.kind, "error": str(exc)}
+        return self._status
 
     def _step_extra_joints(self) -> None:
         with self._lock:
@@ -403,6 +427,7 @@ class JogLoop:
             "rejected": self.rejected,
             "late_ticks": self.clock.late_ticks,
             "fault": self.fault,
+            "backend": self._backend_status(),
             "mode": "jog",
             "progress": None,
         }

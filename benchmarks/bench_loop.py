@@ -1,0 +1,90 @@
+"""Jog loop speed: CPU time per controller tick, and tick lateness on the real clock.
+
+Targets (the jog-loop issue): at most 50 µs of CPU per tick (a 1 kHz loop then costs
+at most 5 % of a core), and at 500 Hz on the real clock a p99 lateness of at most 1 ms
+on an otherwise idle machine. Run: ``python benchmarks/bench_loop.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from armjog.config import default_config
+from armjog.control.clock import RateLimiter, SimClock
+from armjog.control.controller import JogController
+from armjog.control.loop import JogLoop
+
+
+def command(i: int) -> tuple[float, float]:
+    """A busy, deterministic command stream that visits limits and the floor."""
+    return 0.2 * math.cos(i / 300.0), 0.15 * math.sin(i / 170.0) - 0.05
+
+
+def controller_tick_us(n: int) -> tuple[float, float]:
+    cfg = default_config()
+    ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
+    cmds = [command(i) for i in range(n)]
+    t0 = time.process_time()
+    for vx, vy in cmds:
+        ctl.step(vx, vy, cfg.dt)
+    controller = (time.process_time() - t0) / n * 1e6
+    # The whole loop tick: mailbox, controller, simulated servos, telemetry dict.
+    clock = SimClock(cfg.rate_hz)
+    loop = JogLoop(cfg, None, clock)
+    loop.connect()
+    t0 = time.process_time()
+    for i, (vx, vy) in enumerate(cmds):
+        if i % 4 == 0:
+            loop.jog(vx, vy)
+        clock.sleep()
+        loop.tick()
+    whole = (time.process_time() - t0) / n * 1e6
+    return controller, whole
+
+
+def real_clock_lateness(rate_hz: float, seconds: float) -> tuple[np.ndarray, int, float]:
+    cfg = default_config()
+    clock = RateLimiter(rate_hz)
+    loop = JogLoop(cfg, None, clock)
+    loop.connect()
+    late = []
+    n = int(seconds * rate_hz)
+    cpu0 = time.process_time()
+    for i in range(n):
+        if i % 10 == 0:
+            loop.jog(*command(i))
+        clock.sleep()
+        late.append(clock.lateness)
+        loop.tick()
+    cpu = (time.process_time() - cpu0) / seconds
+    return np.asarray(late), clock.late_ticks, cpu
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=20000)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    args = parser.parse_args()
+    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}")
+    runs = [controller_tick_us(args.ticks) for _ in range(3)]
+    ctl_us = statistics.median(r[0] for r in runs)
+    loop_us = statistics.median(r[1] for r in runs)
+    print(f"controller tick CPU time: {ctl_us:6.1f} us  (target <= 50 us: ratio {ctl_us / 50:.2f})")
+    print(f"whole loop tick CPU time: {loop_us:6.1f} us  (at 1 kHz: {loop_us / 10:.1f} % of a core)")
+    late, late_ticks, cpu = real_clock_lateness(500.0, args.seconds)
+    p50, p99, worst = np.percentile(late, 50) * 1e3, np.percentile(late, 99) * 1e3, late.max() * 1e3
+    print(
+        f"500 Hz real clock, {len(late)} ticks: lateness p50 {p50:.3f} ms, p99 {p99:.3f} ms, "
+        f"max {worst:.3f} ms (target p99 <= 1 ms: ratio {p99 / 1.0:.2f}); "
+        f"late ticks {late_ticks}; CPU {cpu * 100:.0f} % of a core"
+    )
+
+
+if __name__ == "__main__":
+    main()
