@@ -113,9 +113,10 @@ def test_numba_beyond_the_polynomial_range() -> None:
     arm = TwoLinkArm(0.2, 0.15)
     n = 4096
     a = np.full(n, 0.3)
-    a[::3] = 1e7 + 0.3
-    a[1::3] = -3e12
-    b = a + 1.2
+    b = np.full(n, 1.5)
+    a[::4] = 1e7 + 0.3  # one angle beyond the range, the other not
+    b[1::4] = -3e12
+    a[2::4], b[2::4] = 5e5, 5e5 + 1.2  # both beyond it
     vx, vy = np.full(n, 0.1), np.zeros(n)
     r = arm.joint_rates(a, b, vx, vy)
     ref = _batch.joint_rates_numpy(arm, *as_float_arrays(alpha=a, beta=b, vx=vx, vy=vy), None)

@@ -48,7 +48,7 @@ def as_float_arrays(**arrays: Any) -> list[NDArray[np.float64]]:
     for name, value in arrays.items():
         try:
             converted[name] = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise InputError(
                 f"{name} must be a number or an array of numbers, got {value!r}", name
             ) from None

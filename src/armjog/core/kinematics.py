@@ -330,42 +330,40 @@ class TwoLinkArm:
             InputError: NaN/inf input (naming the argument and, for arrays, the index of
                 the first bad element), shapes that do not broadcast, a bad ``max_rate``.
         """
-        fast = _FAST_TYPES
-        if type(alpha) in fast and type(beta) in fast and type(vx) in fast and type(vy) in fast:
-            total = alpha + beta + vx + vy
-            if total - total == 0.0:  # all four finite (inf − inf and NaN − NaN are NaN)
-                return self._joint_rates_scalar(alpha, beta, vx, vy, max_rate)
-        return self._joint_rates_array(alpha, beta, vx, vy, max_rate)
-
-    def _joint_rates_scalar(
-        self, alpha: float, beta: float, vx: float, vy: float, max_rate: Any
-    ) -> JointRates:
-        """The scalar path: finite floats in (not checked here), :class:`JointRates` out."""
+        if not (
+            type(alpha) is float
+            and type(beta) is float
+            and type(vx) is float
+            and type(vy) is float
+            and alpha * 0.0 + beta * 0.0 + vx * 0.0 + vy * 0.0 == 0.0  # NaN unless all finite
+        ):
+            return self._joint_rates_array(alpha, beta, vx, vy, max_rate)
+        # The scalar path, written out in full: it is the one a control loop calls.
         l1, l2, band, relative, damp = self._fast
         b = alpha + beta if relative else beta
-        sa = _sin(alpha)
-        ca = _cos(alpha)
-        sb = _sin(b)
-        cb = _cos(b)
+        try:
+            sa = _sin(alpha)
+            ca = _cos(alpha)
+            sb = _sin(b)
+            cb = _cos(b)
+        except ValueError:  # α + β_rel overflowed to inf: reduce the angles first
+            return self._joint_rates_array(alpha, beta, vx, vy, max_rate)
         sd = sb * ca - cb * sa  # sin(β − α)
         if sd >= band or sd <= -band:
-            status = STATUS_OK
+            status = "ok"
             ar = (cb * vx + sb * vy) / (l1 * sd)
             br = -(ca * vx + sa * vy) / (l2 * sd)
         else:
             ar, br = damped(damp, sa, ca, sb, cb, sd, vx, vy)
-            status = (
-                STATUS_SINGULAR if -SINGULAR_EPS <= sd <= SINGULAR_EPS else STATUS_NEAR_SINGULAR
-            )
+            status = "singular" if -SINGULAR_EPS <= sd <= SINGULAR_EPS else "near_singular"
         scale = 1.0
         if max_rate is not None:
             if type(max_rate) is float and max_rate > 0.0:  # the common case, checked inline
                 mr0 = mr1 = max_rate
             else:
                 mr0, mr1 = check_max_rate_pair(max_rate)
-            own_br = br - ar if relative else br
             abs_ar = abs(ar)
-            abs_br = abs(own_br)
+            abs_br = abs(br - ar if relative else br)
             if abs_ar > mr0:
                 scale = mr0 / abs_ar
             if abs_br > mr1 and mr1 / abs_br < scale:
@@ -384,14 +382,13 @@ class TwoLinkArm:
         mr = check_max_rate(max_rate)
         if self.elbow == "relative":
             a, b = _no_overflow(a, b)
-        if a.ndim == 0:  # 0-d arrays, numpy scalars, huge floats: the scalar path
-            return self._joint_rates_scalar(float(a), float(b), float(vx_), float(vy_), mr)
+        if a.ndim == 0:  # ints, numpy scalars, 0-d arrays: now checked, the scalar path
+            return self.joint_rates(float(a), float(b), float(vx_), float(vy_), mr)
         from armjog.core import _batch
 
         return _batch.joint_rates_batch(self, a, b, vx_, vy_, mr)
 
 
-_FAST_TYPES = frozenset((float, int))
 _sin = math.sin
 _cos = math.cos
 _new_tuple = tuple.__new__
