@@ -174,11 +174,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _execute(loop: JogLoop, config: ArmConfig, program: Any, args: argparse.Namespace) -> int:
+    clock = loop.clock
+    # Hobby servos creep to the start pose on their own first: wait for them.
+    deadline = clock.now() + SETTLE_S
+    while getattr(loop.backend, "settling", False) and clock.now() < deadline:
+        clock.sleep()
+        loop.tick()
     plan = plan_program(program, config, dict(loop.targets), loop.set_joint)
     timeline = plan.timeline()
     bar = _Progress(plan, timeline, enabled=not args.quiet)
     loop.follow(timeline, source="program")
-    clock = loop.clock
     try:
         while not timeline.finished:
             clock.sleep()

@@ -76,7 +76,7 @@ class JointPath:
 
 
 def _deg(rad: float) -> str:
-    return f"{math.degrees(rad):.4g}°"
+    return f"{math.degrees(rad):.2f}°"
 
 
 class PoseLimits:
@@ -154,8 +154,8 @@ class PoseLimits:
     ) -> NDArray[np.int_]:
         """The first limit each pose breaks, as a code into :data:`LIMIT_NAMES` (0: none).
 
-        Joint limits first, then the link angle, reach, floor and box (the order of
-        :meth:`armjog.control.workspace.Workspace.violation`).
+        Reach, floor and box first (no elbow branch can help with those), then the
+        joint and link-angle limits.
         """
         n = len(alpha)
         code = np.zeros(n, dtype=int)
@@ -163,15 +163,7 @@ class PoseLimits:
         def mark(mask: NDArray[np.bool_], value: int) -> None:
             code[(code == OK) & mask] = value
 
-        mark(alpha < self.a_lo - TOL, ALPHA_MIN)
-        mark(alpha > self.a_hi + TOL, ALPHA_MAX)
-        mark(beta < self.b_lo - TOL, BETA_MIN)
-        mark(beta > self.b_hi + TOL, BETA_MAX)
-        d = self.link_angle(alpha, beta)
-        if self.d_lo is not None:
-            mark(d < self.d_lo - TOL, LINK_MIN)
-        if self.d_hi is not None:
-            mark(d > self.d_hi + TOL, LINK_MAX)
+        # Cartesian limits first: they hold on either branch, so they are the reason.
         x, y = xy[:, 0], xy[:, 1]
         if reach is not None:
             mark(reach == REACH_OUT, REACH_OUT)
@@ -191,6 +183,15 @@ class PoseLimits:
                 | (y > b.y_max + TOL)
             )
             mark(outside, BOX)
+        mark(alpha < self.a_lo - TOL, ALPHA_MIN)
+        mark(alpha > self.a_hi + TOL, ALPHA_MAX)
+        mark(beta < self.b_lo - TOL, BETA_MIN)
+        mark(beta > self.b_hi + TOL, BETA_MAX)
+        d = self.link_angle(alpha, beta)
+        if self.d_lo is not None:
+            mark(d < self.d_lo - TOL, LINK_MIN)
+        if self.d_hi is not None:
+            mark(d > self.d_hi + TOL, LINK_MAX)
         return code
 
     def describe(self, code: int, alpha: float, beta: float, x: float, y: float) -> str:

@@ -173,6 +173,7 @@ class KeyLines:
                     if m.group(1) == "[[":
                         counts[name] = counts.get(name, 0) + 1
                         table = (name, counts[name])
+                        self.lines.setdefault((name,), number)
                     else:
                         table = tuple(name.split("."))
                     self.lines.setdefault(table, number)
@@ -331,9 +332,10 @@ def parse_program(text: str, source: str = "program") -> Program:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+)", str(exc))
-        raise ProgramError(
-            [Problem(int(m.group(1)) if m else 0, "", f"not valid TOML: {exc}")], source
-        ) from None
+        line = int(m.group(1)) if m else 0
+        if not m and "end of document" in str(exc):
+            line = len(text.splitlines())
+        raise ProgramError([Problem(line, "", f"not valid TOML: {exc}")], source) from None
     keys = KeyLines(text)
     ck = _Checker(keys)
     for key in data:
