@@ -22,7 +22,11 @@ export class Joystick {
     if (this.pointer !== null || event.button > 0) return;
     event.preventDefault();
     this.pointer = event.pointerId;
-    this.pad.setPointerCapture(event.pointerId);
+    try {
+      this.pad.setPointerCapture(event.pointerId);
+    } catch {
+      // a synthetic or already-gone pointer: track it without capture
+    }
     this.pad.classList.add("active");
     this.move(event);
     this.drive.update();

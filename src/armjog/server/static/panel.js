@@ -47,6 +47,11 @@ function greek(joint) {
   return { alpha: "α", beta: "β" }[joint] || joint;
 }
 
+/** Set an element's text only when it changes (no needless layout and paint). */
+function setText(el, text) {
+  if (el.textContent !== text) el.textContent = text;
+}
+
 function fmt(value, digits = 1) {
   if (value === null || value === undefined || !Number.isFinite(value)) return "—";
   const text = value.toFixed(digits);
@@ -66,36 +71,39 @@ export class Panel {
     );
     this.el["manip-band"].style.width = `${100 * arm.singular_band}%`;
     this.extraShown = "";
+    this.sessionShown = "";
   }
 
   update(t) {
     const e = this.el;
-    e.alpha.textContent = fmt(t.alpha * DEG);
-    e.beta.textContent = fmt(t.beta * DEG);
-    e["alpha-rate"].textContent = fmt(t.alpha_rate * DEG);
-    e["beta-rate"].textContent = fmt(t.beta_rate * DEG);
-    e["tip-x"].textContent = fmt(t.x * 1000);
-    e["tip-y"].textContent = fmt(t.y * 1000);
-    e["tip-speed"].textContent = fmt(this.tipSpeed(t) * 1000, 0);
-    e.scale.textContent = fmt(t.scale, 2);
-    e.manip.textContent = fmt(t.manipulability, 3);
-    e["manip-fill"].style.width = `${Math.max(0, Math.min(1, t.manipulability)) * 100}%`;
+    setText(e.alpha, fmt(t.alpha * DEG));
+    setText(e.beta, fmt(t.beta * DEG));
+    setText(e["alpha-rate"], fmt(t.alpha_rate * DEG));
+    setText(e["beta-rate"], fmt(t.beta_rate * DEG));
+    setText(e["tip-x"], fmt(t.x * 1000));
+    setText(e["tip-y"], fmt(t.y * 1000));
+    setText(e["tip-speed"], fmt(this.tipSpeed(t) * 1000, 0));
+    setText(e.scale, fmt(t.scale, 2));
+    setText(e.manip, fmt(t.manipulability, 3));
+    const fill = `${(Math.max(0, Math.min(1, t.manipulability)) * 100).toFixed(1)}%`;
+    if (e["manip-fill"].style.width !== fill) e["manip-fill"].style.width = fill;
 
-    e.status.dataset.status = t.status;
-    document.body.dataset.status = t.status;
-    e["status-text"].textContent = STATUS_TEXT[t.status] || t.status;
+    if (e.status.dataset.status !== t.status) {
+      e.status.dataset.status = t.status;
+      document.body.dataset.status = t.status;
+    }
+    setText(e["status-text"], STATUS_TEXT[t.status] || t.status);
     const limit = limitText(t.limit, this.arm);
-    e.limit.hidden = !limit;
-    e.limit.textContent = limit ? `limit: ${limit}` : "";
+    if (e.limit.hidden !== !limit) e.limit.hidden = !limit;
+    setText(e.limit, limit ? `limit: ${limit}` : "");
 
-    e.fault.hidden = !t.fault;
+    if (e.fault.hidden !== !t.fault) e.fault.hidden = !t.fault;
     if (t.fault) {
-      e.fault.textContent = `Backend fault: ${t.fault}. Motion is stopped; reconnecting to the arm…`;
+      setText(e.fault, `Backend fault: ${t.fault}. Motion is stopped; reconnecting to the arm…`);
     }
     const late = t.late_ticks ? ` · ${t.late_ticks} late ticks` : "";
     const rejected = t.rejected ? ` · ${t.rejected} rejected` : "";
-    e["loop-info"].textContent =
-      `loop ${fmt(this.arm.rate_hz, 0)} Hz · tick ${t.tick} · ${t.mode}${rejected}${late}`;
+    setText(e["loop-info"], `loop ${fmt(this.arm.rate_hz, 0)} Hz · ${t.mode}${rejected}${late}`);
     this.updateExtraJoints(t.joints || {});
   }
 
@@ -128,7 +136,7 @@ export class Panel {
       this.extraShown = key;
     }
     for (const dd of el.querySelectorAll("dd")) {
-      dd.textContent = `${fmt(joints[dd.dataset.joint] * DEG)}°`;
+      setText(dd, `${fmt(joints[dd.dataset.joint] * DEG)}°`);
     }
   }
 
@@ -142,9 +150,12 @@ export class Panel {
 
   session(role, session) {
     const e = this.el;
-    document.body.dataset.role = role;
     const driver = session ? session.driver : null;
     const count = session ? session.clients : 0;
+    const key = JSON.stringify([role, driver, count]);
+    if (key === this.sessionShown) return;
+    this.sessionShown = key;
+    document.body.dataset.role = role;
     const others = Math.max(0, count - 1);
     const watching = others ? ` · ${others} watching` : "";
     if (role === "driver") {

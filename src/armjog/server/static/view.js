@@ -33,7 +33,10 @@ export const STATUS_COLORS = {
   fault: "#ef4444",
 };
 
-const TRAIL_S = 3.0;
+/** The trail: the last TRAIL_POINTS tip positions at least TRAIL_STEP_M apart. */
+const TRAIL_POINTS = 400;
+const TRAIL_STEP_M = 0.0005;
+const VISIBLE_KEYS = ["x", "y", "alpha", "status", "cmd_vx", "cmd_vy", "manipulability"];
 const MIN_RING_PX = 5;
 const REGION_ALPHA = 0.22;
 const PAD = { left: 28, right: 28, top: 64, bottom: 40 };
@@ -274,16 +277,15 @@ export class WorkspaceView {
 
   // ---------------------------------------------------------------- dynamic
   update(telemetry) {
+    const before = this.telemetry;
     this.telemetry = telemetry;
-    const now = performance.now() / 1000;
     const last = this.trail[this.trail.length - 1];
-    if (!last || Math.hypot(last.x - telemetry.x, last.y - telemetry.y) > 2e-4) {
-      this.trail.push({ x: telemetry.x, y: telemetry.y, t: now });
-    } else {
-      last.t = now;
+    if (!last || Math.hypot(last.x - telemetry.x, last.y - telemetry.y) > TRAIL_STEP_M) {
+      this.trail.push({ x: telemetry.x, y: telemetry.y });
+      if (this.trail.length > TRAIL_POINTS) this.trail.shift();
     }
-    while (this.trail.length > 2 && now - this.trail[0].t > TRAIL_S) this.trail.shift();
-    this.dirty = true;
+    // Redraw only when something visible changed: an idle page costs nothing.
+    if (!before || VISIBLE_KEYS.some((k) => before[k] !== telemetry[k])) this.dirty = true;
   }
 
   setTarget(world) {
@@ -305,21 +307,20 @@ export class WorkspaceView {
   }
 
   drawTrail(ctx) {
-    const now = performance.now() / 1000;
     const [r, g, b] = COLORS.trail;
+    const n = this.trail.length;
     ctx.lineCap = "round";
     ctx.lineWidth = 3;
-    for (let i = 1; i < this.trail.length; i += 1) {
+    for (let i = 1; i < n; i += 1) {
       const p = this.trail[i - 1];
       const q = this.trail[i];
-      const age = Math.min(1, (now - q.t) / TRAIL_S);
-      ctx.strokeStyle = `rgba(${r}, ${g}, ${b}, ${(0.85 * (1 - age)).toFixed(3)})`;
+      const fade = i / n; // older is fainter
+      ctx.strokeStyle = `rgba(${r}, ${g}, ${b}, ${(0.85 * fade * fade).toFixed(3)})`;
       ctx.beginPath();
       ctx.moveTo(...this.px(p.x, p.y));
       ctx.lineTo(...this.px(q.x, q.y));
       ctx.stroke();
     }
-    if (this.trail.length > 1) this.dirty = true; // keep fading
   }
 
   drawArm(ctx, t) {
@@ -444,7 +445,11 @@ export class WorkspaceView {
     c.addEventListener("pointerdown", (event) => {
       if (dispatch("down", event)) {
         event.preventDefault();
-        c.setPointerCapture(event.pointerId);
+        try {
+          c.setPointerCapture(event.pointerId);
+        } catch {
+          // a synthetic or already-gone pointer: track it without capture
+        }
       }
     });
     c.addEventListener("pointermove", (event) => dispatch("move", event));
