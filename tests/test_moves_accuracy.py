@@ -8,9 +8,9 @@ import math
 
 import numpy as np
 import pytest
-from test_moves_support import SERIAL_ARM, arm, desk, follow, new_loop, pose
 
 from armjog.moves import Arc, Line, Planner, distance_to_path_m, waypoint_path
+from test_moves_support import SERIAL_ARM, arm, desk, follow, new_loop, pose
 
 #: Required: path error at most this fraction of the reach.
 TOLERANCE = 1e-3
@@ -44,7 +44,9 @@ def test_path_error_within_a_thousandth_of_the_reach(name: str) -> None:
     assert error <= TOLERANCE
     assert servo_error <= TOLERANCE
     # The controller never had to step in: the plan is within every limit.
-    assert set(run.status) <= {"ok", "stopped", "near_singular"}, set(zip(run.status, run.limit))
+    assert set(run.status) <= {"ok", "stopped", "near_singular"}, set(
+        zip(run.status, run.limit, strict=True)
+    )
     limits = np.array([config.joints["alpha"].max_rate, config.joints["beta"].max_rate])
     assert np.all(np.abs(run.rates) <= limits * (1 + 1e-9))
     # It ends exactly at the end of the path.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -74,7 +75,7 @@ def test_corners_are_rounded_within_corner_m_and_smooth() -> None:
     pts = [(0.0, 0.0), (0.2, 0.0), (0.2, 0.2), (0.0, 0.25)]
     path = waypoint_path(pts, corner_m=0.005)
     assert [s.kind for s in path] == ["line", "arc", "line", "arc", "line"]
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         assert smooth_join(a, b)
         assert a.end == pytest.approx(b.start, abs=1e-12)
     # Each corner is missed by exactly corner_m (the arc's midpoint).

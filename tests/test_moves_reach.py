@@ -4,14 +4,15 @@ it fails and why; on request the unreachable part goes through joint space."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
-from test_moves_support import GRIPPER_ARM, SERIAL_ARM, arm, desk, follow, new_loop, pose
 
 from armjog.errors import PathError
 from armjog.moves import Arc, Line, Planner, waypoint_path
 from armjog.moves.limits import OK, PoseLimits
+from test_moves_support import GRIPPER_ARM, SERIAL_ARM, arm, desk, follow, new_loop, pose
 
 START = (math.radians(60.0), math.radians(120.0))
 
@@ -70,9 +71,11 @@ def test_box_and_link_angle_limits_of_a_serial_arm() -> None:
     cfg = arm(SERIAL_ARM)
     q = (cfg.start["alpha"], cfg.start["beta"])
     tip = cfg.arm.tip(*q)
-    with pytest.raises(PathError, match="outside workspace.box"):
+    with pytest.raises(PathError, match=re.escape("outside workspace.box")):
         Planner(cfg).plan([Line(tip, (0.0, 0.26))], q)
-    with pytest.raises(PathError, match="beta would be -8.83°, above joints.beta.max_deg"):
+    with pytest.raises(
+        PathError, match=re.escape("beta would be -8.83°, above joints.beta.max_deg")
+    ):
         Planner(cfg).plan([Line(tip, (0.3, 0.1))], q)
 
 
@@ -82,7 +85,7 @@ def test_path_must_start_at_the_tip() -> None:
 
 
 def test_speed_above_the_limit_is_refused() -> None:
-    with pytest.raises(PathError, match="max_tip_speed_mps = 0.25"):
+    with pytest.raises(PathError, match=re.escape("max_tip_speed_mps = 0.25")):
         Planner(desk()).plan([Line(_tip(), (-0.1, 0.2))], START, speed_mps=0.5)
 
 
@@ -95,7 +98,7 @@ def test_joint_route_goes_round_a_joint_limit() -> None:
     first = planner.plan([Line(tip, (0.009, 0.091))], pose(loop))
     follow(loop, first.trajectory())
     path = [Line((0.009, 0.091), (-0.195, 0.146))]
-    with pytest.raises(PathError, match="joints.beta.max_deg"):
+    with pytest.raises(PathError, match=re.escape("joints.beta.max_deg")):
         planner.plan(path, pose(loop))
     plan = planner.plan(path, pose(loop), route="joint")
     assert plan.routed
@@ -125,7 +128,10 @@ def test_joint_route_changes_elbow_branch_through_the_straight_arm() -> None:
     assert run.tip[-1] == pytest.approx((0.3, 0.05), abs=1e-9)
     # The path followed is the planned one (within 0.1% of the reach).
     poly = plan.polyline()
-    d = np.min(np.hypot(run.tip[:, None, 0] - poly[None, :, 0], run.tip[:, None, 1] - poly[None, :, 1]), axis=1)
+    d = np.min(
+        np.hypot(run.tip[:, None, 0] - poly[None, :, 0], run.tip[:, None, 1] - poly[None, :, 1]),
+        axis=1,
+    )
     assert d.max() <= 1e-3 * cfg.arm.reach
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_moves_support import desk, follow, new_loop, pose
 
 from armjog.moves import Line, Planner, distance_to_path_m
 from armjog.moves.trajectory import Timeline, hold
+from test_moves_support import desk, follow, new_loop, pose
 
 
 def _line_plan(loop):  # type: ignore[no-untyped-def]
@@ -40,7 +40,13 @@ def test_pause_holds_on_the_path_and_resume_finishes() -> None:
     # The slow-down kept the joint accelerations within the limits.
     rates = np.array([[t["alpha_rate"], t["beta_rate"]] for t in first + slowing])
     accel = np.abs(np.diff(rates, axis=0)) * loop.config.rate_hz
-    assert np.all(accel <= np.array([j.max_accel for j in (loop.config.joints["alpha"], loop.config.joints["beta"])]) * 1.001)
+    assert np.all(
+        accel
+        <= np.array(
+            [j.max_accel for j in (loop.config.joints["alpha"], loop.config.joints["beta"])]
+        )
+        * 1.001
+    )
     traj.resume()
     run = follow(loop, traj)
     assert traj.finished and traj.ended is None

@@ -7,7 +7,6 @@ import math
 import textwrap
 
 import pytest
-from test_moves_support import GRIPPER_ARM, arm, desk, follow, new_loop
 
 from armjog.errors import ArmjogError, PathError
 from armjog.moves.program import (
@@ -17,6 +16,7 @@ from armjog.moves.program import (
     parse_program,
     plan_program,
 )
+from test_moves_support import GRIPPER_ARM, arm, desk, follow, new_loop
 
 GOOD = textwrap.dedent(
     """\
@@ -174,7 +174,9 @@ def test_an_unreachable_step_names_its_line_and_where() -> None:
     err = info.value
     assert err.line == 10 and err.step == 2  # the line of its line_to key
     assert isinstance(err, PathError) and isinstance(err, ProgramError)
-    assert str(err).startswith("demo.toml:10: step 2 (line_to (-0.1, -0.05)): unreachable at segment 1")
+    assert str(err).startswith(
+        "demo.toml:10: step 2 (line_to (-0.1, -0.05)): unreachable at segment 1"
+    )
     assert "joints.beta.max_deg" in str(err)
 
 
@@ -223,7 +225,9 @@ def test_gripper_steps_set_the_joint_and_wait_for_it() -> None:
 
 def test_gripper_angles_outside_the_joint_limits_are_refused() -> None:
     text = "[gripper]\nopen_deg = 120\n\n[[step]]\ngripper = 'open'\n"
-    with pytest.raises(StepPathError, match=r"p:2: gripper.open_deg: 120 deg is outside joints.gripper"):
+    with pytest.raises(
+        StepPathError, match=r"p:2: gripper.open_deg: 120 deg is outside joints.gripper"
+    ):
         plan_program(parse_program(text, "p"), arm(GRIPPER_ARM))
 
 

@@ -1,0 +1,87 @@
+"""``armjog run`` through the real entry point."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+ARMJOG = [sys.executable, "-m", "armjog.cli.main"]
+
+
+def _armjog(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*ARMJOG, *args], cwd=cwd, capture_output=True, text=True, timeout=60)
+
+
+def test_check_plans_and_moves_nothing() -> None:
+    run = _armjog("run", str(EXAMPLES / "square.program.toml"), "--check")
+    assert run.returncode == 0, run.stderr
+    assert "square.program.toml (square and circle): ok, 6 steps, estimated" in run.stdout
+    assert "nothing moved" in run.stdout
+    assert "waypoints (4 points)" in run.stdout
+
+
+def test_check_reports_a_missing_gripper_with_its_line() -> None:
+    run = _armjog("run", str(EXAMPLES / "pick_and_place.program.toml"), "--check")
+    assert run.returncode == 2
+    assert "pick_and_place.program.toml:20: step 1 (gripper open)" in run.stderr
+    assert "add a [joints.gripper] table" in run.stderr
+
+
+def test_parse_errors_give_line_and_key(tmp_path: Path) -> None:
+    prog = tmp_path / "bad.program.toml"
+    prog.write_text('[[step]]\nmove_to = [0.1, 0.2]\n\n[[step]]\nline_to = "there"\n')
+    run = _armjog("run", str(prog), "--check")
+    assert run.returncode == 2
+    assert f"{prog}:5: step 2: line_to: must be a point [x, y] in m" in run.stderr
+
+
+def test_an_unreachable_step_stops_before_moving(tmp_path: Path) -> None:
+    prog = tmp_path / "far.program.toml"
+    prog.write_text("[[step]]\nmove_to = [-0.1, 0.2]\n[[step]]\nline_to = [-0.1, -0.1]\n")
+    log = tmp_path / "log.jsonl"
+    run = _armjog("run", str(prog), "--backend", "sim", "--clock", "sim", "--log", str(log))
+    assert run.returncode == 2
+    assert "far.program.toml:4: step 2 (line_to (-0.1, -0.1)): unreachable at" in run.stderr
+    assert log.read_text() == ""  # checked before anything moved
+
+
+def test_run_on_the_simulated_arm_with_progress_and_log(tmp_path: Path) -> None:
+    log = tmp_path / "pp.jsonl"
+    run = _armjog(
+        "run",
+        str(EXAMPLES / "pick_and_place.program.toml"),
+        "--config",
+        str(EXAMPLES / "so101_feetech.toml"),
+        "--backend",
+        "sim",
+        "--clock",
+        "sim",
+        "--log",
+        str(log),
+    )
+    assert run.returncode == 0, run.stderr
+    assert "step 1/11: gripper open" in run.stderr
+    assert "step 7/11: over the bin" in run.stderr
+    assert "done, 11 steps" in run.stderr
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    assert records[-1]["x"] == pytest.approx(0.175, abs=1e-6)
+    assert records[-1]["y"] == pytest.approx(0.033, abs=1e-6)
+    assert {r["status"] for r in records} <= {"ok", "stopped", "near_singular"}
+
+
+def test_sim_clock_needs_the_sim_backend() -> None:
+    run = _armjog(
+        "run",
+        str(EXAMPLES / "pick_and_place.program.toml"),
+        "--config",
+        str(EXAMPLES / "so101_feetech.toml"),
+        "--clock",
+        "sim",
+    )
+    assert run.returncode == 1 and "add --backend sim" in run.stderr
