@@ -90,45 +90,41 @@ def numba_available() -> bool:
     return True
 
 
-_dispatchers: Any = None
+_dispatcher: Any = None
 
 
-def compiled_kernels(layout: Literal["C", "A"] = "C") -> tuple[Any, Any]:
-    """``_rates.kernel`` and ``_rates.redo`` compiled by numba (parallel, cached on disk).
+def compiled_kernel(layout: Literal["C", "A"] = "C") -> Any:
+    """``_rates.kernel`` compiled by numba (parallel, cached on disk).
 
     numba compiles a copy of each function of ``_rates`` whose globals see compiled
     helpers and ``numba.prange`` in place of the plain Python ones, so the module itself
     stays plain Python (used by the scalar and numpy paths) and is the single source.
 
-    Each is compiled for exactly two signatures, on first need: read-only 1-d inputs
+    It is compiled for exactly two signatures, on first need: read-only 1-d inputs
     that are all contiguous (``layout="C"``, the fast one), or of any strides
     (``layout="A"``; numba converts the contiguous ones). Nothing else is ever compiled,
     so a new mix of layouts costs no compile time.
     """
-    global _dispatchers
+    global _dispatcher
     import numba
 
-    if _dispatchers is None:
+    if _dispatcher is None:
         env: dict[str, Any] = dict(vars(_rates))
         env["prange"] = numba.prange
         for name in ("sincos_poly", "damped", "finish", "element"):
             env[name] = numba.njit(inline="always")(_copy(getattr(_rates, name), env))
-        _dispatchers = tuple(
-            numba.njit(parallel=True, cache=True)(_copy(f, env))
-            for f in (_rates.kernel, _rates.redo)
-        )
+        _dispatcher = numba.njit(parallel=True, cache=True)(_copy(_rates.kernel, env))
     f64, boolean = numba.types.float64, numba.types.boolean
     inp = numba.types.Array(f64, 1, layout, readonly=True)
     out = numba.types.Array(f64, 1, "C")
     damp = numba.types.Tuple((boolean,) + (f64,) * 7)
     sig: tuple[Any, ...] = (damp, f64, f64, boolean, f64, f64, f64, inp, inp, inp, inp, out, out)
     sig += (numba.types.Array(numba.types.uint8, 1, "C"), out, out, out)
-    for dispatcher in _dispatchers:
-        if not any(tuple(s) == sig for s in dispatcher.signatures):
-            dispatcher.disable_compile(False)
-            dispatcher.compile(sig)
-            dispatcher.disable_compile(True)
-    return _dispatchers
+    if not any(tuple(s) == sig for s in _dispatcher.signatures):
+        _dispatcher.disable_compile(False)
+        _dispatcher.compile(sig)
+        _dispatcher.disable_compile(True)
+    return _dispatcher
 
 
 def _copy(func: Any, env: dict[str, Any]) -> Any:
@@ -151,14 +147,13 @@ def joint_rates_numba(
     shape = a.shape
     flat = [_read_only(np.reshape(x, -1)) for x in (a, b, vx, vy)]
     contiguous = all(x.flags.c_contiguous for x in flat)
-    kernel, redo = compiled_kernels("C" if contiguous else "A")
+    kernel = compiled_kernel("C" if contiguous else "A")
     n = flat[0].shape[0]
     ar, br, scale, avx, avy = (np.empty(n) for _ in range(5))
     code = np.empty(n, dtype=np.uint8)
     mr0, mr1 = max_rate if max_rate is not None else (math.inf, math.inf)
     args = (damp, l1, l2, relative, band, mr0, mr1, *flat, ar, br, code, scale, avx, avy)
     kernel(*args)
-    redo(*args)
     return JointRatesArray(
         ar.reshape(shape),
         br.reshape(shape),

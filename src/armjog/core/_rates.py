@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 #: |sin(β − α)| at or below which a pose counts as exactly singular.
 SINGULAR_EPS = 1e-9
 
@@ -203,6 +205,11 @@ def element(
 prange = range  # numba.prange in the compiled copy (see _batch.compiled_kernel)
 
 
+#: Elements per block of :func:`kernel`: its ten arrays' share of a block (160 kB) stays
+#: in a core's L2 cache between the block's two passes.
+BLOCK = 2048
+
+
 def kernel(
     damp: Any,
     l1: float,
@@ -222,65 +229,48 @@ def kernel(
     avx_out: Any,
     avy_out: Any,
 ) -> None:
-    """First pass over 1-d arrays: every element as if it were outside the damping band.
+    """All elements of 1-d arrays, written into the ``*_out`` arrays, block by block.
 
-    Uses :func:`sincos_poly` and no call or unpredictable branch, so the compiler
-    vectorises it. Elements inside the band or with angles beyond :data:`POLY_MAX_ARG`
-    are marked :data:`REDO` in ``code_out``, for :func:`redo`. Writes into the ``*_out``
-    arrays; runs in parallel over the elements when compiled.
+    Blocks run in parallel when compiled. Each block takes two passes:
+
+    1. every element as if it were outside the damping band, with :func:`sincos_poly`
+       and no call or unpredictable branch, so the compiler vectorises it; elements
+       inside the band or with angles beyond :data:`POLY_MAX_ARG` are marked
+       :data:`REDO` in ``code_out``;
+    2. the marked elements (about 3% of uniformly random poses for the default band)
+       again, by :func:`element`, while the block is still in cache.
+
+    The loop indices are unsigned: numba then indexes without the checks for negative
+    indices that keep the first pass from vectorising.
     """
     n = a.shape[0]
-    for i in prange(n):
-        al = a[i]
-        be = b[i] + al if relative else b[i]
-        sa, ca = sincos_poly(al)
-        sb, cb = sincos_poly(be)
-        x = vx[i]
-        y = vy[i]
-        sd = sb * ca - cb * sa
-        ar = (cb * x + sb * y) / (l1 * sd)
-        br = -(ca * x + sa * y) / (l2 * sd)
-        ar, br, scale, avx, avy = finish(l1, l2, relative, mr0, mr1, sa, ca, sb, cb, ar, br)
-        ar_out[i] = ar
-        br_out[i] = br
-        scale_out[i] = scale
-        avx_out[i] = avx
-        avy_out[i] = avy
-        inside = abs(sd) < band or abs(al) > POLY_MAX_ARG or abs(be) > POLY_MAX_ARG
-        code_out[i] = REDO if inside else 0
-
-
-def redo(
-    damp: Any,
-    l1: float,
-    l2: float,
-    relative: bool,
-    band: float,
-    mr0: float,
-    mr1: float,
-    a: Any,
-    b: Any,
-    vx: Any,
-    vy: Any,
-    ar_out: Any,
-    br_out: Any,
-    code_out: Any,
-    scale_out: Any,
-    avx_out: Any,
-    avy_out: Any,
-) -> None:
-    """Second pass: the elements :func:`kernel` marked, again by :func:`element`.
-
-    About 3% of uniformly random poses for the default band. Same arguments as
-    :func:`kernel`; a separate function so the compiler does not fuse the two loops.
-    """
-    n = a.shape[0]
-    for i in prange(n):
-        if code_out[i] == REDO:
-            r = element(damp, l1, l2, relative, band, mr0, mr1, a[i], b[i], vx[i], vy[i])
-            ar_out[i] = r[0]
-            br_out[i] = r[1]
-            code_out[i] = r[2]
-            scale_out[i] = r[3]
-            avx_out[i] = r[4]
-            avy_out[i] = r[5]
+    for block in prange((n + BLOCK - 1) // BLOCK):
+        lo = np.uint64(block * BLOCK)
+        hi = np.uint64(min(block * BLOCK + BLOCK, n))
+        for i in range(lo, hi):
+            al = a[i]
+            be = b[i] + al if relative else b[i]
+            sa, ca = sincos_poly(al)
+            sb, cb = sincos_poly(be)
+            x = vx[i]
+            y = vy[i]
+            sd = sb * ca - cb * sa
+            ar = (cb * x + sb * y) / (l1 * sd)
+            br = -(ca * x + sa * y) / (l2 * sd)
+            ar, br, scale, avx, avy = finish(l1, l2, relative, mr0, mr1, sa, ca, sb, cb, ar, br)
+            ar_out[i] = ar
+            br_out[i] = br
+            scale_out[i] = scale
+            avx_out[i] = avx
+            avy_out[i] = avy
+            inside = abs(sd) < band or abs(al) > POLY_MAX_ARG or abs(be) > POLY_MAX_ARG
+            code_out[i] = REDO if inside else 0
+        for i in range(lo, hi):
+            if code_out[i] == REDO:
+                r = element(damp, l1, l2, relative, band, mr0, mr1, a[i], b[i], vx[i], vy[i])
+                ar_out[i] = r[0]
+                br_out[i] = r[1]
+                code_out[i] = r[2]
+                scale_out[i] = r[3]
+                avx_out[i] = r[4]
+                avy_out[i] = r[5]
