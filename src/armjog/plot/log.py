@@ -100,5 +100,7 @@ def plot_log(log: Telemetry, config: ArmConfig, output: str | Path) -> Path:
     cb.set_label("t (s)")
     ax_p.legend(loc="lower left", fontsize=8)
     ax_p.set_title("tip path on the workspace", fontsize=9, loc="left")
-    fig.suptitle(f"{log.source}: {len(log)} ticks over {float(t[-1] - t[0]):.2f} s", fontsize=11)
+    fig.suptitle(
+        f"{Path(log.source).name}: {len(log)} ticks over {float(t[-1] - t[0]):.2f} s", fontsize=11
+    )
     return save(fig, path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -55,14 +56,19 @@ def plot_program(plan: ProgramPlan, config: ArmConfig, output: str | Path) -> Pa
                 linewidths=3.0,
                 capstyle="round",
                 zorder=8,
-                linestyles="--" if run.kind == "joint" else "-",
             )
             lc.set_array(0.5 * (speeds[:-1] + speeds[1:]))
             ax.add_collection(lc)
             lines = lc
-        labels.setdefault((round(p.end_point[0], 6), round(p.end_point[1], 6)), []).append(
-            str(ps.step.index)
+            if run.kind == "joint":  # marked by white dashes along it
+                ax.plot(xy[:, 0], xy[:, 1], color="white", lw=1.2, ls=(0, (3, 3)), zorder=9)
+        # Steps ending within 2% of the reach of each other share one label.
+        near = 0.02 * config.arm.reach
+        key = next(
+            (k for k in labels if math.hypot(k[0] - p.end_point[0], k[1] - p.end_point[1]) < near),
+            p.end_point,
         )
+        labels.setdefault(key, []).append(str(ps.step.index))
     for (x, y), numbers in labels.items():
         ax.annotate(
             ", ".join(numbers),
@@ -84,13 +90,17 @@ def plot_program(plan: ProgramPlan, config: ArmConfig, output: str | Path) -> Pa
         cb = plt.colorbar(lines, ax=ax, fraction=0.046, pad=0.04)
         cb.set_label("planned tip speed (m/s)")
     handles = [
-        plt.Line2D([], [], color="0.2", lw=3, label="Cartesian path"),
-        plt.Line2D([], [], color="0.2", lw=3, ls="--", label="through joint space"),
-        plt.Line2D([], [], marker="s", color="#17becf", mec="black", ls="", label="wait"),
-        plt.Line2D([], [], marker="D", color="#17becf", mec="black", ls="", label="gripper"),
-        plt.Line2D([], [], color="black", lw=3, label="arm at the start pose"),
+        plt.Line2D([], [], color="0.2", lw=3),
+        (
+            plt.Line2D([], [], color="0.2", lw=3),
+            plt.Line2D([], [], color="white", lw=1.2, ls=(0, (3, 3))),
+        ),
+        plt.Line2D([], [], marker="s", color="#17becf", mec="black", ls=""),
+        plt.Line2D([], [], marker="D", color="#17becf", mec="black", ls=""),
+        plt.Line2D([], [], color="black", lw=3),
     ]
-    ax.legend(handles=handles, loc="lower left", fontsize=7, framealpha=0.85)
+    labels_ = ["Cartesian path", "through joint space", "wait", "gripper", "arm at the start pose"]
+    ax.legend(handles, labels_, loc="lower left", fontsize=7, framealpha=0.85)
     prog = plan.program
     ax.set_title(
         f"{prog.name or prog.source}: {len(plan.steps)} steps, {plan.duration_s:.1f} s planned",

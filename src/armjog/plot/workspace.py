@@ -229,7 +229,7 @@ def plot_workspace(config: ArmConfig, output: str | Path, *, resolution: int = 4
     )
     ax.set_title(
         f"Reachable workspace — l1 = {config.l1:g} m, l2 = {config.l2:g} m, "
-        f"{config.elbow} elbow\n{config.source}",
+        f"{config.elbow} elbow\n{Path(config.source).name}",
         fontsize=10,
     )
     return save(fig, path)
