@@ -85,3 +85,29 @@ def test_sim_clock_needs_the_sim_backend() -> None:
         "sim",
     )
     assert run.returncode == 1 and "add --backend sim" in run.stderr
+
+
+def _readme_section() -> str:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start = text.index("<!-- section: moves -->")
+    return text[start : text.index("<!-- end section: moves -->", start)]
+
+
+def test_readme_refusal_is_what_armjog_prints(tmp_path: Path) -> None:
+    section = _readme_section()
+    shown = next(line for line in section.splitlines() if line.startswith("armjog run: error:"))
+    (tmp_path / "far.program.toml").write_text(
+        "[[step]]\nmove_to = [-0.1, 0.2]\n[[step]]\nline_to = [-0.1, -0.1]\n"
+    )
+    run = _armjog("run", "far.program.toml", "--check", cwd=tmp_path)
+    assert run.returncode == 2
+    assert run.stderr.strip() == shown
+
+
+def test_readme_program_plans(tmp_path: Path) -> None:
+    section = _readme_section()
+    start = section.index("```toml\n") + len("```toml\n")
+    (tmp_path / "readme.program.toml").write_text(section[start : section.index("```", start)])
+    run = _armjog("run", "readme.program.toml", "--check", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "ok, 5 steps" in run.stdout
