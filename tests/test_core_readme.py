@@ -53,6 +53,14 @@ def test_docstring_examples() -> None:
     assert result.failed == 0
 
 
-def test_readme_mentions_no_local_paths() -> None:
-    assert "/work/" not in README.read_text(encoding="utf-8")
-    assert sys.prefix not in core_example()
+def test_core_sections_exist_and_name_no_local_paths() -> None:
+    """The core's README sections: the maths with the figure, the speed figures."""
+    text = README.read_text(encoding="utf-8")
+    sections = []
+    for name in ("core-example", "core-maths", "core-speed"):
+        start = text.index(f"<!-- section: {name} -->")
+        sections.append(text[start : text.index(f"<!-- end section: {name} -->", start)])
+    assert "](docs/arm.png)" in sections[1]
+    assert (README.parent / "docs" / "arm.png").is_file()
+    for section in sections:
+        assert "/work/" not in section and sys.prefix not in section
