@@ -271,5 +271,8 @@ class _Progress:
 
     def done(self) -> None:
         if self.enabled and self.tty:
+            self.next_draw = 0.0
+            self.step = -1
+            self.update()  # the final state, not the last throttled one
             sys.stderr.write("\n")
             sys.stderr.flush()
