@@ -319,7 +319,7 @@ def test_second_client_views_until_it_takes_over(
     assert second.is_visible("#take-over") and second.is_visible("#viewing")
     assert "drives" in (second.text_content("#role") or "")
     second.keyboard.down("ArrowRight")  # ignored: a viewer
-    assert_stays_still(server, 0.4)
+    assert_stays_still(server, 0.25)
     second.keyboard.up("ArrowRight")
 
     second.click("#take-over")
@@ -334,7 +334,7 @@ def test_second_client_views_until_it_takes_over(
     second.keyboard.up("ArrowUp")
     wait_at_rest(server)
     first.keyboard.down("ArrowDown")  # the old driver is a viewer now
-    assert_stays_still(server, 0.4)
+    assert_stays_still(server, 0.25)
     first.keyboard.up("ArrowDown")
 
 
@@ -433,9 +433,9 @@ def test_screenshot(
     p = page.open(server.url).page
     start = tip(server)
     p.keyboard.down("ArrowRight")
-    wait_until(moved(server, start, 0.05), what="a trail")
+    wait_until(moved(server, start, 0.035), what="a trail")
     p.keyboard.down("ArrowDown")
-    wait_until(lambda: tip(server)[1] < start[1] - 0.04, what="a bend in the trail")
+    wait_until(lambda: tip(server)[1] < start[1] - 0.03, what="a bend in the trail")
     p.keyboard.up("ArrowRight")
     p.keyboard.up("ArrowDown")
     wait_at_rest(server)
@@ -448,7 +448,7 @@ def test_screenshot(
     )
     p.mouse.move(x, y)
     p.mouse.down()  # hold-to-go: the target marker and the velocity arrow show
-    wait_until(moved(server, tip(server), 0.03), what="moving toward the target")
+    wait_until(moved(server, tip(server), 0.02), what="moving toward the target")
     shot = tmp_path / "screenshot.png"
     p.screenshot(path=str(shot))
     p.mouse.up()

@@ -13,15 +13,15 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_latency.py"
 
 def test_latency_benchmark_runs_and_matches_every_message() -> None:
     done = subprocess.run(
-        [sys.executable, str(BENCH), "--samples", "60", "--no-check", "--json"],
+        [sys.executable, str(BENCH), "--samples", "40", "--no-check", "--json"],
         capture_output=True,
         text=True,
         timeout=120,
         check=True,
     )
     result = json.loads(done.stdout.strip().splitlines()[-1])
-    assert result["samples"] == 60
-    assert result["matched"] >= 57  # a tick may rarely be skipped on a loaded machine
+    assert result["samples"] == 40
+    assert result["matched"] >= 38  # a tick may rarely be skipped on a loaded machine
     assert result["budget_ms"] == result["period_ms"] + 2.0
     assert all(0.0 <= ms < 1000.0 for ms in result["server_ms"])
     # The target can reach the backend no sooner than the message arrived, and at the

@@ -112,7 +112,7 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
         raise MissingExtraError(f"armjog {args.command}", "web", exc) from None
     from armjog.control.clock import RateLimiter
     from armjog.control.loop import JogLoop
-    from armjog.server.app import create_app
+    from armjog.server.app import arm_name, create_app
     from armjog.server.auth import AccessPolicy
 
     name = f"armjog {args.command}"
@@ -143,7 +143,8 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
 
     def ready() -> None:
         print(
-            f"{name}: {config.source}, {loop.backend.kind} backend, {config.rate_hz:g} Hz",
+            f"{name}: {arm_name(config.source)}, {loop.backend.kind} backend, "
+            f"{config.rate_hz:g} Hz",
             flush=True,
         )
         print(f"{name}: open {shown_url}", flush=True)

@@ -102,7 +102,7 @@ class ArmServer:
                 "state_hz": self.state_hz,
                 "max_message_bytes": schema.MAX_MESSAGE_BYTES,
                 "backend": self.loop.backend.kind,
-                "arm_name": _arm_name(self.loop.config.source),
+                "arm_name": arm_name(self.loop.config.source),
             },
         }
 
@@ -126,8 +126,8 @@ class ArmServer:
     async def serve_socket(self, websocket: WebSocket) -> None:
         address = websocket.client.host if websocket.client else "?"
         label = client_label(address, websocket.headers.get("user-agent", ""))
-        client = self.session.join(label)
         await websocket.accept()
+        client = self.session.join(label)  # nothing awaits between here and the try
         if client is None:
             await websocket.send_text(
                 json.dumps(
@@ -149,7 +149,7 @@ class ArmServer:
                 if message["type"] == "websocket.disconnect":
                     break
                 self.handle(client, message.get("text"), message.get("bytes"))
-        except (WebSocketDisconnect, RuntimeError):
+        except (WebSocketDisconnect, RuntimeError, OSError):
             pass
         finally:
             sender.cancel()
@@ -158,7 +158,8 @@ class ArmServer:
             log.info("client %d disconnected", client.id)
 
     async def _send_loop(self, websocket: WebSocket, client: Client) -> None:
-        with contextlib.suppress(WebSocketDisconnect, RuntimeError, ConnectionError):
+        """Send what the outbox holds, one message at a time, until the socket closes."""
+        with contextlib.suppress(WebSocketDisconnect, RuntimeError, OSError):
             while True:
                 batch = await client.outbox.get()
                 if not batch:
@@ -257,8 +258,9 @@ class ArmServer:
         )
 
 
-def _arm_name(source: str) -> str:
-    """ "built-in desk arm" for ``<built-in desk arm>``, the file name for a file."""
+def arm_name(source: str) -> str:
+    """A config's name for people: "built-in desk arm" for ``<built-in desk arm>``, the
+    file name for a file."""
     if source.startswith("<") and source.endswith(">"):
         return source[1:-1]
     return Path(source).name

@@ -54,6 +54,11 @@ export class WorkspaceView {
     this.layer = document.createElement("canvas");
     this.mask = this.buildMask(this.ws.grid);
     this.dirty = true;
+    // Narrow layouts size the stage from the workspace's shape (see style.css).
+    const b = this.ws.bounds;
+    const worldW = Math.max(b.x_max, 0) - Math.min(b.x_min, 0);
+    const worldH = Math.max(b.y_max, 0) - Math.min(b.y_min, 0);
+    canvas.parentElement.style.setProperty("--world-aspect", String(worldW / worldH));
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.bindPointer();
     this.resize();
@@ -235,10 +240,13 @@ export class WorkspaceView {
     ctx.moveTo(0, Math.round(ay) + 0.5);
     ctx.lineTo(w, Math.round(ay) + 0.5);
     ctx.stroke();
-    ctx.fillStyle = COLORS.label;
-    ctx.font = "12px system-ui, sans-serif";
-    ctx.textAlign = "right";
-    ctx.fillText(`grid ${Math.round(step * 1000)} mm`, w - 12, h - 12);
+    if (w >= 600) {
+      // Bottom right, clear of the legend (which wraps on narrow screens).
+      ctx.fillStyle = COLORS.label;
+      ctx.font = "12px system-ui, sans-serif";
+      ctx.textAlign = "right";
+      ctx.fillText(`grid ${Math.round(step * 1000)} mm`, w - 12, h - 12);
+    }
   }
 
   drawFloor(ctx, w, h, floor) {
@@ -315,7 +323,7 @@ export class WorkspaceView {
       const p = this.trail[i - 1];
       const q = this.trail[i];
       const fade = i / n; // older is fainter
-      ctx.strokeStyle = `rgba(${r}, ${g}, ${b}, ${(0.85 * fade * fade).toFixed(3)})`;
+      ctx.strokeStyle = `rgba(${r}, ${g}, ${b}, ${(0.2 + 0.7 * fade).toFixed(3)})`;
       ctx.beginPath();
       ctx.moveTo(...this.px(p.x, p.y));
       ctx.lineTo(...this.px(q.x, q.y));
