@@ -126,6 +126,18 @@ def peer_pinocchio() -> Callable[[float, float, float, float], Any] | str:
     return call
 
 
+def one_thread(fn: Callable[[], Any]) -> Any:
+    """``fn()`` with numba's parallel loops on one thread (shows what the second adds)."""
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return fn()
+    finally:
+        numba.set_num_threads(threads)
+
+
 # ---------------------------------------------------------------------------- timing
 
 
@@ -263,16 +275,20 @@ def main() -> None:
         f"first call {first_call * 1e3:.0f} ms (includes compiling or loading the kernel)"
     )
     checked = armjog.core._validate.as_float_arrays(alpha=a, beta=b, vx=vx, vy=vy)
+
+    def armjog_batch() -> Any:
+        return arm.joint_rates(a, b, vx, vy, max_rate)
+
     batch: dict[str, Callable[[], Any]] = {
         "plain numpy closed form": lambda: closed_form_numpy(a, b, vx, vy),
-        "armjog joint_rates(arrays, max_rate=float)": lambda: arm.joint_rates(
-            a, b, vx, vy, max_rate
-        ),
-        "armjog numpy path (no numba)": lambda: _batch.joint_rates_numpy(
-            arm, *checked, (max_rate, max_rate)
-        ),
-        "numpy linalg.solve, batched": lambda: numpy_solve_batch(a, b, vx, vy),
+        "armjog joint_rates(arrays, max_rate=float)": armjog_batch,
     }
+    if compiled:
+        batch["armjog joint_rates, numba on 1 thread"] = lambda: one_thread(armjog_batch)
+    batch["armjog numpy path (no numba)"] = lambda: _batch.joint_rates_numpy(
+        arm, *checked, (max_rate, max_rate)
+    )
+    batch["numpy linalg.solve, batched"] = lambda: numpy_solve_batch(a, b, vx, vy)
     times = interleaved(batch, args.rounds, per_round=1)
     report(f"    time per batch of {n:,}", times, "plain numpy closed form", per=n)
     ratio_b = min(times["plain numpy closed form"]) / min(
@@ -293,7 +309,7 @@ def main() -> None:
     )
     peaks = {}
     for name, fn in (
-        ("armjog joint_rates", lambda: arm.joint_rates(a, b, vx, vy, max_rate)),
+        ("armjog joint_rates", armjog_batch),
         ("armjog numpy path (no numba)", batch["armjog numpy path (no numba)"]),
         ("plain numpy closed form", batch["plain numpy closed form"]),
     ):

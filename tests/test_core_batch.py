@@ -177,3 +177,18 @@ def test_sincos_poly_compiled_equals_python() -> None:
     rng = np.random.default_rng(1)
     for x in rng.uniform(-1, 1, 2000) * 10.0 ** rng.integers(-3, 6, 2000):
         assert sincos(float(x)) == _rates.sincos_poly(float(x))
+
+
+def test_uncompiled_kernel_is_the_same_program() -> None:
+    """_rates.kernel run as plain Python (what numba compiles) gives the numpy results."""
+    arm = TwoLinkArm(0.2, 0.15, "relative")
+    a, b, vx, vy = states(300, seed=21, elbow="relative")
+    checked = as_float_arrays(alpha=a, beta=b, vx=vx, vy=vy)
+    out = [np.empty(300) for _ in range(5)]
+    code = np.empty(300, dtype=np.uint8)
+    l1, l2, band, relative, damp = arm._fast
+    _rates.kernel(damp, l1, l2, relative, band, 0.5, 2.0, *checked, *out[:2], code, *out[2:])
+    ref = _batch.joint_rates_numpy(arm, *checked, (0.5, 2.0))
+    np.testing.assert_array_equal(code, ref.status_code)
+    for got, name in zip(out, FIELDS, strict=True):
+        np.testing.assert_allclose(got, getattr(ref, name), rtol=1e-9, atol=1e-9, err_msg=name)
