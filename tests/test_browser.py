@@ -32,7 +32,12 @@ from browser_support import (
     ws_url,
 )
 
-playwright_sync = pytest.importorskip("playwright.sync_api")
+try:
+    import playwright.sync_api as playwright_sync
+except ImportError:  # pragma: no cover - the test extra installs it
+    if os.environ.get("ARMJOG_REQUIRE_BROWSER"):
+        raise
+    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCREENSHOT = ROOT / "docs" / "screenshot.png"
@@ -457,3 +462,20 @@ def test_screenshot(
     if os.environ.get("ARMJOG_UPDATE_SCREENSHOT") or not SCREENSHOT.exists():
         SCREENSHOT.parent.mkdir(exist_ok=True)
         shutil.copyfile(shot, SCREENSHOT)
+
+
+# ---------------------------------------------------------------------- skipping
+def test_browser_tests_skip_only_without_chromium_and_without_the_ci_flag(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import browser_support
+
+    monkeypatch.setattr(browser_support.shutil, "which", lambda name: None)
+    monkeypatch.delenv("ARMJOG_REQUIRE_BROWSER", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="chromium is not installed"):
+        browser_support.require_chromium()
+    monkeypatch.setenv("ARMJOG_REQUIRE_BROWSER", "1")
+    with pytest.raises(pytest.fail.Exception, match="ARMJOG_REQUIRE_BROWSER is set"):
+        browser_support.require_chromium()
+    monkeypatch.setattr(browser_support.shutil, "which", lambda name: f"/usr/bin/{name}")
+    assert browser_support.require_chromium() == "/usr/bin/chromium"

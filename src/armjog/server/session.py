@@ -28,7 +28,7 @@ from armjog.server import schema
 #: Most clients at once (drivers and viewers).
 MAX_CLIENTS = 16
 
-#: Sustained client messages per second, and the burst above it. A page sends ~30/s.
+#: Sustained client messages per second, and the burst above it. A page sends ~40/s.
 MESSAGE_RATE_HZ = 100.0
 MESSAGE_BURST = 50
 

@@ -7,7 +7,7 @@
 // STOP latches: inputs are ignored until every one of them has been released, so a
 // held key or a deflected stick does not restart the arm.
 
-export const SEND_HZ = 30;
+export const SEND_HZ = 40;
 
 /** Fraction of the speed for fine moves (Shift, or the Fine button). */
 export const FINE = 0.2;
