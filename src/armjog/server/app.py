@@ -204,28 +204,35 @@ class ArmServer:
     def _allow(self, client: Client) -> bool:
         if client.bucket.take():
             return True
-        now = asyncio.get_running_loop().time()
-        if now >= client.next_rate_notice:
-            client.next_rate_notice = now + RATE_NOTICE_INTERVAL_S
-            client.outbox.put_notice(
-                schema.error(
-                    "rate_limited",
-                    "too many messages: some were dropped (send jog at 20-50 per second)",
-                    stopped=False,
-                )
-            )
+        self._notice_now_and_then(
+            client,
+            schema.error(
+                "rate_limited",
+                "too many messages: some were dropped (send jog at 20-50 per second)",
+                stopped=False,
+            ),
+        )
         return False
+
+    def _notice_now_and_then(self, client: Client, notice: dict[str, Any]) -> None:
+        """Queue ``notice`` unless one with its code went out in the last
+        RATE_NOTICE_INTERVAL_S: a repeated mistake gets one reply a second, not one per
+        message."""
+        now = asyncio.get_running_loop().time()
+        code = notice["code"]
+        if now >= client.next_notice.get(code, 0.0):
+            client.next_notice[code] = now + RATE_NOTICE_INTERVAL_S
+            client.outbox.put_notice(notice)
 
     def _jog(self, client: Client, message: schema.JogMessage) -> None:
         if not self.session.is_driver(client):
             driver = self.session.driver
             who = f"{driver.label} drives" if driver else "nobody drives"
-            client.outbox.put_notice(
+            self._notice_now_and_then(
+                client,
                 schema.error(
-                    "not_driver",
-                    f"you are viewing ({who}); send take_over to drive",
-                    stopped=False,
-                )
+                    "not_driver", f"you are viewing ({who}); send take_over to drive", stopped=False
+                ),
             )
             return
         try:

@@ -35,7 +35,7 @@ MESSAGE_BURST = 50
 #: Notices (errors, role changes) waiting for a slow client; older ones are dropped.
 MAX_PENDING_NOTICES = 16
 
-#: At most one "rate_limited" error per client per this many seconds.
+#: At most one "rate_limited" or "not_driver" error per client per this many seconds.
 RATE_NOTICE_INTERVAL_S = 1.0
 
 DRIVER = "driver"
@@ -117,7 +117,8 @@ class Client:
     label: str
     outbox: Outbox = field(default_factory=Outbox)
     bucket: TokenBucket = field(default_factory=lambda: TokenBucket(MESSAGE_RATE_HZ, MESSAGE_BURST))
-    next_rate_notice: float = 0.0
+    #: When each throttled notice code may be sent again (event loop time, s).
+    next_notice: dict[str, float] = field(default_factory=dict)
 
     @property
     def source(self) -> str:
