@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from fractions import Fraction
 
 import mpmath
@@ -192,3 +193,24 @@ def test_uncompiled_kernel_is_the_same_program() -> None:
     np.testing.assert_array_equal(code, ref.status_code)
     for got, name in zip(out, FIELDS, strict=True):
         np.testing.assert_allclose(got, getattr(ref, name), rtol=1e-9, atol=1e-9, err_msg=name)
+
+
+def test_a_failing_compile_falls_back_to_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """If numba imports but cannot compile, large batches warn once and use numpy."""
+
+    def broken(layout: str = "C") -> None:
+        raise RuntimeError("no LLVM target here")
+
+    monkeypatch.setattr(_batch, "compiled_kernel", broken)
+    monkeypatch.setattr(_batch, "_compile_failed", False)
+    arm = TwoLinkArm(0.2, 0.15)
+    a, b, vx, vy = states(4096, seed=2)
+    with pytest.warns(RuntimeWarning, match="numba could not compile.*using numpy") as record:
+        r = arm.joint_rates(a, b, vx, vy)
+    assert record[0].filename == __file__
+    assert not _batch.numba_available()
+    ref = _batch.joint_rates_numpy(arm, *as_float_arrays(alpha=a, beta=b, vx=vx, vy=vy), None)
+    np.testing.assert_array_equal(r.alpha_rate, ref.alpha_rate)
+    with warnings.catch_warnings():  # no second warning: numpy from now on
+        warnings.simplefilter("error")
+        arm.joint_rates(a, b, vx, vy)

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import types
+import warnings
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -80,8 +82,9 @@ def joint_rates_numpy(
 
 
 def numba_available() -> bool:
-    """True if the compiled path can be used (numba imports, ARMJOG_NO_NUMBA unset)."""
-    if os.environ.get("ARMJOG_NO_NUMBA"):
+    """True if the compiled path can be used: numba imports, ARMJOG_NO_NUMBA is unset, and
+    compiling has not failed before in this process."""
+    if os.environ.get("ARMJOG_NO_NUMBA") or _compile_failed:
         return False
     try:
         import numba  # noqa: F401
@@ -91,6 +94,8 @@ def numba_available() -> bool:
 
 
 _dispatcher: Any = None
+_compile_failed = False
+_compile_lock = threading.Lock()
 
 
 def compiled_kernel(layout: Literal["C", "A"] = "C") -> Any:
@@ -105,9 +110,15 @@ def compiled_kernel(layout: Literal["C", "A"] = "C") -> Any:
     (``layout="A"``; numba converts the contiguous ones). Nothing else is ever compiled,
     so a new mix of layouts costs no compile time.
     """
-    global _dispatcher
     import numba
 
+    with _compile_lock:
+        return _compiled(numba, layout)
+
+
+def _compiled(numba: Any, layout: str) -> Any:
+    """The body of :func:`compiled_kernel`, under its lock."""
+    global _dispatcher
     if _dispatcher is None:
         env: dict[str, Any] = dict(vars(_rates))
         env["prange"] = numba.prange
@@ -147,7 +158,17 @@ def joint_rates_numba(
     shape = a.shape
     flat = [_read_only(np.reshape(x, -1)) for x in (a, b, vx, vy)]
     contiguous = all(x.flags.c_contiguous for x in flat)
-    kernel = compiled_kernel("C" if contiguous else "A")
+    try:
+        kernel = compiled_kernel("C" if contiguous else "A")
+    except Exception as exc:  # numba imports but cannot compile here: stay correct, go slow
+        global _compile_failed
+        _compile_failed = True
+        warnings.warn(
+            f"armjog: numba could not compile the batch kernel ({exc!r}); using numpy instead",
+            RuntimeWarning,
+            stacklevel=5,  # the caller of TwoLinkArm.joint_rates
+        )
+        return joint_rates_numpy(arm, a, b, vx, vy, max_rate)
     n = flat[0].shape[0]
     ar, br, scale, avx, avy = (np.empty(n) for _ in range(5))
     code = np.empty(n, dtype=np.uint8)
