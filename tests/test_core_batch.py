@@ -214,3 +214,31 @@ def test_a_failing_compile_falls_back_to_numpy(monkeypatch: pytest.MonkeyPatch) 
     with warnings.catch_warnings():  # no second warning: numpy from now on
         warnings.simplefilter("error")
         arm.joint_rates(a, b, vx, vy)
+
+
+@pytest.mark.parametrize(
+    ("l1", "l2"), [(1e-100, 1e100), (1e100, 1e-100), (1e-100, 1e-100), (1e100, 1e100)]
+)
+@pytest.mark.parametrize("elbow", ["absolute", "relative"])
+def test_batches_are_finite_for_extreme_arms(l1: float, l2: float, elbow: str) -> None:
+    """Both batch paths stay finite (and agree) for lengths at 1e±100 and |v| up to 1e100,
+    exact singularities included."""
+    arm = TwoLinkArm(l1, l2, elbow)  # type: ignore[arg-type]
+    a, b, vx, vy = states(4096, seed=13, elbow=elbow)
+    rng = np.random.default_rng(13)
+    vx = vx * 10.0 ** rng.uniform(-100, 100, vx.size)
+    vy = vy * 10.0 ** rng.uniform(-100, 100, vy.size)
+    checked = as_float_arrays(alpha=a, beta=b, vx=vx, vy=vy)
+    for r in (
+        _batch.joint_rates_numba(arm, *checked, (1.0, np.inf)),
+        _batch.joint_rates_numpy(arm, *checked, (1.0, np.inf)),
+    ):
+        for name in FIELDS:
+            assert np.isfinite(getattr(r, name)).all(), name
+    assert_same(
+        _batch.joint_rates_numba(arm, *checked, None),
+        _batch.joint_rates_numpy(arm, *checked, None),
+        vx,
+        vy,
+        min(l1, l2),
+    )
