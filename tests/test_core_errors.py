@@ -102,6 +102,17 @@ def test_bad_max_rate(bad: object, match: str, array: bool) -> None:
     assert info.value.argument == "max_rate"
 
 
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_scalar_positions_check_their_angles(bad: float) -> None:
+    arm = TwoLinkArm(0.2, 0.15)
+    with pytest.raises(InputError, match=r"^alpha must be finite"):
+        arm.tip(bad, 0.0)
+    with pytest.raises(InputError, match=r"^beta must be finite"):
+        arm.manipulability(0.0, bad)
+    with pytest.raises(InputError, match=r"^alpha must be finite"):
+        arm.elbow_point(bad)
+
+
 def test_tip_and_jacobian_check_their_angles() -> None:
     arm = TwoLinkArm(0.2, 0.15)
     with pytest.raises(InputError, match=r"^beta must be finite, but element \(1,\) is nan"):

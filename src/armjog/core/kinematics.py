@@ -129,6 +129,19 @@ class JointRatesArray:
 _SCALARS = (float, int)
 
 
+def _finite_numbers(alpha: Any, beta: Any) -> bool:
+    """True if both are Python numbers (float or int) and finite: the scalar fast path.
+
+    Anything else goes to the array path, which converts, checks and names what is bad.
+    """
+    return (
+        isinstance(alpha, _SCALARS)
+        and isinstance(beta, _SCALARS)
+        and alpha - alpha == 0.0  # NaN and ±inf give NaN
+        and beta - beta == 0.0
+    )
+
+
 class TwoLinkArm:
     """A planar two-link arm: forward kinematics, Jacobian, and the velocity map.
 
@@ -228,7 +241,7 @@ class TwoLinkArm:
 
         Floats in give floats out; arrays broadcast.
         """
-        if isinstance(alpha, _SCALARS) and isinstance(beta, _SCALARS):
+        if _finite_numbers(alpha, beta):
             b = self.to_absolute(alpha, beta)
             return (
                 self.l1 * math.cos(alpha) + self.l2 * math.cos(b),
@@ -240,7 +253,7 @@ class TwoLinkArm:
 
     def elbow_point(self, alpha: Any) -> tuple[Any, Any]:
         """Position of the elbow joint, (ℓ1 cos α, ℓ1 sin α)."""
-        if isinstance(alpha, _SCALARS):
+        if _finite_numbers(alpha, 0.0):
             return self.l1 * math.cos(alpha), self.l1 * math.sin(alpha)
         (a,) = as_float_arrays(alpha=alpha)
         return self.l1 * np.cos(a), self.l1 * np.sin(a)
@@ -264,7 +277,7 @@ class TwoLinkArm:
 
     def manipulability(self, alpha: Any, beta: Any) -> Any:
         """|sin(β_abs − α)| = |det J| / (ℓ1 ℓ2), in [0, 1]; 0 at a singularity."""
-        if isinstance(alpha, _SCALARS) and isinstance(beta, _SCALARS):
+        if _finite_numbers(alpha, beta):
             return abs(math.sin(self.to_absolute(alpha, beta) - alpha))
         a, b = as_float_arrays(alpha=alpha, beta=beta)
         return np.abs(np.sin(self.to_absolute(a, b) - a))
