@@ -8,6 +8,9 @@ polyline keeps a recorded point wherever the chord would pass farther than
 ``tolerance_m`` from the recording. Each motion becomes a ``waypoints`` step with
 corners rounded by ``corner_m = tolerance_m``, at the motion's recorded speed (its 95th
 percentile), so the replayed path stays within about 2·tolerance_m of the recorded one.
+The program is then planned like any other: where the recording slid along a joint limit
+a chord of the simplified path may cut across it, and ``armjog run --check`` says where;
+a smaller tolerance follows the recording more closely.
 
 :func:`program_from_keyframes` writes one ``move_to`` per keyframe, with the gripper
 actions and waits marked on it. Both return TOML text that :func:`parse_program` reads.
