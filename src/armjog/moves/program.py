@@ -691,9 +691,7 @@ def _gripper(
     name = program.gripper.get("joint", "gripper")
     uses = any(s.kind == "gripper" for s in program.steps)
     if name not in config.joints or name in ARM_JOINTS:
-        if "joint" in program.gripper and uses:
-            pass  # reported at the first gripper step, with its line
-        return None, {}
+        return None, {}  # a gripper step reports it, with its line
     jc = config.joints[name]
     angles = {}
     for action, key, default, which in (

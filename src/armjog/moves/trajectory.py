@@ -6,12 +6,13 @@ its own time τ and a speed factor k ∈ [0, 1] (1: as planned, 0: paused):
 
     k ← k + clip(k_goal − k, −Δt/T_ramp, Δt/T_ramp),     τ ← τ + k·Δt,
 
-and returns the planned point at τ; a tick that would pass a point where the plan
-comes to rest lands on it exactly (the controller switches elbow branch only at an
-exact singular pose). Time-scaling a planned path by k keeps it on the
-path; it scales joint rates by k and adds k̇·ċ to the accelerations, so ramping k over
-T_ramp = max_i(ċ_i,peak / (f·a_i)) (f = :data:`RAMP_SHARE`, the share of each
-acceleration limit the planner leaves unused) pauses and resumes within the limits.
+and returns the planned point at τ; a tick that would pass a point where the plan comes
+to rest lands on it exactly (the controller switches elbow branch only at an exact
+singular pose). Time-scaling a planned path by k keeps it on the path; it scales joint
+rates by k and adds k̇·ċ to the accelerations, so ramping k over
+T_ramp = max_i(ċ_i,peak / (f·a_i)), f = :data:`armjog.moves.planner.RAMP_SHARE` (the
+share of each acceleration limit the planner leaves unused), pauses and resumes within
+the limits.
 """
 
 from __future__ import annotations
