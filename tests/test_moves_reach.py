@@ -143,3 +143,17 @@ def test_unreachable_on_both_branches_says_so() -> None:
 def test_joint_route_cannot_go_below_the_floor() -> None:
     with pytest.raises(PathError, match="floor"):
         Planner(arm(HIGH_FLOOR)).plan([Line(_tip(), (-0.1, 0.05))], START, route="joint")
+
+
+@pytest.mark.parametrize("preference", ["up", "down"])
+def test_branch_rule_matches_the_controller(preference: str) -> None:
+    """PoseLimits mirrors JogController's choice of branch at a singular pose."""
+    from armjog.control.controller import JogController
+
+    text = GRIPPER_ARM.replace("[arm]", f'[arm]\nelbow_preference = "{preference}"')
+    cfg = arm(text)
+    ctl = JogController(cfg, *START)
+    lim = PoseLimits(cfg)
+    for deg in range(-180, 181, 15):
+        p = (math.cos(math.radians(deg)), math.sin(math.radians(deg)))
+        assert lim.preferred_sign(*p) == ctl._preferred_sign(p)
