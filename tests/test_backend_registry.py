@@ -17,7 +17,11 @@ from armjog.config import default_config, load_config
 from armjog.errors import ConfigError, MissingExtraError
 from peers.configs import BUS_JOINTS, PWM_JOINTS, config, write_config
 
-EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("*.toml"))
+EXAMPLES = sorted(
+    p
+    for p in (Path(__file__).parents[1] / "examples").glob("*.toml")
+    if not p.name.endswith(".program.toml")  # programs, not arm files
+)
 
 
 def test_sim_is_the_default():
