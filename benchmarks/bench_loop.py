@@ -71,12 +71,16 @@ def main() -> None:
     parser.add_argument("--ticks", type=int, default=20000)
     parser.add_argument("--seconds", type=float, default=10.0)
     args = parser.parse_args()
-    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}")
+    print(
+        f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}"
+    )
     runs = [controller_tick_us(args.ticks) for _ in range(3)]
     ctl_us = statistics.median(r[0] for r in runs)
     loop_us = statistics.median(r[1] for r in runs)
     print(f"controller tick CPU time: {ctl_us:6.1f} us  (target <= 50 us: ratio {ctl_us / 50:.2f})")
-    print(f"whole loop tick CPU time: {loop_us:6.1f} us  (at 1 kHz: {loop_us / 10:.1f} % of a core)")
+    print(
+        f"whole loop tick CPU time: {loop_us:6.1f} us  (at 1 kHz: {loop_us / 10:.1f} % of a core)"
+    )
     late, late_ticks, cpu = real_clock_lateness(500.0, args.seconds)
     p50, p99, worst = np.percentile(late, 50) * 1e3, np.percentile(late, 99) * 1e3, late.max() * 1e3
     print(

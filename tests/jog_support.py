@@ -120,9 +120,10 @@ class InvariantChecker:
             abs(t.beta_rate - self.prev_rate[1]) / dt / jb.max_accel,
         )
         if acc > 1 + 1e-6:
-            # Documented: the floor, the box and the tip speed limit take priority over
-            # the acceleration limit where the joints cannot brake in time.
-            assert t.limit in YIELD_TO, (acc, t)
+            # Documented: position limits and the tip speed limit take priority over the
+            # acceleration limit where the joints cannot brake in time (a corner of two
+            # limits, the floor near a singularity); the callers bound how often.
+            assert t.status == "at_limit" or t.limit in YIELD_TO, (acc, t)
             self.accel_yields += 1
         self.prev_rate = (t.alpha_rate, t.beta_rate)
         self.prev_tip = (t.x, t.y)

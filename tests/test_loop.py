@@ -13,7 +13,7 @@ from armjog.backends.sim import SimBackend
 from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.controller import Tick
 from armjog.control.loop import JogLoop
-from armjog.errors import BackendIOError, CommandError
+from armjog.errors import BackendError, BackendIOError, CommandError
 from jog_support import DESK, InvariantChecker, config_from
 
 CFG = config_from(DESK)
@@ -216,3 +216,20 @@ def test_real_clock_thread_runs_and_shuts_down() -> None:
     assert any(t["status"] == "ok" for t in seen)
     assert not any(th.name == "armjog-loop" and th.is_alive() for th in threading.enumerate())
     assert loop.telemetry["alpha_rate"] == 0.0 or loop.at_rest()
+
+
+def test_at_rest_after_the_watchdog_and_a_single_owner_thread() -> None:
+    loop, clock = make_loop()
+    loop.jog(0.05, 0.0)
+    run_ticks(loop, clock, 300)
+    assert loop.telemetry["status"] == "timeout"
+    assert loop.at_rest()  # the stale jog counts as nothing
+    live = JogLoop(CFG, None, RateLimiter(CFG.rate_hz))
+    live.start()
+    try:
+        assert live.running
+        with pytest.raises(BackendError, match="already running"):
+            live.start()
+    finally:
+        live.shutdown()
+    assert not live.running

@@ -57,6 +57,13 @@ BRANCH_EPS = 1e-6
 #: Largest lead of the reference over the tip, as a fraction of the reach.
 MAX_LEAD = 0.02
 
+#: The joint goal of a tick is at most this many ticks of full tip speed ahead.
+GOAL_TICKS = 4.0
+
+#: After this many ticks without any motion while the reference is elsewhere, the
+#: controller gives the unreachable rest of the reference up.
+STALL_TICKS = 20
+
 #: A joint step below this (rad) from rest is no step: targets stay exactly unchanged.
 JOINT_EPS = 1e-12
 
@@ -138,6 +145,8 @@ class JogController:
         # The commanded point may lead the reference by the braking distance at full
         # speed (the follower's natural lag) plus the same margin.
         self.cmd_lead = self.v_max**2 / (2.0 * self.a_tip) + self.max_lead
+        # How far ahead of the tip one tick's joint goal may be, m.
+        self.goal_reach = GOAL_TICKS * self.v_max * config.dt
         self.reset(alpha, beta)
 
     # ------------------------------------------------------------------ state
@@ -147,10 +156,11 @@ class JogController:
         self.beta = float(beta)
         self.rate = (0.0, 0.0)
         self.v = (0.0, 0.0)
-        self.ref = self.arm.tip(self.alpha, self.beta)
+        self.ref = self.ws.tip(self.alpha, self.beta)
         self.cmd = self.ref
         self.sign = self._branch_sign(self.alpha, self.beta, self.ref)
         self.goal = (self.alpha, self.beta)
+        self.stalled = 0
 
     def at_rest(self) -> bool:
         """True when nothing moves: rates zero and the reference on the commanded point."""
@@ -158,7 +168,7 @@ class JogController:
 
     def tip(self) -> tuple[float, float]:
         """The tip position of the current targets, m."""
-        return self.arm.tip(self.alpha, self.beta)
+        return self.ws.tip(self.alpha, self.beta)
 
     def _preferred_sign(self, ref: tuple[float, float]) -> float:
         """Sign of sin(β − α) that puts the elbow on the configured side.
@@ -189,7 +199,7 @@ class JogController:
         limit: str | None = None
         scaled = False
         if vx == 0.0 and vy == 0.0 and self.at_rest():
-            x, y = arm.tip(self.alpha, self.beta)
+            x, y = ws.tip(self.alpha, self.beta)
             return Tick(self.alpha, self.beta, 0.0, 0.0, x, y, x, y, 0.0, 0.0, "stopped", None, 1.0)
 
         # 1. Speed limit, then rate limits by uniform scaling (direction kept).
@@ -210,7 +220,7 @@ class JogController:
             limit = limit or "joint_rate"
 
         # 2. The commanded point: exact integral, kept in the allowed region.
-        tx, ty = arm.tip(self.alpha, self.beta)
+        tx, ty = ws.tip(self.alpha, self.beta)
         cx, cy = self.cmd
         hit = None
         if vx != 0.0 or vy != 0.0:
@@ -284,9 +294,13 @@ class JogController:
         """Step 4: joints toward the exact IK of the reference (nx, ny), within limits."""
         arm = self.arm
         ws = self.ws
-        self.sign = self._branch_sign(self.alpha, self.beta, (nx, ny))
-        ga, gb = ws.solve(nx, ny, self.sign, (self.alpha, self.beta))
-        ga, gb, jhit = ws.clamp_joints(nx, ny, ga, gb)
+        # The goal is the reference, or when the tip lags far behind it, the point a
+        # short way toward it on the straight line: a long straight step in joint space
+        # would bend the tip's path (into a wall, or just off the line).
+        gx, gy = self._leash(nx, ny, *ws.tip(self.alpha, self.beta), self.goal_reach)
+        self.sign = self._branch_sign(self.alpha, self.beta, (gx, gy))
+        ga, gb = ws.solve(gx, gy, self.sign, (self.alpha, self.beta))
+        ga, gb, jhit = ws.clamp_joints(gx, gy, ga, gb)
         ff_a, ff_b = (ga - self.goal[0]) / dt, (gb - self.goal[1]) / dt
         self.goal = (ga, gb)
         want_a = self._want_rate(0, self.alpha, ga, ff_a, dt)
@@ -301,9 +315,11 @@ class JogController:
             limit = limit or "workspace.max_tip_speed_mps"
             scaled = True
         new_a, new_b, rate_a, rate_b = self._apply_rates(want_a, want_b, dt)
+        if jhit is None and (rate_a != 0.0 or rate_b != 0.0):
+            jhit = self._stop_name(new_a, new_b)  # a joint moving along its stop
         # ... and exactly, for the chord of the step (second order in Δt).
-        x0, y0 = arm.tip(self.alpha, self.beta)
-        x1, y1 = arm.tip(new_a, new_b)
+        x0, y0 = ws.tip(self.alpha, self.beta)
+        x1, y1 = ws.tip(new_a, new_b)
         chord = math.hypot(x1 - x0, y1 - y0)
         for _ in range(3):  # the chord is nonlinear in the step: iterate
             if chord <= self.v_max * dt:
@@ -314,19 +330,30 @@ class JogController:
             rate_a, rate_b = rate_a * f, rate_b * f
             limit = "workspace.max_tip_speed_mps"  # it cut the step last
             scaled = True
-            x1, y1 = arm.tip(new_a, new_b)
+            x1, y1 = ws.tip(new_a, new_b)
             chord = math.hypot(x1 - x0, y1 - y0)
         broken = ws.violation(new_a, new_b)
         if broken is not None:
-            new_a, new_b = self._slide_step(new_a, new_b)
+            new_a, new_b = self._slide_step(new_a, new_b, gx, gy)
             rate_a, rate_b = (new_a - self.alpha) / dt, (new_b - self.beta) / dt
             jhit = broken  # this limit cut the step: it is the one to report
         if jhit is not None:
             limit = jhit
+        if new_a == self.alpha and new_b == self.beta and self.rate == (0.0, 0.0):
+            self.stalled += 1
+            if self.stalled >= STALL_TICKS:
+                # Wedged in a corner of limits (e.g. the floor at a folded pose): the
+                # rest of the reference cannot be reached; let it go so the arm rests.
+                tip = ws.tip(new_a, new_b)
+                self.ref = self.cmd = tip
+                self.v = (0.0, 0.0)
+                limit = limit or "workspace"
+        else:
+            self.stalled = 0
         self.alpha, self.beta = new_a, new_b
         self.rate = (rate_a, rate_b)
 
-        x, y = arm.tip(new_a, new_b)
+        x, y = ws.tip(new_a, new_b)
         moving = rate_a != 0.0 or rate_b != 0.0 or vx != 0.0 or vy != 0.0
         if hit is not None or jhit is not None:
             status = "at_limit"
@@ -391,7 +418,7 @@ class JogController:
         a, b = ws.solve(x, y, sign, (self.alpha, self.beta))
         a2, b2, jhit = ws.clamp_joints(x, y, a, b)
         if jhit is not None:
-            x, y = self.arm.tip(a2, b2)
+            x, y = self.ws.tip(a2, b2)
             x, y, _ = ws.project_tip(x, y)
             if ws.violation(a2, b2) is not None:  # a corner of two limits: stay put
                 return self.cmd[0], self.cmd[1], jhit
@@ -412,14 +439,19 @@ class JogController:
     def _want_rate(self, i: int, q: float, goal: float, goal_rate: float, dt: float) -> float:
         """Rate joint i wants toward a goal moving at goal_rate.
 
-        rate = goal_rate + e/Δt, with the error part capped by the braking speed for
-        |e| (a jump of the goal is approached without overshoot), then capped by the
+        rate = goal_rate + e/Δt, with e = (goal − goal_rate·Δt) − q the lag behind the
+        previous goal, so a tracked goal is met exactly, one tick after another; the
+        error part is capped by the braking speed for |e| (a jump of the goal is
+        approached without overshoot), then capped by the
         max rate and by the braking speeds before both position limits.
         """
         ws = self.ws
         lo, hi = (ws.a_lo, ws.a_hi) if i == 0 else (ws.b_lo, ws.b_hi)
         m, a = self.max_rate[i], self.max_accel[i]
-        e = goal - q
+        if abs(goal_rate) > m:
+            goal_rate = 0.0  # not a motion but a jump (a new branch): brake toward it
+        # The lag behind where the goal was one tick ago; goal_rate carries it on.
+        e = goal - goal_rate * dt - q
         correction = e / dt
         brake = braking_speed(abs(e), a, dt)
         if abs(correction) > brake:
@@ -467,26 +499,70 @@ class JogController:
         new_b = min(ws.b_hi, max(ws.b_lo, self.beta + rate_b * dt))
         return new_a, new_b, (new_a - self.alpha) / dt, (new_b - self.beta) / dt
 
-    def _slide_step(self, a1: float, b1: float) -> tuple[float, float]:
-        """A step toward (a1, b1) that breaks no limit.
+    def _stop_name(self, new_a: float, new_b: float) -> str | None:
+        """The joint limit a pose sits on, if any (the step was stopped there)."""
+        ws = self.ws
+        for q, lo, hi, name in (
+            (new_a, ws.a_lo, ws.a_hi, "alpha"),
+            (new_b, ws.b_lo, ws.b_hi, "beta"),
+        ):
+            if q <= lo:
+                return f"joints.{name}.min_deg"
+            if q >= hi:
+                return f"joints.{name}.max_deg"
+        return None
+
+    def _slide_step(self, a1: float, b1: float, gx: float, gy: float) -> tuple[float, float]:
+        """A step toward (a1, b1), whose tip goal is (gx, gy), that breaks no limit.
 
         A straight step in joint space bends the tip's path, so on a wall it may poke
-        out even when its end point would not. First try the pose whose tip is the end
-        point's tip projected back onto the allowed region (the tip slides along the
-        wall); if that pose breaks a limit too, shorten the joint step by bisection.
+        out even when its end point would not. Instead the tip steps straight toward
+        the goal, as far as the joint step would have moved it, projected onto the
+        allowed region (it slides along the wall) — shortened by bisection until the
+        joints keep their rate and acceleration limits. If no such step moves at all,
+        the joint step is shortened by bisection; if that cannot move either, the full
+        slide is taken within the rate limits alone (a wall outranks acceleration).
         """
         ws = self.ws
-        x1, y1 = self.arm.tip(a1, b1)
-        px, py, _ = ws.project_tip(x1, y1)
-        sign = self._branch_sign(self.alpha, self.beta, (px, py))
-        a2, b2 = ws.solve(px, py, sign, (self.alpha, self.beta))
-        if (
-            ws.violation(a2, b2) is None
-            and abs(a2 - self.alpha) <= abs(a1 - self.alpha) + 1e-12
-            and abs(b2 - self.beta) <= abs(b1 - self.beta) + 1e-12
-        ):
+        dt = self.config.dt
+        x0, y0 = ws.tip(self.alpha, self.beta)
+        x1, y1 = ws.tip(a1, b1)
+        step = math.hypot(x1 - x0, y1 - y0)
+        sx, sy = self._leash(gx, gy, x0, y0, step)
+
+        def pose(f: float) -> tuple[float, float, bool, bool]:
+            px, py, _ = ws.project_tip(x0 + f * (sx - x0), y0 + f * (sy - y0))
+            sign = self._branch_sign(self.alpha, self.beta, (px, py))
+            a2, b2 = ws.solve(px, py, sign, (self.alpha, self.beta))
+            ra, rb = (a2 - self.alpha) / dt, (b2 - self.beta) / dt
+            ok_rate = (
+                ws.violation(a2, b2) is None
+                and abs(ra) <= self.max_rate[0]
+                and abs(rb) <= self.max_rate[1]
+            )
+            ok_accel = (
+                abs(ra - self.rate[0]) <= self.max_accel[0] * dt
+                and abs(rb - self.rate[1]) <= self.max_accel[1] * dt
+            )
+            return a2, b2, ok_rate, ok_rate and ok_accel
+
+        a2, b2, full_ok_rate, ok = pose(1.0)
+        if ok:
             return a2, b2
-        return self._bisect(a1, b1)
+        lo, hi, best = 0.0, 1.0, None
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            am, bm, _, ok = pose(mid)
+            if ok:
+                lo, best = mid, (am, bm)
+            else:
+                hi = mid
+        if best is not None and (best[0], best[1]) != (self.alpha, self.beta):
+            return best
+        a3, b3 = self._bisect(a1, b1)
+        if (a3, b3) != (self.alpha, self.beta) or not full_ok_rate:
+            return a3, b3
+        return a2, b2
 
     def _bisect(self, a1: float, b1: float) -> tuple[float, float]:
         """Largest fraction of the step from the current pose toward (a1, b1) that

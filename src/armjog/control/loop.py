@@ -217,12 +217,23 @@ class JogLoop:
             self._listeners.remove(callback)
 
     def start(self) -> None:
-        """Connect and run the loop in a background thread."""
+        """Connect and run the loop in a background thread.
+
+        Raises:
+            BackendError: if the loop is already running (one thread owns the backend).
+        """
+        if self.running:
+            raise BackendError("the jog loop is already running; call shutdown() first")
         if self.controller is None:
             self.connect()
         self._stop_event.clear()
         self._thread = threading.Thread(target=self._run_forever, name="armjog-loop", daemon=True)
         self._thread.start()
+
+    @property
+    def running(self) -> bool:
+        """True while the background thread of :meth:`start` runs."""
+        return self._thread is not None and self._thread.is_alive()
 
     def _run_forever(self) -> None:
         while not self._stop_event.is_set():
@@ -238,14 +249,16 @@ class JogLoop:
             self.tick()
 
     def at_rest(self) -> bool:
-        """True when the targets no longer move and nothing is commanded."""
+        """True when the targets no longer move and nothing (fresh) is commanded: a
+        stale jog that the watchdog has stopped counts as nothing."""
         c = self.controller
+        cmd = self._command
+        stale = not cmd.hold and self.clock.now() - cmd.received > self.config.command_timeout
         return (
             c is not None
             and c.rate == (0.0, 0.0)
             and c.v == (0.0, 0.0)
-            and self._command.vx == 0.0
-            and self._command.vy == 0.0
+            and ((cmd.vx == 0.0 and cmd.vy == 0.0) or stale)
             and self._trajectory is None
             and c.at_rest()
             and not self._extra_goals

@@ -38,6 +38,13 @@ class Workspace:
         self.r_min = self.arm.inner_reach
         self.relative = self.arm.elbow == "relative"
 
+    def tip(self, alpha: float, beta: float) -> tuple[float, float]:
+        """Tip position, as :meth:`TwoLinkArm.tip` for floats, without its input checks
+        (the control loop's hot path; its inputs are its own)."""
+        l1, l2 = self.arm.l1, self.arm.l2
+        b = alpha + beta if self.relative else beta
+        return l1 * math.cos(alpha) + l2 * math.cos(b), l1 * math.sin(alpha) + l2 * math.sin(b)
+
     # ------------------------------------------------------------------ checks
     def tip_violation(self, x: float, y: float, tol: float = 1e-12) -> str | None:
         """The name of the Cartesian limit (x, y) breaks, or None."""
@@ -75,7 +82,7 @@ class Workspace:
         v = self.joint_violation(alpha, beta)
         if v is not None:
             return v
-        return self.tip_violation(*self.arm.tip(alpha, beta))
+        return self.tip_violation(*self.tip(alpha, beta))
 
     # ------------------------------------------------------------------ solving
     def solve(
