@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import platform
 import statistics
 import time
@@ -72,7 +73,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     args = parser.parse_args()
     print(
-        f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}"
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, "
+        f"python {platform.python_version()}"
     )
     runs = [controller_tick_us(args.ticks) for _ in range(3)]
     ctl_us = statistics.median(r[0] for r in runs)

@@ -292,7 +292,6 @@ class JogController:
         vy: float,
     ) -> Tick:
         """Step 4: joints toward the exact IK of the reference (nx, ny), within limits."""
-        arm = self.arm
         ws = self.ws
         # The goal is the reference, or when the tip lags far behind it, the point a
         # short way toward it on the straight line: a long straight step in joint space
