@@ -73,8 +73,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     args = parser.parse_args()
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, "
-        f"python {platform.python_version()}"
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, python {platform.python_version()}"
     )
     runs = [controller_tick_us(args.ticks) for _ in range(3)]
     ctl_us = statistics.median(r[0] for r in runs)
