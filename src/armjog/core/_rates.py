@@ -32,7 +32,7 @@ PIO2_2 = float.fromhex("0x1.0b4611a6p-34")
 PIO2_3 = float.fromhex("0x1.3198a2e037073p-69")
 TWO_OVER_PI = 2.0 / math.pi
 
-#: |x| up to which :func:`sincos_poly` is used (k ≤ 2**18 after reduction).
+#: |x| up to which :func:`sincos_poly` is used (so |k| < 2**18 in its reduction).
 POLY_MAX_ARG = 2.0**18
 
 # Taylor coefficients (−1)^j / (2j+1)! and (−1)^j / (2j)!. On |r| ≤ π/4 the first terms
@@ -42,7 +42,7 @@ _C4, _C6, _C8, _C10, _C12, _C14, _C16 = ((-1) ** j / math.factorial(2 * j) for j
 
 
 def sincos_poly(x: float) -> tuple[float, float]:
-    """(sin x, cos x) for |x| ≤ :data:`POLY_MAX_ARG`, within about 1 ulp of libm.
+    """(sin x, cos x) for |x| ≤ :data:`POLY_MAX_ARG`, within 2 ulp of the true values.
 
     x = kπ/2 + r with |r| ≤ π/4; sin r and cos r from their Taylor polynomials; the
     quadrant k mod 4 picks (sin x, cos x) = (s, c), (c, −s), (−s, −c) or (−c, s). There is
