@@ -224,9 +224,11 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
     thread = threading.Thread(target=reader, name="armjog-commands", daemon=True)
     thread.start()
     try:
-        while not (finished.is_set() and loop.at_rest()) and not writer.broken:
+        while not writer.broken:  # at least one tick, then until input ends and all rests
             clock.sleep()
             loop.tick()
+            if finished.is_set() and loop.at_rest():
+                break
     except KeyboardInterrupt:
         print("armjog drive: interrupted; stopping the arm", file=sys.stderr)
         finished.set()

@@ -60,6 +60,10 @@ MAX_LEAD = 0.02
 #: The joint goal of a tick is at most this many ticks of full tip speed ahead.
 GOAL_TICKS = 4.0
 
+#: Default tip acceleration, as a share of what the weaker joint gives through the
+#: shorter link (so the joints can follow it everywhere but near a singularity).
+TIP_ACCEL_SHARE = 0.9
+
 #: After this many ticks without any motion while the reference is elsewhere, the
 #: controller gives the unreachable rest of the reference up.
 STALL_TICKS = 20
@@ -136,9 +140,9 @@ class JogController:
         self.max_rate = (ja.max_rate, jb.max_rate)
         self.max_accel = (ja.max_accel, jb.max_accel)
         self.v_max = config.max_tip_speed
-        # Tip acceleration: the configured one, or half of what the weaker joint gives
+        # Tip acceleration: the configured one, or most of what the weaker joint gives
         # through the shorter link, so the joints can follow it away from singularities.
-        self.a_tip = config.max_tip_accel or 0.5 * min(self.max_accel) * min(
+        self.a_tip = config.max_tip_accel or TIP_ACCEL_SHARE * min(self.max_accel) * min(
             self.arm.l1, self.arm.l2
         )
         self.max_lead = MAX_LEAD * self.arm.reach
