@@ -19,7 +19,7 @@ from typing import Any, Protocol
 from armjog.backends.base import Backend
 from armjog.config import ARM_JOINTS, ArmConfig
 from armjog.control.clock import Clock, RateLimiter
-from armjog.control.controller import JogController
+from armjog.control.controller import JogController, Tick
 from armjog.errors import BackendError, BackendIOError, CommandError
 
 log = logging.getLogger(__name__)
@@ -340,7 +340,27 @@ class JogLoop:
         if status_override is not None and status in ("ok", "scaled", "stopped", "near_singular"):
             # The command's state tells more than the motion's while it decelerates.
             status = status_override
-        telemetry: Telemetry = {
+        mode = "move" if trajectory is not None and point is not None else "jog"
+        progress = trajectory.progress() if trajectory is not None else None
+        telemetry = self._telemetry(now, t, status, cmd, vx, vy, None, mode, progress)
+        self._publish(telemetry)
+        return telemetry
+
+    def _telemetry(
+        self,
+        now: float,
+        t: Tick,
+        status: str,
+        cmd: Command,
+        vx: float,
+        vy: float,
+        fault: str | None,
+        mode: str,
+        progress: float | None,
+    ) -> Telemetry:
+        """One tick's telemetry: angles rad, rates rad/s, positions m, t in s."""
+        arm = self.config.arm if self.controller is None else self.controller.arm
+        return {
             "t": now - self.t0,
             "tick": self.ticks,
             "alpha": t.alpha,
@@ -356,18 +376,16 @@ class JogLoop:
             "status": status,
             "limit": t.limit,
             "scale": t.scale,
-            "manipulability": abs(math.sin(ctl.arm.to_absolute(t.alpha, t.beta) - t.alpha)),
+            "manipulability": abs(math.sin(arm.to_absolute(t.alpha, t.beta) - t.alpha)),
             "joints": dict(self.targets),
             "cmd_seq": cmd.seq,
             "rejected": self.rejected,
             "late_ticks": self.clock.late_ticks,
-            "fault": None,
+            "fault": fault,
             "backend": self._backend_status(),
-            "mode": "move" if trajectory is not None and point is not None else "jog",
-            "progress": trajectory.progress() if trajectory is not None else None,
+            "mode": mode,
+            "progress": progress,
         }
-        self._publish(telemetry)
-        return telemetry
 
     def _backend_status(self) -> dict[str, Any]:
         """The backend's own health (clamped joints, warnings, faults), refreshed ten
@@ -418,32 +436,9 @@ class JogLoop:
         ctl = self.controller
         assert ctl is not None
         x, y = ctl.tip()
-        telemetry: Telemetry = {
-            "t": now - self.t0,
-            "tick": self.ticks,
-            "alpha": ctl.alpha,
-            "beta": ctl.beta,
-            "alpha_rate": 0.0,
-            "beta_rate": 0.0,
-            "x": x,
-            "y": y,
-            "ref_x": x,
-            "ref_y": y,
-            "cmd_vx": 0.0,
-            "cmd_vy": 0.0,
-            "status": "fault" if self.fault else "stopped",
-            "limit": None,
-            "scale": 1.0,
-            "manipulability": ctl.arm.manipulability(ctl.alpha, ctl.beta),
-            "joints": dict(self.targets),
-            "cmd_seq": cmd.seq,
-            "rejected": self.rejected,
-            "late_ticks": self.clock.late_ticks,
-            "fault": self.fault,
-            "backend": self._backend_status(),
-            "mode": "jog",
-            "progress": None,
-        }
+        still = Tick(ctl.alpha, ctl.beta, 0.0, 0.0, x, y, x, y, 0.0, 0.0, "", None, 1.0)
+        status = "fault" if self.fault else "stopped"
+        telemetry = self._telemetry(now, still, status, cmd, 0.0, 0.0, self.fault, "jog", None)
         self._publish(telemetry)
         return telemetry
 
