@@ -176,3 +176,14 @@ def test_module_entry_point_works_too() -> None:
         timeout=60,
     )
     assert r.returncode == 0 and r.stdout.strip().endswith("ok")
+
+
+def test_long_sim_runs_show_progress_on_stderr() -> None:
+    script = (
+        '{"t": 0, "vx": 0.01, "vy": 0}\n{"t": 6, "vx": -0.01, "vy": 0}\n{"t": 12, "stop": true}\n'
+    )
+    r = armjog("drive", "--clock", "sim", "--commands", "-", "--log", "/dev/null", stdin=script)
+    assert r.returncode == 0
+    lines = [line for line in r.stderr.splitlines() if "simulated" in line]
+    assert len(lines) == 10 and lines[0].endswith("(10%)") and lines[-1].endswith("(100%)")
+    assert r.stderr.strip().endswith("done")

@@ -8,7 +8,6 @@ import json
 import os
 import sys
 import threading
-import time
 from collections.abc import Iterator
 from typing import IO, Any
 
@@ -174,21 +173,21 @@ def _advance(loop: JogLoop, clock: SimClock, t: float, progress: _Progress) -> N
 
 
 class _Progress:
-    """Progress of a sim-clock run on stderr, for runs longer than a few seconds."""
+    """Progress of a sim-clock run on stderr: a line at every tenth of the simulated
+    time, for scripts of 10 s or more (shorter ones finish before anyone waits)."""
 
     def __init__(self, total_s: float) -> None:
         self.total = total_s
         self.enabled = total_s >= 10.0
-        self.next_report = time.monotonic() + 1.0
+        self.next_tenth = 1
 
     def update(self, t: float) -> None:
-        if self.enabled and time.monotonic() >= self.next_report:
-            self.next_report = time.monotonic() + 1.0
-            pct = 100.0 * t / self.total if self.total else 100.0
+        if self.enabled and t >= self.next_tenth * self.total / 10.0:
             print(
-                f"armjog drive: simulated {t:.1f} of {self.total:.1f} s ({pct:.0f}%)",
+                f"armjog drive: simulated {t:.1f} of {self.total:.1f} s ({10 * self.next_tenth}%)",
                 file=sys.stderr,
             )
+            self.next_tenth += 1
 
     def done(self) -> None:
         if self.enabled:
