@@ -1,12 +1,18 @@
-"""The ASGI app: one page, ``GET /api/state`` and the WebSocket ``/ws``.
+"""The ASGI app: one page, ``GET /api/state``, the move requests (``POST /api/target/…``,
+``/api/program/…``) and the WebSocket ``/ws``.
 
 The app owns the jog loop it is given: its lifespan starts the loop and, at shutdown,
 stops the arm and closes the backend (:meth:`~armjog.control.loop.JogLoop.shutdown`).
-It uses only the loop's thread-safe calls (``jog``, ``stop``, ``reject``) and reads
-``loop.telemetry``, the latest tick's dict, which the loop replaces and never
-mutates. Nothing here blocks the event loop: the loop runs in its own thread, the
-workspace picture is computed in a worker thread, and each socket has one sender task
-that sends only the newest state, so a slow client costs one pending message.
+It uses only the loop's thread-safe calls (``jog``, ``stop``, ``reject``, and
+``follow`` through :mod:`armjog.server.moves`) and reads ``loop.telemetry``, the
+latest tick's dict, which the loop replaces and never mutates. Nothing here blocks the
+event loop: the loop runs in its own thread, the workspace picture and every plan are
+computed in a worker thread, and each socket has one sender task that sends only the
+newest state, so a slow client costs one pending message.
+
+Moves start over HTTP (a program is larger than a socket message); the requests that
+move the arm carry the driver socket's key (:data:`schema.CLIENT_KEY_HEADER`), so only
+the driver can start them. Pause, resume and stop come on the socket, like jogs.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ from collections.abc import AsyncIterator, Awaitable, Callable, MutableMapping
 from pathlib import Path
 from typing import Any
 
-from fastapi import FastAPI, WebSocket, WebSocketDisconnect
+from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, PlainTextResponse, Response
 from fastapi.staticfiles import StaticFiles
 
@@ -30,6 +36,7 @@ from armjog.control.loop import JogLoop
 from armjog.errors import CommandError
 from armjog.server import schema
 from armjog.server.auth import AccessPolicy, cookie_name
+from armjog.server.moves import MAX_PROGRAM_STEPS, MoveRequestError, Moves
 from armjog.server.region import workspace_picture
 from armjog.server.session import (
     MAX_CLIENTS,
@@ -72,6 +79,7 @@ class ArmServer:
         self.session = Session(max_clients)
         self.picture: dict[str, Any] | None = None
         self.refused_sockets = 0
+        self.moves = Moves(loop)
         self._broadcaster: asyncio.Task[None] | None = None
 
     # ------------------------------------------------------------------ lifecycle
@@ -97,30 +105,65 @@ class ArmServer:
             "arm": arm,
             "workspace": self.picture,
             "session": self.session.describe(),
+            "move": self.moves.with_path(),
             "server": {
                 "protocol": schema.PROTOCOL_VERSION,
                 "state_hz": self.state_hz,
                 "max_message_bytes": schema.MAX_MESSAGE_BYTES,
+                "max_program_bytes": schema.MAX_PROGRAM_BYTES,
+                "max_program_steps": MAX_PROGRAM_STEPS,
+                "max_keyframes": schema.MAX_KEYFRAMES,
+                "move_link_timeout_s": schema.MOVE_LINK_TIMEOUT_S,
+                "client_key_header": schema.CLIENT_KEY_HEADER,
                 "backend": self.loop.backend.kind,
                 "arm_name": arm_name(self.loop.config.source),
             },
         }
 
     async def _broadcast(self) -> None:
-        """Send the newest telemetry and the session to every client."""
+        """Send the newest telemetry, the session and the move to every client."""
         period = 1.0 / self.state_hz
         last: tuple[Any, int] | None = None
         while True:
+            self._check_move_link()
             telemetry = self.loop.telemetry
             key = (telemetry.get("tick"), self.session.version)
             if telemetry and key != last and self.session.clients:
                 last = key
                 text = _dumps(
-                    {"type": "state", "telemetry": telemetry, "session": self.session.describe()}
+                    {
+                        "type": "state",
+                        "telemetry": telemetry,
+                        "session": self.session.describe(),
+                        "move": self.moves.describe(),
+                    }
                 )
                 for client in self.session.clients:
                     client.outbox.put_state(text)
             await asyncio.sleep(period)
+
+    def _check_move_link(self) -> None:
+        """Stop the move in progress if its driver has gone silent: a move holds no jog,
+        so the loop's watchdog cannot tell that the page went away."""
+        move = self.moves.busy()
+        if move is None or move.reason is not None:
+            return
+        silent = asyncio.get_running_loop().time() - move.owner.last_seen
+        if silent > schema.MOVE_LINK_TIMEOUT_S:
+            self._command("the driver's page went silent")
+            self.loop.stop(source=f"{move.owner.source} went silent during a move")
+            move.owner.outbox.put_notice(
+                schema.error(
+                    "move_stopped",
+                    f"nothing came from this page for {silent:.1f} s during a move, so it was "
+                    f"stopped (send alive at least every {schema.MOVE_LINK_TIMEOUT_S:g} s)",
+                    stopped=True,
+                )
+            )
+
+    def _command(self, reason: str) -> None:
+        """Called before every command the server gives the loop."""
+        self.moves.note_command(reason)
 
     # ------------------------------------------------------------------ sockets
     async def serve_socket(self, websocket: WebSocket) -> None:
@@ -141,6 +184,8 @@ class ArmServer:
             )
             await websocket.close(code=1013)
             return
+        client.outbox.put_notice(schema.client_key(client.key))
+        client.last_seen = asyncio.get_running_loop().time()
         log.info("client %d connected (%s) as %s", client.id, label, self.session.role_of(client))
         sender = asyncio.create_task(self._send_loop(websocket, client))
         try:
@@ -148,12 +193,14 @@ class ArmServer:
                 message = await websocket.receive()
                 if message["type"] == "websocket.disconnect":
                     break
+                client.last_seen = asyncio.get_running_loop().time()
                 self.handle(client, message.get("text"), message.get("bytes"))
         except (WebSocketDisconnect, RuntimeError, OSError):
             pass
         finally:
             sender.cancel()
             if self.session.leave(client):
+                self._command("the driver disconnected")
                 self.loop.stop(source=f"{client.source} disconnected")
             log.info("client %d disconnected", client.id)
 
@@ -195,11 +242,15 @@ class ArmServer:
             self._jog(client, message)
         elif isinstance(message, schema.TakeOverMessage):
             self.session.take_over(client)
+            self._command(f"{client.label} took over")
             self.loop.stop(source=f"{client.source} took over")
-        elif isinstance(message, schema.ReleaseMessage) and self.session.release(
-            client, "you released the arm"
-        ):
-            self.loop.stop(source=f"{client.source} released")
+        elif isinstance(message, schema.ReleaseMessage):
+            if self.session.release(client, "you released the arm"):
+                self._command("the driver released the arm")
+                self.loop.stop(source=f"{client.source} released")
+        elif type(message) in schema.MOVE_CONTROLS:
+            self._move_control(client, schema.MOVE_CONTROLS[type(message)])
+        # AliveMessage: arriving was all it had to do.
 
     def _allow(self, client: Client) -> bool:
         if client.bucket.take():
@@ -224,18 +275,33 @@ class ArmServer:
             client.next_notice[code] = now + RATE_NOTICE_INTERVAL_S
             client.outbox.put_notice(notice)
 
-    def _jog(self, client: Client, message: schema.JogMessage) -> None:
-        if not self.session.is_driver(client):
-            driver = self.session.driver
-            who = f"{driver.label} drives" if driver else "nobody drives"
-            self._notice_now_and_then(
-                client,
-                schema.error(
-                    "not_driver", f"you are viewing ({who}); send take_over to drive", stopped=False
-                ),
+    def _not_driver(self, client: Client) -> bool:
+        """True (and the client told so, now and then) if ``client`` does not drive."""
+        if self.session.is_driver(client):
+            return False
+        driver = self.session.driver
+        who = f"{driver.label} drives" if driver else "nobody drives"
+        self._notice_now_and_then(
+            client,
+            schema.error(
+                "not_driver", f"you are viewing ({who}); send take_over to drive", stopped=False
+            ),
+        )
+        return True
+
+    def _move_control(self, client: Client, action: str) -> None:
+        if self._not_driver(client):
+            return
+        if not self.moves.control(action):
+            client.outbox.put_notice(
+                schema.error("no_move", f"there is no move in progress to {action}", stopped=False)
             )
+
+    def _jog(self, client: Client, message: schema.JogMessage) -> None:
+        if self._not_driver(client):
             return
         try:
+            self._command("a jog")
             self.loop.jog(message.vx, message.vy, source=client.source)
         except CommandError as exc:  # pragma: no cover - the schema checked the numbers
             client.outbox.put_notice(schema.error("invalid", str(exc), stopped=True))
@@ -243,6 +309,7 @@ class ArmServer:
     def _stop(self, client: Client) -> None:
         """Anyone may stop the arm; a viewer's stop also takes the seat from the driver,
         so the driver has to take over again on purpose."""
+        self._command(f"STOP from {client.label}")
         self.loop.stop(source=client.source)
         driver = self.session.driver
         if driver is not None and driver is not client:
@@ -251,6 +318,7 @@ class ArmServer:
     def _invalid(self, client: Client, problem: str) -> None:
         driving = self.session.is_driver(client)
         if driving:
+            self._command("a malformed message")
             self.loop.reject(problem, source=client.source)
         client.outbox.put_notice(schema.error("invalid", problem, stopped=driving))
 
@@ -263,6 +331,75 @@ class ArmServer:
                 stopped=False,
             )
         )
+
+    # ------------------------------------------------------------------ move requests
+    def driver_of(self, request: Request) -> Client:
+        """The driving client whose key ``request`` carries.
+
+        Raises:
+            MoveRequestError: no key of a connected socket (403), or its client does not drive.
+        """
+        client = self.session.by_key(request.headers.get(schema.CLIENT_KEY_HEADER))
+        if client is None:
+            raise MoveRequestError(
+                403,
+                "no_client",
+                f"this request moves the arm: send the key of your WebSocket (its client_key "
+                f"message) in the {schema.CLIENT_KEY_HEADER} header",
+            )
+        if not self.session.is_driver(client):
+            driver = self.session.driver
+            who = f"{driver.label} drives" if driver else "nobody drives"
+            raise MoveRequestError(
+                403, "not_driver", f"you are viewing ({who}); take over to drive"
+            )
+        return client
+
+    def started(self, client: Client, move: Any) -> dict[str, Any]:
+        """Tell every client about a move that started; the answer to the request."""
+        client.last_seen = asyncio.get_running_loop().time()
+        described = self.moves.describe(move)
+        notice = schema.move_started(described or {}, move.path)
+        for other in self.session.clients:
+            other.outbox.put_notice(notice)
+        log.info("client %d started %s: %s", client.id, move.kind, move.name)
+        return {
+            "ok": True,
+            "move": described,
+            "path": move.path,
+            "duration_s": move.timeline.duration_s,
+        }
+
+
+async def read_body(request: Request, limit: int = schema.MAX_BODY_BYTES) -> bytes:
+    """The request's body, refused (413) beyond ``limit`` bytes before more is read."""
+    length = request.headers.get("content-length")
+    too_large = MoveRequestError(
+        413, "too_large", f"the request body is larger than the limit of {limit} bytes"
+    )
+    if length is not None and (not length.isdigit() or int(length) > limit):
+        raise too_large
+    chunks: list[bytes] = []
+    size = 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > limit:
+            raise too_large
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+async def parsed(request: Request, model: type[schema.BodyT]) -> schema.BodyT:
+    """The request's body, read and validated; :class:`MoveRequestError` (413, 422) if not."""
+    data = await read_body(request)
+    try:
+        return schema.parse_body(model, data)
+    except CommandError as exc:
+        raise MoveRequestError(422, "invalid", str(exc)) from None
+
+
+def _json(body: dict[str, Any], status: int = 200) -> Response:
+    return Response(_dumps(body), status_code=status, media_type="application/json")
 
 
 def arm_name(source: str) -> str:
@@ -319,7 +456,7 @@ class AccessMiddleware:
             await self.app(scope, receive, send)
             return
 
-        decision = self.policy.check_request(query, headers, port)
+        decision = self.policy.check_http(query, headers, port, scope.get("method", "GET"))
         if not decision.allowed:
             response = PlainTextResponse(
                 decision.reason + "\n", status_code=decision.status, headers=_SECURITY_HEADERS
@@ -409,6 +546,45 @@ def create_app(
     @app.websocket("/ws")
     async def ws(websocket: WebSocket) -> None:
         await server.serve_socket(websocket)
+
+    def answers(
+        handler: Callable[[Request], Awaitable[dict[str, Any]]],
+    ) -> Callable[[Request], Awaitable[Response]]:
+        async def endpoint(request: Request) -> Response:
+            try:
+                return _json(await handler(request))
+            except MoveRequestError as exc:
+                return _json(exc.body(), exc.status)
+
+        return endpoint
+
+    async def target_preview(request: Request) -> dict[str, Any]:
+        return await server.moves.preview_target(await parsed(request, schema.TargetRequest))
+
+    async def target_go(request: Request) -> dict[str, Any]:
+        client = server.driver_of(request)
+        body = await parsed(request, schema.TargetRequest)
+        return server.started(client, await server.moves.go_to(client, body))
+
+    async def program_preview(request: Request) -> dict[str, Any]:
+        return await server.moves.preview_program(await parsed(request, schema.ProgramRequest))
+
+    async def program_start(request: Request) -> dict[str, Any]:
+        client = server.driver_of(request)
+        body = await parsed(request, schema.ProgramRequest)
+        return server.started(client, await server.moves.start_program(client, body))
+
+    async def from_keyframes(request: Request) -> dict[str, Any]:
+        return server.moves.from_keyframes(await parsed(request, schema.KeyframesRequest))
+
+    for path, handler in (
+        ("/api/target/preview", target_preview),
+        ("/api/target/go", target_go),
+        ("/api/program/preview", program_preview),
+        ("/api/program/start", program_start),
+        ("/api/program/from_keyframes", from_keyframes),
+    ):
+        app.add_api_route(path, answers(handler), methods=["POST"], include_in_schema=False)
 
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     app.add_middleware(AccessMiddleware, policy=policy or AccessPolicy(None), server=server)

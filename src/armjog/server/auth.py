@@ -11,7 +11,11 @@ The policy, in the order :class:`AccessPolicy` applies it:
    WebSocket handshakes are refused (HTTP 403).
 3. A WebSocket whose ``Origin`` header is not the page's own origin (the scheme and
    the ``Host`` it asked for) is refused, so another page open in the same browser
-   cannot drive the arm. Browsers always send ``Origin``; scripts need not.
+   cannot drive the arm. Browsers always send ``Origin``; scripts need not. The same
+   holds for HTTP requests that are not ``GET`` or ``HEAD`` (the ones that preview or
+   start moves), which must also send JSON (``Content-Type: application/json``), a
+   type no other site's form can send and a script of another site can only send
+   after a CORS check this server never passes.
 
 The token is compared in constant time, and :class:`RedactToken` keeps it out of
 every log line uvicorn writes (:func:`uvicorn_log_config`).
@@ -206,6 +210,25 @@ class AccessPolicy:
                 401,
                 "this armjog server needs its access token: open the URL it printed "
                 "when it started (the one ending in ?token=...)",
+            )
+        return ALLOW
+
+    def check_http(
+        self, query_string: bytes, headers: Mapping[str, str], port: int, method: str
+    ) -> Decision:
+        """:meth:`check_request`, plus for methods other than GET and HEAD the Origin
+        check and a JSON body."""
+        decision = self.check_request(query_string, headers, port)
+        if not decision.allowed or method in ("GET", "HEAD"):
+            return decision
+        if not origin_matches(headers.get("origin"), headers.get("host")):
+            return Decision(
+                False, 403, f"a request from another origin ({headers.get('origin')}) refused"
+            )
+        kind = headers.get("content-type", "").split(";", 1)[0].strip().lower()
+        if kind != "application/json":
+            return Decision(
+                False, 415, f"send the body as JSON (Content-Type: application/json), not {kind!r}"
             )
         return ALLOW
 

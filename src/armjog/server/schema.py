@@ -7,21 +7,41 @@ Client → server (one JSON object per text frame, at most :data:`MAX_MESSAGE_BY
   20 Hz or more while an input is held;
 - ``{"type": "stop"}``: decelerate to rest. Never refused, not even when rate-limited;
 - ``{"type": "take_over"}``: become the driver (the arm stops at the hand-over);
-- ``{"type": "release"}``: stop driving (the arm stops).
+- ``{"type": "release"}``: stop driving (the arm stops);
+- ``{"type": "program_pause"}``, ``{"type": "program_resume"}``,
+  ``{"type": "program_stop"}``: pause the running move (a program or a go-to) on its
+  path, resume it, or slow it to a stop on its path and end it. Driver only;
+- ``{"type": "alive"}``: nothing but "this page is still here". While a move runs the
+  driver must send something at least every :data:`MOVE_LINK_TIMEOUT_S` (the page
+  sends this four times a second), or the move is stopped: a move holds no jog, so the
+  jog watchdog cannot notice a page that went away.
 
-Server → client: ``welcome`` (your id and role, once), ``state`` (telemetry and who
-drives, :data:`STATE_HZ` times a second), ``role`` (your role changed, and why) and
-``error`` (what was wrong with a message and whether the arm was stopped).
+Server → client: ``welcome`` (your id and role, once), ``client_key`` (the key that
+proves an HTTP request comes from this socket, once, right after), ``state`` (telemetry,
+who drives and the move in progress, :data:`STATE_HZ` times a second), ``role`` (your
+role changed, and why), ``move`` (a move started: what and its path, to every client)
+and ``error`` (what was wrong with a message and whether the arm was stopped).
 
-New message types (a target to go to, a program to run) are new members of
-:data:`ClientMessage`; a client that sends a type this server does not know gets an
-error listing the types it does know.
+Moves start over HTTP, because a program is larger than a socket message (bodies are
+the models at the end of this module, at most :data:`MAX_BODY_BYTES`):
+
+- ``POST /api/target/preview`` :class:`TargetRequest` → the path to (x, y), its
+  duration, or why it cannot be reached; anyone may ask;
+- ``POST /api/target/go`` :class:`TargetRequest` → the move starts. Driver only;
+- ``POST /api/program/preview`` :class:`ProgramRequest` → the steps and the path, or
+  the problems with their lines and keys; anyone may ask;
+- ``POST /api/program/start`` :class:`ProgramRequest` → the program starts. Driver only;
+- ``POST /api/program/from_keyframes`` :class:`KeyframesRequest` → a program's TOML.
+
+"Driver only" requests carry the driver socket's key in the :data:`CLIENT_KEY_HEADER`
+header. A client that sends a message type this server does not know gets an error
+listing the types it does know.
 """
 
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
@@ -35,6 +55,30 @@ MAX_MESSAGE_BYTES = 1024
 
 #: State messages per second, to every client.
 STATE_HZ = 50.0
+
+#: The header that carries a socket's key on "driver only" HTTP requests.
+CLIENT_KEY_HEADER = "x-armjog-client"
+
+#: Largest program text, bytes of UTF-8.
+MAX_PROGRAM_BYTES = 64 * 1024
+
+#: Largest HTTP request body, bytes: a program of MAX_PROGRAM_BYTES, JSON-escaped.
+MAX_BODY_BYTES = 4 * MAX_PROGRAM_BYTES
+
+#: Most keyframes in one request.
+MAX_KEYFRAMES = 500
+
+#: Longest name of a program or file, characters.
+MAX_NAME_CHARS = 120
+
+#: Longest wait at a keyframe, s.
+MAX_WAIT_S = 3600.0
+
+#: A move stops when its driver has sent nothing for this long, s.
+MOVE_LINK_TIMEOUT_S = 2.0
+
+
+BodyT = TypeVar("BodyT", bound=BaseModel)
 
 
 class _Message(BaseModel):
@@ -67,20 +111,78 @@ class ReleaseMessage(_Message):
     type: Literal["release"]
 
 
+class ProgramPauseMessage(_Message):
+    """Pause the running move on its path (within the limits)."""
+
+    type: Literal["program_pause"]
+
+
+class ProgramResumeMessage(_Message):
+    """Resume a paused move."""
+
+    type: Literal["program_resume"]
+
+
+class ProgramStopMessage(_Message):
+    """Slow the running move to a stop on its path, and end it."""
+
+    type: Literal["program_stop"]
+
+
+class AliveMessage(_Message):
+    """The page is still there (see :data:`MOVE_LINK_TIMEOUT_S`)."""
+
+    type: Literal["alive"]
+
+
 ClientMessage = Annotated[
-    JogMessage | StopMessage | TakeOverMessage | ReleaseMessage,
+    JogMessage
+    | StopMessage
+    | TakeOverMessage
+    | ReleaseMessage
+    | ProgramPauseMessage
+    | ProgramResumeMessage
+    | ProgramStopMessage
+    | AliveMessage,
     Field(discriminator="type"),
 ]
+
+ParsedMessage = (
+    JogMessage
+    | StopMessage
+    | TakeOverMessage
+    | ReleaseMessage
+    | ProgramPauseMessage
+    | ProgramResumeMessage
+    | ProgramStopMessage
+    | AliveMessage
+)
 
 _ADAPTER: TypeAdapter[Any] = TypeAdapter(ClientMessage)
 
 #: The ``type`` values clients may send.
-MESSAGE_TYPES = ("jog", "stop", "take_over", "release")
+MESSAGE_TYPES = (
+    "jog",
+    "stop",
+    "take_over",
+    "release",
+    "program_pause",
+    "program_resume",
+    "program_stop",
+    "alive",
+)
+
+#: The move controls, by message class: the name of the call on the timeline.
+MOVE_CONTROLS: dict[type[_Message], str] = {
+    ProgramPauseMessage: "pause",
+    ProgramResumeMessage: "resume",
+    ProgramStopMessage: "stop",
+}
 
 _EXAMPLE = '{"type": "jog", "vx": 0.05, "vy": 0.0} or {"type": "stop"}'
 
 
-def parse_client_message(text: str) -> JogMessage | StopMessage | TakeOverMessage | ReleaseMessage:
+def parse_client_message(text: str) -> ParsedMessage:
     """Validate one client message.
 
     Raises:
@@ -129,6 +231,7 @@ def _keys_of(message_type: str) -> str:
         "stop": '{"type": "stop"}',
         "take_over": '{"type": "take_over"}',
         "release": '{"type": "release"}',
+        **{t: f'{{"type": "{t}"}}' for t in MESSAGE_TYPES[4:]},
     }
     return f"expected {fields.get(message_type, _EXAMPLE)}"
 
@@ -151,8 +254,101 @@ def role_changed(role: str, reason: str) -> dict[str, Any]:
     return {"type": "role", "role": role, "reason": reason}
 
 
+def client_key(key: str) -> dict[str, Any]:
+    """The key that proves an HTTP request comes from this socket (see
+    :data:`CLIENT_KEY_HEADER`). Sent once, to this socket only."""
+    return {"type": "client_key", "key": key, "header": CLIENT_KEY_HEADER}
+
+
+def move_started(move: dict[str, Any], path: list[list[float]]) -> dict[str, Any]:
+    """A move started: what it is (as in ``state``) and its planned path, m."""
+    return {"type": "move", "move": move, "path": path}
+
+
 def error(code: str, message: str, *, stopped: bool) -> dict[str, Any]:
     """A message was refused. ``code`` is one of ``invalid``, ``too_large``,
-    ``rate_limited``, ``not_driver``, ``too_many_clients``; ``stopped`` says whether the
-    arm was stopped because of it."""
+    ``rate_limited``, ``not_driver``, ``too_many_clients``, ``no_move`` (nothing to
+    pause, resume or stop) and ``move_stopped`` (the driver went silent during a move);
+    ``stopped`` says whether the arm was stopped because of it."""
     return {"type": "error", "code": code, "message": message, "stopped": stopped}
+
+
+# ---------------------------------------------------------------------- HTTP bodies
+class _Body(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class TargetRequest(_Body):
+    """A tip position to preview or go to, m, and the cruise speed (default and upper
+    bound: the arm's ``workspace.max_tip_speed_mps``)."""
+
+    x: float = Field(allow_inf_nan=False, description="target x, m")
+    y: float = Field(allow_inf_nan=False, description="target y, m")
+    speed_mps: float | None = Field(
+        default=None, gt=0.0, allow_inf_nan=False, description="cruise speed, m/s"
+    )
+
+
+class ProgramRequest(_Body):
+    """A program's TOML text (at most :data:`MAX_PROGRAM_BYTES`) and the name its
+    problems are reported under (a file name)."""
+
+    text: str = Field(description="the program, TOML (its size is checked in bytes)")
+    source: str = Field(
+        default="program", min_length=1, max_length=MAX_NAME_CHARS, pattern=r"^[^\x00-\x1f]+$"
+    )
+
+
+class Keyframe(_Body):
+    """A marked tip position, m, with what to do there."""
+
+    x: float = Field(allow_inf_nan=False, description="tip x, m")
+    y: float = Field(allow_inf_nan=False, description="tip y, m")
+    gripper: Literal["open", "close"] | None = None
+    wait_s: float | None = Field(default=None, ge=0.0, le=MAX_WAIT_S, allow_inf_nan=False)
+    label: str | None = Field(default=None, max_length=MAX_NAME_CHARS)
+
+
+class KeyframesRequest(_Body):
+    """Keyframes (at most :data:`MAX_KEYFRAMES`) to write as a program."""
+
+    keyframes: list[Keyframe] = Field(min_length=1, max_length=MAX_KEYFRAMES)
+    name: str = Field(default="keyframes", min_length=1, max_length=MAX_NAME_CHARS)
+    speed_mps: float | None = Field(default=None, gt=0.0, allow_inf_nan=False)
+
+
+def parse_body(model: type[BodyT], data: bytes) -> BodyT:
+    """Validate an HTTP request body.
+
+    Raises:
+        CommandError: saying which field is wrong and how (``keyframes.3.x: ...``).
+    """
+    try:
+        return model.model_validate_json(data)
+    except ValidationError as exc:
+        raise CommandError(_explain_body(exc, model)) from None
+
+
+def _explain_body(exc: ValidationError, model: type[BaseModel]) -> str:
+    error = exc.errors(include_url=False)[0]
+    kind = error["type"]
+    fields = ", ".join(model.model_fields)
+    if kind == "json_invalid":
+        return f"the body is not JSON ({error['ctx']['error']}); send an object with {fields}"
+    if kind in ("model_type", "model_attributes_type", "dict_type") and not error["loc"]:
+        return f"the body must be a JSON object with {fields}"
+    where = ".".join(str(part) for part in error["loc"])
+    if kind == "extra_forbidden":
+        return f"unknown key {where!r}; known: {fields}"
+    if kind == "missing":
+        return f"missing {where!r}"
+    if kind in ("float_type", "finite_number", "float_parsing"):
+        return f"{where} must be a finite number, got {_short(error.get('input'))}"
+    if kind == "too_long":
+        return f"{where}: too long: at most {error['ctx']['max_length']}"
+    return f"{where}: {error['msg']}"
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import hmac
 import json
+import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -119,6 +121,10 @@ class Client:
     bucket: TokenBucket = field(default_factory=lambda: TokenBucket(MESSAGE_RATE_HZ, MESSAGE_BURST))
     #: When each throttled notice code may be sent again (event loop time, s).
     next_notice: dict[str, float] = field(default_factory=dict)
+    #: Proves that an HTTP request comes from this socket; only this socket is told.
+    key: str = field(default_factory=lambda: secrets.token_urlsafe(24), repr=False)
+    #: When a frame last arrived on this socket (event loop time, s).
+    last_seen: float = 0.0
 
     @property
     def source(self) -> str:
@@ -167,6 +173,15 @@ class Session:
             self.driver = None
             return True
         return False
+
+    def by_key(self, key: str | None) -> Client | None:
+        """The connected client whose key is ``key``, or None."""
+        if not key:
+            return None
+        for client in self.clients:
+            if hmac.compare_digest(client.key.encode(), key.encode()):
+                return client
+        return None
 
     def role_of(self, client: Client) -> str:
         return DRIVER if self.driver is client else VIEWER

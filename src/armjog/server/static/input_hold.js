@@ -1,8 +1,9 @@
 // Press and hold on the workspace: the tip moves toward the point under the finger or
 // the mouse at the set speed, slowing down over the last SLOW_TIME_S of the way (the
 // speed falls in proportion to the distance, so it settles without overshoot);
-// dragging moves the point; letting go stops. This is one "workspace tool" of the view; others (click
-// to set a target and go there) can take the view's pointer events the same way.
+// dragging moves the point; letting go stops. This is the workspace's "Hold to jog"
+// mode; in "Click to go" mode the view's pointer events go to the TargetTool instead
+// (input_target.js), and this one ignores them.
 
 /** The speed falls in proportion to the distance within speed × SLOW_TIME_S of the point. */
 export const SLOW_TIME_S = 0.3;
@@ -14,10 +15,11 @@ export const MIN_SLOW_RADIUS_M = 0.004;
 export const ARRIVED_M = 0.0005;
 
 export class HoldToGo {
-  constructor(view, drive, tip) {
+  constructor(view, drive, tip, enabled = () => true) {
     this.view = view;
     this.drive = drive;
     this.tip = tip; // () => {x, y} of the latest state, m
+    this.enabled = enabled; // () => true in "Hold to jog" mode
     this.pointer = null;
     this.target = null;
     view.onPointer((type, event, world) => this.onViewPointer(type, event, world));
@@ -25,7 +27,7 @@ export class HoldToGo {
 
   onViewPointer(type, event, world) {
     if (type === "down") {
-      if (this.pointer !== null || event.button > 0) return false;
+      if (this.pointer !== null || event.button > 0 || !this.enabled()) return false;
       this.pointer = event.pointerId;
       this.target = world;
       this.view.setTarget(world);
@@ -57,8 +59,9 @@ export class HoldToGo {
   }
 
   reset() {
+    const held = this.pointer !== null;
     this.pointer = null;
     this.target = null;
-    this.view.setTarget(null);
+    if (held) this.view.setTarget(null);
   }
 }

@@ -1,6 +1,9 @@
 // Arrow keys and WASD move the tip; Shift for fine moves; Space or Escape = STOP;
-// [ and ] change the speed. Keys are read by position (event.code), so WASD works on
-// any layout. Focus loss forgets held keys: their keyup may never come.
+// [ and ] change the speed; M marks a keyframe, G switches the workspace between
+// "Hold to jog" and "Click to go", Enter goes to the previewed target. Keys are read by
+// position (event.code), so WASD works on any layout. Focus loss forgets held keys:
+// their keyup may never come. While typing in a text field (the program editor) only
+// Escape is taken: it still stops the arm.
 
 const DIRECTIONS = {
   ArrowUp: [0, 1],
@@ -13,8 +16,18 @@ const DIRECTIONS = {
   KeyD: [1, 0],
 };
 
+/** True for elements that take typing: the keys belong to them, not to the arm. */
+export function isEditable(el) {
+  if (!el || !(el instanceof Element)) return false;
+  if (el.isContentEditable) return true;
+  const tag = el.tagName;
+  if (tag === "TEXTAREA" || tag === "SELECT") return true;
+  if (tag !== "INPUT") return false;
+  return !["range", "button", "checkbox", "radio", "submit", "reset", "file", "color"].includes(el.type);
+}
+
 export class Keyboard {
-  constructor(drive, { onStop, onSpeedStep }) {
+  constructor(drive, { onStop, onSpeedStep, onMark = () => {}, onToggleMode = () => {}, onGo = () => {} }) {
     this.drive = drive;
     this.held = new Set();
     window.addEventListener("keydown", (event) => this.keydown(event), { capture: true });
@@ -26,11 +39,24 @@ export class Keyboard {
     });
     this.onStop = onStop;
     this.onSpeedStep = onSpeedStep;
+    this.onMark = onMark;
+    this.onToggleMode = onToggleMode;
+    this.onGo = onGo;
   }
 
   keydown(event) {
     if (event.ctrlKey || event.metaKey || event.altKey) return;
     const code = event.code;
+    if (isEditable(event.target) && code !== "Escape") return;
+    if (code === "KeyM" || code === "KeyG" || code === "Enter" || code === "NumpadEnter") {
+      if (code !== "KeyM" && code !== "KeyG" && event.target instanceof HTMLButtonElement) return;
+      event.preventDefault();
+      if (event.repeat) return;
+      if (code === "KeyM") this.onMark();
+      else if (code === "KeyG") this.onToggleMode();
+      else this.onGo();
+      return;
+    }
     if (code === "Space" || code === "Escape") {
       event.preventDefault();
       if (!event.repeat) this.onStop();

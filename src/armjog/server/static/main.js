@@ -1,12 +1,18 @@
-// The page: loads the arm's geometry, connects, and wires the inputs to the drive.
+// The page: loads the arm's geometry, connects, and wires the inputs to the drive, and
+// the workspace tools, the program editor and the teach list to the moves.
 
+import { Api } from "./api.js";
 import { Connection } from "./connection.js";
 import { Drive } from "./drive.js";
 import { Gamepads } from "./input_gamepad.js";
 import { HoldToGo } from "./input_hold.js";
 import { Joystick } from "./input_joystick.js";
 import { Keyboard } from "./input_keyboard.js";
+import { TargetTool } from "./input_target.js";
+import { MoveBar } from "./moves.js";
 import { Panel } from "./panel.js";
+import { ProgramEditor } from "./program.js";
+import { Teach } from "./teach.js";
 import { WorkspaceView } from "./view.js";
 
 const $ = (id) => document.getElementById(id);
@@ -42,26 +48,30 @@ try {
 }
 
 const arm = info.arm;
+const limits = info.server;
 $("arm-name").textContent =
   `${info.server.arm_name} · ${info.server.backend} backend · ` +
   `ℓ1 ${Math.round(arm.l1 * 1000)} mm, ℓ2 ${Math.round(arm.l2 * 1000)} mm`;
 
 const scheme = location.protocol === "https:" ? "wss:" : "ws:";
 const connection = new Connection(`${scheme}//${location.host}/ws`);
+const api = new Api();
 const view = new WorkspaceView($("workspace"), info);
 const panel = new Panel(arm);
 const drive = new Drive(connection, { maxSpeed: arm.max_tip_speed_mps });
 
 let role = "none";
 let session = info.session;
-let tip = info.telemetry && "x" in info.telemetry ? { x: info.telemetry.x, y: info.telemetry.y } : null;
-if (info.telemetry && "x" in info.telemetry) {
-  view.update(info.telemetry);
-  panel.update(info.telemetry);
+let telemetry = info.telemetry && "x" in info.telemetry ? info.telemetry : null;
+let tip = telemetry ? { x: telemetry.x, y: telemetry.y } : null;
+if (telemetry) {
+  view.update(telemetry);
+  panel.update(telemetry);
 }
 
 function refreshEnabled() {
   drive.setEnabled(connection.open && role === "driver" && document.visibilityState === "visible");
+  refreshButtons();
 }
 
 function stopAll() {
@@ -92,8 +102,33 @@ $("fine").addEventListener("click", () => {
   $("fine").setAttribute("aria-pressed", String(drive.fineToggle));
 });
 
+// ------------------------------------------------------------------ the workspace's mode
+// "jog": press and hold moves the tip toward the point (HoldToGo); "go": a click sets a
+// target whose move is planned and drawn, and Go starts it (TargetTool).
+let mode = "jog";
+const HINTS = { jog: "press & hold to go there", go: "click to plan a move there, then Go" };
+function setMode(next) {
+  mode = next;
+  document.body.dataset.mode = mode;
+  $("mode-jog").setAttribute("aria-pressed", String(mode === "jog"));
+  $("mode-go").setAttribute("aria-pressed", String(mode === "go"));
+  $("hint").textContent = HINTS[mode];
+  if (mode === "go") hold.reset();
+  drive.update();
+}
+$("mode-jog").addEventListener("click", () => setMode("jog"));
+$("mode-go").addEventListener("click", () => setMode("go"));
+
 // ------------------------------------------------------------------ inputs
-drive.add(new Keyboard(drive, { onStop: stopAll, onSpeedStep: stepSpeed }));
+drive.add(
+  new Keyboard(drive, {
+    onStop: stopAll,
+    onSpeedStep: stepSpeed,
+    onMark: () => teach.mark(),
+    onToggleMode: () => setMode(mode === "jog" ? "go" : "jog"),
+    onGo: () => goToTarget(),
+  }),
+);
 drive.add(new Joystick($("joystick"), $("joystick-knob"), drive));
 drive.add(
   new Gamepads(drive, {
@@ -104,7 +139,7 @@ drive.add(
     },
   }),
 );
-drive.add(new HoldToGo(view, drive, () => tip));
+const hold = drive.add(new HoldToGo(view, drive, () => tip, () => mode === "jog"));
 
 $("stop").addEventListener("pointerdown", (event) => {
   event.preventDefault();
@@ -114,29 +149,177 @@ $("stop").addEventListener("click", stopAll);
 $("take-over").addEventListener("click", () => connection.send({ type: "take_over" }));
 
 document.addEventListener("visibilitychange", () => {
+  // A hidden page stops the arm, a move in progress (even a paused one) included.
   if (document.visibilityState !== "visible" && role === "driver") connection.send({ type: "stop" });
   refreshEnabled();
 });
 
+// ------------------------------------------------------------------ moves
+const moveBar = new MoveBar(
+  connection,
+  view,
+  {
+    bar: $("move-bar"),
+    name: $("move-name"),
+    state: $("move-state"),
+    detail: $("move-detail"),
+    fill: $("move-fill"),
+    pause: $("move-pause"),
+    stop: $("move-stop"),
+  },
+  {
+    onEnd: (move) => {
+      target.moveEnded(move);
+      if (move.state === "cancelled" && move.reason) toast(`${move.name}: cancelled by ${move.reason}`);
+      refreshButtons();
+    },
+  },
+);
+const target = new TargetTool(
+  view,
+  api,
+  { card: $("target-card"), text: $("target-text"), go: $("target-go"), clear: $("target-clear") },
+  { enabled: () => mode === "go", speed: () => drive.speed, onChange: () => refreshButtons() },
+);
+const editor = new ProgramEditor(
+  api,
+  view,
+  {
+    text: $("program-text"),
+    file: $("program-file"),
+    open: $("program-open"),
+    save: $("program-save"),
+    run: $("program-run"),
+    summary: $("program-summary"),
+    problems: $("program-problems"),
+    steps: $("program-steps"),
+  },
+  { maxBytes: limits.max_program_bytes, tip: () => tip, onChange: () => refreshButtons(), toast },
+);
+$("program-run").addEventListener("click", () => editor.run());
+$("program-example").addEventListener("click", () => {
+  editor.setText(exampleProgram(tip || { x: 0, y: arm.l1 + arm.l2 * 0.5 }), "example.program.toml");
+});
+const teach = new Teach(
+  api,
+  view,
+  {
+    mark: $("mark"),
+    gripper: $("mark-gripper"),
+    gripperRow: $("mark-gripper-row"),
+    wait: $("mark-wait"),
+    list: $("keyframes"),
+    count: $("keyframe-count"),
+    clear: $("teach-clear"),
+    name: $("teach-name"),
+    save: $("teach-save"),
+    edit: $("teach-edit"),
+  },
+  {
+    tip: () => tip,
+    speed: () => drive.speed,
+    hasGripper: "gripper" in arm.joints,
+    maxKeyframes: limits.max_keyframes,
+    toast,
+    onProgram: (text, filename) => {
+      editor.setText(text, filename);
+      selectTab("program");
+    },
+  },
+);
+
+function goToTarget() {
+  if (role === "driver" && !moveBar.active) target.go();
+}
+
+/** Enable what this page may do now: only the driver starts moves, one at a time. */
+function refreshButtons() {
+  const driving = role === "driver" && connection.open;
+  const why = driving ? "" : "only the driver can start moves; take over to drive";
+  const busy = moveBar.active ? "a move is in progress: stop it first" : "";
+  const go = $("target-go");
+  go.disabled = !driving || !target.ready || moveBar.active;
+  go.title = why || busy;
+  const run = $("program-run");
+  run.disabled = !driving || !editor.ready || moveBar.active;
+  run.title = why || busy || (editor.ready ? "run the program" : "the program has problems, or none yet");
+}
+
+/** A program around `centre` (m) that fits a small arm: a square, then a circle. */
+function exampleProgram(centre) {
+  const reach = arm.l1 + arm.l2;
+  const h = Math.round(reach * 0.06 * 1000) / 1000; // half the side, m
+  const r4 = (v) => Math.round(v * 10000) / 10000;
+  const [cx, cy] = [r4(centre.x), r4(centre.y - h)];
+  const p = (x, y) => `[${r4(x)}, ${r4(y)}]`;
+  return `# A square and a circle below where the tip was. Positions in m, speeds in m/s.
+[program]
+name = "example"
+speed_mps = ${r4(Math.min(0.1, arm.max_tip_speed_mps * 0.5))}
+corner_m = ${r4(h / 10)}
+
+[[step]]
+move_to = ${p(cx - h, cy + h)}
+
+[[step]]
+waypoints = [${p(cx + h, cy + h)}, ${p(cx + h, cy - h)}, ${p(cx - h, cy - h)}, ${p(cx - h, cy + h)}]
+
+[[step]]
+wait_s = 0.5
+
+[[step]]
+line_to = ${p(cx, cy + h)}
+
+[[step]]
+arc = { center = ${p(cx, cy)}, sweep_deg = -360 }
+
+[[step]]
+move_to = ${p(centre.x, centre.y)}
+`;
+}
+
+// ------------------------------------------------------------------ tabs
+const TABS = ["readouts", "program", "teach"];
+function selectTab(name) {
+  for (const t of TABS) {
+    $(`tab-${t}`).setAttribute("aria-selected", String(t === name));
+    $(`panel-${t}`).hidden = t !== name;
+  }
+}
+for (const t of TABS) $(`tab-${t}`).addEventListener("click", () => selectTab(t));
+
+if (info.move) {
+  moveBar.started(info.move, info.move.path || []);
+}
+
 // ------------------------------------------------------------------ the socket
 const recentErrors = new Map();
+let resting = false;
 connection.addEventListener("open", () => panel.connection("open"));
 connection.addEventListener("close", () => {
   role = "none";
   panel.connection("closed");
   panel.session(role, session);
+  moveBar.setRole(role);
   refreshEnabled();
 });
 connection.addEventListener("welcome", ({ detail }) => {
   role = detail.role;
   panel.session(role, session);
+  moveBar.setRole(role);
   refreshEnabled();
 });
+connection.addEventListener("client_key", ({ detail }) => api.setKey(detail));
 connection.addEventListener("role", ({ detail }) => {
   role = detail.role;
   toast(detail.reason, "role");
   panel.session(role, session);
+  moveBar.setRole(role);
   refreshEnabled();
+});
+connection.addEventListener("move", ({ detail }) => {
+  moveBar.started(detail.move, detail.path);
+  refreshButtons();
 });
 connection.addEventListener("state", ({ detail }) => {
   const t = detail.telemetry;
@@ -145,6 +328,16 @@ connection.addEventListener("state", ({ detail }) => {
   view.update(t);
   panel.update(t);
   panel.session(role, session);
+  const wasActive = moveBar.active;
+  moveBar.update(detail.move);
+  if (wasActive !== moveBar.active) refreshButtons();
+  // Where the arm came to rest somewhere new, the previews are planned again from there.
+  const still = t.alpha_rate === 0 && t.beta_rate === 0 && !moveBar.active;
+  if (still && !resting) {
+    target.tipMoved(tip);
+    editor.tipMoved(tip);
+  }
+  resting = still;
 });
 connection.addEventListener("error", ({ detail }) => {
   const now = performance.now();
@@ -155,7 +348,8 @@ connection.addEventListener("error", ({ detail }) => {
 
 panel.connection("connecting");
 panel.session(role, session);
+refreshButtons();
 connection.connect();
 
 // For the browser tests and for poking around in the console.
-window.armjog = { connection, drive, view, panel };
+window.armjog = { connection, drive, view, panel, api, target, editor, teach, moveBar, setMode, selectTab };

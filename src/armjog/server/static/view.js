@@ -3,8 +3,9 @@
 // commanded velocity and the hold-to-go target (every frame that has news).
 //
 // World coordinates are metres with y up and the base at the origin. Tools that work
-// on the workspace (hold-to-go now; set-a-target later) get pointer events in world
-// coordinates through `onPointer`.
+// on the workspace (hold-to-go, click-to-go) get pointer events in world coordinates
+// through `onPointer`. Planned paths (a go-to preview, a program, the move in
+// progress) are overlays, drawn under the arm: `setOverlay(name, {points, ...})`.
 
 const COLORS = {
   grid: "rgba(141, 160, 189, 0.08)",
@@ -19,7 +20,16 @@ const COLORS = {
   joint: "#0b1220",
   trail: [244, 114, 182],
   target: "#a7f3d0",
+  refused: "#f87171",
   label: "rgba(141, 160, 189, 0.75)",
+};
+
+/** Overlay styles by name; a later name is drawn on top. */
+export const OVERLAYS = {
+  marks: { color: "#f8fafc", width: 1, dash: [2, 4], alpha: 0.7 },
+  program: { color: "#c4b5fd", width: 2, dash: [7, 5], alpha: 0.9 },
+  target: { color: "#a7f3d0", width: 2, dash: [6, 5], alpha: 0.9 },
+  move: { color: "#fde68a", width: 3, dash: [], alpha: 0.95 },
 };
 
 export const STATUS_COLORS = {
@@ -50,6 +60,8 @@ export class WorkspaceView {
     this.telemetry = null;
     this.trail = [];
     this.target = null;
+    this.targetStyle = "hold";
+    this.overlays = {};
     this.pointerListeners = [];
     this.layer = document.createElement("canvas");
     this.mask = this.buildMask(this.ws.grid);
@@ -296,8 +308,17 @@ export class WorkspaceView {
     if (!before || VISIBLE_KEYS.some((k) => before[k] !== telemetry[k])) this.dirty = true;
   }
 
-  setTarget(world) {
+  /** The target marker: "hold" (hold-to-go), "goal" (a go-to target) or "refused". */
+  setTarget(world, style = "hold") {
     this.target = world;
+    this.targetStyle = style;
+    this.dirty = true;
+  }
+
+  /** Draw (or with null, stop drawing) a path: {points: [[x, y], ...] m, dots?}. */
+  setOverlay(name, overlay) {
+    if (overlay && overlay.points && overlay.points.length > 0) this.overlays[name] = overlay;
+    else delete this.overlays[name];
     this.dirty = true;
   }
 
@@ -308,6 +329,9 @@ export class WorkspaceView {
     ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
     ctx.drawImage(this.layer, 0, 0);
     ctx.setTransform(this.dpr, 0, 0, this.dpr, 0, 0);
+    for (const name of Object.keys(OVERLAYS)) {
+      if (this.overlays[name]) this.drawOverlay(ctx, this.overlays[name], OVERLAYS[name]);
+    }
     this.drawTrail(ctx);
     const t = this.telemetry;
     if (t) this.drawArm(ctx, t);
@@ -412,11 +436,38 @@ export class WorkspaceView {
     }
   }
 
+  drawOverlay(ctx, overlay, style) {
+    const points = overlay.points;
+    ctx.save();
+    ctx.globalAlpha = style.alpha;
+    ctx.strokeStyle = style.color;
+    ctx.fillStyle = style.color;
+    ctx.lineWidth = style.width;
+    ctx.lineJoin = "round";
+    ctx.lineCap = "round";
+    ctx.setLineDash(style.dash);
+    ctx.beginPath();
+    points.forEach(([x, y], i) => {
+      const [sx, sy] = this.px(x, y);
+      if (i === 0) ctx.moveTo(sx, sy);
+      else ctx.lineTo(sx, sy);
+    });
+    ctx.stroke();
+    ctx.setLineDash([]);
+    for (const [x, y] of overlay.dots || []) {
+      const [sx, sy] = this.px(x, y);
+      ctx.beginPath();
+      ctx.arc(sx, sy, 3.5, 0, 2 * Math.PI);
+      ctx.fill();
+    }
+    ctx.restore();
+  }
+
   drawTarget(ctx, t) {
     const [x, y] = this.px(this.target.x, this.target.y);
-    ctx.strokeStyle = COLORS.target;
+    ctx.strokeStyle = this.targetStyle === "refused" ? COLORS.refused : COLORS.target;
     ctx.lineWidth = 2;
-    if (t) {
+    if (t && this.targetStyle !== "goal") {
       ctx.save();
       ctx.setLineDash([5, 5]);
       ctx.globalAlpha = 0.6;

@@ -1,0 +1,509 @@
+"""The server's side of planned moves: previews, go-to, programs, and the move in progress.
+
+The planning itself is :mod:`armjog.moves.service`'s; this module adds what a server
+shared by several clients needs around it:
+
+- **bounds before planning**: a target far outside the workspace, a program of more
+  than :data:`MAX_PROGRAM_STEPS` steps or one whose path is longer than
+  :data:`MAX_PATH_REACHES` reaches is refused before anything is sampled (the planner
+  samples a path every 0.2% of the reach, so its cost grows with the path's length);
+- **one plan at a time**, in a worker thread, so the event loop never blocks, with at
+  most :data:`MAX_WAITING_PLANS` requests waiting (more get :class:`MoveRequestError` "busy");
+- **stop wins**: a stop or jog that arrives while a move is being planned cancels it
+  (:meth:`Moves.note_command` is called for every command the server gives the loop;
+  a plan started before the latest one is stopped as soon as it has started);
+- **the move in progress**: what it is, its path, and its state (``running``,
+  ``pausing``, ``paused``, ``stopping``, then one of ``finished``, ``stopped`` — by
+  ``program_stop`` — or ``cancelled`` — by a jog, a stop, a fault or a hand-over).
+
+Pause, resume and stop call the trajectory's own thread-safe controls.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import math
+from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+import numpy as np
+
+from armjog.config import ArmConfig
+from armjog.control.loop import JogLoop
+from armjog.errors import ArmjogError, InputError, PathError
+from armjog.moves.paths import Arc, Line, Point, Segment, waypoint_path
+from armjog.moves.program import Program, ProgramError, parse_program
+from armjog.moves.service import (
+    go_to,
+    keyframes_to_program,
+    polyline,
+    preview_program,
+    preview_target,
+    start_program,
+)
+from armjog.moves.trajectory import Timeline
+from armjog.server import schema
+from armjog.server.region import region_bounds
+
+T = TypeVar("T")
+
+#: Most steps in a program.
+MAX_PROGRAM_STEPS = 1000
+
+#: Longest program path, in reaches (ℓ1 + ℓ2) of the arm: 105 m on the desk arm.
+MAX_PATH_REACHES = 300.0
+
+#: Targets and program points may lie this far (a fraction of the reach) outside the
+#: workspace's bounding box before they are refused unplanned; nearer ones are left to
+#: the planner, which says which limit they break.
+BOUNDS_MARGIN = 0.1
+
+#: Requests that may wait for the planner; more are refused as busy.
+MAX_WAITING_PLANS = 4
+
+#: How long a go-to or a program start waits for the arm to come to rest, s.
+REST_WAIT_S = 2.0
+
+#: Drawn points of a move's path.
+MAX_PATH_POINTS = 800
+
+#: Move states after which nothing changes.
+FINAL_STATES = ("finished", "stopped", "cancelled")
+
+
+class MoveRequestError(ArmjogError):
+    """A move request that cannot be carried out: an HTTP status, a short code, a
+    message for people and, for programs, the problems with their lines."""
+
+    def __init__(
+        self, status: int, code: str, message: str, problems: list[dict[str, Any]] | None = None
+    ) -> None:
+        super().__init__(message)
+        self.status = status
+        self.code = code
+        self.message = message
+        self.problems = problems
+
+    def body(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"ok": False, "code": self.code, "error": self.message}
+        if self.problems is not None:
+            out["problems"] = self.problems
+        return out
+
+
+# ---------------------------------------------------------------------- bounds
+def outer_bounds(config: ArmConfig) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max), m: the workspace's bounding box, widened by
+    :data:`BOUNDS_MARGIN` of the reach."""
+    x0, x1, y0, y1 = region_bounds(config)
+    pad = BOUNDS_MARGIN * (config.l1 + config.l2)
+    return x0 - pad, x1 + pad, y0 - pad, y1 + pad
+
+
+def outside(config: ArmConfig, point: Point) -> str | None:
+    """Why ``point`` (m) is too far outside the workspace to plan a move to, or None."""
+    x0, x1, y0, y1 = outer_bounds(config)
+    x, y = point
+    if x0 <= x <= x1 and y0 <= y <= y1:
+        return None
+    return (
+        f"({x:.4g}, {y:.4g}) m is outside the arm's workspace "
+        f"(x {x0:.3g} to {x1:.3g} m, y {y0:.3g} to {y1:.3g} m)"
+    )
+
+
+def _points_of(step_kind: str, value: Any) -> list[Point]:
+    if step_kind in ("move_to", "line_to"):
+        return [value]
+    if step_kind == "waypoints":
+        return list(value)
+    if step_kind == "arc":
+        return [value[k] for k in ("via", "to", "center") if k in value]
+    return []
+
+
+def _segments(kind: str, value: Any, here: Point) -> list[Segment]:
+    """A step's path from ``here`` with sharp corners (at least as long as the planned
+    one, whose corners are rounded)."""
+    if kind in ("move_to", "line_to"):
+        return [Line(here, value)]
+    if kind == "waypoints":
+        return list(waypoint_path([here, *value]))
+    if "via" in value:
+        return [Arc.through(here, value["via"], value["to"])]
+    if "sweep_deg" in value:
+        return [Arc.about(here, value["center"], sweep_rad=math.radians(value["sweep_deg"]))]
+    return [Arc.about(here, value["center"], value["to"], direction=value.get("direction", "ccw"))]
+
+
+def program_bound_problems(
+    config: ArmConfig, program: Program, start: Point
+) -> list[dict[str, Any]]:
+    """What makes ``program`` too costly to plan: too many steps, a point far outside
+    the workspace, or a path longer than :data:`MAX_PATH_REACHES` reaches. Each problem
+    is ``{"line", "key", "message"}``, as in a preview."""
+    steps = program.steps
+    if len(steps) > MAX_PROGRAM_STEPS:
+        extra = steps[MAX_PROGRAM_STEPS]
+        return [
+            {
+                "line": extra.line,
+                "key": f"step {extra.index}",
+                "message": f"a program may have at most {MAX_PROGRAM_STEPS} steps here; "
+                f"it has {len(steps)}",
+            }
+        ]
+    problems = []
+    for step in steps:
+        for point in _points_of(step.kind, step.value):
+            why = outside(config, point)
+            if why is not None:
+                problems.append(
+                    {
+                        "line": step.line_of(step.kind),
+                        "key": f"step {step.index}: {step.kind}",
+                        "message": why,
+                    }
+                )
+                break
+    if problems:
+        return problems
+    limit = MAX_PATH_REACHES * (config.l1 + config.l2)
+    total, here = 0.0, start
+    for step in steps:
+        if step.kind not in ("move_to", "line_to", "waypoints", "arc"):
+            continue
+        try:
+            segments = _segments(step.kind, step.value, here)
+        except (InputError, PathError):
+            break  # the planner says what is wrong with it, with its line
+        if not segments:
+            continue
+        total += sum(s.length_m for s in segments)
+        here = segments[-1].end
+        if total > limit:
+            return [
+                {
+                    "line": step.line_of(step.kind),
+                    "key": f"step {step.index}: {step.kind}",
+                    "message": f"the program's path is longer than {limit:.4g} m "
+                    f"({MAX_PATH_REACHES:g} times the arm's reach) by here; split it into "
+                    "shorter programs",
+                }
+            ]
+    return []
+
+
+def check_program_text(config: ArmConfig, text: str, source: str, start: Point) -> None:
+    """Refuse a program that is too large, or too costly to plan, before planning.
+
+    A program with problems of its own (syntax, keys) passes: the preview or the start
+    reports those with their lines.
+
+    Raises:
+        MoveRequestError: with the problems, each with its line and key.
+    """
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size > schema.MAX_PROGRAM_BYTES:
+        message = f"the program is {size} bytes; the limit is {schema.MAX_PROGRAM_BYTES} bytes"
+        raise MoveRequestError(
+            413, "too_large", message, [{"line": 0, "key": "", "message": message}]
+        )
+    try:
+        program = parse_program(text, source)
+    except ProgramError:
+        return
+    problems = program_bound_problems(config, program, start)
+    if problems:
+        first = problems[0]
+        raise MoveRequestError(
+            422,
+            "too_costly",
+            f"{source}:{first['line']}: {first['key']}: {first['message']}",
+            problems,
+        )
+
+
+def timeline_path(timeline: Timeline) -> list[list[float]]:
+    """The planned tip path of a timeline's moves, m, for drawing."""
+    plans = [item.plan for item in timeline.items if item.plan is not None]
+    if not plans:
+        return []
+    return polyline(np.concatenate([p.polyline() for p in plans]), MAX_PATH_POINTS)
+
+
+# ---------------------------------------------------------------------- the move
+@dataclass(eq=False)
+class ActiveMove:
+    """A move started by a client."""
+
+    id: int
+    kind: str  # "go_to" or "program"
+    name: str
+    owner: Any  # the session's Client
+    timeline: Timeline
+    path: list[list[float]]
+    steps: int
+    target: list[float] | None = None
+    stopping: bool = False
+    reason: str | None = None
+    final: dict[str, Any] | None = field(default=None, repr=False)
+
+
+class Moves:
+    """Previews, go-to and programs on one jog loop, and the move in progress.
+
+    Args:
+        loop: The jog loop; the only calls made on it are ``follow`` (through the
+            service functions), ``stop``, ``at_rest``, ``moving_on_path``, ``targets``.
+    """
+
+    def __init__(self, loop: JogLoop) -> None:
+        self.loop = loop
+        self.config = loop.config
+        self.active: ActiveMove | None = None
+        self._ids = itertools.count(1)
+        self._planning = asyncio.Lock()
+        self._waiting = 0
+        #: Bumped for every command the server gives the loop (jog, stop, reject...).
+        self._generation = 0
+
+    # ------------------------------------------------------------------ commands
+    def note_command(self, reason: str) -> None:
+        """A jog, stop or other command went to the loop: it cancels a move being
+        planned, and is the reason if it ends the move in progress."""
+        self._generation += 1
+        move = self.active
+        if move is not None and move.final is None and move.reason is None:
+            move.reason = reason
+
+    def busy(self) -> ActiveMove | None:
+        """The move in progress, if it has not ended."""
+        move = self.active
+        if move is None or self._state(move) in FINAL_STATES:
+            return None
+        return move
+
+    def control(self, action: str) -> bool:
+        """``pause``, ``resume`` or ``stop`` the move in progress; False if none."""
+        move = self.busy()
+        if move is None:
+            return False
+        if action == "pause":
+            move.timeline.pause()
+        elif action == "resume":
+            move.timeline.resume()
+        elif action == "stop":
+            move.stopping = True
+            move.timeline.stop()
+        else:  # pragma: no cover - the schema allows only these
+            raise ValueError(f"unknown move control {action!r}")
+        return True
+
+    # ------------------------------------------------------------------ state
+    def _state(self, move: ActiveMove) -> str:
+        on_path = self.loop.moving_on_path  # first: the loop ends a path after finishing it
+        status = move.timeline.status()
+        if move.timeline.finished:
+            return "stopped" if status["ended"] == "stopped" else "finished"
+        if not on_path:
+            return "cancelled"
+        if move.stopping:
+            return "stopping"
+        if status["paused"]:
+            return "paused" if status["speed_factor"] == 0.0 else "pausing"
+        return "running"
+
+    def describe(self, move: ActiveMove | None = None) -> dict[str, Any] | None:
+        """The move in progress (or the last one) for the state messages."""
+        move = move or self.active
+        if move is None:
+            return None
+        if move.final is not None:
+            return move.final
+        state = self._state(move)
+        status = move.timeline.status()
+        reason = None
+        if state == "cancelled":
+            reason = move.reason or ("a backend fault" if self.loop.fault else "a new command")
+        elif state == "stopped":
+            reason = "stopped on its path"
+        out = {
+            "id": move.id,
+            "kind": move.kind,
+            "name": move.name,
+            "owner": move.owner.id,
+            "state": state,
+            "reason": reason,
+            "step": status["step"],
+            "steps": move.steps,
+            "label": status["label"],
+            "progress": status["progress"],
+            "elapsed_s": status["elapsed_s"],
+            "duration_s": status["duration_s"],
+            "target": move.target,
+        }
+        if state in FINAL_STATES:
+            move.final = out
+        return out
+
+    def with_path(self) -> dict[str, Any] | None:
+        """:meth:`describe` and the move's path (for ``GET /api/state``)."""
+        out = self.describe()
+        return None if out is None or self.active is None else {**out, "path": self.active.path}
+
+    # ------------------------------------------------------------------ planning
+    @contextlib.asynccontextmanager
+    async def _planner(self) -> AsyncIterator[None]:
+        if self._waiting >= MAX_WAITING_PLANS:
+            raise MoveRequestError(429, "busy", "the planner is busy; try again in a moment")
+        self._waiting += 1
+        try:
+            async with self._planning:
+                yield
+        finally:
+            self._waiting -= 1
+
+    async def _in_thread(self, work: Callable[[], T]) -> T:
+        async with self._planner():
+            return await asyncio.to_thread(work)
+
+    def _pose(self) -> dict[str, float]:
+        return dict(self.loop.targets)
+
+    def _tip(self) -> Point:
+        pose = self._pose()
+        return self.config.arm.tip(pose["alpha"], pose["beta"])
+
+    async def preview_target(self, request: schema.TargetRequest) -> dict[str, Any]:
+        """The move to the target from where the arm is: ``preview_target``'s answer,
+        with ``start`` (the tip now, m)."""
+        start = [round(v, 4) for v in self._tip()]
+        why = outside(self.config, (request.x, request.y))
+        if why is not None:
+            return {"ok": False, "error": why, "where": "target", "start": start}
+        pose = self._pose()
+        out = await self._in_thread(
+            lambda: preview_target(
+                self.config, pose, request.x, request.y, speed_mps=request.speed_mps
+            )
+        )
+        return {**out, "start": start}
+
+    async def preview_program(self, request: schema.ProgramRequest) -> dict[str, Any]:
+        """``preview_program``'s answer for the program from where the arm is."""
+        pose = self._pose()
+        try:
+            check_program_text(self.config, request.text, request.source, self._tip())
+        except MoveRequestError as exc:
+            if exc.status == 413:
+                raise
+            return {"ok": False, "error": exc.message, "problems": exc.problems or []}
+        return await self._in_thread(
+            lambda: preview_program(self.config, request.text, pose, source=request.source)
+        )
+
+    async def _ready_to_start(self) -> None:
+        """Wait (a little) for the arm to rest; refuse if a move is in progress."""
+        move = self.busy()
+        if move is not None:
+            what = "a program" if move.kind == "program" else "a go-to move"
+            raise MoveRequestError(
+                409, "busy", f"{what} is {self._state(move)}: stop it first (or press STOP)"
+            )
+        deadline = asyncio.get_running_loop().time() + REST_WAIT_S
+        while not self.loop.at_rest():
+            if asyncio.get_running_loop().time() > deadline:
+                raise MoveRequestError(
+                    409, "moving", "the arm is still moving; let go of every input first"
+                )
+            await asyncio.sleep(0.02)
+
+    async def _start(
+        self, owner: Any, kind: str, name: str, begin: Callable[[], Timeline], steps: int
+    ) -> ActiveMove:
+        await self._ready_to_start()
+        async with self._planner():
+            await self._ready_to_start()  # another request may have started one meanwhile
+            generation = self._generation
+
+            def work() -> Timeline:
+                timeline = begin()
+                if self._generation != generation:  # a stop or a jog came: it wins
+                    self.loop.stop(source="a command during planning")
+                    raise MoveRequestError(
+                        409,
+                        "cancelled",
+                        "a stop or jog arrived while the move was being planned; it did not start",
+                    )
+                return timeline
+
+            timeline = await asyncio.to_thread(work)
+        move = ActiveMove(next(self._ids), kind, name, owner, timeline, [], steps)
+        move.path = timeline_path(timeline)
+        self.active = move
+        return move
+
+    async def go_to(self, owner: Any, request: schema.TargetRequest) -> ActiveMove:
+        """Start the move of the tip to the target.
+
+        Raises:
+            MoveRequestError: a move is in progress, the arm does not come to rest, a command
+                came while planning, or the target cannot be reached (422, saying why).
+        """
+        why = outside(self.config, (request.x, request.y))
+        if why is not None:
+            raise MoveRequestError(422, "unreachable", why)
+        x, y = request.x, request.y
+        try:
+            move = await self._start(
+                owner,
+                "go_to",
+                f"go to ({x * 1000:.0f}, {y * 1000:.0f}) mm",
+                lambda: go_to(self.loop, x, y, speed_mps=request.speed_mps),
+                1,
+            )
+        except PathError as exc:
+            raise MoveRequestError(422, "unreachable", str(exc)) from None
+        move.target = [x, y]
+        return move
+
+    async def start_program(self, owner: Any, request: schema.ProgramRequest) -> ActiveMove:
+        """Start a program from where the arm rests.
+
+        Raises:
+            MoveRequestError: too large or costly, a move is in progress, the arm does not come
+                to rest, a command came while planning, or a problem in the program
+                (422, with every problem's line and key).
+        """
+        check_program_text(self.config, request.text, request.source, self._tip())
+        try:
+            program = parse_program(request.text, request.source)
+            name = program.name or request.source
+            move = await self._start(
+                owner,
+                "program",
+                name,
+                lambda: start_program(self.loop, request.text, source=request.source),
+                len(program.steps),
+            )
+        except ProgramError as exc:
+            problems = [{"line": p.line, "key": p.key, "message": p.message} for p in exc.problems]
+            raise MoveRequestError(422, "invalid_program", str(exc), problems) from None
+        except PathError as exc:  # the arm was not at rest after all
+            raise MoveRequestError(409, "moving", str(exc)) from None
+        return move
+
+    @staticmethod
+    def from_keyframes(request: schema.KeyframesRequest) -> dict[str, Any]:
+        """A program's TOML through the keyframes, and a file name for it."""
+        frames = [kf.model_dump(exclude_none=True) for kf in request.keyframes]
+        try:
+            text = keyframes_to_program(frames, name=request.name, speed_mps=request.speed_mps)
+        except (InputError, ProgramError) as exc:
+            raise MoveRequestError(422, "invalid", str(exc)) from None
+        stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in request.name).strip("_")
+        return {"ok": True, "text": text, "filename": f"{stem or 'keyframes'}.program.toml"}

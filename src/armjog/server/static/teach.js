@@ -1,0 +1,119 @@
+// Teach: mark keyframes while jogging (the Mark button or M), each the tip's position
+// then, with an optional gripper action and wait; list them (drawn on the workspace as
+// dots), and turn them into a program (POST /api/program/from_keyframes): saved as a
+// .toml file, or put in the program editor to check and run.
+
+import { saveFile } from "./program.js";
+
+const mm = (v) => (v * 1000).toFixed(1);
+
+export class Teach {
+  constructor(api, view, els, { tip, speed, hasGripper, maxKeyframes, toast, onProgram }) {
+    this.api = api;
+    this.view = view;
+    this.els = els; // {mark, gripper, gripperRow, wait, list, count, clear, name, save, edit}
+    this.tip = tip; // () => {x, y} or null
+    this.speed = speed; // () => m/s for the program
+    this.maxKeyframes = maxKeyframes;
+    this.toast = toast;
+    this.onProgram = onProgram; // (text, filename) => put it in the editor
+    this.keyframes = [];
+    els.gripperRow.hidden = !hasGripper;
+    els.mark.addEventListener("click", () => this.mark());
+    els.clear.addEventListener("click", () => this.clear());
+    els.save.addEventListener("click", () => this.save());
+    els.edit.addEventListener("click", () => this.toEditor());
+    els.list.addEventListener("click", (event) => {
+      const button = event.target.closest("button[data-index]");
+      if (button) this.remove(Number(button.dataset.index));
+    });
+    this.render();
+  }
+
+  /** Mark where the tip is now. */
+  mark() {
+    const tip = this.tip();
+    if (tip === null) return false;
+    if (this.keyframes.length >= this.maxKeyframes) {
+      this.toast(`at most ${this.maxKeyframes} keyframes; save these and start again`, "error");
+      return false;
+    }
+    const keyframe = { x: round(tip.x), y: round(tip.y) };
+    const gripper = this.els.gripperRow.hidden ? "" : this.els.gripper.value;
+    if (gripper) keyframe.gripper = gripper;
+    const wait = Number(this.els.wait.value);
+    if (this.els.wait.value !== "" && Number.isFinite(wait) && wait > 0) keyframe.wait_s = wait;
+    this.keyframes.push(keyframe);
+    this.render();
+    const list = this.els.list;
+    list.scrollTop = list.scrollHeight;
+    return true;
+  }
+
+  remove(index) {
+    this.keyframes.splice(index, 1);
+    this.render();
+  }
+
+  clear() {
+    this.keyframes = [];
+    this.render();
+  }
+
+  render() {
+    const { list, count, save, edit, clear } = this.els;
+    list.replaceChildren(
+      ...this.keyframes.map((k, i) => {
+        const li = document.createElement("li");
+        const what = [`(${mm(k.x)}, ${mm(k.y)}) mm`];
+        if (k.gripper) what.push(`gripper ${k.gripper}`);
+        if (k.wait_s) what.push(`wait ${k.wait_s} s`);
+        const text = document.createElement("span");
+        text.textContent = what.join(" · ");
+        const remove = document.createElement("button");
+        remove.type = "button";
+        remove.className = "btn-icon";
+        remove.dataset.index = String(i);
+        remove.title = `remove keyframe ${i + 1}`;
+        remove.setAttribute("aria-label", remove.title);
+        remove.textContent = "×";
+        li.append(text, remove);
+        return li;
+      }),
+    );
+    const n = this.keyframes.length;
+    count.textContent = n ? `${n} keyframe${n === 1 ? "" : "s"}` : "no keyframes yet";
+    save.disabled = edit.disabled = clear.disabled = n === 0;
+    const points = this.keyframes.map((k) => [k.x, k.y]);
+    this.view.setOverlay("marks", n ? { points, dots: points } : null);
+  }
+
+  /** The program through the keyframes, from the server: {ok, text, filename} or an error. */
+  async build() {
+    const name = this.els.name.value.trim() || "keyframes";
+    const answer = await this.api.post("/api/program/from_keyframes", {
+      keyframes: this.keyframes,
+      name,
+      speed_mps: this.speed(),
+    });
+    if (!answer.ok) this.toast(`Cannot write the program: ${answer.error}`, "error");
+    return answer;
+  }
+
+  async save() {
+    const answer = await this.build();
+    if (answer.ok) saveFile(answer.filename, answer.text);
+    return answer;
+  }
+
+  async toEditor() {
+    const answer = await this.build();
+    if (answer.ok) this.onProgram(answer.text, answer.filename);
+    return answer;
+  }
+}
+
+/** Metres to 0.1 mm, as the server rounds paths. */
+function round(v) {
+  return Math.round(v * 10000) / 10000;
+}
