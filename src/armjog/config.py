@@ -53,7 +53,6 @@ BOX_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
 CONTROL_KEYS = {
     "rate_hz": "control loop rate, Hz",
     "command_timeout_s": "stop if no command for this long, s",
-    "correction_gain_per_s": "closed-loop gain on tip position error, 1/s",
 }
 START_KEYS = {"alpha_deg": "start angle, deg", "beta_deg": "start angle, deg"}
 TABLES = ("arm", "joints", "workspace", "control", "start", "backend")
@@ -102,7 +101,6 @@ class ArmConfig:
     link_angle_max: float | None
     rate_hz: float
     command_timeout: float
-    correction_gain: float
     start: dict[str, float]
     backend: dict[str, Any]
     source: str = "<built-in>"
@@ -308,7 +306,6 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         r.problem("control.rate_hz", f"must be within 1..2000 Hz, got {rate_hz}")
         rate_hz = 200.0
     timeout = r.number(control, "control", "command_timeout_s", 0.1, positive=True, hint="s")
-    gain = r.number(control, "control", "correction_gain_per_s", 20.0, positive=True, hint="1/s")
 
     start_t = r.table(data, "start")
     r.unknown(start_t, "start", {**START_KEYS, **{f"{n}_deg": "" for n in joints}})
@@ -343,7 +340,6 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         link_angle_max=None if link_max is None else math.radians(link_max),
         rate_hz=rate_hz or 200.0,
         command_timeout=timeout or 0.1,
-        correction_gain=gain or 20.0,
         start=start,
         backend=backend,
         source=source,

@@ -212,12 +212,7 @@ class JogController:
             vx, vy = vx * self.v_max / speed, vy * self.v_max / speed
             scaled = True
             limit = "workspace.max_tip_speed_mps"
-        r = arm.joint_rates(self.alpha, self.beta, vx, vy)
-        near_singular = r.status != STATUS_OK
-        k = 1.0
-        for w, m in ((r.alpha_rate, self.max_rate[0]), (r.beta_rate, self.max_rate[1])):
-            if abs(w) * k > RATE_MARGIN * m:
-                k = RATE_MARGIN * m / abs(w)
+        k, near_singular = self._rate_scale(vx, vy)
         if k < 1.0:
             vx, vy = vx * k, vy * k
             scaled = True
@@ -244,11 +239,7 @@ class JogController:
             wx, wy = ex * want / dist, ey * want / dist
             wx, wy = self._brake_walls(sx, sy, wx, wy, dt)
             # The reference's own velocity must be one the joints can give.
-            rw = arm.joint_rates(self.alpha, self.beta, wx, wy)
-            f = 1.0
-            for w, m in ((rw.alpha_rate, self.max_rate[0]), (rw.beta_rate, self.max_rate[1])):
-                if abs(w) * f > RATE_MARGIN * m:
-                    f = RATE_MARGIN * m / abs(w)
+            f, _ = self._rate_scale(wx, wy)
             wx, wy = wx * f, wy * f
         dvx, dvy = wx - self.v[0], wy - self.v[1]
         dv = math.hypot(dvx, dvy)
@@ -371,6 +362,16 @@ class JogController:
         return Tick(new_a, new_b, rate_a, rate_b, x, y, nx, ny, vx, vy, status, limit, k)
 
     # ------------------------------------------------------------------ helpers
+    def _rate_scale(self, vx: float, vy: float) -> tuple[float, bool]:
+        """The factor k ≤ 1 that keeps ω = J⁺(k·v) within RATE_MARGIN of every joint's
+        rate limit, and whether the pose is near a singularity."""
+        r = self.arm.joint_rates(self.alpha, self.beta, vx, vy)
+        k = 1.0
+        for w, m in ((r.alpha_rate, self.max_rate[0]), (r.beta_rate, self.max_rate[1])):
+            if abs(w) * k > RATE_MARGIN * m:
+                k = RATE_MARGIN * m / abs(w)
+        return k, r.status != STATUS_OK
+
     def _brake_walls(
         self, px: float, py: float, vx: float, vy: float, dt: float
     ) -> tuple[float, float]:
