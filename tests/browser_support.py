@@ -162,3 +162,69 @@ FAKE_GAMEPAD_SCRIPT = """
   Object.defineProperty(navigator, "getGamepads", { value: () => [pad], configurable: true });
 })();
 """
+
+
+# ---------------------------------------------------------------------- pages
+class BrowserPage:
+    """A page in its own browser context, with its console errors collected.
+
+    Args:
+        browser: A Playwright browser.
+        **context_options: For ``browser.new_context`` (viewport 1280×800 by default).
+    """
+
+    def __init__(self, browser: Any, **context_options: Any) -> None:
+        options = {"viewport": {"width": 1280, "height": 800}, **context_options}
+        self.context = browser.new_context(**options)
+        self.page = self.context.new_page()
+        self.page.set_default_timeout(int(TIMEOUT_S * 1000))
+        self.errors: list[str] = []
+        #: Console errors containing one of these are expected (a refused request).
+        self.expected: list[str] = []
+        self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
+        self.page.on("console", self._console)
+
+    def _console(self, message: Any) -> None:
+        if message.type == "error" and not any(e in message.text for e in self.expected):
+            self.errors.append(message.text)
+
+    def open(self, url: str, role: str = "driver") -> Any:
+        """Load the page and wait until it is connected with ``role``; the Playwright page."""
+        self.page.goto(url)
+        self.page.wait_for_selector(f"body[data-conn=open][data-role={role}]")
+        return self.page
+
+    def close(self) -> None:
+        self.context.close()
+
+
+def screen_point(page: Any, x: float, y: float) -> tuple[float, float]:
+    """Where the workspace point (x, y), m, is on the screen (CSS px, for the mouse)."""
+    sx, sy = page.evaluate(
+        """([x, y]) => {
+            const r = document.getElementById('workspace').getBoundingClientRect();
+            const [px, py] = window.armjog.view.px(x, y);
+            return [r.left + px, r.top + py];
+        }""",
+        [x, y],
+    )
+    return float(sx), float(sy)
+
+
+def canvas_colours(page: Any, points: list[tuple[float, float]]) -> list[tuple[int, int, int]]:
+    """The workspace canvas's colours at world points (m), once the latest frame is drawn."""
+    page.wait_for_function("!window.armjog.view.dirty")
+    colours = page.evaluate(
+        """(points) => {
+            const view = window.armjog.view;
+            const ctx = view.canvas.getContext('2d');
+            return points.map(([x, y]) => {
+                const [px, py] = view.px(x, y);
+                const [dx, dy] = [Math.round(px * view.dpr), Math.round(py * view.dpr)];
+                const d = ctx.getImageData(dx, dy, 1, 1).data;
+                return [d[0], d[1], d[2]];
+            });
+        }""",
+        [list(p) for p in points],
+    )
+    return [tuple(c) for c in colours]
