@@ -9,11 +9,15 @@ Layers, outermost first:
 - :mod:`armjog.server.auth` decides who may connect (loopback, token, Origin) and
   keeps the token out of the logs;
 - :mod:`armjog.server.session` knows the connected clients and which one drives;
+- :mod:`armjog.server.moves` previews and starts planned moves (a go-to, a program)
+  through :mod:`armjog.moves.service`, within bounds, and follows the one in progress;
 - :mod:`armjog.server.schema` validates what clients send;
 - :mod:`armjog.server.region` computes the reachable region the page draws.
 
 The server talks to a :class:`~armjog.control.loop.JogLoop` only through ``jog``,
-``stop``, ``reject`` and ``telemetry``; it never knows which backend is behind it.
+``stop``, ``reject``, ``telemetry`` and, for moves, ``follow`` (in the service
+functions), ``at_rest``, ``moving_on_path`` and ``targets``; it never knows which
+backend is behind it.
 Needs the ``web`` extra: ``pip install "armjog[web]"``.
 """
 

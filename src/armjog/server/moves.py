@@ -270,12 +270,14 @@ class Moves:
         self._waiting = 0
         #: Bumped for every command the server gives the loop (jog, stop, reject...).
         self._generation = 0
+        self._last_reason = ""
 
     # ------------------------------------------------------------------ commands
     def note_command(self, reason: str) -> None:
         """A jog, stop or other command went to the loop: it cancels a move being
         planned, and is the reason if it ends the move in progress."""
         self._generation += 1
+        self._last_reason = reason
         move = self.active
         if move is not None and move.final is None and move.reason is None:
             move.reason = reason
@@ -430,19 +432,22 @@ class Moves:
             await self._ready_to_start()  # another request may have started one meanwhile
             generation = self._generation
 
-            def work() -> Timeline:
+            def work() -> tuple[Timeline, int]:
                 timeline = begin()
-                if self._generation != generation:  # a stop or a jog came: it wins
+                checked = self._generation
+                if checked != generation:  # a stop or a jog came: it wins
                     self.loop.stop(source="a command during planning")
                     raise MoveRequestError(
                         409,
                         "cancelled",
                         "a stop or jog arrived while the move was being planned; it did not start",
                     )
-                return timeline
+                return timeline, checked
 
-            timeline = await asyncio.to_thread(work)
+            timeline, checked = await asyncio.to_thread(work)
         move = ActiveMove(next(self._ids), kind, name, owner, timeline, [], steps)
+        if self._generation != checked:  # one came after the check: it ends this move
+            move.reason = self._last_reason
         move.path = timeline_path(timeline)
         self.active = move
         return move

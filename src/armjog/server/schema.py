@@ -47,8 +47,9 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from armjog.errors import CommandError
 
-#: Version of this protocol, sent in ``welcome``.
-PROTOCOL_VERSION = 1
+#: Version of this protocol, sent in ``welcome``. 2: moves (``client_key``, ``move``,
+#: ``state.move``, the program and alive messages).
+PROTOCOL_VERSION = 2
 
 #: Largest client message, bytes of UTF-8. A jog message is about 50.
 MAX_MESSAGE_BYTES = 1024

@@ -24,6 +24,7 @@ export class TargetTool {
     this.seq = 0;
     this.going = false; // a go request is on its way
     this.goingId = null; // the id of the move this tool started, until it ends
+    this.goingTarget = null; // the target it went to
     view.onPointer((type, event, world) => this.onViewPointer(type, event, world));
     els.go.addEventListener("click", () => this.go());
     els.clear.addEventListener("click", () => this.clear());
@@ -95,6 +96,7 @@ export class TargetTool {
     this.going = false;
     if (answer.ok) {
       this.goingId = answer.move.id;
+      this.goingTarget = this.target;
       this.view.setOverlay("target", null); // the move's own path is drawn now
       this.show(`Going to (${mm(x)}, ${mm(y)}) mm · ${answer.duration_s.toFixed(1)} s`, "ok");
     } else {
@@ -104,11 +106,12 @@ export class TargetTool {
     return answer;
   }
 
-  /** A move ended: if it was ours, the target is done with. */
+  /** A move ended: if it was ours and got there, its target is done with (unless a new
+   * one was set meanwhile). */
   moveEnded(move) {
     if (move.kind === "go_to" && move.id === this.goingId) {
       this.goingId = null;
-      if (move.state === "finished") this.clear();
+      if (move.state === "finished" && this.target === this.goingTarget) this.clear();
     }
   }
 

@@ -98,9 +98,10 @@ export class MoveBar {
     const state = m ? m.state : "none";
     if (document.body.dataset.move !== state) document.body.dataset.move = state;
     const live = m !== null && !FINAL.includes(m.state);
-    bar.hidden = !(live || (m !== null && this.lingering && this.endedId === m.id));
+    const hidden = !(live || (m !== null && this.lingering && this.endedId === m.id));
+    if (bar.hidden !== hidden) bar.hidden = hidden;
     if (!m) return;
-    bar.dataset.state = m.state;
+    if (bar.dataset.state !== m.state) bar.dataset.state = m.state;
     setText(this.els.name, m.kind === "program" ? `Program: ${m.name}` : m.name);
     setText(this.els.state, MOVE_STATE_TEXT[m.state] || m.state);
     let detail;
@@ -115,15 +116,21 @@ export class MoveBar {
     const width = `${(100 * Math.min(1, Math.max(0, m.progress))).toFixed(1)}%`;
     if (this.els.fill.style.width !== width) this.els.fill.style.width = width;
     const driving = this.role === "driver";
-    this.els.pause.disabled = !driving || !live || m.state === "stopping";
-    this.els.stop.disabled = !driving || !live;
-    setText(this.els.pause, this.paused ? "Resume" : "Pause");
+    const { pause, stop } = this.els;
+    setProperty(pause, "disabled", !driving || !live || m.state === "stopping");
+    setProperty(stop, "disabled", !driving || !live);
+    setText(pause, this.paused ? "Resume" : "Pause");
     const why = driving ? "" : "only the driver can pause or stop a move (STOP stops it for anyone)";
-    this.els.pause.title = why;
-    this.els.stop.title = why || "slow down on the path and end the move";
+    setProperty(pause, "title", why);
+    setProperty(stop, "title", why || "slow down on the path and end the move");
   }
 }
 
+// Change the page only where something changed: this runs for every state message.
 function setText(el, text) {
   if (el.textContent !== text) el.textContent = text;
+}
+
+function setProperty(el, name, value) {
+  if (el[name] !== value) el[name] = value;
 }
