@@ -30,6 +30,7 @@ from browser_support import (
     wait_at_rest,
     wait_until,
 )
+from test_moves_support import GRIPPER_ARM, arm
 
 try:
     import playwright.sync_api as playwright_sync
@@ -349,3 +350,21 @@ def test_keyframes_marked_while_jogging_are_saved_as_a_program(
     assert p.locator("#keyframes li").count() == 2
     p.click("#teach-clear")
     assert p.locator("#keyframes li").count() == 0 and p.is_disabled("#teach-save")
+
+
+def test_on_an_arm_with_a_gripper_keyframes_can_open_and_close_it(
+    browser: Any, pages: list[BrowserPage]
+) -> None:
+    with running_server(config=arm(GRIPPER_ARM)) as server:
+        p = new_page(browser, pages).open(server.url)
+        p.click("#tab-teach")
+        assert p.is_visible("#mark-gripper-row")
+        p.select_option("#mark-gripper", "close")
+        p.click("#mark")
+        assert "gripper close" in (p.text_content("#keyframes li") or "")
+        p.click("#teach-edit")
+        p.wait_for_selector("#program-summary[data-kind=ok]")
+        assert 'gripper = "close"' in p.input_value("#program-text")
+        p.click("#program-run")
+        p.wait_for_selector("body[data-move=finished]")
+        assert server.loop.telemetry["joints"]["gripper"] == pytest.approx(0.0)

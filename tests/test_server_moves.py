@@ -30,6 +30,7 @@ from browser_support import (
     wait_until,
     ws_url,
 )
+from test_moves_support import GRIPPER_ARM, arm
 
 TOKEN = "moves-test-token-0123456789ab"
 
@@ -533,3 +534,27 @@ def test_state_describes_the_limits_for_the_page(server: BackgroundServer) -> No
     assert limits["max_program_bytes"] == schema.MAX_PROGRAM_BYTES
     assert limits["max_keyframes"] == schema.MAX_KEYFRAMES
     assert limits["client_key_header"] == schema.CLIENT_KEY_HEADER
+
+
+def test_keyframes_with_gripper_actions_run_on_an_arm_with_a_gripper() -> None:
+    with running_server(config=arm(GRIPPER_ARM)) as server:
+        assert (
+            "gripper"
+            in httpx.get(server.base + "/api/state", timeout=TIMEOUT_S).json()["arm"]["joints"]
+        )
+        frames = [
+            {"x": -0.1, "y": 0.2, "gripper": "open"},
+            {"x": -0.1, "y": 0.25, "gripper": "close"},
+        ]
+        text = post(server, "/api/program/from_keyframes", {"keyframes": frames}).json()["text"]
+        preview = post(server, "/api/program/preview", {"text": text}).json()
+        assert preview["ok"]
+        assert [s["kind"] for s in preview["steps"]] == ["move_to", "gripper"] * 2
+        with client(server) as (ws, key, _), keep_alive(ws):
+            assert post(server, "/api/program/start", {"text": text}, key).json()["ok"]
+            wait_until(
+                lambda: server.loop.telemetry["joints"]["gripper"] > math.radians(80),
+                what="the gripper to open",
+            )
+            wait_move(server, "finished")
+        assert server.loop.telemetry["joints"]["gripper"] == pytest.approx(0.0)  # closed
