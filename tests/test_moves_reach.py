@@ -157,3 +157,16 @@ def test_branch_rule_matches_the_controller(preference: str) -> None:
     for deg in range(-180, 181, 15):
         p = (math.cos(math.radians(deg)), math.sin(math.radians(deg)))
         assert lim.preferred_sign(*p) == ctl._preferred_sign(p)
+
+
+def test_absurdly_long_paths_are_refused_before_sampling() -> None:
+    """A target a kilometre away is refused at once, not sampled into memory."""
+    from armjog.config import default_config
+    from armjog.moves.service import preview_target
+
+    cfg = default_config()
+    result = preview_target(cfg, None, 1e6, 0.0)
+    assert result["ok"] is False and "times this arm's reach" in result["error"]
+    start = (cfg.start["alpha"], cfg.start["beta"])
+    with pytest.raises(PathError, match="times this arm's reach"):
+        Planner(cfg).plan([Line(cfg.arm.tip(*start), (1e6, 0.0))], start)

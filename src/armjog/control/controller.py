@@ -333,13 +333,19 @@ class JogController:
             jhit = broken  # this limit cut the step: it is the one to report
         if jhit is not None:
             limit = jhit
-        if new_a == self.alpha and new_b == self.beta and self.rate == (0.0, 0.0):
+        tip_now = ws.tip(new_a, new_b)
+        behind = math.hypot(self.ref[0] - tip_now[0], self.ref[1] - tip_now[1])
+        if (
+            new_a == self.alpha
+            and new_b == self.beta
+            and self.rate == (0.0, 0.0)
+            and behind > SNAP * self.arm.reach
+        ):
             self.stalled += 1
             if self.stalled >= STALL_TICKS:
                 # Wedged in a corner of limits (e.g. the floor at a folded pose): the
                 # rest of the reference cannot be reached; let it go so the arm rests.
-                tip = ws.tip(new_a, new_b)
-                self.ref = self.cmd = tip
+                self.ref = self.cmd = tip_now
                 self.v = (0.0, 0.0)
                 limit = limit or "workspace"
         else:

@@ -55,6 +55,9 @@ ROUTES: tuple[str, ...] = ("cartesian", "joint")
 #: controller's own tip-speed check never has to cut a step (which would cost accuracy).
 SPEED_MARGIN = 0.98
 
+#: Longest path the planner samples, in reaches (at SAMPLE_M: 150,000 samples).
+MAX_PATH_REACHES = 300
+
 #: Largest distance between check samples, as a fraction of the reach.
 SAMPLE_M = 0.002
 
@@ -273,6 +276,15 @@ class Planner:
                 f"the path starts at ({p_start[0]:.6g}, {p_start[1]:.6g}) m but the tip is at "
                 f"({tip0[0]:.6g}, {tip0[1]:.6g}) m ({gap:.3g} m away); start the path at the tip",
                 where="start",
+            )
+        total_m = sum(seg.length_m for seg in segs)
+        if total_m > MAX_PATH_REACHES * self.arm.reach:
+            # Checked before sampling: a path this long (a typo'd target, an arc through
+            # nearly collinear points) would need more samples than memory holds.
+            raise PathError(
+                f"the path is {total_m:.4g} m long, more than {MAX_PATH_REACHES} times this "
+                f"arm's reach ({self.arm.reach:.4g} m); check the target or the arc's points",
+                where="whole path",
             )
         sign = self.limits.branch_sign(a0, b0)
         s, xy, seg_index = _grid(segs, self.step_m)
