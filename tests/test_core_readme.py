@@ -62,5 +62,6 @@ def test_core_sections_exist_and_name_no_local_paths() -> None:
         sections.append(text[start : text.index(f"<!-- end section: {name} -->", start)])
     assert "](docs/arm.png)" in sections[1]
     assert (README.parent / "docs" / "arm.png").is_file()
+    checkout_parent = str(README.resolve().parent.parent)  # where this clone lives
     for section in sections:
-        assert "/work/" not in section and sys.prefix not in section
+        assert checkout_parent not in section and sys.prefix not in section
