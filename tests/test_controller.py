@@ -110,8 +110,11 @@ def test_stretched_pose_bends_toward_preference_within_a_tenth_of_a_second() -> 
             t = ctl.step(-0.05 * ux, -0.05 * uy, cfg.dt)
         r1 = math.hypot(t.x, t.y)
         assert r1 < r0 - 1e-6, "the tip is not moving inward after 0.1 s"
-        speed_in = -(t.alpha_rate * 0 + (r1 - r0))  # moved inward
-        assert speed_in > 0
+        # ... and is still moving inward at that moment, not just bent once.
+        j = ctl.arm.jacobian(t.alpha, t.beta)
+        vx = j[0, 0] * t.alpha_rate + j[0, 1] * t.beta_rate
+        vy = j[1, 0] * t.alpha_rate + j[1, 1] * t.beta_rate
+        assert (vx * t.x + vy * t.y) / r1 < 0
         s = math.sin(t.beta - t.alpha)
         assert math.copysign(1.0, s) == sign  # "up" puts the elbow above the line
 
