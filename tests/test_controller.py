@@ -134,16 +134,21 @@ def test_passing_near_the_singularity_is_smooth() -> None:
     """Sweep tangentially past the stretched pose: the scale and speed never jump."""
     cfg = config_from(workspace={"floor_m": -1.0})
     ctl = JogController(cfg, math.radians(90.0), math.radians(88.0))
+    r0 = math.hypot(*ctl.tip())
     prev = None
+    statuses = set()
     for _ in range(600):
         x, y = ctl.tip()
         r = math.hypot(x, y)
         t = ctl.step(0.05 * y / r, -0.05 * x / r, cfg.dt)  # clockwise, tangential
+        statuses.add(t.status)
         speed = math.hypot(t.alpha_rate, t.beta_rate)
         if prev is not None:
             assert abs(t.scale - prev[0]) < 0.05
             assert abs(speed - prev[1]) < 0.05
         prev = (t.scale, speed)
+    assert "near_singular" in statuses  # the sweep really ran inside the damping band
+    assert math.hypot(t.x, t.y) == pytest.approx(r0, rel=1e-3)  # and stayed tangential
 
 
 def test_joint_limit_slows_smoothly_then_slides() -> None:
