@@ -228,3 +228,31 @@ def canvas_colours(page: Any, points: list[tuple[float, float]]) -> list[tuple[i
         [list(p) for p in points],
     )
     return [tuple(c) for c in colours]
+
+
+def new_page(browser: Any, pages: list[BrowserPage], **options: Any) -> BrowserPage:
+    """A new page in its own context, added to ``pages`` (the fixture checks its errors)."""
+    page = BrowserPage(browser, **options)
+    pages.append(page)
+    return page
+
+
+# ---------------------------------------------------------------------- fixture bodies
+# The browser test modules define their fixtures as one-line ``yield from`` these.
+def chromium_session(playwright_sync: Any) -> Iterator[Any]:
+    """A headless Chromium for a module's tests (skips per :func:`require_chromium`)."""
+    require_chromium()
+    with playwright_sync.sync_playwright() as p:
+        b = launch_chromium(p)
+        yield b
+        b.close()
+
+
+def collected_pages() -> Iterator[list[BrowserPage]]:
+    """The pages a test opens; none of them may log an unexpected error."""
+    opened: list[BrowserPage] = []
+    yield opened
+    errors = [e for p in opened for e in p.errors]
+    for p in opened:
+        p.close()
+    assert not errors, errors

@@ -23,8 +23,10 @@ from armjog.server.runner import BackgroundServer
 from browser_support import (
     FAKE_GAMEPAD_SCRIPT,
     TIMEOUT_S,
-    launch_chromium,
-    require_chromium,
+    BrowserPage,
+    chromium_session,
+    collected_pages,
+    new_page,
     running_server,
     tip,
     wait_at_rest,
@@ -48,11 +50,7 @@ MS = int(TIMEOUT_S * 1000)
 # ---------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
-    require_chromium()
-    with playwright_sync.sync_playwright() as p:
-        b = launch_chromium(p)
-        yield b
-        b.close()
+    yield from chromium_session(playwright_sync)
 
 
 @pytest.fixture
@@ -61,51 +59,10 @@ def server() -> Iterator[BackgroundServer]:
         yield s
 
 
-class Page:
-    """A page in its own browser context, with its errors collected."""
-
-    def __init__(self, browser: Any, **context_options: Any) -> None:
-        options = {"viewport": {"width": 1280, "height": 800}, **context_options}
-        self.context = browser.new_context(**options)
-        self.page = self.context.new_page()
-        self.page.set_default_timeout(MS)
-        self.errors: list[str] = []
-        #: Console errors containing one of these are expected (a refused request).
-        self.expected: list[str] = []
-        self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
-        self.page.on("console", self._console)
-
-    def _console(self, message: Any) -> None:
-        if message.type == "error" and not any(e in message.text for e in self.expected):
-            self.errors.append(message.text)
-
-    def open(self, url: str, role: str = "driver") -> Page:
-        self.page.goto(url)
-        self.page.wait_for_selector(f"body[data-conn=open][data-role={role}]")
-        return self
-
-    def role(self) -> str:
-        return str(self.page.evaluate("document.body.dataset.role"))
-
-    def close(self) -> None:
-        self.context.close()
-
-
 @pytest.fixture
-def pages(browser: Any) -> Iterator[list[Page]]:
-    """Opened pages; each test's pages must not log errors."""
-    opened: list[Page] = []
-    yield opened
-    errors = [e for p in opened for e in p.errors]
-    for p in opened:
-        p.close()
-    assert not errors, errors
-
-
-def new_page(browser: Any, pages: list[Page], **options: Any) -> Page:
-    page = Page(browser, **options)
-    pages.append(page)
-    return page
+def pages(browser: Any) -> Iterator[list[BrowserPage]]:
+    """Opened pages; each test's pages must not log unexpected errors."""
+    yield from collected_pages()
 
 
 def moved(server: BackgroundServer, start: tuple[float, float], at_least_m: float) -> Any:
@@ -141,9 +98,9 @@ def set_visibility(p: Any, state: str) -> None:
 
 # ---------------------------------------------------------------------- tests
 def test_page_loads_draws_and_shows_readouts(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    p = new_page(browser, pages).open(server.url).page
+    p = new_page(browser, pages).open(server.url)
     p.wait_for_function("document.getElementById('alpha').textContent !== '—'")
     assert p.text_content("#alpha") == "60.0"
     assert p.text_content("#beta") == "120.0"
@@ -167,9 +124,9 @@ def test_page_loads_draws_and_shows_readouts(
 
 
 def test_keys_move_the_tip_the_right_way_and_release_stops_it(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    p = new_page(browser, pages).open(server.url).page
+    p = new_page(browser, pages).open(server.url)
     for key, ux, uy in (("ArrowRight", 1, 0), ("ArrowUp", 0, 1), ("KeyA", -1, 0), ("KeyS", 0, -1)):
         start = tip(server)
         p.keyboard.down(key)
@@ -184,9 +141,9 @@ def test_keys_move_the_tip_the_right_way_and_release_stops_it(
 
 
 def test_shift_is_fine_and_the_slider_sets_the_speed(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    p = new_page(browser, pages).open(server.url).page
+    p = new_page(browser, pages).open(server.url)
     p.fill("#speed", "0.05")  # range inputs take fill; fires "input"
     assert p.text_content("#speed-out") == "50 mm/s"
     p.keyboard.down("ArrowRight")
@@ -201,9 +158,9 @@ def test_shift_is_fine_and_the_slider_sets_the_speed(
 
 
 def test_stop_button_stops_and_latches_until_keys_are_released(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    p = new_page(browser, pages).open(server.url).page
+    p = new_page(browser, pages).open(server.url)
     start = tip(server)
     p.keyboard.down("ArrowRight")
     wait_until(moved(server, start, 0.01), what="moving")
@@ -221,10 +178,10 @@ def test_stop_button_stops_and_latches_until_keys_are_released(
 
 
 def test_drag_joystick_with_mouse_and_touch(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    page = new_page(browser, pages, has_touch=True).open(server.url)
-    p = page.page
+    page = new_page(browser, pages, has_touch=True)
+    p = page.open(server.url)
     box = p.locator("#joystick").bounding_box()
     cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     start = tip(server)
@@ -254,9 +211,9 @@ def test_drag_joystick_with_mouse_and_touch(
 
 
 def test_press_and_hold_on_the_workspace_goes_there(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    p = new_page(browser, pages).open(server.url).page
+    p = new_page(browser, pages).open(server.url)
     target = (0.07, 0.26)
     x, y = p.evaluate(
         """([x, y]) => {
@@ -276,11 +233,11 @@ def test_press_and_hold_on_the_workspace_goes_there(
 
 
 def test_gamepad_left_stick_with_deadzone(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
     page = new_page(browser, pages)
     page.context.add_init_script(FAKE_GAMEPAD_SCRIPT)
-    p = page.open(server.url).page
+    p = page.open(server.url)
     p.evaluate("window.dispatchEvent(new Event('gamepadconnected'))")
     p.wait_for_selector("#gamepad.on")
     start = tip(server)
@@ -294,9 +251,9 @@ def test_gamepad_left_stick_with_deadzone(
 
 
 def test_hidden_tab_and_closed_socket_stop_the_arm(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    p = new_page(browser, pages).open(server.url).page
+    p = new_page(browser, pages).open(server.url)
     start = tip(server)
     p.keyboard.down("ArrowRight")
     wait_until(moved(server, start, 0.01), what="moving")
@@ -317,10 +274,10 @@ def test_hidden_tab_and_closed_socket_stop_the_arm(
 
 
 def test_second_client_views_until_it_takes_over(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    first = new_page(browser, pages).open(server.url).page
-    second = new_page(browser, pages).open(server.url, role="viewer").page
+    first = new_page(browser, pages).open(server.url)
+    second = new_page(browser, pages).open(server.url, role="viewer")
     assert second.is_visible("#take-over") and second.is_visible("#viewing")
     assert "drives" in (second.text_content("#role") or "")
     second.keyboard.down("ArrowRight")  # ignored: a viewer
@@ -367,7 +324,7 @@ class _EvilSite(http.server.BaseHTTPRequestHandler):
 
 
 def test_cross_origin_websocket_is_refused(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
     handler = type("Evil", (_EvilSite,), {"target": ws_url(server)})
     evil = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
@@ -388,7 +345,7 @@ def test_cross_origin_websocket_is_refused(
     assert server.arm_server.session.clients == []
 
 
-def test_off_loopback_no_token_no_access(browser: Any, pages: list[Page]) -> None:
+def test_off_loopback_no_token_no_access(browser: Any, pages: list[BrowserPage]) -> None:
     with running_server(host="127.0.0.2", token=TOKEN) as server:
         page = new_page(browser, pages)
         page.expected.append("status of 401")
@@ -416,12 +373,12 @@ def test_off_loopback_no_token_no_access(browser: Any, pages: list[Page]) -> Non
 
 
 def test_phone_layout_fits_and_stop_is_on_screen(
-    browser: Any, server: BackgroundServer, pages: list[Page]
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
     page = new_page(
         browser, pages, viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True
     )
-    p = page.open(server.url).page
+    p = page.open(server.url)
     assert p.evaluate("document.documentElement.scrollWidth <= window.innerWidth")
     stop = p.locator("#stop").bounding_box()
     assert stop["y"] + stop["height"] <= 844 and stop["height"] >= 60
@@ -432,10 +389,10 @@ def test_phone_layout_fits_and_stop_is_on_screen(
 
 
 def test_screenshot(
-    browser: Any, server: BackgroundServer, pages: list[Page], tmp_path: Path
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage], tmp_path: Path
 ) -> None:
     page = new_page(browser, pages, device_scale_factor=1)
-    p = page.open(server.url).page
+    p = page.open(server.url)
     start = tip(server)
     p.keyboard.down("ArrowRight")
     wait_until(moved(server, start, 0.035), what="a trail")

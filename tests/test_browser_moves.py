@@ -22,8 +22,9 @@ from armjog.server.runner import BackgroundServer
 from browser_support import (
     BrowserPage,
     canvas_colours,
-    launch_chromium,
-    require_chromium,
+    chromium_session,
+    collected_pages,
+    new_page,
     running_server,
     screen_point,
     tip,
@@ -63,11 +64,7 @@ LAVENDER = (196, 181, 253)  # the program path's colour (view.js OVERLAYS.progra
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
-    require_chromium()
-    with playwright_sync.sync_playwright() as p:
-        b = launch_chromium(p)
-        yield b
-        b.close()
+    yield from chromium_session(playwright_sync)
 
 
 @pytest.fixture
@@ -79,18 +76,7 @@ def server() -> Iterator[BackgroundServer]:
 @pytest.fixture
 def pages(browser: Any) -> Iterator[list[BrowserPage]]:
     """Opened pages; each test's pages must not log unexpected errors."""
-    opened: list[BrowserPage] = []
-    yield opened
-    errors = [e for p in opened for e in p.errors]
-    for p in opened:
-        p.close()
-    assert not errors, errors
-
-
-def new_page(browser: Any, pages: list[BrowserPage], **options: Any) -> BrowserPage:
-    page = BrowserPage(browser, **options)
-    pages.append(page)
-    return page
+    yield from collected_pages()
 
 
 def move_of(server: BackgroundServer) -> dict[str, Any]:
