@@ -106,16 +106,28 @@ def test_session_refuses_clients_beyond_the_limit() -> None:
 
 def test_outbox_keeps_only_the_newest_state_and_a_bounded_number_of_notices() -> None:
     outbox = Outbox()
-    for i in range(100):
-        outbox.put_state(f"state {i}")
     for i in range(MAX_PENDING_NOTICES + 10):
         outbox.put_notice({"n": i})
+    for i in range(100):
+        outbox.put_state(f"state {i}")
     batch = asyncio.run(outbox.get())
     assert len(batch) == MAX_PENDING_NOTICES + 1
     assert json.loads(batch[0]) == {"n": 10}  # the oldest were dropped
     assert batch[-1] == "state 99"
     outbox.close()
     assert asyncio.run(outbox.get()) == []
+
+
+def test_outbox_sends_in_the_order_things_were_put() -> None:
+    # A state made before a "move" notice must not arrive after it: the page would
+    # take the older state's "no move" as news and hide the move it was just told of.
+    outbox = Outbox()
+    outbox.put_state("state 1")
+    outbox.put_state("state 2")
+    outbox.put_notice({"type": "move"})
+    outbox.put_state("state 3")
+    batch = asyncio.run(outbox.get())
+    assert batch == ["state 2", json.dumps({"type": "move"}), "state 3"]
 
 
 @pytest.mark.parametrize(

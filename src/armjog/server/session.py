@@ -75,7 +75,10 @@ class Outbox:
     """What is waiting to be sent to one client: a few notices and the latest state.
 
     Bounded: a new state replaces an unsent one, and notices beyond
-    :data:`MAX_PENDING_NOTICES` push out the oldest. One sender task drains it, so
+    :data:`MAX_PENDING_NOTICES` push out the oldest. Messages leave in the order they
+    were put: a state put before a notice goes before it, so a client never sees a
+    state older than a notice it already has (a "move" notice followed by a state
+    from before the move would hide the move again). One sender task drains it, so
     sends on a socket never overlap.
     """
 
@@ -90,6 +93,9 @@ class Outbox:
         self._ready.set()
 
     def put_notice(self, message: dict[str, Any]) -> None:
+        if self._state is not None:  # keep the order: the older state first
+            self._notices.append(self._state)
+            self._state = None
         self._notices.append(json.dumps(message))
         self._ready.set()
 
