@@ -83,15 +83,16 @@ def numpy_solve_batch(a: np.ndarray, b: np.ndarray, vx: np.ndarray, vy: np.ndarr
 
 
 def peer_roboticstoolbox() -> Callable[[float, float, float, float], Any] | str:
-    """robotics-toolbox's planar 2-link (serial angles): jacob0 then a 2×2 solve."""
+    """robotics-toolbox's planar 2-link (serial angles) as an ETS, whose ``jacob0`` is
+    its compiled fast path; then a 2×2 solve."""
     try:
         import roboticstoolbox as rtb
     except ImportError:
         return "not installed (pip install roboticstoolbox-python)"
-    robot = rtb.DHRobot([rtb.RevoluteDH(a=L1), rtb.RevoluteDH(a=L2)], name="planar2")
+    ets = rtb.ET.Rz() * rtb.ET.tx(L1) * rtb.ET.Rz() * rtb.ET.tx(L2)
 
     def call(alpha: float, beta: float, vx: float, vy: float) -> Any:
-        jac = robot.jacob0(np.array([alpha, beta - alpha]))[:2, :]
+        jac = ets.jacob0(np.array([alpha, beta - alpha]))[:2, :]
         return np.linalg.solve(jac, np.array([vx, vy]))
 
     return call
@@ -250,6 +251,10 @@ def main() -> None:
         if isinstance(peer, str):
             skipped.append(f"{name}: {peer}")
         else:
+            # A peer answers in serial angles: (dα/dt, dβ_rel/dt), dβ_rel = dβ − dα.
+            got = peer(a0, b0, vx0, vy0)
+            want = closed_form(a0, b0, vx0, vy0)
+            assert np.allclose([got[0], got[0] + got[1]], want, rtol=1e-9), (name, got, want)
             candidates[f"{name}: Jacobian + solve"] = lambda peer=peer: peer(a0, b0, vx0, vy0)
     scalar = interleaved(candidates, args.rounds, per_round=20_000)
     report("(a) one scalar call, floats in", scalar, "closed form, pure Python + math")
