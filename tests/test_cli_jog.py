@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import itertools
 import json
+import math
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from armjog.config import load_config
 
 DATA = Path(__file__).with_name("data")
 EXAMPLES = Path(__file__).parents[1] / "examples"
@@ -99,6 +103,49 @@ def test_drive_bad_lines_are_reported_with_line_numbers_and_stop() -> None:
     assert at[0.605]["status"] == "rejected"
     assert at[1.005]["cmd_vx"] == 0.05 and at[1.005]["status"] == "ok"  # line 6 drives
     assert ticks[-1]["status"] == "stopped"
+
+
+def test_drive_moves_extra_joints_and_logs_every_joint() -> None:
+    """A joint line moves a gripper at its rate limit, keeps the jog going, and the log
+    of an arm with more joints has all of them; bad joint lines are refused (as stop)."""
+    script = "\n".join(
+        [
+            '{"t": 0.0, "vx": 0.0, "vy": 0.03}',
+            '{"t": 0.2, "joint": "gripper", "deg": 40}',
+            '{"t": 1.0, "joint": "gripper", "deg": 500}',
+            '{"t": 1.1, "joint": "elbow", "deg": 5}',
+            '{"t": 1.2, "joint": "gripper", "deg": 5, "vx": 0.1}',
+            '{"t": 1.3, "joint": "gripper"}',
+            '{"t": 1.4, "joint": "gripper", "deg": 20}',
+        ]
+    )
+    config = str(EXAMPLES / "so101_feetech.toml")
+    r = armjog(
+        "drive", "--config", config, "--backend", "sim", "--clock", "sim", "--commands", "-",
+        stdin=script,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "line 3: joint 'gripper': 500 deg is outside joints.gripper limits [0, 90]" in r.stderr
+    assert "line 4: joint 'elbow' cannot be set directly" in r.stderr
+    assert "line 5: a joint line takes only t, joint and deg" in r.stderr
+    assert "line 6: deg must be the joint's angle in degrees" in r.stderr
+    ticks = telemetry(r.stdout)
+    at = {round(t["t"], 3): t for t in ticks}
+    grip = [math.degrees(t["joints"]["gripper"]) for t in ticks]
+    arm = load_config(config)
+    rate, dt = math.degrees(arm.joints["gripper"].max_rate), arm.dt
+    assert grip[0] == pytest.approx(10.0)  # start.gripper_deg
+    # From 0.2 s the gripper opens toward 40 deg at its rate; the tip keeps going up.
+    assert at[0.3]["joints"]["gripper"] == pytest.approx(math.radians(10 + rate * 0.1), abs=0.01)
+    assert at[0.3]["cmd_vy"] == 0.03 and at[0.3]["status"] != "stopped"
+    assert max(grip) == pytest.approx(40.0)
+    assert all(abs(b - a) <= rate * dt + 1e-9 for a, b in itertools.pairwise(grip))
+    assert at[1.01]["status"] == "rejected"  # the bad lines stop the tip...
+    assert grip[-1] == pytest.approx(20.0)  # ... and the last good one still ran
+    assert set(ticks[0]["joints"]) == {"alpha", "beta", "shoulder_pan", "wrist_flex", "gripper"}
+    # The planar arm's log has no joints key: its lines stay as they were.
+    plain = armjog("drive", "--clock", "sim", "--commands", str(DATA / "jog_script.jsonl"))
+    assert "joints" not in telemetry(plain.stdout)[0]
 
 
 def test_drive_real_clock_pipe_with_watchdog() -> None:

@@ -8,6 +8,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ import pytest
 from armjog.errors import InputError
 from armjog.moves import Line, distance_to_path_m
 from armjog.moves.program import parse_program
-from armjog.moves.teach import TOLERANCE_M, program_from_keyframes, simplify
+from armjog.moves.teach import TOLERANCE_M, program_from_keyframes, program_from_log, simplify
 from armjog.moves.telemetry import TelemetryError, load_telemetry, parse_telemetry
 
 ARMJOG = [sys.executable, "-m", "armjog.cli.main"]
@@ -83,6 +84,75 @@ def test_a_replay_retraces_the_recorded_tip_path(tmp_path: Path) -> None:
     assert wait == pytest.approx(0.6, abs=0.2)
 
 
+#: A pick on the SO-101 example: over the object, open, down, close, up (m/s, s, deg).
+PICK = [
+    {"t": 0.0, "vx": -0.04, "vy": 0.0},
+    {"t": 1.0, "stop": True},
+    {"t": 1.4, "joint": "gripper", "deg": 60},
+    {"t": 2.6, "vx": 0.0, "vy": -0.03},
+    {"t": 3.4, "stop": True},
+    {"t": 3.8, "joint": "gripper", "deg": 8},
+    {"t": 5.0, "vx": 0.0, "vy": 0.03},
+    {"t": 5.8, "stop": True},
+]
+
+
+def test_a_recorded_pick_replays_with_its_gripper_actions(tmp_path: Path) -> None:
+    so101 = str(Path(__file__).parents[1] / "examples" / "so101_feetech.toml")
+    arm = ("--config", so101, "--backend", "sim", "--clock", "sim")
+    commands = tmp_path / "pick.jsonl"
+    commands.write_text("".join(json.dumps(c) + "\n" for c in PICK))
+    rec = _run("drive", *arm, "--commands", str(commands), "--log", "rec.jsonl", cwd=tmp_path)
+    assert rec.returncode == 0, rec.stderr
+    taught = _run("teach", "rec.jsonl", "-o", "pick.program.toml", cwd=tmp_path)
+    assert taught.returncode == 0, taught.stderr
+    program = parse_program((tmp_path / "pick.program.toml").read_text())
+    kinds = [(s.kind, s.value) if s.kind == "gripper" else s.kind for s in program.steps]
+    assert [k for k in kinds if k != "wait_s"] == [
+        "move_to",
+        "line_to",
+        ("gripper", "open"),
+        "line_to",
+        ("gripper", "close"),
+        "line_to",
+    ]
+    assert program.gripper == {"joint": "gripper", "open_deg": 60.0, "closed_deg": 8.0}
+    replay = _run(
+        "run", "pick.program.toml", *arm, "--log", "replay.jsonl", "--quiet", cwd=tmp_path
+    )
+    assert replay.returncode == 0, replay.stderr
+    recorded = load_telemetry(tmp_path / "rec.jsonl")
+    replayed = load_telemetry(tmp_path / "replay.jsonl")
+    there = _polyline_distance(_moving(recorded.xy), replayed.xy).max()
+    back = _polyline_distance(_moving(replayed.xy), recorded.xy).max()
+    assert max(there, back) <= 2 * TOLERANCE_M
+
+    def grip_moves(log: Any) -> list[tuple[float, float, np.ndarray]]:
+        """(angle before, angle after, tip where it started) of each gripper motion."""
+        g = np.degrees(log.joints["gripper"])
+        moving = np.flatnonzero(np.abs(np.diff(g)) > 1e-9)
+        starts = [moving[0], *moving[1:][np.diff(moving) > 1]]
+        ends = [*moving[:-1][np.diff(moving) > 1], moving[-1]]
+        return [(g[s], g[e + 1], log.xy[s]) for s, e in zip(starts, ends, strict=True)]
+
+    want, got = grip_moves(recorded), grip_moves(replayed)
+    assert len(want) == len(got) == 2
+    for (a0, a1, p), (b0, b1, q) in zip(want, got, strict=True):
+        assert (b0, b1) == pytest.approx((a0, a1), abs=1e-6)
+        assert np.hypot(*(p - q)) <= 2 * TOLERANCE_M  # at the same place on the path
+
+
+def test_teach_notes_joints_a_program_cannot_set() -> None:
+    records = [
+        {"t": i * 0.01, "alpha": 1.0, "beta": 2.0, "x": 0.1 + i * 1e-3, "y": 0.2,
+         "joints": {"wrist_flex": 0.01 * min(i, 5)}}
+        for i in range(20)
+    ]  # fmt: skip
+    text = program_from_log(parse_telemetry([json.dumps(r) for r in records], "log"))
+    assert "Joint wrist_flex moved during the recording" in text
+    assert "[gripper]" not in text
+
+
 def test_simplify_keeps_every_point_within_the_tolerance() -> None:
     rng = np.random.default_rng(2345)
     t = np.linspace(0, 3, 600)
@@ -141,3 +211,6 @@ def test_telemetry_errors_name_the_line() -> None:
         parse_telemetry(["{oops"], "log")
     with pytest.raises(TelemetryError, match="no telemetry records"):
         parse_telemetry(["", " "], "log")
+    bad = json.dumps({"t": 0, "alpha": 1, "beta": 2, "x": 0.1, "y": 0.2, "joints": {"g": None}})
+    with pytest.raises(TelemetryError, match=r"log:2: key 'joints' must be an object of joint"):
+        parse_telemetry([good, bad], "log")

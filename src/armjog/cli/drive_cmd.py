@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import sys
 import threading
@@ -12,6 +13,7 @@ from collections.abc import Iterator
 from typing import IO, Any
 
 from armjog.cli.common import add_config_arguments, load, open_backend
+from armjog.config import ARM_JOINTS, ArmConfig
 from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.commands import TimedCommand, parse_command
 from armjog.control.loop import JogLoop, Telemetry
@@ -36,6 +38,12 @@ LOG_KEYS = (
     "scale",
     "fault",
 )
+
+
+def log_keys(config: ArmConfig) -> tuple[str, ...]:
+    """The keys a log line has: :data:`LOG_KEYS`, and ``joints`` ({name: rad}, every
+    joint's target) when the arm has joints beyond the planar pair."""
+    return LOG_KEYS + (("joints",) if set(config.joints) - set(ARM_JOINTS) else ())
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -69,17 +77,22 @@ def _lines(source: str) -> Iterator[tuple[int, str]]:
 
 
 class _Writer:
-    """Writes telemetry lines; notes a closed pipe (``| head``) so the run can end."""
+    """Writes telemetry lines; notes a closed pipe (``| head``) so the run can end.
 
-    def __init__(self, out: IO[str]) -> None:
+    An arm with joints beyond the planar pair (a gripper, a wrist) gets their targets
+    too, as ``"joints": {name: rad}``, so a recording keeps what they did.
+    """
+
+    def __init__(self, out: IO[str], config: ArmConfig) -> None:
         self.out = out
         self.broken = False
+        self.keys = log_keys(config)
 
     def __call__(self, telemetry: Telemetry) -> None:
         if self.broken:
             return
         try:
-            self.out.write(json.dumps({k: telemetry[k] for k in LOG_KEYS}) + "\n")
+            self.out.write(json.dumps({k: telemetry[k] for k in self.keys}) + "\n")
         except BrokenPipeError:
             self.broken = True
             # Further writes, and the flush at exit, go nowhere instead of failing.
@@ -117,7 +130,7 @@ def _report(exc: CommandError) -> None:
 def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
     clock = SimClock(config.rate_hz)
     loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
-    writer = _Writer(out)
+    writer = _Writer(out, config)
     loop.add_listener(writer)
     loop.connect()
     items = list(_parse(lines))
@@ -143,12 +156,11 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
         if isinstance(item, CommandError):
             _report(item)
             loop.reject(str(item), source="commands", at=t)
-        elif item.stop:
-            loop.stop(source="commands", at=t)
         else:
-            loop.jog(item.vx, item.vy, source="commands", hold=True, at=t)
+            _apply(loop, item, hold=True, at=t)
     # Then until the arm is at rest (a last command that keeps moving is stopped).
-    if not loop.at_rest() and timeline and not _is_stop(timeline[-1][1]):
+    tip_commands = [item for _, item in timeline if not _is_joint(item)]
+    if not loop.at_rest() and tip_commands and not _is_stop(tip_commands[-1]):
         print("armjog drive: the commands end without a stop; stopping", file=sys.stderr)
         loop.stop(source="end of commands", at=clock.now())
     deadline = clock.now() + MAX_SETTLE_S
@@ -163,6 +175,34 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
 
 def _is_stop(item: TimedCommand | CommandError) -> bool:
     return isinstance(item, TimedCommand) and item.stop
+
+
+def _is_joint(item: TimedCommand | CommandError) -> bool:
+    return isinstance(item, TimedCommand) and item.joint is not None
+
+
+def _apply(loop: JogLoop, item: TimedCommand, hold: bool, at: float | None = None) -> None:
+    """Give the loop one parsed line: a jog, a stop, or a joint's new angle (checked
+    against that joint's limits: a bad one is reported and treated as stop)."""
+    if item.joint is None:
+        if item.stop:
+            loop.stop(source="commands", at=at)
+        else:
+            loop.jog(item.vx, item.vy, source="commands", hold=hold, at=at)
+        return
+    joint = loop.config.joints.get(item.joint)
+    try:
+        if joint is not None and not joint.min_rad <= item.angle_rad <= joint.max_rad:
+            raise CommandError(
+                f"joint {item.joint!r}: {math.degrees(item.angle_rad):g} deg is outside "
+                f"joints.{item.joint} limits [{math.degrees(joint.min_rad):g}, "
+                f"{math.degrees(joint.max_rad):g}] deg"
+            )
+        loop.set_joint(item.joint, item.angle_rad)
+    except CommandError as exc:
+        error = CommandError(f"line {item.line}: {exc}")
+        _report(error)
+        loop.reject(str(error), source="commands", at=at)
 
 
 def _advance(loop: JogLoop, clock: SimClock, t: float, progress: _Progress) -> None:
@@ -197,7 +237,7 @@ class _Progress:
 def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
     clock = RateLimiter(config.rate_hz)
     loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
-    writer = _Writer(out)
+    writer = _Writer(out, config)
     loop.add_listener(writer)
     loop.connect()
     start = clock.now()
@@ -213,10 +253,7 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
                 delay = start + item.t - clock.now()
                 if delay > 0 and finished.wait(delay):
                     return
-            if item.stop:
-                loop.stop(source="commands")
-            else:
-                loop.jog(item.vx, item.vy, source="commands", hold=item.t is not None)
+            _apply(loop, item, hold=item.t is not None)
         loop.stop(source="end of commands")
         finished.set()
 

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from armjog.cli.common import add_config_arguments, load, open_backend
-from armjog.cli.drive_cmd import LOG_KEYS
+from armjog.cli.drive_cmd import log_keys
 from armjog.config import ArmConfig
 from armjog.control.clock import Clock, RateLimiter, SimClock
 from armjog.control.loop import JogLoop, Telemetry
@@ -96,6 +96,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=0.3,
         help="rests at least this long become waits, s (default %(default)g)",
     )
+    t.add_argument(
+        "--gripper",
+        metavar="JOINT",
+        default="gripper",
+        help="the gripper joint in the log: its moves become gripper steps (default %(default)s)",
+    )
     t.set_defaults(func=teach)
 
 
@@ -108,6 +114,7 @@ def teach(args: argparse.Namespace) -> int:
         config=config,
         tolerance_m=args.tolerance_mm / 1000.0,
         min_wait_s=args.min_wait_s,
+        gripper_joint=args.gripper,
         name=Path(args.telemetry).stem,
     )
     if args.output:
@@ -161,9 +168,10 @@ def run(args: argparse.Namespace) -> int:
         loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
         if out is not None:
             log_file = out
+            keys = log_keys(config)
 
             def write(tel: Telemetry) -> None:
-                log_file.write(json.dumps({k: tel[k] for k in LOG_KEYS}) + "\n")
+                log_file.write(json.dumps({k: tel[k] for k in keys}) + "\n")
 
             loop.add_listener(write)
         loop.connect()

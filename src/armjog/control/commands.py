@@ -1,8 +1,10 @@
 """Timed jog commands as JSON lines: ``{"t": 0.5, "vx": 0.05, "vy": 0.0}``.
 
 Keys: ``t`` (s from the start; optional with the real clock, where a line without it
-means now), ``vx`` and ``vy`` (m/s), or ``"stop": true``. Unknown keys are errors, so a
-typo never moves the arm.
+means now), ``vx`` and ``vy`` (m/s), or ``"stop": true``, or ``"joint"`` and ``"deg"``
+to move a joint outside the planar pair (a gripper, a wrist) to an angle in degrees:
+``{"t": 3.0, "joint": "gripper", "deg": 10}``; a joint line leaves the tip's command as
+it was. Unknown keys are errors, so a typo never moves the arm.
 """
 
 from __future__ import annotations
@@ -14,18 +16,23 @@ from dataclasses import dataclass
 from armjog.control.loop import check_velocity
 from armjog.errors import CommandError
 
-KEYS = {"t", "vx", "vy", "stop"}
+KEYS = {"t", "vx", "vy", "stop", "joint", "deg"}
 
 
 @dataclass(frozen=True)
 class TimedCommand:
-    """One parsed line. ``t`` is None for "now"; ``stop`` means vx = vy = 0."""
+    """One parsed line. ``t`` is None for "now"; ``stop`` means vx = vy = 0.
+
+    A joint line has ``joint`` (its name) and ``angle_rad`` set, and no tip command.
+    """
 
     t: float | None
     vx: float
     vy: float
     stop: bool
     line: int
+    joint: str | None = None
+    angle_rad: float = 0.0
 
 
 def parse_command(text: str, line: int) -> TimedCommand:
@@ -41,13 +48,15 @@ def parse_command(text: str, line: int) -> TimedCommand:
     unknown = sorted(set(data) - KEYS)
     if unknown:
         raise CommandError(
-            f"line {line}: unknown key(s) {', '.join(unknown)}; known: t, vx, vy, stop"
+            f"line {line}: unknown key(s) {', '.join(unknown)}; known: t, vx, vy, stop, joint, deg"
         )
     t = data.get("t")
     if t is not None:
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
             raise CommandError(f"line {line}: t must be a time in s, >= 0, got {t!r}")
         t = float(t)
+    if "joint" in data or "deg" in data:
+        return _joint_command(data, t, line)
     if data.get("stop") is True:
         if "vx" in data or "vy" in data:
             raise CommandError(f"line {line}: a stop line takes no vx/vy")
@@ -61,3 +70,17 @@ def parse_command(text: str, line: int) -> TimedCommand:
     except CommandError as exc:
         raise CommandError(f"line {line}: {exc}") from None
     return TimedCommand(t, vx, vy, False, line)
+
+
+def _joint_command(data: dict[str, object], t: float | None, line: int) -> TimedCommand:
+    """A line like ``{"joint": "gripper", "deg": 10}``."""
+    name, deg = data.get("joint"), data.get("deg")
+    if set(data) - {"t", "joint", "deg"}:
+        raise CommandError(f"line {line}: a joint line takes only t, joint and deg")
+    if not isinstance(name, str) or not name:
+        raise CommandError(f'line {line}: joint must be a joint name like "gripper", got {name!r}')
+    if isinstance(deg, bool) or not isinstance(deg, (int, float)) or not math.isfinite(deg):
+        raise CommandError(
+            f"line {line}: deg must be the joint's angle in degrees (a finite number), got {deg!r}"
+        )
+    return TimedCommand(t, 0.0, 0.0, False, line, name, math.radians(deg))

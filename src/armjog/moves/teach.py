@@ -12,6 +12,10 @@ The program is then planned like any other: where the recording slid along a joi
 a chord of the simplified path may cut across it, and ``armjog run --check`` says where;
 a smaller tolerance follows the recording more closely.
 
+Where the log has a gripper joint (``armjog drive`` logs every joint's target for arms
+with more than the planar pair), each time the gripper moved becomes a gripper step at
+that point of the program, so a recorded pick and place replays whole.
+
 :func:`program_from_keyframes` writes one ``move_to`` per keyframe, with the gripper
 actions and waits marked on it. Both return TOML text that :func:`parse_program` reads.
 """
@@ -147,6 +151,48 @@ def _rests(t: Array, xy: Array, rest_speed: float, min_wait: float) -> list[tupl
     return rests
 
 
+def _gripper_events(angle: Array) -> list[tuple[int, int]]:
+    """Index ranges [s, e] over which a joint's target moved: it changed from record s
+    to record s + 1, …, to record e, and not from e to e + 1."""
+    known = np.isfinite(angle)
+    moved = known[1:] & known[:-1] & (np.abs(np.diff(np.where(known, angle, 0.0))) > 1e-9)
+    events = []
+    i, n = 0, len(moved)
+    while i < n:
+        if not moved[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and moved[j]:
+            j += 1
+        events.append((i, j))
+        i = j
+    return events
+
+
+def _gripper_table(
+    name: str, angle: Array, events: list[tuple[int, int]], comments: list[str]
+) -> tuple[dict[str, Any], list[str]]:
+    """The program's ``[gripper]`` table and each event's action ("open" when the angle
+    grew, "close" when it shrank: the program's own defaults open at the joint's
+    max_deg). Each angle is the median of where those events ended; a spread of more
+    than a degree is noted in the comments."""
+    actions = ["open" if angle[e] > angle[s] else "close" for s, e in events]
+    table: dict[str, Any] = {"joint": name}
+    for action, key in (("open", "open_deg"), ("close", "closed_deg")):
+        ends = [
+            math.degrees(angle[e]) for (_, e), a in zip(events, actions, strict=True) if a == action
+        ]
+        if ends:
+            table[key] = round(float(np.median(ends)), 2)
+            if max(ends) - min(ends) > 1.0:
+                comments.append(
+                    f"The gripper was {'opened' if action == 'open' else 'closed'} to "
+                    f"{min(ends):.1f}–{max(ends):.1f} deg; the program uses {table[key]:g}."
+                )
+    return table, actions
+
+
 def program_from_log(
     log: Telemetry,
     *,
@@ -154,9 +200,16 @@ def program_from_log(
     tolerance_m: float = TOLERANCE_M,
     rest_speed_mps: float = 0.002,
     min_wait_s: float = 0.3,
+    gripper_joint: str = "gripper",
     name: str = "",
 ) -> str:
     """A program that replays the tip path of a recorded log (see the module docstring).
+
+    Where the log has the ``gripper_joint`` (an arm with a gripper records every joint's
+    target), each time it moved becomes a ``gripper = "open"`` or ``"close"`` step at
+    that point of the program, with a ``[gripper]`` table of the angles it moved to; a
+    rest around it is split into the waits before and after. Other joints beyond the
+    planar pair cannot be set by a program: if they moved, a comment says so.
 
     Args:
         log: The recording.
@@ -164,6 +217,7 @@ def program_from_log(
         tolerance_m: Largest distance of the simplified path from the recording, m.
         rest_speed_mps: Slower than this, the tip is at rest, m/s.
         min_wait_s: Rests at least this long become ``wait_s`` steps, s.
+        gripper_joint: The name of the gripper joint in the log.
         name: The program's name.
 
     Returns:
@@ -179,46 +233,83 @@ def program_from_log(
     if len(t) == 0:
         raise InputError(f"{log.source}: no usable records (all faulted)", "log")
     max_speed = config.max_tip_speed if config is not None else math.inf
-    rests = _rests(t, xy, rest_speed_mps, min_wait_s)
-    # Motions run between rests: from the end of one rest to the start of the next.
-    bounds = [0]
-    waits: list[float] = []
-    for i, j in rests:
-        bounds += [i, j]
-        waits.append(float(t[j] - t[i]))
-    bounds.append(len(t) - 1)
-    steps: list[dict[str, Any]] = [{"move_to": _pt(xy[0])}]
-    for m in range(len(bounds) // 2):
-        a, b = bounds[2 * m], bounds[2 * m + 1]
-        if b > a:
-            seg = xy[a : b + 1]
-            kept = simplify(seg, tolerance_m)
-            pts = seg[kept]
-            length = float(np.sum(np.hypot(np.diff(pts[:, 0]), np.diff(pts[:, 1]))))
-            if length > tolerance_m:
-                speeds = np.hypot(np.diff(seg[:, 0]), np.diff(seg[:, 1])) / np.maximum(
-                    np.diff(t[a : b + 1]), 1e-9
-                )
-                v = float(np.percentile(speeds, 95))
-                v = min(max(round(v, 3), MIN_SPEED_MPS), max_speed)
-                step: dict[str, Any]
-                if len(pts) == 2:
-                    step = {"line_to": _pt(pts[1])}
-                else:
-                    step = {"waypoints": [_pt(p) for p in pts[1:]], "corner_m": tolerance_m}
-                step["speed_mps"] = v
-                steps.append(step)
-        if m < len(waits) and m < len(bounds) // 2 - 1:
-            steps.append({"wait_s": round(waits[m], 2)})
-    # A rest at the very end is no step.
-    while steps and "wait_s" in steps[-1]:
-        steps.pop()
     comments = [
         f"Taught from {log.source}: {len(log)} records over {float(t[-1] - t[0]):.2f} s,",
         f"simplified to within {tolerance_m * 1000:g} mm of the recorded tip path.",
     ]
+    gripper: dict[str, Any] = {}
+    grips: list[tuple[int, int, str]] = []
+    if gripper_joint in log.joints:
+        angle = log.joints[gripper_joint][ok]
+        events = _gripper_events(angle)
+        if events:
+            gripper, actions = _gripper_table(gripper_joint, angle, events, comments)
+            grips = [(s, e, a) for (s, e), a in zip(events, actions, strict=True)]
+    for other, values in log.joints.items():
+        if other not in ("alpha", "beta", gripper_joint) and _gripper_events(values[ok]):
+            comments.append(
+                f"Joint {other} moved during the recording; a program cannot set it, so "
+                "the replay leaves it where it is."
+            )
+
+    # The program as a timeline of steps over record indices: waits (rests), gripper
+    # actions, and the motions that fill the gaps between them.
+    items: list[tuple[int, int, str]] = []  # (start, end, "wait" | "open" | "close")
+    pending = list(grips)
+    for i, j in _rests(t, xy, rest_speed_mps, min_wait_s):
+        cursor = i
+        inside = [g for g in pending if i <= g[0] <= j]
+        for s, e, action in inside:
+            items += [(cursor, s, "wait"), (s, s, action)]
+            cursor = min(max(e, s), j)
+        items.append((cursor, j, "wait"))
+        pending = [g for g in pending if g not in inside]
+    items += [(s, s, action) for s, _, action in pending]  # while the tip moved
+    items.sort(key=lambda item: (item[0], item[2] == "wait"))
+
+    steps: list[dict[str, Any]] = [{"move_to": _pt(xy[0])}]
+    pos = 0
+    for start, end, kind in items:
+        if start > pos:
+            motion = _motion(t[pos : start + 1], xy[pos : start + 1], tolerance_m, max_speed)
+            if motion is not None:
+                steps.append(motion)
+        if kind == "wait":
+            wait = round(float(t[end] - t[start]), 2)
+            if wait >= 0.05:
+                steps.append({"wait_s": wait})
+        else:
+            steps.append({"gripper": kind})
+        pos = max(pos, end)
+    if pos < len(t) - 1:
+        motion = _motion(t[pos:], xy[pos:], tolerance_m, max_speed)
+        if motion is not None:
+            steps.append(motion)
+    # A rest at the very end is no step.
+    while steps and "wait_s" in steps[-1]:
+        steps.pop()
     settings: dict[str, Any] = {"name": name or f"taught from {log.source}"}
-    return format_program(steps, settings, comments)
+    return format_program(steps, settings, comments, gripper)
+
+
+def _motion(t: Array, xy: Array, tolerance_m: float, max_speed: float) -> dict[str, Any] | None:
+    """One motion of the recording as a ``line_to`` or ``waypoints`` step at its
+    recorded speed (the 95th percentile), or None if the tip hardly moved."""
+    kept = simplify(xy, tolerance_m)
+    pts = xy[kept]
+    length = float(np.sum(np.hypot(np.diff(pts[:, 0]), np.diff(pts[:, 1]))))
+    if len(pts) < 2 or length <= tolerance_m:
+        return None
+    speeds = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1])) / np.maximum(np.diff(t), 1e-9)
+    v = float(np.percentile(speeds, 95))
+    v = min(max(round(v, 3), MIN_SPEED_MPS), max_speed)
+    step: dict[str, Any]
+    if len(pts) == 2:
+        step = {"line_to": _pt(pts[1])}
+    else:
+        step = {"waypoints": [_pt(p) for p in pts[1:]], "corner_m": tolerance_m}
+    step["speed_mps"] = v
+    return step
 
 
 def _pt(p: Array | Sequence[float]) -> list[float]:

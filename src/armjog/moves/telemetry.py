@@ -1,12 +1,13 @@
 """Reading telemetry logs: the JSON lines ``armjog drive --log`` and ``armjog run --log``
 write, one object per control tick (``t`` s, ``alpha``/``beta`` rad, ``alpha_rate``/
-``beta_rate`` rad/s, ``x``/``y`` m, ``cmd_vx``/``cmd_vy`` m/s, ``status``, ...)."""
+``beta_rate`` rad/s, ``x``/``y`` m, ``cmd_vx``/``cmd_vy`` m/s, ``status``, ..., and for
+arms with more joints ``joints``: every joint's target, {name: rad})."""
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,12 +36,15 @@ class Telemetry:
         status: The ``status`` of each tick ("" where absent).
         limit: The ``limit`` of each tick ("" where absent).
         source: The file's name.
+        joints: Each joint named in the records' ``joints``, its targets in rad (NaN
+            where a record lacks it); empty for logs of the planar pair alone.
     """
 
     columns: dict[str, NDArray[np.float64]]
     status: list[str]
     limit: list[str]
     source: str = "telemetry"
+    joints: dict[str, NDArray[np.float64]] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> NDArray[np.float64]:
         return self.columns[key]
@@ -83,6 +87,15 @@ def parse_telemetry(lines: list[str], source: str = "telemetry") -> Telemetry:
                     f"(a telemetry line has {', '.join(REQUIRED)}; write one with "
                     "`armjog drive --log FILE`)"
                 )
+        joints = rec.get("joints", {})
+        if not isinstance(joints, dict) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in joints.values()
+        ):
+            raise TelemetryError(
+                f"{source}:{number}: key 'joints' must be an object of joint angles in rad, "
+                f'like {{"gripper": 0.5}}, got {joints!r}'
+            )
         records.append(rec)
     if not records:
         raise TelemetryError(f"{source}: no telemetry records (JSON lines) in it")
@@ -93,7 +106,12 @@ def parse_telemetry(lines: list[str], source: str = "telemetry") -> Telemetry:
         )
     status = [str(r.get("status") or "") for r in records]
     limit = [str(r.get("limit") or "") for r in records]
-    return Telemetry(columns, status, limit, source)
+    names = dict.fromkeys(name for r in records for name in r.get("joints", {}))
+    joints = {
+        name: np.array([float(r.get("joints", {}).get(name, math.nan)) for r in records])
+        for name in names
+    }
+    return Telemetry(columns, status, limit, source, joints)
 
 
 def load_telemetry(path: str | Path) -> Telemetry:
