@@ -188,7 +188,10 @@ def test_uncompiled_kernel_is_the_same_program() -> None:
     out = [np.empty(300) for _ in range(5)]
     code = np.empty(300, dtype=np.uint8)
     l1, l2, band, relative, damp = arm._fast
-    _rates.kernel(damp, l1, l2, relative, band, 0.5, 2.0, *checked, *out[:2], code, *out[2:])
+    # Its first, branch-free pass divides by sin(β − α) everywhere (then redoes the
+    # damping band), which compiled code does silently and numpy scalars warn about.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        _rates.kernel(damp, l1, l2, relative, band, 0.5, 2.0, *checked, *out[:2], code, *out[2:])
     ref = _batch.joint_rates_numpy(arm, *checked, (0.5, 2.0))
     np.testing.assert_array_equal(code, ref.status_code)
     for got, name in zip(out, FIELDS, strict=True):

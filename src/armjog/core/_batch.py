@@ -66,7 +66,7 @@ def joint_rates_numpy(
         code[idx] += np.abs(sd_) <= _rates.SINGULAR_EPS
     if max_rate is not None:
         own_br = br - ar if relative else br
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):  # |ω| → 0 (or ≪ 1): no limit
             scale = np.minimum(
                 np.minimum(1.0, max_rate[0] / np.abs(ar)), max_rate[1] / np.abs(own_br)
             )
