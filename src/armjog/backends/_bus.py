@@ -21,7 +21,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from armjog.backends.base import Backend
+from armjog.backends.base import HardwareBackend
 from armjog.backends.calibration import Calibration
 from armjog.errors import BackendError, BackendIOError
 
@@ -56,7 +56,7 @@ class BusSpec:
     raw_bounds: tuple[int, int]
 
 
-class BusServoBackend(Backend):
+class BusServoBackend(HardwareBackend):
     """Serial bus servos with position feedback.
 
     Args:
@@ -91,7 +91,6 @@ class BusServoBackend(Backend):
         self._clock = clock
         self.on_stop = on_stop
         self.check_interval_s = check_interval_s
-        self.connected = False
         self._port: Any = None
         self._ph: Any = None
         self._writer: Any = None
@@ -103,8 +102,6 @@ class BusServoBackend(Backend):
         self.servo_warnings: dict[str, str] = {}
         self.clamped: tuple[str, ...] = ()
         self.clamp_events = 0
-        self.faults = 0
-        self.last_fault: str | None = None
         self.torque_on = False
 
     units = "ticks"
@@ -184,7 +181,7 @@ class BusServoBackend(Backend):
 
     def connect(self) -> None:
         """Open the port, ping every servo, set goal = present, then enable torque."""
-        self._close_port()
+        self._close_transport()
         self.connected = False
         try:
             self._open_port()
@@ -206,7 +203,7 @@ class BusServoBackend(Backend):
             self._fault(error)
             raise error from exc
         except BackendError:
-            self._close_port()
+            self._close_transport()
             raise
         self._target_model = self.calibration.model_from_units(present)
         self.connected = True
@@ -292,12 +289,6 @@ class BusServoBackend(Backend):
             )
         self._target_model = self.calibration.model_from_units(present)
 
-    def close(self) -> None:
-        with contextlib.suppress(BackendIOError):
-            self.stop()
-        self._close_port()
-        self.connected = False
-
     def status(self) -> dict[str, object]:
         return {
             "kind": self.kind,
@@ -356,24 +347,10 @@ class BusServoBackend(Backend):
             self._fault(error)
             raise error from exc
 
-    def _fault(self, exc: BaseException) -> None:
-        self.faults += 1
-        self.last_fault = str(exc)
-        self.connected = False
-        self._close_port()
-
-    def _close_port(self) -> None:
+    def _close_transport(self) -> None:
         port, self._port = self._port, None
         if port is not None and getattr(port, "ser", None) is not None:
             with contextlib.suppress(
                 Exception
             ):  # a vanished adapter may fail to close; nothing left to do
                 port.closePort()
-
-    def _require_connected(self) -> None:
-        if not self.connected:
-            raise BackendIOError(
-                f"the {self.kind} backend is not connected"
-                + (f" (last fault: {self.last_fault})" if self.last_fault else "")
-                + "; call connect()"
-            )

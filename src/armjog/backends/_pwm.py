@@ -11,12 +11,11 @@ unknown gets its first target directly (it jumps; :meth:`status` lists it under
 
 from __future__ import annotations
 
-import contextlib
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
 
-from armjog.backends.base import Backend
+from armjog.backends.base import HardwareBackend
 from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
@@ -26,7 +25,7 @@ from armjog.errors import BackendError, BackendIOError
 MAX_RAMP_STEP_S = 0.05
 
 
-class PwmServoBackend(Backend):
+class PwmServoBackend(HardwareBackend):
     """Hobby servos driven by pulse widths in µs.
 
     Args:
@@ -60,7 +59,6 @@ class PwmServoBackend(Backend):
         self.on_stop = on_stop
         self.pulse_bounds_us = pulse_bounds_us
         self._state = state
-        self.connected = False
         self._sent: dict[str, float] = {}  # last pulse sent per joint, µs
         self._target_units: dict[str, float] | None = None
         self._target_model: dict[str, float] | None = None
@@ -70,8 +68,6 @@ class PwmServoBackend(Backend):
         self.clamped: tuple[str, ...] = ()
         self.clamp_events = 0
         self.jumped: tuple[str, ...] = ()
-        self.faults = 0
-        self.last_fault: str | None = None
 
     # -- what a transport provides -------------------------------------------------------
     @abstractmethod
@@ -93,10 +89,6 @@ class PwmServoBackend(Backend):
 
     def _poll(self) -> None:
         """Called on every write: check the device is still there (raise BackendIOError)."""
-
-    @abstractmethod
-    def _close_transport(self) -> None:
-        """Release the port or bus; must not raise."""
 
     # -- Backend ---------------------------------------------------------------------------
     def connect(self) -> None:
@@ -200,12 +192,6 @@ class PwmServoBackend(Backend):
         if self._state is not None:
             self._state.save(self._sent, force=True)
 
-    def close(self) -> None:
-        with contextlib.suppress(BackendIOError):
-            self.stop()
-        self._close_transport()
-        self.connected = False
-
     @property
     def settling(self) -> bool:
         return self._ramping
@@ -266,18 +252,3 @@ class PwmServoBackend(Backend):
         else:
             self._release()
             self._released = True
-
-    # -- helpers ---------------------------------------------------------------------------
-    def _fault(self, exc: BaseException) -> None:
-        self.faults += 1
-        self.last_fault = str(exc)
-        self.connected = False
-        self._close_transport()
-
-    def _require_connected(self) -> None:
-        if not self.connected:
-            raise BackendIOError(
-                f"the {self.kind} backend is not connected"
-                + (f" (last fault: {self.last_fault})" if self.last_fault else "")
-                + "; call connect()"
-            )

@@ -9,8 +9,11 @@ names in :attr:`Backend.joint_names`.
 
 from __future__ import annotations
 
+import contextlib
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+
+from armjog.errors import BackendIOError
 
 
 class Backend(ABC):
@@ -65,3 +68,42 @@ class Backend(ABC):
     def status(self) -> dict[str, object]:
         """Backend-specific health for telemetry (connected, errors, clamped joints)."""
         return {"kind": self.kind}
+
+
+class HardwareBackend(Backend):
+    """A backend on a port or bus that can fail (the hobby-servo and bus-servo backends).
+
+    A fault (a :class:`~armjog.errors.BackendIOError` the subclass passes to
+    :meth:`_fault`) is counted, closes the transport and marks the backend disconnected:
+    from then on every command raises until :meth:`connect` succeeds again.
+    """
+
+    def __init__(self, joint_names: tuple[str, ...]) -> None:
+        super().__init__(joint_names)
+        self.connected = False
+        self.faults = 0
+        self.last_fault: str | None = None
+
+    @abstractmethod
+    def _close_transport(self) -> None:
+        """Release the port or bus; must not raise."""
+
+    def close(self) -> None:
+        with contextlib.suppress(BackendIOError):
+            self.stop()
+        self._close_transport()
+        self.connected = False
+
+    def _fault(self, exc: BaseException) -> None:
+        self.faults += 1
+        self.last_fault = str(exc)
+        self.connected = False
+        self._close_transport()
+
+    def _require_connected(self) -> None:
+        if not self.connected:
+            raise BackendIOError(
+                f"the {self.kind} backend is not connected"
+                + (f" (last fault: {self.last_fault})" if self.last_fault else "")
+                + "; call connect()"
+            )
