@@ -160,6 +160,7 @@ class PwmServoBackend(HardwareBackend):
         else:
             out = dict(desired)
         self._transmit(out)
+        self._released = False
 
     def _transmit(self, pulses: Mapping[str, float]) -> None:
         try:
@@ -169,7 +170,6 @@ class PwmServoBackend(HardwareBackend):
             self._fault(exc)
             raise
         self._sent.update(pulses)
-        self._released = False
         if self._state is not None:
             self._state.save(self._sent)
 
@@ -230,24 +230,13 @@ class PwmServoBackend(HardwareBackend):
         for name, value in pulses_us.items():
             out[name] = min(max(float(value), lo), hi)
         self._ramping = False  # joints never sent and not asked for stay unpowered
-        self._transmit_partial(out)
-
-    def _transmit_partial(self, pulses: Mapping[str, float]) -> None:
-        try:
-            self._poll()
-            self._send(pulses)
-        except BackendIOError as exc:
-            self._fault(exc)
-            raise
-        self._sent.update(pulses)
-        if self._state is not None:
-            self._state.save(self._sent)
+        self._transmit(out)
 
     def set_torque(self, enabled: bool) -> None:
         """Torque off stops the pulses; on resumes the last ones."""
         self._require_connected()
         if enabled:
-            self._transmit_partial(dict(self._sent))
+            self._transmit(dict(self._sent))
             self._released = False
         else:
             self._release()
