@@ -17,7 +17,7 @@ from __future__ import annotations
 import contextlib
 import math
 from abc import abstractmethod
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -156,6 +156,14 @@ class BusServoBackend(HardwareBackend):
             writer.addParam(self.ids[name], data)
         self._comm(writer.txPacket(), f"sync write to the {self.spec.vendor} servos on {self.port}")
 
+    def _write_goals(self, ticks: Mapping[str, int]) -> None:
+        self._sync_write(self.spec.goal_address, self.spec.goal_size, ticks)
+
+    def _write_torque(self, enabled: bool, names: Iterable[str] | None = None) -> None:
+        """Torque on or off for ``names`` (default: every joint)."""
+        on = dict.fromkeys(self.ids if names is None else names, int(enabled))
+        self._sync_write(self.spec.torque_address, 1, on)
+
     def _read_present(self) -> dict[str, int]:
         reader = self._reader
         self._comm(reader.txPacket(), f"sync read request on {self.port}")
@@ -184,29 +192,26 @@ class BusServoBackend(HardwareBackend):
         self._close_transport()
         self.connected = False
         try:
-            self._open_port()
-            for name, sid in self.ids.items():
-                model, result, error = self._ph.ping(self._port, sid)
-                self._comm(result, f"{self._where(name)} does not answer a ping")
-                self._check_status(name, error)
-                self.models[name] = int(model)
-            self._connect_checks()
-            present = self._read_present()
-            self._sync_write(self.spec.goal_address, self.spec.goal_size, present)
-            self._sync_write(self.spec.torque_address, 1, dict.fromkeys(self.ids, 1))
-            self.torque_on = True
-        except BackendIOError as exc:
-            self._fault(exc)
-            raise
-        except IO_ERRORS as exc:  # pyserial's SerialException when the adapter vanishes
-            error = BackendIOError(f"the {self.spec.vendor} bus on {self.port} failed: {exc}")
-            self._fault(error)
-            raise error from exc
-        except BackendError:
-            self._close_transport()
+            present = self._guard(self._bring_up)
+        except BackendError:  # a fault closed the port already; a servo set up wrong is no
+            self._close_transport()  # fault of the bus (not counted), but closes it too
             raise
         self._target_model = self.calibration.model_from_units(present)
         self.connected = True
+
+    def _bring_up(self) -> dict[str, int]:
+        self._open_port()
+        for name, sid in self.ids.items():
+            model, result, error = self._ph.ping(self._port, sid)
+            self._comm(result, f"{self._where(name)} does not answer a ping")
+            self._check_status(name, error)
+            self.models[name] = int(model)
+        self._connect_checks()
+        present = self._read_present()
+        self._write_goals(present)
+        self._write_torque(True)
+        self.torque_on = True
+        return present
 
     def _open_port(self) -> None:
         self._port = self.sdk.PortHandler(self.port)
@@ -262,12 +267,10 @@ class BusServoBackend(HardwareBackend):
             self.clamp_events += 1
         self.clamped = command.clamped
         goals = {name: round(u) for name, u in command.units.items()}
-        self._guard(lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, goals))
+        self._guard(lambda: self._write_goals(goals))
         self._target_model = merged
         if not self.torque_on:
-            self._guard(
-                lambda: self._sync_write(self.spec.torque_address, 1, dict.fromkeys(self.ids, 1))
-            )
+            self._guard(lambda: self._write_torque(True))
             self.torque_on = True
         if self._clock() - self._last_check >= self.check_interval_s:
             self._guard(self._read_present)
@@ -277,16 +280,12 @@ class BusServoBackend(HardwareBackend):
         if not self.connected:
             return
         if self.on_stop == "torque_off":
-            self._guard(
-                lambda: self._sync_write(self.spec.torque_address, 1, dict.fromkeys(self.ids, 0))
-            )
+            self._guard(lambda: self._write_torque(False))
             self.torque_on = False
             present = self._guard(self._read_present)
         else:
             present = self._guard(self._read_present)
-            self._guard(
-                lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, present)
-            )
+            self._guard(lambda: self._write_goals(present))
         self._target_model = self.calibration.model_from_units(present)
 
     def status(self) -> dict[str, object]:
@@ -317,22 +316,16 @@ class BusServoBackend(HardwareBackend):
         self._require_connected()
         lo, hi = self.spec.raw_bounds
         goals = {n: round(min(max(float(v), lo), hi)) for n, v in ticks.items()}
-        self._guard(lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, goals))
-        self._guard(lambda: self._sync_write(self.spec.torque_address, 1, dict.fromkeys(goals, 1)))
+        self._guard(lambda: self._write_goals(goals))
+        self._guard(lambda: self._write_torque(True, goals))
 
     def set_torque(self, enabled: bool) -> None:
         """Torque on (after goal = present, so nothing jumps) or off on every joint."""
         self._require_connected()
         if enabled:
             present = self._guard(self._read_present)
-            self._guard(
-                lambda: self._sync_write(self.spec.goal_address, self.spec.goal_size, present)
-            )
-        self._guard(
-            lambda: self._sync_write(
-                self.spec.torque_address, 1, dict.fromkeys(self.ids, int(enabled))
-            )
-        )
+            self._guard(lambda: self._write_goals(present))
+        self._guard(lambda: self._write_torque(enabled))
         self.torque_on = enabled
 
     # -- helpers ---------------------------------------------------------------------------
