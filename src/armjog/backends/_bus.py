@@ -127,6 +127,17 @@ class BusServoBackend(HardwareBackend):
     def _connect_checks(self) -> None:
         """Vendor checks after the ping (operating mode, homing offset); raise on a problem."""
 
+    def _check_position_limits(self, name: str, lo: int, hi: int, register: str) -> None:
+        """The servo's own goal limits, ``[lo, hi]`` ticks, must hold the calibrated range
+        (a goal outside them is not reached); ``register`` names them in the vendor's words."""
+        j = self.calibration.joints[name]
+        if not (lo <= j.lower and j.upper <= hi):
+            raise BackendError(
+                f"{self._where(name)} limits its goals to [{lo}, {hi}] ticks, but the "
+                f"calibrated range is [{j.lower:g}, {j.upper:g}]; narrow raw_min/raw_max or "
+                f"widen the servo's {register}"
+            )
+
     # -- SDK helpers -----------------------------------------------------------------------
     def _where(self, name: str) -> str:
         return f"{self.spec.vendor} servo id {self.ids[name]} (joint {name}) on {self.port}"

@@ -106,13 +106,8 @@ class DynamixelBackend(BusServoBackend):
                 )
             hi = self.read_register(name, ADDR_MAX_POSITION_LIMIT, 4)
             lo = self.read_register(name, ADDR_MIN_POSITION_LIMIT, 4)
-            j = self.calibration.joints[name]
-            if mode == 3 and not (lo <= j.lower and j.upper <= hi):
-                raise BackendError(
-                    f"{self._where(name)} limits its goals to [{lo}, {hi}] ticks, but the "
-                    f"calibrated range is [{j.lower:g}, {j.upper:g}]; narrow raw_min/raw_max or "
-                    "widen the servo's Min/Max Position Limit"
-                )
+            if mode == 3:  # modes 4 and 5 do not apply the limits
+                self._check_position_limits(name, lo, hi, "Min/Max Position Limit")
 
 
 def problems(config: Any) -> list[tuple[str, str]]:

@@ -125,13 +125,8 @@ class FeetechBackend(BusServoBackend):
                 )
             lo = self.read_register(name, ADDR_MIN_POSITION_LIMIT, 2)
             hi = self.read_register(name, ADDR_MAX_POSITION_LIMIT, 2)
-            j = self.calibration.joints[name]
-            if (lo or hi) and not (lo <= j.lower and j.upper <= hi):
-                raise BackendError(
-                    f"{self._where(name)} limits its goals to [{lo}, {hi}] ticks, but the "
-                    f"calibrated range is [{j.lower:g}, {j.upper:g}]; narrow raw_min/raw_max or "
-                    "widen the servo's Min/Max_Position_Limit"
-                )
+            if lo or hi:  # both 0: the servo applies no limits
+                self._check_position_limits(name, lo, hi, "Min/Max_Position_Limit")
             if name in self.homing_offsets:
                 raw = self.read_register(name, ADDR_HOMING_OFFSET, 2)
                 offset = decode_sign_magnitude(raw, 11)
