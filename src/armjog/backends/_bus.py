@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from armjog.backends.base import HardwareBackend
+from armjog.backends.base import HardwareBackend, import_extra
 from armjog.backends.calibration import Calibration
 from armjog.errors import BackendError, BackendIOError
 
@@ -70,6 +70,8 @@ class BusServoBackend(HardwareBackend):
     """
 
     spec: BusSpec
+    #: The vendor SDK's module (the backend's extra).
+    sdk_module: str
 
     def __init__(
         self,
@@ -83,7 +85,7 @@ class BusServoBackend(HardwareBackend):
         check_interval_s: float = 0.1,
     ) -> None:
         super().__init__(calibration.names)
-        self.sdk = self._load_sdk()
+        self.sdk = import_extra(self.sdk_module, self.kind)
         self.port = port
         self.baud_rate = baud_rate
         self.ids = dict(ids)
@@ -107,11 +109,6 @@ class BusServoBackend(HardwareBackend):
     units = "ticks"
 
     # -- what a vendor provides --------------------------------------------------------------
-    @staticmethod
-    @abstractmethod
-    def _load_sdk() -> Any:
-        """Import the vendor SDK (raise MissingExtraError)."""
-
     @abstractmethod
     def _packet_handler(self) -> Any:
         """The SDK's packet handler for this protocol."""

@@ -10,10 +10,21 @@ names in :attr:`Backend.joint_names`.
 from __future__ import annotations
 
 import contextlib
+import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from typing import Any
 
-from armjog.errors import BackendIOError
+from armjog.errors import BackendIOError, MissingExtraError
+
+
+def import_extra(module: str, kind: str) -> Any:
+    """Import one of the ``kind`` backend's optional libraries, or raise
+    :class:`~armjog.errors.MissingExtraError` naming its extra (``armjog[kind]``)."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise MissingExtraError(f"the {kind} backend", kind, exc) from exc
 
 
 class Backend(ABC):

@@ -19,7 +19,7 @@ from typing import Any
 from armjog.backends._bus import BusServoBackend, BusSpec
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
 from armjog.backends.calibration import Calibration
-from armjog.errors import BackendError, BackendIOError, MissingExtraError
+from armjog.errors import BackendError, BackendIOError
 
 X_SPEC = BusSpec(
     vendor="Dynamixel",
@@ -59,14 +59,7 @@ class DynamixelBackend(BusServoBackend):
 
     kind = "dynamixel"
     spec = X_SPEC
-
-    @staticmethod
-    def _load_sdk() -> Any:
-        try:
-            import dynamixel_sdk
-        except ImportError as exc:
-            raise MissingExtraError("the dynamixel backend", "dynamixel", exc) from exc
-        return dynamixel_sdk
+    sdk_module = "dynamixel_sdk"
 
     def _packet_handler(self) -> Any:
         return self.sdk.PacketHandler(2.0)

@@ -21,7 +21,7 @@ from typing import Any
 from armjog.backends._bus import BusServoBackend, BusSpec
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
 from armjog.backends.calibration import Calibration
-from armjog.errors import BackendError, BackendIOError, MissingExtraError
+from armjog.errors import BackendError, BackendIOError
 
 STS_SPEC = BusSpec(
     vendor="Feetech",
@@ -64,6 +64,7 @@ class FeetechBackend(BusServoBackend):
 
     kind = "feetech"
     spec = STS_SPEC
+    sdk_module = "scservo_sdk"
 
     def __init__(
         self,
@@ -87,14 +88,6 @@ class FeetechBackend(BusServoBackend):
             check_interval_s=check_interval_s,
         )
         self.homing_offsets = dict(homing_offsets or {})
-
-    @staticmethod
-    def _load_sdk() -> Any:
-        try:
-            import scservo_sdk
-        except ImportError as exc:
-            raise MissingExtraError("the feetech backend", "feetech", exc) from exc
-        return scservo_sdk
 
     def _packet_handler(self) -> Any:
         return self.sdk.PacketHandler(0)  # STS: little-endian words

@@ -29,9 +29,10 @@ from typing import Any
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
 from armjog.backends._pwm import PwmServoBackend
+from armjog.backends.base import import_extra
 from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
-from armjog.errors import BackendIOError, MissingExtraError
+from armjog.errors import BackendIOError
 
 ANALOG_MESSAGE = 0xE0
 REPORT_VERSION = 0xF9
@@ -63,14 +64,6 @@ BACKEND_KEYS = {
     "state_file": "JSON file remembering the last pulses (relative to the config file)",
 }
 JOINT_ADDRESS = ("pin", 2, 127, "the Arduino pin of the servo's signal wire, e.g. 9")
-
-
-def _require_serial() -> Any:
-    try:
-        import serial
-    except ImportError as exc:
-        raise MissingExtraError("the firmata backend", "firmata", exc) from exc
-    return serial
 
 
 def _lsb_msb(value: int) -> list[int]:
@@ -133,7 +126,7 @@ class FirmataBackend(PwmServoBackend):
             pulse_bounds_us=(MIN_PULSE_US, MAX_PULSE_US),
             state=state,
         )
-        self._serial_mod = _require_serial()
+        self._serial_mod = import_extra("serial", "firmata")
         self.port = port
         self.pins = dict(pins)
         self.baud_rate = baud_rate

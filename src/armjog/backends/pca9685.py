@@ -23,9 +23,10 @@ from typing import Any
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
 from armjog.backends._pwm import PwmServoBackend
+from armjog.backends.base import import_extra
 from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
-from armjog.errors import BackendError, BackendIOError, MissingExtraError
+from armjog.errors import BackendError, BackendIOError
 
 MODE1_SLEEP = 0x10
 MODE1_AI = 0x20
@@ -43,14 +44,6 @@ BACKEND_KEYS = {
     "state_file": "JSON file remembering the last pulses (relative to the config file)",
 }
 JOINT_ADDRESS = ("channel", 0, 15, "the PCA9685 output 0..15 the servo is plugged into")
-
-
-def _require_driver() -> Any:
-    try:
-        import adafruit_pca9685
-    except ImportError as exc:
-        raise MissingExtraError("the pca9685 backend", "pca9685", exc) from exc
-    return adafruit_pca9685
 
 
 def _default_i2c() -> Any:
@@ -109,7 +102,7 @@ class PCA9685Backend(PwmServoBackend):
             pulse_bounds_us=PULSE_BOUNDS_US,
             state=state,
         )
-        self._driver = _require_driver()
+        self._driver = import_extra("adafruit_pca9685", "pca9685")
         self.channels = dict(channels)
         self.i2c_address = i2c_address
         self.pwm_frequency_hz = pwm_frequency_hz

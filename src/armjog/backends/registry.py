@@ -22,7 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from armjog.backends.base import Backend
+from armjog.backends.base import Backend, import_extra
 from armjog.backends.calibration import Calibration, limit_problems, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.backends.sim import SimBackend
@@ -46,10 +46,7 @@ def _module(kind: str) -> Any:
 def require_extra(kind: str) -> None:
     """Raise :class:`MissingExtraError` naming the extra if ``kind``'s libraries are missing."""
     for name in EXTRA_MODULES.get(kind, ()):
-        try:
-            importlib.import_module(name)
-        except ImportError as exc:
-            raise MissingExtraError(f"the {kind} backend", kind, exc) from exc
+        import_extra(name, kind)
 
 
 def _kind_problems(kind: object) -> list[tuple[str, str]]:
