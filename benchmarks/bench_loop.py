@@ -3,6 +3,10 @@
 Targets (the jog-loop issue): at most 50 µs of CPU per tick (a 1 kHz loop then costs
 at most 5 % of a core), and at 500 Hz on the real clock a p99 lateness of at most 1 ms
 on an otherwise idle machine. Run: ``python benchmarks/bench_loop.py``.
+
+``--realtime PRIORITY`` also measures the lateness with the ticking thread under
+SCHED_FIFO (what ``control.realtime_priority`` does; Linux, needs the permission), in
+rounds interleaved with normal-priority ones, and prints both side by side.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import time
 import numpy as np
 
 from armjog.config import default_config
-from armjog.control.clock import RateLimiter, SimClock
+from armjog.control.clock import RateLimiter, SimClock, set_realtime_priority
 from armjog.control.controller import JogController
 from armjog.control.loop import JogLoop
 
@@ -71,6 +75,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=20000)
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument(
+        "--realtime",
+        type=int,
+        metavar="PRIORITY",
+        help="also measure under SCHED_FIFO at this priority (1..99), side by side",
+    )
     args = parser.parse_args()
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, python {platform.python_version()}"
@@ -82,13 +92,46 @@ def main() -> None:
     print(
         f"whole loop tick CPU time: {loop_us:6.1f} us  (at 1 kHz: {loop_us / 10:.1f} % of a core)"
     )
-    late, late_ticks, cpu = real_clock_lateness(500.0, args.seconds)
+    print(f"load average at start: {os.getloadavg()[0]:.2f}")
+    if args.realtime is None:
+        late, late_ticks, cpu = real_clock_lateness(500.0, args.seconds)
+        report("500 Hz real clock", late, late_ticks, cpu)
+        return
+    why = set_realtime_priority(args.realtime)
+    if why is not None:
+        raise SystemExit(f"--realtime {args.realtime}: {why}")
+    normal_policy()
+    # Interleaved rounds, so both see the same load on a shared machine.
+    rounds = 4
+    runs: dict[str, list[tuple[np.ndarray, int, float]]] = {"normal": [], "SCHED_FIFO": []}
+    for _ in range(rounds):
+        for name in runs:
+            if name == "SCHED_FIFO":
+                set_realtime_priority(args.realtime)
+            runs[name].append(real_clock_lateness(500.0, args.seconds / (2 * rounds)))
+            normal_policy()
+    p99 = {}
+    for name, parts in runs.items():
+        late = np.concatenate([p[0] for p in parts])
+        cpu = statistics.mean(p[2] for p in parts)
+        p99[name] = report(f"500 Hz, {name:10s}", late, sum(p[1] for p in parts), cpu)
+    print(f"p99 lateness, SCHED_FIFO / normal: {p99['SCHED_FIFO'] / p99['normal']:.3f}")
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
+
+
+def normal_policy() -> None:
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def report(label: str, late: np.ndarray, late_ticks: int, cpu: float) -> float:
+    """Print the lateness figures of one run; return its p99 (ms)."""
     p50, p99, worst = np.percentile(late, 50) * 1e3, np.percentile(late, 99) * 1e3, late.max() * 1e3
     print(
-        f"500 Hz real clock, {len(late)} ticks: lateness p50 {p50:.3f} ms, p99 {p99:.3f} ms, "
+        f"{label}, {len(late)} ticks: lateness p50 {p50:.3f} ms, p99 {p99:.3f} ms, "
         f"max {worst:.3f} ms (target p99 <= 1 ms: ratio {p99 / 1.0:.2f}); "
         f"late ticks {late_ticks}; CPU {cpu * 100:.0f} % of a core"
     )
+    return float(p99)
 
 
 if __name__ == "__main__":

@@ -184,6 +184,7 @@ def test_check_config_reports_every_problem_with_keys() -> None:
         "workspace.max_tip_speed_mps",
         "workspace.box.x_min_m",
         "control.rate_hz",
+        "control.realtime_priority",
     ):
         assert f"  {key}:" in r.stdout, key
     assert "known keys here" in r.stdout  # a hint with the unknown key

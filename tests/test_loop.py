@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import itertools
+import logging
 import math
+import os
 import threading
 import time
 
 import pytest
 
 from armjog.backends.sim import SimBackend
+from armjog.config import ArmConfig
+from armjog.control import clock as clock_module
 from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.controller import Tick
 from armjog.control.loop import JogLoop
@@ -216,6 +220,79 @@ def test_real_clock_thread_runs_and_shuts_down() -> None:
     assert any(t["status"] == "ok" for t in seen)
     assert not any(th.name == "armjog-loop" and th.is_alive() for th in threading.enumerate())
     assert loop.telemetry["alpha_rate"] == 0.0 or loop.at_rest()
+
+
+def _fifo_allowed() -> bool:
+    """Whether this process may use SCHED_FIFO: tried in a throwaway thread."""
+    result = []
+
+    def probe() -> None:
+        result.append(clock_module.set_realtime_priority(10) is None)
+
+    thread = threading.Thread(target=probe)
+    thread.start()
+    thread.join()
+    return result[0]
+
+
+def _policy_seen_by_the_loop(
+    cfg: ArmConfig, caplog: pytest.LogCaptureFixture
+) -> tuple[JogLoop, set[int]]:
+    loop = JogLoop(cfg, None, RateLimiter(cfg.rate_hz))
+    policies: set[int] = set()
+    loop.add_listener(lambda _t: policies.add(os.sched_getscheduler(0)))
+    with caplog.at_level(logging.INFO, logger="armjog.control.loop"):
+        loop.start()
+        try:
+            deadline = time.monotonic() + 5
+            while not policies and time.monotonic() < deadline:
+                time.sleep(0.01)
+        finally:
+            loop.shutdown()
+    return loop, policies
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setscheduler"), reason="SCHED_FIFO is Linux only")
+def test_realtime_priority_puts_the_loop_thread_under_sched_fifo(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """With control.realtime_priority the ticking thread (only) runs under SCHED_FIFO
+    where the system allows it; where it does not, the loop says why and runs anyway."""
+    cfg = config_from(control={"rate_hz": 200, "realtime_priority": 20})
+    loop, policies = _policy_seen_by_the_loop(cfg, caplog)
+    if _fifo_allowed():
+        assert policies == {os.SCHED_FIFO} and loop.realtime == "SCHED_FIFO 20"
+        assert "runs under SCHED_FIFO at priority 20" in caplog.text
+    else:
+        assert policies == {os.SCHED_OTHER} and loop.realtime == "normal"
+        assert "control.realtime_priority = 20: not permitted" in caplog.text
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the caller's thread is untouched
+
+
+def test_a_refused_realtime_priority_is_reported_and_the_loop_still_runs(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The refusal path, on a machine that would allow it: the system call is replaced
+    by one that raises EPERM as an unprivileged user's would (a stand-in, said so)."""
+
+    def refuse(*_args: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse, raising=False)
+    cfg = config_from(control={"rate_hz": 200, "realtime_priority": 20})
+    loop, policies = _policy_seen_by_the_loop(cfg, caplog)
+    assert policies and loop.realtime == "normal"
+    assert "not permitted: SCHED_FIFO needs root, the CAP_SYS_NICE capability" in caplog.text
+    assert "the loop runs at normal priority" in caplog.text
+
+
+def test_no_realtime_priority_on_the_simulated_clock() -> None:
+    cfg = config_from(control={"realtime_priority": 20})
+    loop, _ = make_loop(cfg)
+    loop.enter_realtime()
+    assert loop.realtime == "normal"
+    if hasattr(os, "sched_getscheduler"):
+        assert os.sched_getscheduler(0) == os.SCHED_OTHER
 
 
 def test_at_rest_after_the_watchdog_and_a_single_owner_thread() -> None:

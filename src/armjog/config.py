@@ -53,6 +53,7 @@ BOX_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
 CONTROL_KEYS = {
     "rate_hz": "control loop rate, Hz",
     "command_timeout_s": "stop if no command for this long, s",
+    "realtime_priority": "SCHED_FIFO priority 1..99 for the loop thread (Linux; optional)",
 }
 START_KEYS = {"alpha_deg": "start angle, deg", "beta_deg": "start angle, deg"}
 TABLES = ("arm", "joints", "workspace", "control", "start", "backend")
@@ -104,6 +105,8 @@ class ArmConfig:
     start: dict[str, float]
     backend: dict[str, Any]
     source: str = "<built-in>"
+    #: SCHED_FIFO priority for the loop's thread (Linux), or None for the normal one.
+    realtime_priority: int | None = None
 
     @property
     def arm(self) -> TwoLinkArm:
@@ -152,6 +155,7 @@ class ArmConfig:
             else math.degrees(self.link_angle_max),
             "rate_hz": self.rate_hz,
             "command_timeout_s": self.command_timeout,
+            "realtime_priority": self.realtime_priority,
             "start_deg": {k: math.degrees(v) for k, v in self.start.items()},
             "backend": self.backend.get("kind", "sim"),
         }
@@ -306,6 +310,15 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         r.problem("control.rate_hz", f"must be within 1..2000 Hz, got {rate_hz}")
         rate_hz = 200.0
     timeout = r.number(control, "control", "command_timeout_s", 0.1, positive=True, hint="s")
+    priority = control.get("realtime_priority")
+    if priority is not None and (
+        isinstance(priority, bool) or not isinstance(priority, int) or not 1 <= priority <= 99
+    ):
+        r.problem(
+            "control.realtime_priority",
+            f"must be a whole number 1..99 (a SCHED_FIFO priority; 50 is usual), got {priority!r}",
+        )
+        priority = None
 
     start_t = r.table(data, "start")
     r.unknown(start_t, "start", {**START_KEYS, **{f"{n}_deg": "" for n in joints}})
@@ -340,6 +353,7 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         link_angle_max=None if link_max is None else math.radians(link_max),
         rate_hz=rate_hz or 200.0,
         command_timeout=timeout or 0.1,
+        realtime_priority=priority,
         start=start,
         backend=backend,
         source=source,

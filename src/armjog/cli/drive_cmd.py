@@ -259,6 +259,7 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
 
     thread = threading.Thread(target=reader, name="armjog-commands", daemon=True)
     thread.start()
+    loop.enter_realtime()  # this thread ticks (the reader started before keeps its priority)
     try:
         while not writer.broken:  # at least one tick, then until input ends and all rests
             clock.sleep()

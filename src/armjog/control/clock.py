@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import time
 from typing import Protocol
 
@@ -10,6 +11,28 @@ log = logging.getLogger(__name__)
 
 #: The last part of each wait is spent spinning on perf_counter, s.
 SPIN_S = 0.0003
+
+
+def set_realtime_priority(priority: int) -> str | None:
+    """Run the calling thread under SCHED_FIFO at ``priority`` (1..99, Linux), so
+    ordinary processes can no longer delay its ticks. Threads it starts later inherit it.
+
+    Returns:
+        None if it took effect, else why not (the thread keeps its normal priority).
+    """
+    if not hasattr(os, "sched_setscheduler"):
+        return "SCHED_FIFO is only available on Linux"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        return (
+            "not permitted: SCHED_FIFO needs root, the CAP_SYS_NICE capability "
+            "(sudo setcap cap_sys_nice+ep on the Python binary) or an rtprio limit for "
+            "your user in /etc/security/limits.conf"
+        )
+    except OSError as exc:
+        return f"the system refused it: {exc.strerror or exc}"
+    return None
 
 
 class Clock(Protocol):

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 from armjog.backends.base import Backend
 from armjog.config import ARM_JOINTS, ArmConfig
-from armjog.control.clock import Clock, RateLimiter
+from armjog.control.clock import Clock, RateLimiter, set_realtime_priority
 from armjog.control.controller import JogController, Tick
 from armjog.errors import BackendError, BackendIOError, CommandError
 
@@ -103,6 +103,8 @@ class JogLoop:
         self._listeners: list[Callable[[Telemetry], None]] = []
         self._stop_event = threading.Event()
         self._thread: threading.Thread | None = None
+        #: The ticking thread's scheduling: "normal", or "SCHED_FIFO <priority>".
+        self.realtime = "normal"
         self.rejected = 0
         self.last_rejection: str | None = None
         self.fault: str | None = None
@@ -235,7 +237,27 @@ class JogLoop:
         """True while the background thread of :meth:`start` runs."""
         return self._thread is not None and self._thread.is_alive()
 
+    def enter_realtime(self) -> None:
+        """Give the calling thread (the one that will tick) the configured
+        ``control.realtime_priority``; if the system refuses, say why and go on at the
+        normal priority. Does nothing when no priority is configured, or on a simulated
+        clock (a thread that never sleeps must not run above everything else)."""
+        priority = self.config.realtime_priority
+        if priority is None or not isinstance(self.clock, RateLimiter):
+            return
+        why = set_realtime_priority(priority)
+        if why is None:
+            self.realtime = f"SCHED_FIFO {priority}"
+            log.info("the loop thread runs under SCHED_FIFO at priority %d", priority)
+        else:
+            log.warning(
+                "control.realtime_priority = %d: %s; the loop runs at normal priority",
+                priority,
+                why,
+            )
+
     def _run_forever(self) -> None:
+        self.enter_realtime()
         while not self._stop_event.is_set():
             self.clock.sleep()
             self.tick()
