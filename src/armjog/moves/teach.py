@@ -135,20 +135,15 @@ def _rests(t: Array, xy: Array, rest_speed: float, min_wait: float) -> list[tupl
     step = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
     dt = np.maximum(np.diff(t), 1e-9)
     still = step / dt < rest_speed
-    rests = []
-    i = 0
-    n = len(still)
-    while i < n:
-        if not still[i]:
-            i += 1
-            continue
-        j = i
-        while j < n and still[j]:
-            j += 1
-        if t[j] - t[i] >= min_wait:
-            rests.append((i, j))
-        i = j
-    return rests
+    return [(i, j) for i, j in _runs(still) if t[j] - t[i] >= min_wait]
+
+
+def _runs(flags: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Each run of True in ``flags`` (one flag per step between records) as the record
+    indices (i, j) it spans: flags[i:j] are all True."""
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
 def _gripper_events(angle: Array) -> list[tuple[int, int]]:
@@ -156,18 +151,7 @@ def _gripper_events(angle: Array) -> list[tuple[int, int]]:
     to record s + 1, …, to record e, and not from e to e + 1."""
     known = np.isfinite(angle)
     moved = known[1:] & known[:-1] & (np.abs(np.diff(np.where(known, angle, 0.0))) > 1e-9)
-    events = []
-    i, n = 0, len(moved)
-    while i < n:
-        if not moved[i]:
-            i += 1
-            continue
-        j = i
-        while j < n and moved[j]:
-            j += 1
-        events.append((i, j))
-        i = j
-    return events
+    return _runs(moved)
 
 
 def _gripper_table(
