@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import HardwareBackend, import_extra
 from armjog.backends.calibration import Calibration
 from armjog.errors import BackendError, BackendIOError
@@ -31,6 +32,22 @@ try:  # pyserial's flush() raises termios.error, not an OSError, when the adapte
     IO_ERRORS: tuple[type[BaseException], ...] = (OSError, _termios_error)
 except ImportError:  # pragma: no cover - Windows
     IO_ERRORS = (OSError,)
+
+#: ``[backend]`` keys of both bus-servo backends; each adds ``port`` and ``baud_rate``,
+#: whose hints name its adapter and its servos' baud rate as shipped.
+BUS_BACKEND_KEYS = {
+    **COMMON_BACKEND_KEYS,
+    "check_interval_s": "how often positions are read back while writing, s",
+}
+
+
+def check_bus_keys(r: KeyReader, baud_range: tuple[int, int]) -> None:
+    """Check a bus-servo ``[backend]`` table's ``port``, ``baud_rate`` (within the rates
+    the vendor's servos can be set to), ``check_interval_s`` and ``on_stop``."""
+    r.string("port", required=True)
+    r.integer("baud_rate", None, lo=baud_range[0], hi=baud_range[1])
+    r.number("check_interval_s", 0.1)
+    r.choice("on_stop", ON_STOP, "hold")
 
 
 @dataclass(frozen=True)

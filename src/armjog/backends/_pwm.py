@@ -15,6 +15,7 @@ import math
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
 
+from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import HardwareBackend
 from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
@@ -23,6 +24,21 @@ from armjog.errors import BackendError, BackendIOError
 #: Longest time step the start ramp integrates at once, s: after a pause in the writes the
 #: ramp resumes slowly instead of catching up in one step.
 MAX_RAMP_STEP_S = 0.05
+
+#: ``[backend]`` keys of both hobby-servo backends, besides the ones of their hardware.
+PWM_BACKEND_KEYS = {
+    **COMMON_BACKEND_KEYS,
+    "startup_speed_dps": "speed of the slow start from the last known pose, deg/s",
+    "state_file": "JSON file remembering the last pulses (relative to the config file)",
+}
+
+
+def check_pwm_keys(r: KeyReader) -> None:
+    """Check a hobby-servo ``[backend]`` table's ``startup_speed_dps``, ``on_stop`` and
+    ``state_file``."""
+    r.number("startup_speed_dps", 20.0)
+    r.choice("on_stop", ON_STOP, "hold")
+    r.string("state_file")
 
 
 class PwmServoBackend(HardwareBackend):

@@ -16,9 +16,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from armjog.backends._bus import BusServoBackend, BusSpec
-from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
-from armjog.backends.calibration import Calibration
+from armjog.backends._bus import BUS_BACKEND_KEYS, BusServoBackend, BusSpec, check_bus_keys
+from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
+from armjog.backends.calibration import BUS_KEYS, Calibration, read_calibration
 from armjog.errors import BackendError, BackendIOError
 
 X_SPEC = BusSpec(
@@ -45,10 +45,9 @@ HARDWARE_ERRORS = {
 ALERT_BIT = 0x80
 
 BACKEND_KEYS = {
-    **COMMON_BACKEND_KEYS,
+    **BUS_BACKEND_KEYS,
     "port": "the U2D2 (or other adapter) serial port, e.g. /dev/ttyUSB0",
     "baud_rate": "the servos' baud rate (57600 as shipped)",
-    "check_interval_s": "how often positions are read back while writing, s",
 }
 JOINT_ADDRESS = ("id", 0, 252, "the servo's id on the bus (1 as shipped; give each its own)")
 
@@ -105,15 +104,9 @@ class DynamixelBackend(BusServoBackend):
 
 def problems(config: Any) -> list[tuple[str, str]]:
     """Problems of the ``[backend]`` table and the joints' keys for Dynamixel."""
-    from armjog.backends._keys import joint_known_keys, unknown_joint_keys
-    from armjog.backends.calibration import BUS_KEYS, read_calibration
-
     r = KeyReader(config.backend, "backend", BACKEND_KEYS)
     r.unknown()
-    r.string("port", required=True)
-    r.integer("baud_rate", 57600, lo=9600, hi=4_500_000)
-    r.number("check_interval_s", 0.1)
-    r.choice("on_stop", ON_STOP, "hold")
+    check_bus_keys(r, baud_range=(9600, 4_500_000))
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("id", BUS_KEYS), "dynamixel")
     out += read_addresses(config.joints, *JOINT_ADDRESS)[1]

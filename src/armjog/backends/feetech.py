@@ -18,9 +18,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from armjog.backends._bus import BusServoBackend, BusSpec
-from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
-from armjog.backends.calibration import Calibration
+from armjog.backends._bus import BUS_BACKEND_KEYS, BusServoBackend, BusSpec, check_bus_keys
+from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
+from armjog.backends.calibration import BUS_KEYS, Calibration, read_calibration
 from armjog.errors import BackendError, BackendIOError
 
 STS_SPEC = BusSpec(
@@ -43,10 +43,9 @@ ERROR_FAULTS = {4: "overheating", 8: "overcurrent", 32: "overload"}
 ERROR_WARNINGS = {1: "input voltage out of range", 2: "angle sensor error"}
 
 BACKEND_KEYS = {
-    **COMMON_BACKEND_KEYS,
+    **BUS_BACKEND_KEYS,
     "port": "the bus adapter's serial port, e.g. /dev/ttyACM0",
     "baud_rate": "the servos' baud rate (1000000 as shipped)",
-    "check_interval_s": "how often positions are read back while writing, s",
 }
 JOINT_ADDRESS = ("id", 0, 252, "the servo's id on the bus (1..6 on an SO-101)")
 EXTRA_JOINT_KEYS = {"homing_offset_raw": "Homing_Offset the servo must hold, ticks"}
@@ -134,15 +133,9 @@ class FeetechBackend(BusServoBackend):
 
 def problems(config: Any) -> list[tuple[str, str]]:
     """Problems of the ``[backend]`` table and the joints' keys for Feetech."""
-    from armjog.backends._keys import joint_known_keys, unknown_joint_keys
-    from armjog.backends.calibration import BUS_KEYS, read_calibration
-
     r = KeyReader(config.backend, "backend", BACKEND_KEYS)
     r.unknown()
-    r.string("port", required=True)
-    r.integer("baud_rate", 1_000_000, lo=4800, hi=1_000_000)
-    r.number("check_interval_s", 0.1)
-    r.choice("on_stop", ON_STOP, "hold")
+    check_bus_keys(r, baud_range=(4800, 1_000_000))
     out = r.problems
     known = {**joint_known_keys("id", BUS_KEYS), **EXTRA_JOINT_KEYS}
     out += unknown_joint_keys(config.joints, known, "feetech")

@@ -27,10 +27,10 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
-from armjog.backends._pwm import PwmServoBackend
+from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
+from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
 from armjog.backends.base import import_extra
-from armjog.backends.calibration import Calibration
+from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
 
@@ -54,14 +54,12 @@ CONFIG_MIN_RANGE_US = (36, 1052)
 CONFIG_MAX_RANGE_US = (1892, 2908)
 
 BACKEND_KEYS = {
-    **COMMON_BACKEND_KEYS,
+    **PWM_BACKEND_KEYS,
     "port": "the Arduino's serial port, e.g. /dev/ttyACM0 or COM3",
     "baud_rate": "StandardFirmata's baud rate (57600)",
     "connect_timeout_s": "how long to wait for the board after opening the port, s",
     "io_timeout_s": "silence after a heartbeat that counts as a fault, s",
     "heartbeat_s": "how often to ask the board for its version, s",
-    "startup_speed_dps": "speed of the slow start from the last known pose, deg/s",
-    "state_file": "JSON file remembering the last pulses (relative to the config file)",
 }
 JOINT_ADDRESS = ("pin", 2, 127, "the Arduino pin of the servo's signal wire, e.g. 9")
 
@@ -266,17 +264,13 @@ class FirmataBackend(PwmServoBackend):
 
 def problems(config: Any) -> list[tuple[str, str]]:
     """Problems of the ``[backend]`` table and the joints' keys for Firmata."""
-    from armjog.backends._keys import joint_known_keys, unknown_joint_keys
-    from armjog.backends.calibration import PWM_KEYS, read_calibration
-
     r = KeyReader(config.backend, "backend", BACKEND_KEYS)
     r.unknown()
     r.string("port", required=True)
     r.integer("baud_rate", 57600, lo=300, hi=4_000_000)
-    for key in ("connect_timeout_s", "io_timeout_s", "heartbeat_s", "startup_speed_dps"):
+    for key in ("connect_timeout_s", "io_timeout_s", "heartbeat_s"):
         r.number(key, 1.0)
-    r.choice("on_stop", ON_STOP, "hold")
-    r.string("state_file")
+    check_pwm_keys(r)
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("pin", PWM_KEYS), "firmata")
     out += read_addresses(config.joints, *JOINT_ADDRESS)[1]

@@ -21,10 +21,10 @@ import contextlib
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader, read_addresses
-from armjog.backends._pwm import PwmServoBackend
+from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
+from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
 from armjog.backends.base import import_extra
-from armjog.backends.calibration import Calibration
+from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
 
@@ -36,12 +36,10 @@ PULSE_BOUNDS_US = (400.0, 2700.0)
 CHECK_INTERVAL_S = 0.5
 
 BACKEND_KEYS = {
-    **COMMON_BACKEND_KEYS,
+    **PWM_BACKEND_KEYS,
     "i2c_address": "the board's I2C address (64 = 0x40 unless the A0..A5 pads are bridged)",
     "pwm_frequency_hz": "servo pulse frequency, Hz (50)",
     "reference_clock_hz": "the chip's oscillator, Hz (25000000 nominal)",
-    "startup_speed_dps": "speed of the slow start from the last known pose, deg/s",
-    "state_file": "JSON file remembering the last pulses (relative to the config file)",
 }
 JOINT_ADDRESS = ("channel", 0, 15, "the PCA9685 output 0..15 the servo is plugged into")
 
@@ -208,17 +206,12 @@ class PCA9685Backend(PwmServoBackend):
 
 def problems(config: Any) -> list[tuple[str, str]]:
     """Problems of the ``[backend]`` table and the joints' keys for the PCA9685."""
-    from armjog.backends._keys import joint_known_keys, unknown_joint_keys
-    from armjog.backends.calibration import PWM_KEYS, read_calibration
-
     r = KeyReader(config.backend, "backend", BACKEND_KEYS)
     r.unknown()
     r.integer("i2c_address", 0x40, lo=0x03, hi=0x77)
     r.number("pwm_frequency_hz", 50.0, lo=24, hi=1526)
     r.integer("reference_clock_hz", 25_000_000, lo=1_000_000, hi=50_000_000)
-    r.number("startup_speed_dps", 20.0)
-    r.choice("on_stop", ON_STOP, "hold")
-    r.string("state_file")
+    check_pwm_keys(r)
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("channel", PWM_KEYS), "pca9685")
     out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
