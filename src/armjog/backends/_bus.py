@@ -280,13 +280,7 @@ class BusServoBackend(HardwareBackend):
             self._target_model = self.calibration.model_from_units(present)
         merged = dict(self._target_model)
         for name, value in targets_rad.items():
-            if name not in self.ids:
-                raise BackendError(
-                    f"unknown joint {name!r}; this arm has {', '.join(self.joint_names)}"
-                )
-            if not math.isfinite(value):
-                raise BackendError(f"joint {name!r}: target must be finite, got {value!r}")
-            merged[name] = float(value)
+            merged[name] = self._target_value(name, value)
         command = self.calibration.units_from_model(merged)
         if command.clamped:
             self.clamp_events += 1

@@ -133,13 +133,7 @@ class PwmServoBackend(HardwareBackend):
         self._require_connected()
         merged = dict(self._target_model or {})
         for name, value in targets_rad.items():
-            if name not in self.calibration.joints:
-                raise BackendError(
-                    f"unknown joint {name!r}; this arm has {', '.join(self.joint_names)}"
-                )
-            if not math.isfinite(value):
-                raise BackendError(f"joint {name!r}: target must be finite, got {value!r}")
-            merged[name] = float(value)
+            merged[name] = self._target_value(name, value)
         missing = [n for n in self.joint_names if n not in merged]
         if missing:
             raise BackendError(

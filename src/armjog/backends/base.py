@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import Any
 
-from armjog.errors import BackendIOError, MissingExtraError
+from armjog.errors import BackendError, BackendIOError, MissingExtraError
 
 
 def import_extra(module: str, kind: str) -> Any:
@@ -79,6 +80,16 @@ class Backend(ABC):
     def status(self) -> dict[str, object]:
         """Backend-specific health for telemetry (connected, errors, clamped joints)."""
         return {"kind": self.kind}
+
+    def _target_value(self, name: str, value: float) -> float:
+        """One target of :meth:`write_targets`, checked: a joint of this arm, finite."""
+        if name not in self.joint_names:
+            raise BackendError(
+                f"unknown joint {name!r}; this arm has {', '.join(self.joint_names)}"
+            )
+        if not math.isfinite(value):
+            raise BackendError(f"joint {name!r}: target must be finite, got {value!r}")
+        return float(value)
 
 
 class HardwareBackend(Backend):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 
 from armjog.backends.base import Backend
@@ -65,13 +64,7 @@ class SimBackend(Backend):
         self._require_connected()
         self._advance()
         for name, value in targets_rad.items():
-            if name not in self._target:
-                raise BackendError(
-                    f"unknown joint {name!r}; this arm has {', '.join(self.joint_names)}"
-                )
-            if not math.isfinite(value):
-                raise BackendError(f"joint {name!r}: target must be finite, got {value!r}")
-            self._target[name] = float(value)
+            self._target[name] = self._target_value(name, value)
         self.writes += 1
 
     def targets(self) -> dict[str, float]:
