@@ -27,7 +27,7 @@ from peers.bus_servos import (
     stuff,
     unstuff,
 )
-from peers.configs import BUS_JOINTS, config
+from peers.configs import BUS_JOINTS, config, write_until_fault
 
 K = 4096 / (2 * math.pi)
 IDS = {"alpha": 1, "beta": 2, "gripper": 6}
@@ -179,12 +179,7 @@ def test_a_silent_bus_is_a_fault_and_reconnect_works(kind, peer):
     backend.connect()
     targets = {"alpha": 1.0, "beta": 2.0, "gripper": 0.0}
     peer.silent = True
-    start = time.monotonic()
-    with pytest.raises(BackendIOError, match="did not answer"):
-        while time.monotonic() - start < 3:
-            backend.write_targets(targets)
-            time.sleep(0.005)
-    assert time.monotonic() - start < 1.0
+    write_until_fault(backend, targets, "did not answer")
     status = backend.status()
     assert status["connected"] is False and status["faults"] == 1
     with pytest.raises(BackendIOError, match="not connected"):
@@ -263,55 +258,55 @@ def test_built_from_a_config(kind, peer, tmp_path):
     backend.close()
 
 
-# -- vendor specifics ---------------------------------------------------------------------
-def test_feetech_overload_is_a_fault():
-    with FeetechPeer([1, 2, 6], {1: 2048, 2: 2730, 6: 2000}) as peer:
-        backend = make("feetech", peer.path, check_interval_s=0.0)
-        backend.connect()
-        peer.errors[2] = 32
-        with pytest.raises(BackendIOError, match="overload"):
-            backend.write_targets({"alpha": 1.0})
-        peer.errors[2] = 1  # a voltage warning only: reported, not a fault
-        backend.connect()
-        assert backend.status()["servo_warnings"] == {"beta": "input voltage out of range"}
-        backend.close()
+# -- vendor specifics: the peer fixture for one vendor ---------------------------------------
+FEETECH = pytest.mark.parametrize("kind", ["feetech"])
+DYNAMIXEL = pytest.mark.parametrize("kind", ["dynamixel"])
 
 
-def test_feetech_checks_the_homing_offset_and_mode():
-    with FeetechPeer([1, 2, 6], {1: 2048, 2: 2730, 6: 2000}) as peer:
-        peer.poke(1, 31, 2, (1 << 11) | 100)  # Homing_Offset -100, sign-magnitude bit 11
-        ok = FeetechBackend(
-            peer.path, 1_000_000, IDS, calibration(), time.monotonic, homing_offsets={"alpha": -100}
-        )
+@FEETECH
+def test_feetech_overload_is_a_fault(kind, peer):
+    backend = make(kind, peer.path, check_interval_s=0.0)
+    backend.connect()
+    peer.errors[2] = 32
+    with pytest.raises(BackendIOError, match="overload"):
+        backend.write_targets({"alpha": 1.0})
+    peer.errors[2] = 1  # a voltage warning only: reported, not a fault
+    backend.connect()
+    assert backend.status()["servo_warnings"] == {"beta": "input voltage out of range"}
+    backend.close()
+
+
+@FEETECH
+def test_feetech_checks_the_homing_offset_and_mode(kind, peer):
+    peer.poke(1, 31, 2, (1 << 11) | 100)  # Homing_Offset -100, sign-magnitude bit 11
+    ok = make(kind, peer.path, homing_offsets={"alpha": -100})
+    ok.connect()
+    ok.close()
+    bad = make(kind, peer.path, homing_offsets={"alpha": 250})
+    with pytest.raises(BackendError, match="Homing_Offset -100"):
+        bad.connect()
+    peer.memory[6][33] = 1  # wheel mode
+    with pytest.raises(BackendError, match="operating mode 1"):
         ok.connect()
-        ok.close()
-        bad = FeetechBackend(
-            peer.path, 1_000_000, IDS, calibration(), time.monotonic, homing_offsets={"alpha": 250}
-        )
-        with pytest.raises(BackendError, match="Homing_Offset -100"):
-            bad.connect()
-        peer.memory[6][33] = 1  # wheel mode
-        with pytest.raises(BackendError, match="operating mode 1"):
-            ok.connect()
 
 
-def test_dynamixel_hardware_alert_is_a_fault():
-    with DynamixelPeer([1, 2, 6], {1: 2048, 2: 2730, 6: 2000}) as peer:
-        backend = make("dynamixel", peer.path, check_interval_s=0.0)
+@DYNAMIXEL
+def test_dynamixel_hardware_alert_is_a_fault(kind, peer):
+    backend = make(kind, peer.path, check_interval_s=0.0)
+    backend.connect()
+    peer.errors[6] = 0x80
+    peer.memory[6][70] = 32 | 4
+    with pytest.raises(BackendIOError, match="hardware alert \\(overheating, overload\\)"):
+        backend.write_targets({"alpha": 1.0})
+
+
+@DYNAMIXEL
+def test_dynamixel_limits_and_mode_are_checked(kind, peer):
+    peer.poke(1, 48, 4, 3000)  # Max Position Limit below raw_max 3100
+    backend = make(kind, peer.path)
+    with pytest.raises(BackendError, match="limits its goals to \\[0, 3000\\]"):
         backend.connect()
-        peer.errors[6] = 0x80
-        peer.memory[6][70] = 32 | 4
-        with pytest.raises(BackendIOError, match="hardware alert \\(overheating, overload\\)"):
-            backend.write_targets({"alpha": 1.0})
-
-
-def test_dynamixel_limits_and_mode_are_checked():
-    with DynamixelPeer([1, 2, 6], {1: 2048, 2: 2730, 6: 2000}) as peer:
-        peer.poke(1, 48, 4, 3000)  # Max Position Limit below raw_max 3100
-        backend = make("dynamixel", peer.path)
-        with pytest.raises(BackendError, match="limits its goals to \\[0, 3000\\]"):
-            backend.connect()
-        peer.poke(1, 48, 4, 4095)
-        peer.memory[2][11] = 1  # velocity mode
-        with pytest.raises(BackendError, match="operating mode 1"):
-            backend.connect()
+    peer.poke(1, 48, 4, 4095)
+    peer.memory[2][11] = 1  # velocity mode
+    with pytest.raises(BackendError, match="operating mode 1"):
+        backend.connect()

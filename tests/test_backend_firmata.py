@@ -15,7 +15,7 @@ from armjog.backends.calibration import Calibration, JointCalibration
 from armjog.backends.firmata import FirmataBackend, pulse_message, servo_config_message
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
-from peers.configs import PWM_JOINTS, ManualClock, config
+from peers.configs import PWM_JOINTS, ManualClock, config, write_until_fault
 from peers.firmata import FirmataPeer
 
 K_US = 2000 / 180 * 180 / math.pi  # µs per rad
@@ -145,12 +145,7 @@ def test_a_board_that_stops_answering_is_a_fault_and_reconnect_works(peer):
     backend.write_targets(targets)
     assert peer.wait_for(lambda: len(peer.pulses) == 3)
     peer.silent = True
-    start = time.monotonic()
-    with pytest.raises(BackendIOError, match="stopped answering"):
-        while time.monotonic() - start < 3:
-            backend.write_targets(targets)
-            time.sleep(0.005)
-    assert time.monotonic() - start < 1.0
+    write_until_fault(backend, targets, "stopped answering")
     assert backend.status()["connected"] is False
     with pytest.raises(BackendIOError, match="not connected"):
         backend.write_targets(targets)

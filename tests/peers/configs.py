@@ -1,10 +1,17 @@
-"""Arm files for backend tests, written inline so each test shows what it configures."""
+"""Arm files for backend tests, written inline so each test shows what it configures,
+and the few helpers the backend tests share."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+import pytest
 
 from armjog.config import ArmConfig, load_config
+from armjog.errors import BackendIOError
 
 HEAD = """
 [arm]
@@ -76,6 +83,18 @@ raw_max = 3200
 raw_zero = 2048
 direction = -1
 """
+
+
+def write_until_fault(backend: Any, targets: Mapping[str, float], match: str) -> None:
+    """Write ``targets`` every 5 ms, as the jog loop would, until the backend raises a
+    BackendIOError matching ``match``: it must within 1 s of the first write."""
+    start = time.monotonic()
+    with pytest.raises(BackendIOError, match=match):
+        while time.monotonic() - start < 3:
+            backend.write_targets(targets)
+            time.sleep(0.005)
+    elapsed = time.monotonic() - start
+    assert elapsed < 1.0, f"the fault took {elapsed:.2f} s"
 
 
 class ManualClock:
