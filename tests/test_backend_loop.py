@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -39,6 +40,24 @@ def ticks_of(deg: float, zero: float, direction: int = 1) -> int:
     return round(zero + direction * 4096 / 360 * deg)
 
 
+#: The SO-101 example's servos, by id, at its start pose (alpha 60°, beta -90°), the
+#: gripper at 10° and the rest at their zeros, ticks.
+SO101_PRESENT = {
+    2: ticks_of(60, 1024),
+    3: ticks_of(-90, 2048),
+    1: 2048,
+    4: 2048,
+    6: ticks_of(10, 2048),
+}
+
+
+def example_loop(tmp_path: Path, name: str, port: str | None, **options: Any) -> JogLoop:
+    """A jog loop on the real clock, on the backend of an example config."""
+    cfg = load_config(example(tmp_path, name, port))
+    clock = RateLimiter(cfg.rate_hz)
+    return JogLoop(cfg, registry.make_backend(cfg, clock.now, **options), clock)
+
+
 def run(loop: JogLoop, seconds: float, vx: float = 0.02) -> list[dict]:
     seen: list[dict] = []
     loop.add_listener(seen.append)
@@ -60,21 +79,13 @@ def check_rate(loop: JogLoop, seen: list[dict], seconds: float) -> None:
 @pytest.mark.parametrize("kind", ["feetech", "dynamixel"])
 def test_bus_servos_rate_and_start_from_the_measured_pose(kind, tmp_path):
     if kind == "feetech":
-        present = {
-            2: ticks_of(60, 1024),
-            3: ticks_of(-90, 2048),
-            1: 2048,
-            4: 2048,
-            6: ticks_of(10, 2048),
-        }
+        present = SO101_PRESENT
         peer, name = FeetechPeer(list(present), present), "so101_feetech.toml"
     else:
         present = {1: ticks_of(70, 1024), 2: ticks_of(-60, 2048)}
         peer, name = DynamixelPeer(list(present), present), "dynamixel_arm.toml"
     with peer:
-        cfg = load_config(example(tmp_path, name, peer.path))
-        clock = RateLimiter(cfg.rate_hz)
-        loop = JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
+        loop = example_loop(tmp_path, name, peer.path)
         loop.connect()
         assert loop.targets["alpha"] == pytest.approx(
             math.radians(70 if kind == "dynamixel" else 60), abs=0.002
@@ -91,17 +102,8 @@ def test_bus_fault_is_reported_and_the_loop_reconnects(tmp_path, monkeypatch):
     import armjog.control.loop as loop_module
 
     monkeypatch.setattr(loop_module, "RECONNECT_INTERVAL_S", 0.1)
-    present = {
-        2: ticks_of(60, 1024),
-        3: ticks_of(-90, 2048),
-        1: 2048,
-        4: 2048,
-        6: ticks_of(10, 2048),
-    }
-    with FeetechPeer(list(present), present) as peer:
-        cfg = load_config(example(tmp_path, "so101_feetech.toml", peer.path))
-        clock = RateLimiter(cfg.rate_hz)
-        loop = JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
+    with FeetechPeer(list(SO101_PRESENT), SO101_PRESENT) as peer:
+        loop = example_loop(tmp_path, "so101_feetech.toml", peer.path)
         seen = run(loop, 0.2)
         peer.silent = True
         seen += run_more(loop, 0.6)
@@ -127,9 +129,7 @@ def run_more(loop: JogLoop, seconds: float) -> list[dict]:
 
 def test_firmata_rate_and_slow_start(tmp_path):
     with FirmataPeer() as peer:
-        cfg = load_config(example(tmp_path, "desk_arm_firmata.toml", peer.path))
-        clock = RateLimiter(cfg.rate_hz)
-        loop = JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
+        loop = example_loop(tmp_path, "desk_arm_firmata.toml", peer.path)
         seen = run(loop, 0.6)
         loop.shutdown()
         check_rate(loop, seen, 0.6)
@@ -140,9 +140,7 @@ def test_firmata_rate_and_slow_start(tmp_path):
 def test_pca9685_rate(tmp_path):
     chip = PCA9685Chip()
     bus = FakeI2C({0x40: chip})
-    cfg = load_config(example(tmp_path, "desk_arm_pca9685.toml", None))
-    clock = RateLimiter(cfg.rate_hz)
-    loop = JogLoop(cfg, registry.make_backend(cfg, clock.now, i2c_factory=lambda: bus), clock)
+    loop = example_loop(tmp_path, "desk_arm_pca9685.toml", None, i2c_factory=lambda: bus)
     seen = run(loop, 0.6)
     loop.shutdown()
     check_rate(loop, seen, 0.6)
