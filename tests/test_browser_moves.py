@@ -31,6 +31,7 @@ from browser_support import (
     wait_at_rest,
     wait_until,
 )
+from program_support import SHORT
 from test_moves_support import GRIPPER_ARM, arm
 
 try:
@@ -41,23 +42,6 @@ except ImportError:  # pragma: no cover - the test extra installs it
     pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
 
 HOME = (0.025, 0.3031)  # the desk arm's tip at its start pose, m
-
-#: About three seconds on the desk arm: there, down a straight line at x = -0.1, a wait.
-SHORT = """\
-[program]
-name = "short"
-speed_mps = 0.1
-
-[[step]]
-move_to = [-0.10, 0.25]
-
-[[step]]
-line_to = [-0.10, 0.15]
-speed_mps = 0.04
-
-[[step]]
-wait_s = 0.2
-"""
 
 LAVENDER = (196, 181, 253)  # the program path's colour (view.js OVERLAYS.program)
 

@@ -30,26 +30,10 @@ from browser_support import (
     wait_until,
     ws_url,
 )
+from program_support import SHORT
 from test_moves_support import GRIPPER_ARM, arm
 
 TOKEN = "moves-test-token-0123456789ab"
-
-#: About three seconds on the desk arm: there, down a straight line, a wait.
-SHORT = """\
-[program]
-name = "short"
-speed_mps = 0.1
-
-[[step]]
-move_to = [-0.10, 0.25]
-
-[[step]]
-line_to = [-0.10, 0.15]
-speed_mps = 0.05
-
-[[step]]
-wait_s = 0.2
-"""
 
 
 @pytest.fixture
