@@ -148,6 +148,22 @@ def test_drive_moves_extra_joints_and_logs_every_joint() -> None:
     assert "joints" not in telemetry(plain.stdout)[0]
 
 
+def test_the_simulated_clock_never_drives_a_real_arm() -> None:
+    """The sim clock runs as fast as the CPU allows: with a hardware config it would send
+    a whole script to the servos in a fraction of its time. Refused before any port opens
+    (the example's port does not exist here, so an attempt would fail differently).
+    ``armjog run`` shares the check (tests/test_program_cli.py)."""
+    config = str(EXAMPLES / "so101_feetech.toml")
+    r = armjog(
+        "drive", "--config", config, "--clock", "sim", "--commands", "-",
+        stdin='{"t": 0, "vx": 0.05, "vy": 0}\n',
+    )  # fmt: skip
+    assert r.returncode == 2 and r.stdout == ""
+    assert "--clock sim runs only the simulated arm" in r.stderr
+    assert "drives a real one ('feetech'); add --backend sim" in r.stderr
+    assert "port" not in r.stderr.lower()
+
+
 def test_drive_real_clock_pipe_with_watchdog() -> None:
     """Lines without t are live: a single one goes stale and the watchdog stops it."""
     r = armjog("drive", "--clock", "real", "--commands", "-", stdin='{"vx": 0.05, "vy": 0.0}\n')

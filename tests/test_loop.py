@@ -8,6 +8,7 @@ import math
 import os
 import threading
 import time
+from typing import Any
 
 import pytest
 
@@ -166,6 +167,86 @@ def test_fault_stops_commanding_reports_and_reconnects() -> None:
         loop.jog(0.05, 0.0)
         t = run_ticks(loop, clock, 1)[0]
     assert t["status"] == "ok"
+
+
+def _faulted_loop(backend_cls: type[SimBackend] = FlakyBackend) -> tuple[JogLoop, SimClock, Any]:
+    clock = SimClock(CFG.rate_hz)
+    rates = {n: 2 * j.max_rate for n, j in CFG.joints.items()}
+    backend = backend_cls(CFG.start, rates, clock.now)
+    loop = JogLoop(CFG, backend, clock)
+    loop.connect()
+    return loop, clock, backend
+
+
+def test_a_jog_held_through_a_fault_does_not_restart_the_arm() -> None:
+    """A page keeps sending jogs while the cable is out (the stick is still held): when
+    the backend comes back, the arm stays stopped until the controls are released."""
+    loop, clock, backend = _faulted_loop()
+    backend.failing = True
+    for _ in range(round(0.5 / CFG.dt)):
+        loop.jog(0.05, 0.0)
+        run_ticks(loop, clock, 1)
+    backend.failing = False
+    ticks = []
+    for _ in range(round(1.5 / CFG.dt)):
+        loop.jog(0.05, 0.0)
+        ticks += run_ticks(loop, clock, 1)
+    assert all(speed(t) == 0.0 for t in ticks)
+    assert ticks[-1]["status"] == "fault" and "release the controls" in ticks[-1]["fault"]
+    assert backend.connected  # it did reconnect; it only waits for the release
+    loop.stop()
+    t = run_ticks(loop, clock, 2)[-1]
+    assert t["fault"] is None and t["status"] == "stopped"
+    for _ in range(20):
+        loop.jog(0.05, 0.0)
+        t = run_ticks(loop, clock, 1)[0]
+    assert t["status"] == "ok" and speed(t) > 0.0
+
+
+class BuggyBackend(SimBackend):
+    """The simulated arm whose driver raises an error no backend should (a stand-in for
+    an SDK bug, e.g. an IndexError on a short reply): the loop must not die of it."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.buggy = False
+
+    def write_targets(self, targets_rad: Any) -> None:
+        if self.buggy:
+            raise IndexError("list index out of range")
+        super().write_targets(targets_rad)
+
+
+def test_an_unexpected_error_in_a_tick_is_a_fault_not_a_dead_loop() -> None:
+    loop, clock, backend = _faulted_loop(BuggyBackend)
+    for _ in range(40):
+        loop.jog(0.05, 0.0)
+        run_ticks(loop, clock, 1)
+    backend.buggy = True
+    t = run_ticks(loop, clock, 1)[0]
+    assert t["status"] == "fault" and t["alpha_rate"] == 0.0
+    assert "internal error in the jog loop: IndexError: list index out of range" in t["fault"]
+    assert loop.telemetry is t  # published: the page and the log see it
+    backend.buggy = False
+    ticks = run_ticks(loop, clock, round(1.5 / CFG.dt))
+    assert ticks[-1]["fault"] is None and ticks[-1]["status"] == "stopped"
+
+
+def test_the_loop_thread_survives_an_unexpected_error() -> None:
+    clock = RateLimiter(CFG.rate_hz)
+    rates = {n: 2 * j.max_rate for n, j in CFG.joints.items()}
+    backend = BuggyBackend(CFG.start, rates, clock.now)
+    loop = JogLoop(CFG, backend, clock)
+    loop.start()
+    try:
+        backend.buggy = True
+        deadline = time.monotonic() + 5
+        while loop.telemetry.get("status") != "fault" and time.monotonic() < deadline:
+            loop.jog(0.05, 0.0)
+            time.sleep(0.01)
+        assert loop.telemetry["status"] == "fault" and loop.running
+    finally:
+        loop.shutdown()
 
 
 def test_invariants_hold_through_the_loop_with_the_simulated_servos() -> None:

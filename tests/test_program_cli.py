@@ -84,7 +84,7 @@ def test_sim_clock_needs_the_sim_backend() -> None:
         "--clock",
         "sim",
     )
-    assert run.returncode == 1 and "add --backend sim" in run.stderr
+    assert run.returncode == 2 and "add --backend sim" in run.stderr  # a usage error
 
 
 def _readme_section() -> str:

@@ -7,8 +7,13 @@ import importlib.util
 
 from armjog.backends.base import Backend
 from armjog.config import ArmConfig, load_config
-from armjog.control.clock import Clock
+from armjog.control.clock import Clock, SimClock
 from armjog.control.loop import make_sim_backend
+from armjog.errors import ArmjogError
+
+
+class UsageError(ArmjogError, ValueError):
+    """Bad command-line input (the main entry point exits with status 2)."""
 
 
 def add_config_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,8 +32,18 @@ def load(args: argparse.Namespace) -> ArmConfig:
 
 
 def open_backend(config: ArmConfig, clock: Clock, kind: str | None) -> Backend:
-    """The backend the config (or ``kind``) names; the simulated arm for "sim"."""
+    """The backend the config (or ``kind``) names; the simulated arm for "sim".
+
+    Raises:
+        UsageError: a real backend with the simulated clock, which runs as fast as the
+            CPU allows: the servos would be sent a whole script in a fraction of its time.
+    """
     chosen = kind or str(config.backend.get("kind", "sim"))
+    if isinstance(clock, SimClock) and chosen != "sim":
+        raise UsageError(
+            f"--clock sim runs only the simulated arm, and {config.source} drives a real "
+            f"one ({chosen!r}); add --backend sim to rehearse with it, or use --clock real"
+        )
     if chosen == "sim":
         return make_sim_backend(config, clock)
     if importlib.util.find_spec("armjog.backends.registry") is None:  # pragma: no cover

@@ -24,10 +24,6 @@ SUBCOMMANDS = (
 )
 
 
-class UsageError(ArmjogError):
-    """Bad command-line input; exits with status 2."""
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="armjog",
@@ -47,9 +43,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="armjog: %(levelname)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except UsageError as exc:
-        print(f"armjog {args.command}: error: {exc}", file=sys.stderr)
-        return 2
     except ArmjogError as exc:
         print(f"armjog {args.command}: error: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, ValueError) else 1

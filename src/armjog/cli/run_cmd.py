@@ -156,13 +156,7 @@ def run(args: argparse.Namespace) -> int:
         _summary(plan, sys.stdout)
         print("  (planned from the config's start pose; nothing moved)", file=sys.stdout)
         return 0
-    clock: Clock
-    if args.clock == "sim":
-        if (args.backend or config.backend.get("kind", "sim")) != "sim":
-            raise ProgramStoppedError("--clock sim runs only the simulated arm; add --backend sim")
-        clock = SimClock(config.rate_hz)
-    else:
-        clock = RateLimiter(config.rate_hz)
+    clock: Clock = SimClock(config.rate_hz) if args.clock == "sim" else RateLimiter(config.rate_hz)
     with contextlib.ExitStack() as stack:
         out = stack.enter_context(open(args.log, "w", encoding="utf-8")) if args.log else None
         loop = JogLoop(config, open_backend(config, clock, args.backend), clock)

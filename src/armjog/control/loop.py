@@ -27,6 +27,12 @@ log = logging.getLogger(__name__)
 #: Seconds between reconnect attempts after a backend fault.
 RECONNECT_INTERVAL_S = 1.0
 
+#: The fault message after a reconnect while a jog was still held.
+RELEASE_TO_RESUME = (
+    "the backend is back; release the controls (or press STOP) to move again: "
+    "a command held through a fault does not restart the arm"
+)
+
 #: Ticks between refreshes of the backend's status in telemetry.
 STATUS_EVERY_TICKS = 20
 
@@ -105,6 +111,8 @@ class JogLoop:
         self._thread: threading.Thread | None = None
         #: The ticking thread's scheduling: "normal", or "SCHED_FIFO <priority>".
         self.realtime = "normal"
+        #: Reconnected after a fault while a jog was held: wait for a stop or zero jog.
+        self._awaiting_release = False
         self.rejected = 0
         self.last_rejection: str | None = None
         self.fault: str | None = None
@@ -305,7 +313,23 @@ class JogLoop:
 
     # ------------------------------------------------------------------ the tick
     def tick(self) -> Telemetry:
-        """One control step: read the mailbox, step the controller, write the targets."""
+        """One control step: read the mailbox, step the controller, write the targets.
+
+        Anything unexpected inside it (a bug, an SDK raising what it should not) is a
+        fault like a lost cable: motion stops, the telemetry says why, and the loop goes
+        on trying to reconnect instead of dying with the arm last commanded to move.
+        """
+        try:
+            return self._tick()
+        except Exception as exc:
+            if self.controller is None:
+                raise  # nothing was ever commanded; the caller sees why connect failed
+            log.exception("the jog loop's tick failed")
+            now = self.clock.now()
+            self._enter_fault(now, f"internal error in the jog loop: {type(exc).__name__}: {exc}")
+            return self._faulted(now, self._command)
+
+    def _tick(self) -> Telemetry:
         if self.controller is None:
             self.connect()
         ctl = self.controller
@@ -435,6 +459,7 @@ class JogLoop:
     def _enter_fault(self, now: float, message: str) -> None:
         log.error("backend fault: %s; motion stopped, reconnecting", message)
         self.fault = message
+        self._awaiting_release = False
         self._next_reconnect = now + RECONNECT_INTERVAL_S
         with self._lock:  # a fault cancels the command: nothing resumes by itself
             self._trajectory = None
@@ -446,13 +471,25 @@ class JogLoop:
             log.warning("backend stop failed too: %s", exc)
 
     def _faulted(self, now: float, cmd: Command) -> Telemetry:
-        if now >= self._next_reconnect:
+        """A tick in the fault state: stopped, reconnecting every
+        :data:`RECONNECT_INTERVAL_S`; once reconnected, still stopped until the controls
+        are released (a stop, or a zero jog): a stick held through the fault must not
+        set the arm moving the moment the cable is back."""
+        if self._awaiting_release:
+            if not self._held(cmd, now):
+                self._awaiting_release = False
+                self.fault = None
+                log.info("controls released after the fault; jogging again")
+        elif now >= self._next_reconnect:
             self._next_reconnect = now + RECONNECT_INTERVAL_S
             with contextlib.suppress(BackendError):
                 self.backend.close()
             try:
                 self.connect()
                 log.info("backend reconnected")
+                if self._held(cmd, now):
+                    self._awaiting_release = True
+                    self.fault = RELEASE_TO_RESUME
             except BackendError as exc:
                 self.fault = f"{self.fault} (reconnect failed: {exc})" if self.fault else str(exc)
         ctl = self.controller
@@ -463,6 +500,11 @@ class JogLoop:
         telemetry = self._telemetry(now, still, status, cmd, 0.0, 0.0, self.fault, "jog", None)
         self._publish(telemetry)
         return telemetry
+
+    def _held(self, cmd: Command, now: float) -> bool:
+        """Whether ``cmd`` is a motion someone is still commanding (not stale)."""
+        moving = cmd.kind == "jog" and (cmd.vx != 0.0 or cmd.vy != 0.0)
+        return moving and (cmd.hold or now - cmd.received <= self.config.command_timeout)
 
     def _publish(self, telemetry: Telemetry) -> None:
         self.telemetry = telemetry
