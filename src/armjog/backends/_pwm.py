@@ -106,6 +106,8 @@ class PwmServoBackend(HardwareBackend):
     def _poll(self) -> None:
         """Called on every write: check the device is still there (raise BackendIOError)."""
 
+    # and _close_transport(), as every HardwareBackend
+
     # -- Backend ---------------------------------------------------------------------------
     def connect(self) -> None:
         """Open the device. Sends nothing that moves a servo: the first pulses go out with

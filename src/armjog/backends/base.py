@@ -4,7 +4,8 @@ A backend knows nothing of Cartesian space. It takes joint targets in the arm mo
 angles (radians, in the config's elbow convention, keyed by joint name) and turns them
 into whatever its hardware wants (pulse widths, raw encoder ticks), applying the
 calibration. It does not assume two joints: a base, a wrist or a gripper are just more
-names in :attr:`Backend.joint_names`.
+names in :attr:`Backend.joint_names`. :class:`HardwareBackend` is what the backends on
+real hardware add: faults, and no talking to a device until it is connected again.
 """
 
 from __future__ import annotations
@@ -97,7 +98,8 @@ class HardwareBackend(Backend):
 
     A fault (a :class:`~armjog.errors.BackendIOError` the subclass passes to
     :meth:`_fault`) is counted, closes the transport and marks the backend disconnected:
-    from then on every command raises until :meth:`connect` succeeds again.
+    from then on reads and writes raise (:meth:`_require_connected`) until
+    :meth:`connect` succeeds again.
     """
 
     def __init__(self, joint_names: tuple[str, ...]) -> None:
