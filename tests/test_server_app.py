@@ -261,6 +261,25 @@ def test_a_viewers_stop_stops_the_arm_and_unseats_the_driver(server: BackgroundS
         assert server.arm_server.session.driver is None
 
 
+def test_a_take_over_holds_when_the_old_driver_lets_go(server: BackgroundServer) -> None:
+    """The page that loses the seat mid-jog sends a stop as it lets go of its held
+    inputs: that stop stops the arm but does not unseat the new driver."""
+    with ws_connect(server) as first, ws_connect(server) as second:
+        welcome(first)
+        two = welcome(second)
+        jog_for(first, 0.05, 0.0, 0.2)
+        second.send(json.dumps({"type": "take_over"}))
+        assert recv_until(second, lambda m: m["type"] == "role")["role"] == "driver"
+        assert recv_until(first, lambda m: m["type"] == "role")["role"] == "viewer"
+        first.send(json.dumps({"type": "stop"}))  # what the page's dead-man logic sends
+        wait_at_rest(server)
+        driver = server.arm_server.session.driver
+        assert driver is not None and driver.id == two["client"]["id"]
+        x0, _ = tip(server)
+        jog_for(second, 0.05, 0.0, 0.3)
+        assert tip(server)[0] > x0 + 0.005  # still driving
+
+
 def test_the_driver_leaving_stops_the_arm_and_frees_the_seat(server: BackgroundServer) -> None:
     with ws_connect(server) as driver, ws_connect(server) as viewer:
         assert welcome(driver)["role"] == "driver"

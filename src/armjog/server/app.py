@@ -308,11 +308,13 @@ class ArmServer:
 
     def _stop(self, client: Client) -> None:
         """Anyone may stop the arm; a viewer's stop also takes the seat from the driver,
-        so the driver has to take over again on purpose."""
+        so the driver has to take over again on purpose. Except the stop a page sends
+        when it has just lost the seat and lets go of what it held: that one stops the
+        arm (which the take-over did already) but must not unseat the new driver."""
         self._command(f"STOP from {client.label}")
         self.loop.stop(source=client.source)
         driver = self.session.driver
-        if driver is not None and driver is not client:
+        if driver is not None and driver is not client and not client.just_lost_the_seat():
             self.session.release(driver, f"{client.label} pressed STOP")
 
     def _invalid(self, client: Client, problem: str) -> None:

@@ -37,6 +37,10 @@ MESSAGE_BURST = 50
 #: Notices (errors, role changes) waiting for a slow client; older ones are dropped.
 MAX_PENDING_NOTICES = 16
 
+#: After losing the seat to a take-over, a page's stops for this long are taken as its
+#: held inputs being let go (the arm stops; nobody is unseated), s.
+SEAT_LOSS_ECHO_S = 2.0
+
 #: At most one "rate_limited" or "not_driver" error per client per this many seconds.
 RATE_NOTICE_INTERVAL_S = 1.0
 
@@ -131,6 +135,16 @@ class Client:
     key: str = field(default_factory=lambda: secrets.token_urlsafe(24), repr=False)
     #: When a frame last arrived on this socket (event loop time, s).
     last_seen: float = 0.0
+    #: When someone took the driver's seat from this client (time.monotonic(), s).
+    lost_seat_at: float | None = None
+
+    def just_lost_the_seat(self) -> bool:
+        """True within :data:`SEAT_LOSS_ECHO_S` of losing the seat to a take-over: a
+        stop from this page then is its own inputs being let go, not a STOP at the new
+        driver."""
+        return self.lost_seat_at is not None and (
+            time.monotonic() - self.lost_seat_at < SEAT_LOSS_ECHO_S
+        )
 
     @property
     def source(self) -> str:
@@ -204,6 +218,7 @@ class Session:
         self.driver = client
         self.version += 1
         if previous is not None:
+            previous.lost_seat_at = time.monotonic()
             previous.outbox.put_notice(schema.role_changed(VIEWER, f"{client.label} took over"))
         reason = f"you took over from {previous.label}" if previous else "you drive"
         client.outbox.put_notice(schema.role_changed(DRIVER, reason))
