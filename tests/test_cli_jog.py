@@ -6,6 +6,7 @@ import itertools
 import json
 import math
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -170,6 +171,30 @@ def test_drive_real_clock_pipe_with_watchdog() -> None:
     assert r.returncode == 0, r.stderr
     ticks = telemetry(r.stdout)
     assert ticks[-1]["status"] == "stopped" and ticks[-1]["alpha_rate"] == 0.0
+
+
+def test_drive_stops_the_arm_on_sigterm() -> None:
+    """A live pipe, the stick held (fresh lines keep coming); then ``kill``: the arm
+    decelerates to rest before the command exits."""
+    proc = subprocess.Popen(
+        [ARMJOG, "drive", "--clock", "real", "--commands", "-"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert proc.stdin is not None and proc.stdout is not None
+    try:
+        moving = 0
+        while moving < 20:  # until the arm moves, refreshing the command
+            proc.stdin.write('{"vx": 0.05, "vy": 0.0}\n')
+            proc.stdin.flush()
+            if json.loads(proc.stdout.readline())["alpha_rate"] != 0.0:
+                moving += 1
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert "interrupted; stopping the arm" in err
+    last = telemetry(out)[-1]
+    assert last["alpha_rate"] == 0.0 and last["beta_rate"] == 0.0
 
 
 def test_drive_without_a_stop_is_stopped_at_the_end() -> None:

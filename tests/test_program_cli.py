@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -85,6 +87,33 @@ def test_sim_clock_needs_the_sim_backend() -> None:
         "sim",
     )
     assert run.returncode == 2 and "add --backend sim" in run.stderr  # a usage error
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_termination_signal_stops_the_arm_on_its_path(tmp_path: Path, sig: int) -> None:
+    """kill, systemd or a closed SSH session: stopped like Ctrl-C, not killed mid-move."""
+    log = tmp_path / "run.jsonl"
+    program = str(EXAMPLES / "square.program.toml")
+    proc = subprocess.Popen(
+        [*ARMJOG, "run", program, "--backend", "sim", "--log", str(log), "--quiet"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        moving = False
+        while not moving and time.monotonic() < deadline:  # wait until the arm moves
+            time.sleep(0.1)
+            lines = log.read_text().splitlines() if log.exists() else []
+            moving = bool(lines) and json.loads(lines[-1])["alpha_rate"] != 0.0
+        assert moving, "the program never started moving"
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted; stopping on the path" in err
+    last = json.loads(log.read_text().splitlines()[-1])
+    assert last["alpha_rate"] == 0.0 and last["beta_rate"] == 0.0
 
 
 def _readme_section() -> str:

@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
+import signal
+import threading
+from collections.abc import Iterator
+from types import FrameType
 
 from armjog.backends.base import Backend
 from armjog.config import ArmConfig, load_config
@@ -53,3 +58,24 @@ def open_backend(config: ArmConfig, clock: Clock, kind: str | None) -> Backend:
     from armjog.backends import registry
 
     return registry.make_backend(config, clock.now, chosen)
+
+
+@contextlib.contextmanager
+def signals_as_interrupt() -> Iterator[None]:
+    """Within it, SIGTERM (``kill``, systemd) and SIGHUP (a closed terminal or SSH
+    session) are handled like Ctrl-C: KeyboardInterrupt in the main thread, so the
+    command stops the arm before it exits instead of dying with it commanded to move."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    names = [n for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    previous = {n: signal.signal(getattr(signal, n), interrupt) for n in names}
+    try:
+        yield
+    finally:
+        for n, handler in previous.items():
+            signal.signal(getattr(signal, n), handler)

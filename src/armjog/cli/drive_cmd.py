@@ -12,7 +12,7 @@ import threading
 from collections.abc import Iterator
 from typing import IO, Any
 
-from armjog.cli.common import add_config_arguments, load, open_backend
+from armjog.cli.common import add_config_arguments, load, open_backend, signals_as_interrupt
 from armjog.config import ARM_JOINTS, ArmConfig
 from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.commands import TimedCommand, parse_command
@@ -261,11 +261,12 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
     thread.start()
     loop.enter_realtime()  # this thread ticks (the reader started before keeps its priority)
     try:
-        while not writer.broken:  # at least one tick, then until input ends and all rests
-            clock.sleep()
-            loop.tick()
-            if finished.is_set() and loop.at_rest():
-                break
+        with signals_as_interrupt():
+            while not writer.broken:  # at least one tick, then until input ends and all rests
+                clock.sleep()
+                loop.tick()
+                if finished.is_set() and loop.at_rest():
+                    break
     except KeyboardInterrupt:
         print("armjog drive: interrupted; stopping the arm", file=sys.stderr)
         finished.set()

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import IO, Any
 
-from armjog.cli.common import add_config_arguments, load, open_backend
+from armjog.cli.common import add_config_arguments, load, open_backend, signals_as_interrupt
 from armjog.cli.drive_cmd import log_keys
 from armjog.config import ArmConfig
 from armjog.control.clock import Clock, RateLimiter, SimClock
@@ -170,7 +170,8 @@ def run(args: argparse.Namespace) -> int:
             loop.add_listener(write)
         loop.connect()
         try:
-            return _execute(loop, config, program, args)
+            with signals_as_interrupt():
+                return _execute(loop, config, program, args)
         finally:
             loop.shutdown()
 
