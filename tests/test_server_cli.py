@@ -21,8 +21,12 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
+from armjog.cli import sim_cmd
 from armjog.cli.main import main
+from armjog.server import runner
+from armjog.server.runner import load_tls
 from browser_support import TIMEOUT_S
+from tls_support import make_certificate
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "desk_arm.toml"
@@ -219,3 +223,67 @@ def test_a_taken_port_is_explained(capsys: pytest.CaptureFixture[str]) -> None:
         assert main(["sim", "--no-browser", "--port", str(port)]) == 1
     err = capsys.readouterr().err
     assert "cannot listen on 127.0.0.1" in err and "--port 0" in err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--tls-cert", "{cert}"], "--tls-cert needs --tls-key FILE"),
+        (["--tls-key", "{key}"], "--tls-key needs --tls-cert FILE"),
+        (["--tls-cert", "{missing}", "--tls-key", "{key}"], "--tls-cert: cannot read {missing}"),
+        (["--tls-cert", "{cert}", "--tls-key", "{missing}"], "--tls-key: cannot read {missing}"),
+        (["--tls-cert", "{garbage}", "--tls-key", "{key}"], "is not a PEM certificate"),
+        (["--tls-cert", "{cert}", "--tls-key", "{garbage}"], "is not a PEM private key"),
+        (["--tls-cert", "{cert}", "--tls-key", "{cert}"], "is not a PEM private key"),
+    ],
+)
+@pytest.mark.parametrize("command", ["sim", "serve"])
+def test_tls_flags_are_checked_before_anything_starts(
+    command: str,
+    args: list[str],
+    message: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv("ARMJOG_TOKEN", raising=False)
+
+    def started(*args: object, **kwargs: object) -> None:
+        raise AssertionError("something started before the TLS files were checked")
+
+    monkeypatch.setattr(runner, "bind", started)
+    monkeypatch.setattr(sim_cmd, "open_backend", started)
+    cert = make_certificate(tmp_path)
+    garbage = tmp_path / "garbage.pem"
+    garbage.write_text("not PEM at all\n")
+    paths = {
+        "cert": str(cert.cert),
+        "key": str(cert.key),
+        "missing": str(tmp_path / "missing.pem"),
+        "garbage": str(garbage),
+    }
+    prefix = [command, "--no-browser"] + (["--config", str(EXAMPLE)] if command == "serve" else [])
+    assert main([*prefix, *(a.format(**paths) for a in args)]) == 2
+    err = capsys.readouterr().err
+    assert f"armjog {command}: error: " in err and message.format(**paths) in err, err
+
+
+def test_help_tells_how_to_make_a_certificate(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["sim", "--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    assert "--tls-cert FILE" in out and "--tls-key FILE" in out
+    assert "secure context" in out
+    commands = [line.strip() for line in out.splitlines() if line.strip().startswith("openssl ")]
+    assert len(commands) == 1, out  # one line, to copy
+    assert "armjog sim --host 0.0.0.0 --tls-cert armjog-cert.pem --tls-key armjog-key.pem" in out
+    if shutil.which("openssl") is None:  # the text is checked; the command where it can run
+        return
+    done = subprocess.run(
+        commands[0], shell=True, cwd=tmp_path, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    load_tls(tmp_path / "armjog-cert.pem", tmp_path / "armjog-key.pem")  # a usable pair

@@ -3,8 +3,9 @@
 ``sim`` runs the built-in desk arm (or ``--config FILE``) on the simulated backend;
 ``serve`` runs a configured arm on its backend. Both bind 127.0.0.1 unless ``--host``
 says otherwise; any other address needs an access token, generated and printed in
-the URL unless ``--token`` or ``ARMJOG_TOKEN`` gives one. Ctrl-C or SIGTERM stops the
-arm first, then closes the sockets and the backend.
+the URL unless ``--token`` or ``ARMJOG_TOKEN`` gives one. ``--tls-cert`` and
+``--tls-key`` serve https (and wss), which browsers need off localhost for the Gamepad
+API. Ctrl-C or SIGTERM stops the arm first, then closes the sockets and the backend.
 """
 
 from __future__ import annotations
@@ -15,17 +16,52 @@ import os
 import sys
 import threading
 import webbrowser
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from armjog.cli.common import add_config_arguments, load, open_backend
 from armjog.config import ArmConfig, default_config, load_config
 from armjog.errors import ArmjogError
 
+if TYPE_CHECKING:  # the web extra's: imported when serving
+    from armjog.server.runner import TlsFiles
+
 DEFAULT_PORT = 8765
+
+#: A self-signed certificate and its key for --tls-cert and --tls-key, one command.
+OPENSSL_COMMAND = (
+    'openssl req -x509 -newkey rsa:2048 -nodes -days 365 -subj "/CN=armjog" '
+    '-addext "subjectAltName=IP:192.168.1.20,IP:127.0.0.1,DNS:localhost" '
+    "-keyout armjog-key.pem -out armjog-cert.pem"
+)
+
+#: Shown in --help (``{command}`` and ``{openssl}`` filled in): how to serve https.
+TLS_EPILOG = """\
+https: browsers keep some features, the Gamepad API among them, to secure contexts:
+https pages, or http://localhost on the machine itself. To drive from a phone or
+another computer, serve https with a certificate and its unencrypted key (PEM files).
+A self-signed one for this machine's address on your network (here 192.168.1.20; list
+every name and address you will type in the browser), valid for a year:
+
+  {openssl}
+
+then: {command} --host 0.0.0.0 --tls-cert armjog-cert.pem --tls-key armjog-key.pem
+The browser warns once about a self-signed certificate (accept it, or install the
+certificate on the phone as trusted); the page and its WebSocket then use https and wss.
+"""
 
 
 class _UsageError(ArmjogError, ValueError):
     """Bad arguments (exit status 2)."""
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Wraps the description; keeps text with line breaks (the epilog) as it is, so the
+    openssl command stays on one line for copying."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,6 +71,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Start the jog loop on a simulated arm and serve the page that drives "
         "it: arrow keys or WASD, a touch joystick, a gamepad, or press and hold on the "
         "workspace. Without --config, the built-in desk arm.",
+        epilog=TLS_EPILOG.format(command="armjog sim", openssl=OPENSSL_COMMAND),
+        formatter_class=_HelpFormatter,
     )
     sim.add_argument(
         "--config", metavar="FILE", help="simulate this arm (default: the built-in desk arm)"
@@ -47,6 +85,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="drive a configured arm from a web page",
         description="Start the jog loop on the arm a config file describes, on its backend "
         "(or --backend), and serve the page that drives it.",
+        epilog=TLS_EPILOG.format(command="armjog serve --config arm.toml", openssl=OPENSSL_COMMAND),
+        formatter_class=_HelpFormatter,
     )
     add_config_arguments(serve)
     _add_server_arguments(serve)
@@ -70,6 +110,16 @@ def _add_server_arguments(p: argparse.ArgumentParser) -> None:
         "--token",
         metavar="TOKEN",
         help="access token (default: $ARMJOG_TOKEN, else one is generated when needed)",
+    )
+    p.add_argument(
+        "--tls-cert",
+        metavar="FILE",
+        help="serve https with this certificate (PEM); needs --tls-key too (see below)",
+    )
+    p.add_argument(
+        "--tls-key",
+        metavar="FILE",
+        help="the certificate's private key, PEM, unencrypted; needs --tls-cert",
     )
     p.add_argument("--no-browser", action="store_true", help="do not open the browser")
     p.add_argument(
@@ -103,6 +153,23 @@ def _token(args: argparse.Namespace) -> tuple[str | None, bool]:
     return generate_token(), True
 
 
+def _tls(args: argparse.Namespace) -> TlsFiles | None:
+    """The checked certificate and key, or None without either flag."""
+    from armjog.server.runner import TlsError, load_tls
+
+    cert, key = args.tls_cert, args.tls_key
+    if cert is None and key is None:
+        return None
+    if key is None:
+        raise _UsageError("--tls-cert needs --tls-key FILE too (the certificate's private key)")
+    if cert is None:
+        raise _UsageError("--tls-key needs --tls-cert FILE too (the certificate)")
+    try:
+        return load_tls(cert, key)
+    except TlsError as exc:
+        raise _UsageError(str(exc)) from None
+
+
 def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None) -> int:
     try:
         from armjog.server.runner import ArmUvicorn, bind, page_url, uvicorn_config
@@ -119,6 +186,8 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
     if not 0 <= args.port <= 65535:
         raise _UsageError(f"--port must be within 0..65535, got {args.port}")
     token, generated = _token(args)
+    tls = _tls(args)
+    https = tls is not None
     try:
         sock = bind(args.host, args.port)
     except OSError as exc:
@@ -137,9 +206,9 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
     except BaseException:
         sock.close()
         raise
-    app = create_app(loop, AccessPolicy(token, args.host))
-    shown_url = page_url(args.host, port, token if generated else None)
-    open_url = page_url(args.host, port, token)
+    app = create_app(loop, AccessPolicy(token, args.host, scheme="https" if https else None))
+    shown_url = page_url(args.host, port, token if generated else None, https=https)
+    open_url = page_url(args.host, port, token, https=https)
 
     def ready() -> None:
         print(
@@ -155,7 +224,7 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
             threading.Thread(target=webbrowser.open, args=(open_url,), daemon=True).start()
 
     level = "info" if args.verbose else "warning"
-    server = ArmUvicorn(uvicorn_config(app, token, level), loop, on_ready=ready)
+    server = ArmUvicorn(uvicorn_config(app, token, level, tls), loop, on_ready=ready)
     try:
         server.run(sockets=[sock])
     finally:

@@ -11,7 +11,8 @@ The policy, in the order :class:`AccessPolicy` applies it:
    WebSocket handshakes are refused (HTTP 403).
 3. A WebSocket whose ``Origin`` header is not the page's own origin (the scheme and
    the ``Host`` it asked for) is refused, so another page open in the same browser
-   cannot drive the arm. Browsers always send ``Origin``; scripts need not. The same
+   cannot drive the arm; a server on TLS (``scheme="https"``) takes only https
+   origins. Browsers always send ``Origin``; scripts need not. The same
    holds for HTTP requests that are not ``GET`` or ``HEAD`` (the ones that preview or
    start moves), which must also send JSON (``Content-Type: application/json``), a
    type no other site's form can send and a script of another site can only send
@@ -105,18 +106,20 @@ def _is_loopback_request_host(host_header: str) -> bool:
         return False
 
 
-def origin_matches(origin: str | None, host_header: str | None) -> bool:
+def origin_matches(origin: str | None, host_header: str | None, scheme: str | None = None) -> bool:
     """Whether a WebSocket's ``Origin`` is the page's own origin.
 
     ``origin`` None (no header: not a browser) is allowed; ``"null"`` (a sandboxed
-    frame, a file:// page) and any other site are not.
+    frame, a file:// page) and any other site are not. ``scheme`` (``"http"`` or
+    ``"https"``), if given, is the only one the origin may have.
     """
     if origin is None:
         return True
     if not host_header:
         return False
     parts = urlsplit(origin.strip().lower())
-    if parts.scheme not in ("http", "https") or not parts.netloc:
+    allowed = ("http", "https") if scheme is None else (scheme,)
+    if parts.scheme not in allowed or not parts.netloc:
         return False
     own = host_header.strip().lower()
     default_port = ":80" if parts.scheme == "http" else ":443"
@@ -147,12 +150,18 @@ class AccessPolicy:
     Args:
         token: The access token, or None for loopback-only access without one.
         bind_host: The address the server is bound to; a non-loopback one needs a token.
+        scheme: ``"https"`` for a server on TLS, ``"http"`` for one without, the only
+            scheme a page's ``Origin`` may then have; None accepts either.
 
     Raises:
-        ValueError: binding a non-loopback address without a token.
+        ValueError: binding a non-loopback address without a token, or another scheme.
     """
 
-    def __init__(self, token: str | None, bind_host: str = "127.0.0.1") -> None:
+    def __init__(
+        self, token: str | None, bind_host: str = "127.0.0.1", *, scheme: str | None = None
+    ) -> None:
+        if scheme not in (None, "http", "https"):
+            raise ValueError(f"scheme must be 'http', 'https' or None, got {scheme!r}")
         if token is None and not is_loopback_host(bind_host):
             raise ValueError(
                 f"binding {bind_host} (not this machine only) needs an access token; "
@@ -160,6 +169,7 @@ class AccessPolicy:
             )
         self.token = None if token is None else check_token(token)
         self.bind_host = bind_host
+        self.scheme = scheme
 
     @property
     def needs_token(self) -> bool:
@@ -202,7 +212,7 @@ class AccessPolicy:
                 False,
                 421,
                 f"this armjog server only answers to this machine's own name "
-                f"(http://127.0.0.1:{port}/), not {host or 'a missing Host'!s}",
+                f"({self.scheme or 'http'}://127.0.0.1:{port}/), not {host or 'a missing Host'!s}",
             )
         if not self.token_ok(self.presented_token(query_string, headers, port)):
             return Decision(
@@ -221,7 +231,7 @@ class AccessPolicy:
         decision = self.check_request(query_string, headers, port)
         if not decision.allowed or method in ("GET", "HEAD"):
             return decision
-        if not origin_matches(headers.get("origin"), headers.get("host")):
+        if not origin_matches(headers.get("origin"), headers.get("host"), self.scheme):
             return Decision(
                 False, 403, f"a request from another origin ({headers.get('origin')}) refused"
             )
@@ -239,7 +249,7 @@ class AccessPolicy:
         decision = self.check_request(query_string, headers, port)
         if not decision.allowed:
             return Decision(False, 403, decision.reason)
-        if not origin_matches(headers.get("origin"), headers.get("host")):
+        if not origin_matches(headers.get("origin"), headers.get("host"), self.scheme):
             return Decision(
                 False, 403, f"WebSocket from another origin ({headers.get('origin')}) refused"
             )

@@ -1,9 +1,10 @@
 """Running the app on uvicorn: in the foreground for the CLI, or in a thread.
 
 :func:`bind` opens the listening socket first, so port 0 gives a known free port
-before anything starts. :class:`ArmUvicorn` stops the arm the moment Ctrl-C or
-SIGTERM arrives (then uvicorn closes the sockets and the app's lifespan shuts the
-loop down) and exits normally instead of re-raising the signal.
+before anything starts; :func:`load_tls` checks a certificate and its key then too,
+for serving https (:class:`TlsFiles`). :class:`ArmUvicorn` stops the arm the moment
+Ctrl-C or SIGTERM arrives (then uvicorn closes the sockets and the app's lifespan
+shuts the loop down) and exits normally instead of re-raising the signal.
 :class:`BackgroundServer` runs a whole server in a thread, for tests and benchmarks.
 """
 
@@ -12,9 +13,12 @@ from __future__ import annotations
 import contextlib
 import ipaddress
 import socket
+import ssl
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 from types import FrameType, TracebackType
 from typing import Any
 
@@ -34,6 +38,79 @@ MAX_CONNECTIONS = 64
 
 #: Seconds to wait for connections to close at shutdown.
 GRACEFUL_SHUTDOWN_S = 3
+
+
+@dataclass(frozen=True)
+class TlsFiles:
+    """A PEM certificate (chain) and its unencrypted private key, checked by
+    :func:`load_tls`: the server then speaks https and wss only."""
+
+    cert: str
+    key: str
+
+
+class TlsError(ValueError):
+    """A certificate or key that cannot be used; the message names the flag and file."""
+
+
+_PEM_CERT = b"-----BEGIN CERTIFICATE-----"
+_PEM_KEY_END = b"PRIVATE KEY-----"
+
+
+class _EncryptedKeyError(Exception):
+    pass
+
+
+def _ask_no_password() -> bytes:
+    raise _EncryptedKeyError
+
+
+def load_tls(
+    cert: str | Path, key: str | Path, *, cert_flag: str = "--tls-cert", key_flag: str = "--tls-key"
+) -> TlsFiles:
+    """Check that ``cert`` is a PEM certificate and ``key`` its unencrypted private key
+    (both may be one file), as uvicorn will load them; the files, for
+    :func:`uvicorn_config`.
+
+    Raises:
+        TlsError: a file cannot be read, is not PEM, the key is encrypted or does not
+            belong to the certificate; the message names the flag and the file.
+    """
+    texts = {}
+    for flag, path in ((cert_flag, cert), (key_flag, key)):
+        try:
+            texts[flag] = Path(path).read_bytes()
+        except OSError as exc:
+            raise TlsError(f"{flag}: cannot read {path}: {exc.strerror or exc}") from None
+    if _PEM_CERT not in texts[cert_flag]:
+        raise TlsError(
+            f"{cert_flag}: {cert} is not a PEM certificate (no '-----BEGIN CERTIFICATE-----' line)"
+        )
+    if _PEM_KEY_END not in texts[key_flag]:
+        raise TlsError(
+            f"{key_flag}: {key} is not a PEM private key "
+            "(no '-----BEGIN ... PRIVATE KEY-----' line)"
+        )
+    context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    try:
+        context.load_cert_chain(str(cert), str(key), password=_ask_no_password)
+    except _EncryptedKeyError:
+        raise TlsError(
+            f"{key_flag}: {key} is encrypted; armjog needs an unencrypted key "
+            f"(openssl pkey -in {key} -out plain-key.pem writes one)"
+        ) from None
+    except ssl.SSLError as exc:
+        if exc.reason == "KEY_VALUES_MISMATCH":
+            raise TlsError(
+                f"{key_flag}: {key} is not the private key of the certificate in {cert}"
+            ) from None
+        raise TlsError(
+            f"{cert_flag} {cert} / {key_flag} {key}: not a usable PEM certificate and key "
+            f"({exc.reason or exc})"
+        ) from None
+    except OSError as exc:  # pragma: no cover - read above; changed since
+        raise TlsError(f"{cert_flag}/{key_flag}: {exc.strerror or exc}") from None
+    return TlsFiles(str(cert), str(key))
 
 
 def bind(host: str, port: int) -> socket.socket:
@@ -86,15 +163,19 @@ def _lan_address(version: int) -> str:
         return fallback
 
 
-def page_url(host: str, port: int, token: str | None = None) -> str:
-    """The page's URL, carrying ``token`` if given."""
-    url = f"http://{_url_host(host)}:{port}/"
+def page_url(host: str, port: int, token: str | None = None, *, https: bool = False) -> str:
+    """The page's URL (``https://`` if ``https``), carrying ``token`` if given."""
+    scheme = "https" if https else "http"
+    url = f"{scheme}://{_url_host(host)}:{port}/"
     return f"{url}?{TOKEN_PARAM}={token}" if token else url
 
 
-def uvicorn_config(app: Any, token: str | None, log_level: str = "warning") -> uvicorn.Config:
+def uvicorn_config(
+    app: Any, token: str | None, log_level: str = "warning", tls: TlsFiles | None = None
+) -> uvicorn.Config:
     """uvicorn settings for the armjog app: bounded frames and connections, no proxy
-    headers (nothing sits in front of it), and logs with the token redacted."""
+    headers (nothing sits in front of it), logs with the token redacted, and with
+    ``tls`` https and wss only (plain http connections fail their handshake)."""
     return uvicorn.Config(
         app,
         log_config=uvicorn_log_config(token, log_level),
@@ -106,6 +187,8 @@ def uvicorn_config(app: Any, token: str | None, log_level: str = "warning") -> u
         limit_concurrency=MAX_CONNECTIONS,
         timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
         lifespan="on",
+        ssl_certfile=None if tls is None else tls.cert,
+        ssl_keyfile=None if tls is None else tls.key,
     )
 
 
@@ -156,6 +239,7 @@ class BackgroundServer:
         loop: A jog loop to serve instead of a new one.
         host: A loopback address; anything but 127.0.0.1 needs ``token``.
         token: The access token, or None.
+        tls: Serve https and wss with this certificate (see :func:`load_tls`).
         log_level: uvicorn's log level.
         **app_options: Passed to :func:`~armjog.server.app.create_app`.
     """
@@ -167,16 +251,19 @@ class BackgroundServer:
         *,
         host: str = "127.0.0.1",
         token: str | None = None,
+        tls: TlsFiles | None = None,
         log_level: str = "warning",
         **app_options: Any,
     ) -> None:
         self.loop = loop or JogLoop(config)
         self.token = token
         self.host = host
-        self.app = create_app(self.loop, AccessPolicy(token, host), **app_options)
+        self.tls = tls
+        scheme = "https" if tls is not None else None
+        self.app = create_app(self.loop, AccessPolicy(token, host, scheme=scheme), **app_options)
         self.sock = bind(host, 0)
         self.port: int = self.sock.getsockname()[1]
-        self.server = ArmUvicorn(uvicorn_config(self.app, token, log_level), self.loop)
+        self.server = ArmUvicorn(uvicorn_config(self.app, token, log_level, tls), self.loop)
         self._thread = threading.Thread(
             target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
         )
@@ -188,12 +275,12 @@ class BackgroundServer:
 
     @property
     def url(self) -> str:
-        return page_url(self.host, self.port, self.token)
+        return page_url(self.host, self.port, self.token, https=self.tls is not None)
 
     @property
     def base(self) -> str:
-        """``http://host:port`` without the token."""
-        return page_url(self.host, self.port).rstrip("/")
+        """``http://host:port`` (``https://`` with TLS) without the token."""
+        return page_url(self.host, self.port, https=self.tls is not None).rstrip("/")
 
     def start(self, timeout_s: float = 20.0) -> BackgroundServer:
         self._thread.start()
