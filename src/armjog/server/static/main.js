@@ -12,6 +12,7 @@ import { TargetTool } from "./input_target.js";
 import { MoveBar } from "./moves.js";
 import { Panel } from "./panel.js";
 import { ProgramEditor } from "./program.js";
+import { openSaved } from "./storage.js";
 import { Teach } from "./teach.js";
 import { WorkspaceView } from "./view.js";
 
@@ -175,6 +176,10 @@ const moveBar = new MoveBar(
     },
   },
 );
+// The keyframes and the program text are kept in this browser, per arm, across reloads.
+const saved = openSaved(info, {
+  onError: () => toast("This browser does not keep the keyframes and the program across a reload (storage off or full)", "error"),
+});
 const target = new TargetTool(
   view,
   api,
@@ -194,7 +199,13 @@ const editor = new ProgramEditor(
     problems: $("program-problems"),
     steps: $("program-steps"),
   },
-  { maxBytes: limits.max_program_bytes, tip: () => tip, onChange: () => refreshButtons(), toast },
+  {
+    maxBytes: limits.max_program_bytes,
+    tip: () => tip,
+    onChange: () => refreshButtons(),
+    toast,
+    saved: saved.program,
+  },
 );
 $("program-run").addEventListener("click", () => editor.run());
 $("program-example").addEventListener("click", () => {
@@ -220,7 +231,9 @@ const teach = new Teach(
     speed: () => drive.speed,
     hasGripper: "gripper" in arm.joints,
     maxKeyframes: limits.max_keyframes,
+    reach: arm.l1 + arm.l2,
     toast,
+    saved: saved.teach,
     onProgram: (text, filename) => {
       editor.setText(text, filename);
       selectTab("program");
@@ -291,6 +304,8 @@ for (const t of TABS) $(`tab-${t}`).addEventListener("click", () => selectTab(t)
 if (info.move) {
   moveBar.started(info.move, info.move.path || []);
 }
+editor.restore();
+teach.restore();
 
 // ------------------------------------------------------------------ the socket
 const recentErrors = new Map();
@@ -352,4 +367,4 @@ refreshButtons();
 connection.connect();
 
 // For the browser tests and for poking around in the console.
-window.armjog = { connection, drive, view, panel, api, target, editor, teach, moveBar, setMode, selectTab };
+window.armjog = { connection, drive, view, panel, api, target, editor, teach, moveBar, setMode, selectTab, saved };

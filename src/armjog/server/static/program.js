@@ -2,7 +2,9 @@
 // the server as you type (POST /api/program/preview, from where the arm is now), its
 // path drawn on the workspace, its steps listed, and every problem shown with its line
 // and key (click one to go to its line). Run starts it (POST /api/program/start,
-// driver only); the move bar then shows its progress, Pause and Stop.
+// driver only); the move bar then shows its progress, Pause and Stop. The text is kept
+// in this browser (`saved`, see storage.js) and comes back on a reload; emptying the
+// editor forgets it.
 
 /** Wait this long after the last keystroke before asking for a preview, ms. */
 const PREVIEW_DELAY_MS = 350;
@@ -19,8 +21,11 @@ export function formatDuration(seconds) {
   return `${m} min ${Math.round(seconds - 60 * m)} s`;
 }
 
+/** Longest file name kept with the text, characters (as the server allows). */
+const MAX_SOURCE_CHARS = 120;
+
 export class ProgramEditor {
-  constructor(api, view, els, { maxBytes, tip, onChange, toast }) {
+  constructor(api, view, els, { maxBytes, tip, onChange, toast, saved = null }) {
     this.api = api;
     this.view = view;
     this.els = els; // {text, file, open, save, run, summary, problems, steps}
@@ -34,7 +39,11 @@ export class ProgramEditor {
     this.seq = 0;
     this.timer = null;
     this.starting = false;
-    els.text.addEventListener("input", () => this.schedulePreview());
+    this.saved = saved; // {load, save, clear} or null
+    els.text.addEventListener("input", () => {
+      this.persist();
+      this.schedulePreview();
+    });
     els.open.addEventListener("click", () => els.file.click());
     els.file.addEventListener("change", () => this.openFile());
     els.save.addEventListener("click", () => this.download());
@@ -50,7 +59,34 @@ export class ProgramEditor {
   setText(text, source = "program") {
     this.els.text.value = text;
     this.source = source;
+    this.persist();
     this.previewNow();
+  }
+
+  /** Take back the text kept from before the reload, if any, and check it; whether
+   * there was one. */
+  restore() {
+    const data = this.saved ? this.saved.load() : null;
+    const text = data ? data.text : null;
+    // Text over the size limit comes back (to be shown refused), up to what no page writes.
+    if (typeof text !== "string" || text === "" || text.length > 4 * this.maxBytes) return false;
+    const source = data.source;
+    const usable =
+      typeof source === "string" &&
+      source.length > 0 &&
+      source.length <= MAX_SOURCE_CHARS &&
+      !/[\x00-\x1f]/.test(source);
+    this.els.text.value = text;
+    this.source = usable ? source : "program";
+    this.previewNow();
+    return true;
+  }
+
+  /** Keep the text in this browser; an empty editor forgets it. */
+  persist() {
+    if (!this.saved) return;
+    if (this.text === "") this.saved.clear();
+    else this.saved.save({ text: this.text, source: this.source });
   }
 
   async openFile() {

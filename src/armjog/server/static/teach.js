@@ -1,14 +1,22 @@
 // Teach: mark keyframes while jogging (the Mark button or M), each the tip's position
 // then, with an optional gripper action and wait; list them (drawn on the workspace as
 // dots), and turn them into a program (POST /api/program/from_keyframes): saved as a
-// .toml file, or put in the program editor to check and run.
+// .toml file, or put in the program editor to check and run. The list and the name are
+// kept in this browser (`saved`, see storage.js) and come back on a reload.
 
 import { saveFile } from "./program.js";
 
 const mm = (v) => (v * 1000).toFixed(1);
 
+/** Longest wait at a keyframe, s (as the server allows). */
+const MAX_WAIT_S = 3600;
+
+/** Longest program name, characters (as the server allows). */
+const MAX_NAME_CHARS = 120;
+
 export class Teach {
-  constructor(api, view, els, { tip, speed, hasGripper, maxKeyframes, toast, onProgram }) {
+  constructor(api, view, els, options) {
+    const { tip, speed, hasGripper, maxKeyframes, reach, toast, onProgram, saved = null } = options;
     this.api = api;
     this.view = view;
     this.els = els; // {mark, gripper, gripperRow, wait, list, count, clear, name, save, edit}
@@ -17,17 +25,71 @@ export class Teach {
     this.maxKeyframes = maxKeyframes;
     this.toast = toast;
     this.onProgram = onProgram; // (text, filename) => put it in the editor
+    this.hasGripper = hasGripper;
+    this.reach = reach; // m: stored keyframes farther out than a few reaches are not this arm's
+    this.saved = saved; // {load, save, clear} or null
     this.keyframes = [];
+    this.restoring = true; // renders that show what is stored need not store it again
     els.gripperRow.hidden = !hasGripper;
     els.mark.addEventListener("click", () => this.mark());
     els.clear.addEventListener("click", () => this.clear());
     els.save.addEventListener("click", () => this.save());
     els.edit.addEventListener("click", () => this.toEditor());
+    els.name.addEventListener("input", () => this.persist());
     els.list.addEventListener("click", (event) => {
       const button = event.target.closest("button[data-index]");
       if (button) this.remove(Number(button.dataset.index));
     });
     this.render();
+    this.restoring = false;
+  }
+
+  /** Take back the keyframes and name kept from before the reload, if they are valid;
+   * the number of keyframes restored. */
+  restore() {
+    const data = this.saved ? this.saved.load() : null;
+    const keyframes = data ? this.validKeyframes(data.keyframes) : null;
+    if (!keyframes || keyframes.length === 0) return 0;
+    this.keyframes = keyframes;
+    const name = data.name;
+    if (typeof name === "string" && name.trim() && name.length <= MAX_NAME_CHARS) {
+      this.els.name.value = name;
+    }
+    this.restoring = true;
+    this.render();
+    this.restoring = false;
+    return keyframes.length;
+  }
+
+  /** `list` as keyframes if every one is sound for this arm, else null. */
+  validKeyframes(list) {
+    if (!Array.isArray(list) || list.length > this.maxKeyframes) return null;
+    const far = 10 * this.reach;
+    const out = [];
+    for (const k of list) {
+      if (k === null || typeof k !== "object") return null;
+      const { x, y, gripper, wait_s: wait } = k;
+      const sound = (v) => typeof v === "number" && Number.isFinite(v) && Math.abs(v) <= far;
+      if (!sound(x) || !sound(y)) return null;
+      const keyframe = { x, y };
+      if (gripper !== undefined) {
+        if (!this.hasGripper || (gripper !== "open" && gripper !== "close")) return null;
+        keyframe.gripper = gripper;
+      }
+      if (wait !== undefined) {
+        if (typeof wait !== "number" || !(wait > 0 && wait <= MAX_WAIT_S)) return null;
+        keyframe.wait_s = wait;
+      }
+      out.push(keyframe);
+    }
+    return out;
+  }
+
+  /** Keep the list in this browser; an empty list forgets it. */
+  persist() {
+    if (!this.saved || this.restoring) return;
+    if (this.keyframes.length === 0) this.saved.clear();
+    else this.saved.save({ keyframes: this.keyframes, name: this.els.name.value });
   }
 
   /** Mark where the tip is now. */
@@ -42,7 +104,13 @@ export class Teach {
     const gripper = this.els.gripperRow.hidden ? "" : this.els.gripper.value;
     if (gripper) keyframe.gripper = gripper;
     const wait = Number(this.els.wait.value);
-    if (this.els.wait.value !== "" && Number.isFinite(wait) && wait > 0) keyframe.wait_s = wait;
+    if (this.els.wait.value !== "" && Number.isFinite(wait) && wait > 0) {
+      if (wait > MAX_WAIT_S) {
+        this.toast(`a wait is at most ${MAX_WAIT_S} s`, "error");
+        return false;
+      }
+      keyframe.wait_s = wait;
+    }
     this.keyframes.push(keyframe);
     this.render();
     const list = this.els.list;
@@ -86,6 +154,7 @@ export class Teach {
     save.disabled = edit.disabled = clear.disabled = n === 0;
     const points = this.keyframes.map((k) => [k.x, k.y]);
     this.view.setOverlay("marks", n ? { points, dots: points } : null);
+    this.persist();
   }
 
   /** The program through the keyframes, from the server: {ok, text, filename} or an error. */
