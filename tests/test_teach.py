@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from armjog import TwoLinkArm
 from armjog.errors import InputError
 from armjog.moves import Line, distance_to_path_m
 from armjog.moves.program import parse_program
@@ -104,7 +105,7 @@ def test_a_recorded_pick_replays_with_its_gripper_actions(tmp_path: Path) -> Non
     commands.write_text("".join(json.dumps(c) + "\n" for c in PICK))
     rec = _run("drive", *arm, "--commands", str(commands), "--log", "rec.jsonl", cwd=tmp_path)
     assert rec.returncode == 0, rec.stderr
-    taught = _run("teach", "rec.jsonl", "-o", "pick.program.toml", cwd=tmp_path)
+    taught = _run("teach", "rec.jsonl", "--config", so101, "-o", "pick.program.toml", cwd=tmp_path)
     assert taught.returncode == 0, taught.stderr
     program = parse_program((tmp_path / "pick.program.toml").read_text())
     kinds = [(s.kind, s.value) if s.kind == "gripper" else s.kind for s in program.steps]
@@ -142,15 +143,83 @@ def test_a_recorded_pick_replays_with_its_gripper_actions(tmp_path: Path) -> Non
         assert np.hypot(*(p - q)) <= 2 * TOLERANCE_M  # at the same place on the path
 
 
+def _records(n: int, **extra: Any) -> list[dict[str, Any]]:
+    """Log records of the built-in desk arm turning alpha slowly (consistent tips)."""
+    arm = TwoLinkArm(0.2, 0.15)
+    out = []
+    for i in range(n):
+        a, b = 1.0 + 0.01 * i, 2.0
+        x, y = arm.tip(a, b)
+        out.append({"t": i * 0.01, "alpha": a, "beta": b, "x": x, "y": y, **extra})
+    return out
+
+
 def test_teach_notes_joints_a_program_cannot_set() -> None:
-    records = [
-        {"t": i * 0.01, "alpha": 1.0, "beta": 2.0, "x": 0.1 + i * 1e-3, "y": 0.2,
-         "joints": {"wrist_flex": 0.01 * min(i, 5)}}
-        for i in range(20)
-    ]  # fmt: skip
+    records = _records(20)
+    for i, r in enumerate(records):
+        r["joints"] = {"wrist_flex": 0.01 * min(i, 5)}
     text = program_from_log(parse_telemetry([json.dumps(r) for r in records], "log"))
     assert "Joint wrist_flex moved during the recording" in text
     assert "[gripper]" not in text
+
+
+def test_teach_refuses_a_log_of_another_arm() -> None:
+    """Angles that do not give the logged tips on the arm: the wrong --config (or none
+    for an SO-101 log) would make the elbow steps nonsense; say which file to pass."""
+    records = _records(20)
+    for r in records:
+        r["x"] += 0.01
+    with pytest.raises(InputError) as info:
+        program_from_log(parse_telemetry([json.dumps(r) for r in records], "rec.jsonl"))
+    message = str(info.value)
+    assert "rec.jsonl: its joint angles do not give its tip positions on the built-in" in message
+    assert "10 mm apart" in message and "--config FILE" in message
+
+
+#: Up to the straight-arm pose and over the top to the left, then down: the jog
+#: controller takes elbow_preference ("up") at the straight pose, so the elbow ends on
+#: the other branch than it started on.
+OVER_THE_TOP = [
+    {"t": 0.0, "vx": 0.0, "vy": 0.1},
+    {"t": 0.8, "vx": -0.1, "vy": 0.0},
+    {"t": 1.8, "vx": 0.0, "vy": -0.1},
+    {"t": 2.8, "stop": True},
+]
+
+
+def test_a_replay_ends_on_the_recorded_elbow_branch(tmp_path: Path) -> None:
+    commands = tmp_path / "cross.jsonl"
+    commands.write_text("".join(json.dumps(c) + "\n" for c in OVER_THE_TOP))
+    rec = _run(
+        "drive", "--clock", "sim", "--commands", str(commands), "--log", "rec.jsonl", cwd=tmp_path
+    )
+    assert rec.returncode == 0, rec.stderr
+    taught = _run("teach", "rec.jsonl", "-o", "cross.program.toml", cwd=tmp_path)
+    assert taught.returncode == 0, taught.stderr
+    program = parse_program((tmp_path / "cross.program.toml").read_text())
+    elbows = [s.options.get("elbow") for s in program.steps if s.kind == "move_to"]
+    assert elbows[0] is not None and len(elbows) >= 2  # the start, and the change
+    replay = _run(
+        "run", "cross.program.toml", "--backend", "sim", "--clock", "sim",
+        "--log", "replay.jsonl", "--quiet", cwd=tmp_path,
+    )  # fmt: skip
+    assert replay.returncode == 0, replay.stderr
+    recorded = load_telemetry(tmp_path / "rec.jsonl")
+    replayed = load_telemetry(tmp_path / "replay.jsonl")
+
+    def branch(log: Any, k: int) -> float:
+        return float(np.sign(np.sin(log["beta"][k] - log["alpha"][k])))  # absolute elbow
+
+    assert branch(recorded, 0) != branch(recorded, -1)  # the recording did change branch
+    assert branch(replayed, -1) == branch(recorded, -1)
+    assert np.allclose(
+        [replayed["alpha"][-1], replayed["beta"][-1]],
+        [recorded["alpha"][-1], recorded["beta"][-1]],
+        atol=1e-3,
+    )  # the same pose, not only the same tip
+    there = _polyline_distance(_moving(recorded.xy), replayed.xy).max()
+    print(f"replay over the top: recorded→replayed {there * 1e3:.3f} mm")
+    assert there <= 2 * TOLERANCE_M
 
 
 def test_simplify_keeps_every_point_within_the_tolerance() -> None:

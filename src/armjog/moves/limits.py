@@ -99,12 +99,28 @@ class PoseLimits:
     # ------------------------------------------------------------------ branches
     def preferred_sign(self, x: float, y: float) -> float:
         """The elbow branch σ the controller takes at a singular pose reaching (x, y):
-        "up" bends the elbow above the base-to-tip line (σ = −1 reaching toward +x,
-        +1 toward −x, −1 straight up toward +x ... as ``JogController._preferred_sign``)."""
+        the config's ``elbow_preference`` (see :meth:`elbow_sign`)."""
+        return self.elbow_sign(x, y, self.config.elbow_preference)
+
+    @staticmethod
+    def elbow_sign(x: float, y: float, side: str) -> float:
+        """The elbow branch σ = sign(sin(β_abs − α)) that bends the elbow to ``side``
+        ("up" or "down") of the base-to-tip line when reaching (x, y): "up" is σ = −1
+        reaching toward +x, +1 toward −x, and −1 straight up (as
+        ``JogController._preferred_sign``)."""
         phi = math.atan2(y, x)
         c = math.cos(phi)
         up = -1.0 if c > 1e-9 else 1.0 if c < -1e-9 else (1.0 if math.sin(phi) > 0 else -1.0)
-        return up if self.config.elbow_preference == "up" else -up
+        return up if side == "up" else -up
+
+    def elbow_side(self, alpha: float, beta: float) -> str | None:
+        """Which side the elbow of the pose (α, β) is on: "up", "down", or None at a
+        singular pose (straight or folded), where it is on neither."""
+        s = math.sin(self.arm.to_absolute(alpha, beta) - alpha)
+        if abs(s) < BRANCH_EPS:
+            return None
+        x, y = self.arm.tip(alpha, beta)
+        return "up" if (1.0 if s > 0 else -1.0) == self.elbow_sign(x, y, "up") else "down"
 
     def branch_sign(self, alpha: float, beta: float) -> float:
         """σ = sign(sin(β_abs − α)) of a pose; the preferred branch if it is singular."""

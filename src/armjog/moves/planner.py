@@ -245,6 +245,7 @@ class Planner:
         *,
         speed_mps: float | None = None,
         route: Route = "cartesian",
+        elbow: str | None = None,
     ) -> Plan:
         """Check and time a move along ``segments`` from the pose ``start_pose``.
 
@@ -256,6 +257,11 @@ class Planner:
             speed_mps: Cruise speed, m/s (default: the planner's).
             route: "cartesian" refuses any path that breaks a limit; "joint" goes
                 through joint space where the path cannot be followed.
+            elbow: "up" or "down": the side of the base-to-tip line the elbow must be
+                on at the end (:meth:`PoseLimits.elbow_sign`). If the arm is on the
+                other side, the move goes there in joint space through a straight-arm
+                pose (needs ``route="joint"``); None keeps the present branch where
+                it can, else takes the other.
 
         Raises:
             PathError: the path breaks a limit (``where`` says where), its start is not
@@ -263,10 +269,16 @@ class Planner:
         """
         if route not in ROUTES:
             raise PathError(f"route must be 'cartesian' or 'joint', got {route!r}")
+        if elbow not in (None, "up", "down"):
+            raise PathError(f"elbow must be 'up' or 'down', got {elbow!r}", where="elbow")
         speed = self.speed if speed_mps is None else self.check_speed(speed_mps)
         a0, b0 = float(start_pose[0]), float(start_pose[1])
         tip0 = self._check_start(a0, b0)
         segs = [s for s in segments if s.length_m > 1e-12]
+        if not segs and elbow is not None:  # the elbow to change where the tip is
+            wanted = self.limits.elbow_sign(tip0[0], tip0[1], elbow)
+            if wanted != self.limits.branch_sign(a0, b0):
+                return self._change_elbow(tip0, (a0, b0), tip0, wanted, elbow, speed, route)
         if not segs:
             return Plan((), (a0, b0), (a0, b0), tip0, tip0)
         p_start = segs[0].start
@@ -287,6 +299,17 @@ class Planner:
                 where="whole path",
             )
         sign = self.limits.branch_sign(a0, b0)
+        if elbow is not None:
+            end = segs[-1].end
+            wanted = self.limits.elbow_sign(end[0], end[1], elbow)
+            if wanted != sign:
+                if len(segs) != 1:
+                    raise PathError(
+                        f"the elbow is to be {elbow} at ({end[0]:.4g}, {end[1]:.4g}) m but is "
+                        "on the other side now; only a move_to can change it",
+                        where="elbow",
+                    )
+                return self._change_elbow(end, (a0, b0), tip0, wanted, elbow, speed, route)
         s, xy, seg_index = _grid(segs, self.step_m)
         xy[0] = tip0  # exactly the present tip
         jp = self.limits.inverse(xy, sign, (a0, b0))
@@ -302,6 +325,9 @@ class Planner:
         last = len(s) - 1
         tail: list[Run] = []
         end_pose = (float(q[-1, 0]), float(q[-1, 1]))
+        if bad[-1] and elbow is not None:  # the other branch is not wanted
+            err = self._path_error(segs, s, seg_index, xy, q, code, len(s) - 1, route)
+            raise PathError(f"{err}, with the elbow {elbow}", err.where)
         if bad[-1]:  # the end is out of this branch's reach: try the other branch
             last = int(np.flatnonzero(~bad)[-1])
             q_from = (float(q[last, 0]), float(q[last, 1]))
@@ -533,6 +559,34 @@ class Planner:
 
         return Run("joint", profile, point, pts, q, segment)
 
+    def _change_elbow(
+        self,
+        end: Point,
+        q0: tuple[float, float],
+        tip0: Point,
+        sign: float,
+        elbow: str,
+        speed: float,
+        route: Route,
+    ) -> Plan:
+        """A move to ``end`` that must arrive on the other elbow branch: through joint
+        space, by way of a straight-arm pose."""
+        if route != "joint":
+            raise PathError(
+                f"the elbow is to be {elbow} at ({end[0]:.4g}, {end[1]:.4g}) m but is on "
+                'the other side now; changing it needs route = "joint" (the default of '
+                "move_to): it swings through a straight-arm pose instead of following a line",
+                where="elbow",
+            )
+        try:
+            runs, end_pose = self._branch_change(q0, end, sign, speed)
+        except PathError as exc:
+            raise PathError(
+                f"cannot bring the elbow {elbow} at ({end[0]:.4g}, {end[1]:.4g}) m: {exc}",
+                where="elbow",
+            ) from None
+        return Plan(tuple(runs), q0, end_pose, tip0, end, routed=True, ramp_s=self._ramp_s(runs))
+
     def _branch_change(
         self, q0: tuple[float, float], target: Point, sign: float, speed: float
     ) -> tuple[list[Run], tuple[float, float]]:
@@ -546,7 +600,12 @@ class Planner:
         """
         lim = self.limits
         q1s = lim.inverse(np.asarray([target], dtype=float), sign, q0)
-        q1 = (float(q1s.alpha[0]), float(q1s.beta[0]))
+        # The same pose a turn away may be the one inside the joint limits.
+        q1 = (
+            _into(float(q1s.alpha[0]), lim.a_lo, lim.a_hi),
+            _into(float(q1s.beta[0]), lim.b_lo, lim.b_hi),
+        )
+        q1s = type(q1s)(np.array([q1[0]]), np.array([q1[1]]), q1s.reach)
         code = lim.violations(q1s.alpha, q1s.beta, np.asarray([target]), q1s.reach)[0]
         if code != OK:
             raise PathError(lim.describe(int(code), q1[0], q1[1], *target))
@@ -601,6 +660,16 @@ class Planner:
             v = float(np.max(run.profile.speeds_at_samples()))
             ramp = max(ramp, v / (RAMP_SHARE * self.tip_accel))
         return ramp
+
+
+def _into(angle: float, lo: float, hi: float) -> float:
+    """``angle`` if it is in [lo, hi]; else shifted by whole turns into it if a shift
+    fits; else unchanged."""
+    if lo <= angle <= hi:
+        return angle
+    k = math.ceil((lo - angle) / (2 * math.pi) - 1e-12)
+    shifted = angle + 2 * math.pi * k
+    return shifted if shifted <= hi + 1e-12 else angle
 
 
 def _refine(s: Array, xy: Array, q: Array) -> tuple[Array, Array, Array]:

@@ -14,6 +14,7 @@ A program looks like this (positions in m in the arm's base frame, speeds in m/s
 
     [[step]]
     move_to = [0.10, 0.20]    # get there: a straight line, or through joint space
+    elbow = "up"              # optional: end with the elbow above the base-to-tip line
     [[step]]
     line_to = [0.10, 0.10]    # a straight line, or an error saying where it fails
     speed_mps = 0.05          # for this step only
@@ -72,6 +73,7 @@ OPTIONS: dict[str, str] = {
     "speed_mps": "speed of this step, m/s",
     "route": '"cartesian" (refuse unreachable paths) or "joint" (go round through joint space)',
     "corner_m": "corner rounding of waypoints, m",
+    "elbow": 'move_to only: "up" or "down", the side the elbow ends on (default: as it is)',
     "label": "a name for the step, shown in progress and errors",
 }
 MOTIONS = ("move_to", "line_to", "arc", "waypoints")
@@ -467,6 +469,12 @@ def _parse_step(ck: _Checker, i: int, raw: dict[str, Any]) -> Step | None:
             if raw[key] not in ("cartesian", "joint"):
                 ck.problem(path, label, f'must be "cartesian" or "joint", got {raw[key]!r}')
             options[key] = raw[key]
+        elif key == "elbow":
+            if kind != "move_to":
+                ck.problem(path, label, "only move_to takes elbow (a path keeps its branch)")
+            elif raw[key] not in ("up", "down"):
+                ck.problem(path, label, f'must be "up" or "down", got {raw[key]!r}')
+            options[key] = raw[key]
         else:
             options[key] = str(raw[key])
     if len(ck.problems) > n_before:
@@ -675,7 +683,9 @@ def plan_program(
         corner = step.options.get("corner_m")
         try:
             segments = _segments(step, here, program.corner_m if corner is None else corner)
-            plan = planner.plan(segments, q, speed_mps=step_speed, route=route)
+            plan = planner.plan(
+                segments, q, speed_mps=step_speed, route=route, elbow=step.options.get("elbow")
+            )
         except (PathError, InputError) as exc:
             raise fail(step, step.kind, str(exc), getattr(exc, "where", "")) from None
         q = plan.end_pose

@@ -30,8 +30,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from armjog.config import ArmConfig
+from armjog.config import ArmConfig, default_config
 from armjog.errors import InputError
+from armjog.moves.limits import BRANCH_EPS, PoseLimits
 from armjog.moves.telemetry import Telemetry
 
 Array = NDArray[np.float64]
@@ -216,6 +217,17 @@ def program_from_log(
     xy = log.xy[ok]
     if len(t) == 0:
         raise InputError(f"{log.source}: no usable records (all faulted)", "log")
+    arm = (config or default_config()).arm
+    tip = np.stack(arm.tip(log["alpha"][ok], log["beta"][ok]), axis=-1)
+    off = float(np.max(np.hypot(*(tip - xy).T)))
+    if off > 1e-6 * arm.reach:
+        arm_name = config.source if config is not None else "the built-in desk arm"
+        raise InputError(
+            f"{log.source}: its joint angles do not give its tip positions on {arm_name} "
+            f"(up to {off * 1000:.3g} mm apart); pass the arm file it was recorded with "
+            "(--config FILE)",
+            "config",
+        )
     max_speed = config.max_tip_speed if config is not None else math.inf
     comments = [
         f"Taught from {log.source}: {len(log)} records over {float(t[-1] - t[0]):.2f} s,",
@@ -249,9 +261,16 @@ def program_from_log(
         items.append((cursor, j, "wait"))
         pending = [g for g in pending if g not in inside]
     items += [(s, s, action) for s, _, action in pending]  # while the tip moved
+    # Where the elbow went over to the other side (through a straight or folded pose,
+    # as the controller does there), the program changes it at that point too.
+    sides = _elbow_sides(log, ok, config)
+    items += [(k, k, f"elbow {sides[k + 1]}") for k in _elbow_flips(log, ok, config)]
     items.sort(key=lambda item: (item[0], item[2] == "wait"))
 
-    steps: list[dict[str, Any]] = [{"move_to": _pt(xy[0])}]
+    first: dict[str, Any] = {"move_to": _pt(xy[0])}
+    if sides[0]:
+        first["elbow"] = sides[0]
+    steps: list[dict[str, Any]] = [first]
     pos = 0
     for start, end, kind in items:
         if start > pos:
@@ -262,6 +281,8 @@ def program_from_log(
             wait = round(float(t[end] - t[start]), 2)
             if wait >= 0.05:
                 steps.append({"wait_s": wait})
+        elif kind.startswith("elbow "):
+            steps.append({"move_to": _pt(xy[start]), "elbow": kind.split()[1]})
         else:
             steps.append({"gripper": kind})
         pos = max(pos, end)
@@ -274,6 +295,36 @@ def program_from_log(
         steps.pop()
     settings: dict[str, Any] = {"name": name or f"taught from {log.source}"}
     return format_program(steps, settings, comments, gripper)
+
+
+def _elbow_sides(log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None) -> list[str]:
+    """The elbow's side ("up", "down", or "" at a singular pose) at each usable record,
+    in the arm's convention (the built-in arm's if no config is given)."""
+    limits = PoseLimits(config or default_config())
+    return [
+        limits.elbow_side(float(a), float(b)) or ""
+        for a, b in zip(log["alpha"][ok], log["beta"][ok], strict=True)
+    ]
+
+
+def _elbow_flips(log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None) -> list[int]:
+    """Records k after which the elbow is on the other branch than before: the sign of
+    sin(β_abs − α) differs between the last non-singular record up to k and record k + 1
+    (it can only change through a straight or folded pose). Where the tip passes
+    straight above the base the side's name changes with the branch the same: no flip."""
+    arm = (config or default_config()).arm
+    alpha = log["alpha"][ok]
+    s = np.sin(arm.to_absolute(alpha, log["beta"][ok]) - alpha)
+    sigma = np.where(np.abs(s) < BRANCH_EPS, 0.0, np.sign(s))
+    flips = []
+    last = 0.0
+    for k, g in enumerate(sigma):
+        if g == 0.0:
+            continue
+        if last != 0.0 and g != last:
+            flips.append(k - 1)
+        last = g
+    return flips
 
 
 def _motion(t: Array, xy: Array, tolerance_m: float, max_speed: float) -> dict[str, Any] | None:
