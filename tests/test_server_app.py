@@ -346,6 +346,7 @@ def test_off_loopback_every_request_needs_the_token() -> None:
         assert page.status_code == 200
         cookie = page.headers["set-cookie"]
         assert "HttpOnly" in cookie and "SameSite=Strict" in cookie
+        assert "Secure" not in cookie  # plain http: a Secure cookie would never come back
         jar = {f"armjog_token_{server.port}": TOKEN}
         assert (
             httpx.get(server.base + "/api/state", cookies=jar, timeout=TIMEOUT_S).status_code == 200

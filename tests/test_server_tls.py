@@ -136,6 +136,7 @@ def test_the_token_flow_over_tls(tls: TlsFiles, certificate: Certificate) -> Non
             page = client.get(server.url)
             assert page.status_code == 200
             assert f"armjog_token_{server.port}=" in page.headers["set-cookie"]
+            assert "; Secure" in page.headers["set-cookie"]  # never sent over plain http
             # The cookie from the page now carries the token.
             assert client.get(server.base + "/api/state").status_code == 200
         with pytest.raises(Exception, match="403"):

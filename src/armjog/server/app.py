@@ -470,6 +470,8 @@ class AccessMiddleware:
             set_cookie = (
                 f"{cookie_name(port)}={self.policy.token}; Path=/; HttpOnly; SameSite=Strict"
             )
+            if scope.get("scheme") == "https":  # never sent back over plain http
+                set_cookie += "; Secure"
         host = headers.get("host", "")
         csp = _csp(host if _SAFE_HOST.fullmatch(host) else "")
 
