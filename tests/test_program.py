@@ -248,3 +248,10 @@ def test_errors_are_armjog_errors_and_value_errors() -> None:
         parse_program("[[step]]\nwait_s = -1\n")
     assert isinstance(info.value, ArmjogError) and isinstance(info.value, ValueError)
     assert json.dumps(info.value.problems[0].__dict__)
+
+
+def test_a_wait_longer_than_an_hour_is_refused_with_its_line() -> None:
+    with pytest.raises(ProgramError) as info:
+        parse_program("[[step]]\nwait_s = 3600\n\n[[step]]\nwait_s = 1e9\n", "p.toml")
+    assert "p.toml:5: step 2: wait_s: must be at most 3600 s" in str(info.value)
+    assert len(info.value.problems) == 1  # an hour itself is fine

@@ -64,7 +64,7 @@ ACTIONS: dict[str, str] = {
     "arc": "{via = [x, y], to = [x, y]} or {center = [x, y], to = [x, y], "
     'direction = "ccw"|"cw"} or {center = [x, y], sweep_deg = angle}',
     "waypoints": "[[x, y], ...] in m: lines through them, corners rounded by corner_m",
-    "wait_s": "seconds to wait, >= 0",
+    "wait_s": "seconds to wait, 0 to 3600",
     "gripper": '"open" or "close"',
     "speed_mps": "the speed of the moves after this step, m/s (alone in its step)",
 }
@@ -90,6 +90,9 @@ GRIPPER_KEYS = {
 }
 TABLES = ("program", "gripper", "step")
 ARC_KEYS = ("via", "to", "center", "direction", "sweep_deg")
+
+#: Longest wait step, s: longer is a typo (a millisecond count), not a plan.
+MAX_WAIT_S = 3600.0
 
 #: Gripper steps wait this long after the joint's ramp is done, s.
 GRIPPER_SETTLE_S = 0.05
@@ -449,6 +452,9 @@ def _parse_step(ck: _Checker, i: int, raw: dict[str, Any]) -> Step | None:
         value = _parse_arc(ck, where, name, value)
     elif kind == "wait_s":
         value = ck.number(value, where, name, "s", strict=False)
+        if value is not None and value > MAX_WAIT_S:
+            ck.problem(where, name, f"must be at most {MAX_WAIT_S:g} s (an hour), got {value!r}")
+            value = None
     elif kind == "gripper":
         if value not in ("open", "close"):
             ck.problem(where, name, f'must be "open" or "close", got {value!r}')

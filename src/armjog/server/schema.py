@@ -46,6 +46,7 @@ from typing import Annotated, Any, Literal, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from armjog.errors import CommandError
+from armjog.moves import program
 
 #: Version of this protocol, sent in ``welcome``. 2: moves (``client_key``, ``move``,
 #: ``state.move``, the program and alive messages).
@@ -73,7 +74,7 @@ MAX_KEYFRAMES = 500
 MAX_NAME_CHARS = 120
 
 #: Longest wait at a keyframe, s.
-MAX_WAIT_S = 3600.0
+MAX_WAIT_S = program.MAX_WAIT_S
 
 #: A move stops when its driver has sent nothing for this long, s.
 MOVE_LINK_TIMEOUT_S = 2.0
