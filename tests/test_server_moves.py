@@ -223,8 +223,8 @@ def test_programs_too_large_or_too_costly_to_plan_are_refused(server: Background
         {
             "line": 4,
             "key": "step 2: line_to",
-            "message": "(5, 0.1) m is outside the arm's workspace "
-            "(x -0.385 to 0.385 m, y -0.035 to 0.385 m)",
+            "message": "(5, 0.1) m is outside the arm's workspace, which lies within "
+            "x -0.35 to 0.35 m, y 0 to 0.35 m",
         }
     ]
     zigzag = ", ".join(f"[{0.2 if i % 2 else -0.2}, 0.2]" for i in range(300))

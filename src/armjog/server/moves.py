@@ -109,9 +109,10 @@ def outside(config: ArmConfig, point: Point) -> str | None:
     x, y = point
     if x0 <= x <= x1 and y0 <= y <= y1:
         return None
+    w0, w1, v0, v1 = region_bounds(config)  # the workspace itself, as the page draws it
     return (
-        f"({x:.4g}, {y:.4g}) m is outside the arm's workspace "
-        f"(x {x0:.3g} to {x1:.3g} m, y {y0:.3g} to {y1:.3g} m)"
+        f"({x:.4g}, {y:.4g}) m is outside the arm's workspace, which lies within "
+        f"x {w0:.3g} to {w1:.3g} m, y {v0:.3g} to {v1:.3g} m"
     )
 
 
