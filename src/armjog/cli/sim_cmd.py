@@ -5,12 +5,15 @@
 says otherwise; any other address needs an access token, generated and printed in
 the URL unless ``--token`` or ``ARMJOG_TOKEN`` gives one. ``--tls-cert`` and
 ``--tls-key`` serve https (and wss), which browsers need off localhost for the Gamepad
-API. Ctrl-C or SIGTERM stops the arm first, then closes the sockets and the backend.
+API. ``--log FILE`` records every control tick as a JSON line, as ``armjog drive --log``
+does, for ``armjog teach``, ``armjog plot log`` and ``armjog animate``. Ctrl-C or
+SIGTERM stops the arm first, then closes the sockets and the backend, then the log.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -23,7 +26,7 @@ from armjog.config import ArmConfig, default_config, load_config
 from armjog.errors import ArmjogError
 
 if TYPE_CHECKING:  # the web extra's: imported when serving
-    from armjog.server.runner import TlsFiles
+    from armjog.server.runner import TelemetryLog, TlsFiles
 
 DEFAULT_PORT = 8765
 
@@ -121,6 +124,13 @@ def _add_server_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="the certificate's private key, PEM, unencrypted; needs --tls-cert",
     )
+    p.add_argument(
+        "--log",
+        metavar="FILE",
+        help="record the session: one telemetry JSON line per control tick, as armjog "
+        "drive --log writes, for armjog teach, armjog plot log and armjog animate "
+        "(about 250 bytes a tick: some 180 MB an hour at 200 Hz); overwrites FILE",
+    )
     p.add_argument("--no-browser", action="store_true", help="do not open the browser")
     p.add_argument(
         "-v", "--verbose", action="store_true", help="log connections and requests (token redacted)"
@@ -170,6 +180,23 @@ def _tls(args: argparse.Namespace) -> TlsFiles | None:
         raise _UsageError(str(exc)) from None
 
 
+def _open_log(args: argparse.Namespace, config: ArmConfig) -> TelemetryLog | None:
+    """The --log file, opened to check it can be written (None without the flag)."""
+    from armjog.cli.drive_cmd import log_keys
+    from armjog.server.runner import TelemetryLog
+
+    if args.log is None:
+        return None
+    try:
+        return TelemetryLog(args.log, log_keys(config))
+    except OSError as exc:
+        raise _cannot_write_log(args.log, exc) from None
+
+
+def _cannot_write_log(path: str, exc: OSError) -> _UsageError:
+    return _UsageError(f"--log: cannot write {path}: {exc.strerror or exc}")
+
+
 def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None) -> int:
     try:
         from armjog.server.runner import ArmUvicorn, bind, page_url, uvicorn_config
@@ -188,51 +215,77 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
     token, generated = _token(args)
     tls = _tls(args)
     https = tls is not None
+    log = _open_log(args, config)  # checked, not yet emptied
     try:
         sock = bind(args.host, args.port)
     except OSError as exc:
+        if log is not None:
+            log.discard()
         hint = "; pass --port 0 to pick a free port" if args.port else ""
         print(
             f"{name}: error: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}{hint}",
             file=sys.stderr,
         )
         return 1
+    except BaseException:
+        if log is not None:
+            log.discard()
+        raise
     port = sock.getsockname()[1]
 
-    clock = RateLimiter(config.rate_hz)
-    loop = JogLoop(config, open_backend(config, clock, backend_kind), clock)
-    try:
+    # Undone in reverse order, also on an error: the loop shut down, then the log
+    # closed (so it has the last ticks), then the socket.
+    with contextlib.ExitStack() as cleanup:
+        cleanup.callback(sock.close)
+        if log is not None:
+            log.on_error = lambda error: print(
+                f"{name}: error: {error}; the recording stops here (the arm is still served)",
+                file=sys.stderr,
+                flush=True,
+            )
+            cleanup.callback(log.close)
+        clock = RateLimiter(config.rate_hz)
+        loop = JogLoop(config, open_backend(config, clock, backend_kind), clock)
+        if log is not None:
+            try:
+                log.start()
+            except OSError as exc:
+                raise _cannot_write_log(args.log, exc) from None
+            loop.add_listener(log)
         loop.connect()
-    except BaseException:
-        sock.close()
-        raise
-    app = create_app(loop, AccessPolicy(token, args.host, scheme="https" if https else None))
-    shown_url = page_url(args.host, port, token if generated else None, https=https)
-    open_url = page_url(args.host, port, token, https=https)
+        cleanup.callback(loop.shutdown)
+        app = create_app(loop, AccessPolicy(token, args.host, scheme="https" if https else None))
+        shown_url = page_url(args.host, port, token if generated else None, https=https)
+        open_url = page_url(args.host, port, token, https=https)
 
-    def ready() -> None:
-        print(
-            f"{name}: {arm_name(config.source)}, {loop.backend.kind} backend, "
-            f"{config.rate_hz:g} Hz",
-            flush=True,
-        )
-        print(f"{name}: open {shown_url}", flush=True)
-        if token is not None and not generated:
-            print(f"{name}: (add ?token=<your token> to the URL)", flush=True)
-        print(f"{name}: Ctrl-C stops the arm and quits", flush=True)
-        if not args.no_browser:
-            threading.Thread(target=webbrowser.open, args=(open_url,), daemon=True).start()
+        def ready() -> None:
+            print(
+                f"{name}: {arm_name(config.source)}, {loop.backend.kind} backend, "
+                f"{config.rate_hz:g} Hz",
+                flush=True,
+            )
+            print(f"{name}: open {shown_url}", flush=True)
+            if token is not None and not generated:
+                print(f"{name}: (add ?token=<your token> to the URL)", flush=True)
+            if log is not None:
+                print(f"{name}: recording every tick in {args.log}", flush=True)
+            print(f"{name}: Ctrl-C stops the arm and quits", flush=True)
+            if not args.no_browser:
+                threading.Thread(target=webbrowser.open, args=(open_url,), daemon=True).start()
 
-    level = "info" if args.verbose else "warning"
-    server = ArmUvicorn(uvicorn_config(app, token, level, tls), loop, on_ready=ready)
-    try:
+        level = "info" if args.verbose else "warning"
+        server = ArmUvicorn(uvicorn_config(app, token, level, tls), loop, on_ready=ready)
         server.run(sockets=[sock])
-    finally:
-        sock.close()
-    # The app's lifespan shut the loop down, unless startup failed or a second Ctrl-C
-    # cut the shutdown short: then do it here (it is safe to repeat).
-    loop.shutdown()
-    print(f"{name}: {_final_report(loop.telemetry)}", flush=True)
+        # The app's lifespan shut the loop down, unless startup failed or a second
+        # Ctrl-C cut the shutdown short: then do it here (it is safe to repeat).
+        loop.shutdown()
+        print(f"{name}: {_final_report(loop.telemetry)}", flush=True)
+    if log is None:
+        return 0
+    if log.error is not None:
+        print(f"{name}: error: {log.error}; {args.log} is incomplete", file=sys.stderr)
+        return 1
+    print(f"{name}: recorded {log.lines} ticks in {args.log}", flush=True)
     return 0
 
 

@@ -5,6 +5,7 @@ before anything starts; :func:`load_tls` checks a certificate and its key then t
 for serving https (:class:`TlsFiles`). :class:`ArmUvicorn` stops the arm the moment
 Ctrl-C or SIGTERM arrives (then uvicorn closes the sockets and the app's lifespan
 shuts the loop down) and exits normally instead of re-raising the signal.
+:class:`TelemetryLog` records every tick of the loop as a JSON line (``--log``).
 :class:`BackgroundServer` runs a whole server in a thread, for tests and benchmarks.
 """
 
@@ -12,20 +13,23 @@ from __future__ import annotations
 
 import contextlib
 import ipaddress
+import json
+import os
 import socket
 import ssl
+import stat
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
-from typing import Any
+from typing import IO, Any
 
 import uvicorn
 
 from armjog.config import ArmConfig
-from armjog.control.loop import JogLoop
+from armjog.control.loop import JogLoop, Telemetry
 from armjog.server.app import ArmServer, create_app
 from armjog.server.auth import TOKEN_PARAM, AccessPolicy, uvicorn_log_config
 
@@ -190,6 +194,138 @@ def uvicorn_config(
         ssl_certfile=None if tls is None else tls.cert,
         ssl_keyfile=None if tls is None else tls.key,
     )
+
+
+#: The log's writer thread appends the queued lines this often, s.
+LOG_WRITE_INTERVAL_S = 0.5
+
+#: The log file's buffer, bytes: a write to the disk every second or so at 200 Hz.
+LOG_BUFFER_BYTES = 64 * 1024
+
+
+class TelemetryLog:
+    """Records a jog loop's every tick as one JSON line: the format ``armjog drive
+    --log`` writes (``keys`` are :func:`armjog.cli.drive_cmd.log_keys`), which ``armjog
+    teach``, ``armjog plot log`` and ``armjog animate`` read.
+
+    It is the loop's listener (``loop.add_listener(log)``), called in the loop's thread
+    at the control rate, so it only formats the line and queues it. A writer thread
+    appends the queued lines to the buffered file every :data:`LOG_WRITE_INTERVAL_S`,
+    so the loop's thread never waits for the disk and nothing is flushed per tick.
+    :meth:`close` writes the rest, flushes and closes the file. A failing write (a
+    full disk) ends the recording, not the session: :attr:`error` says why.
+
+    Opening checks that the file can be written without emptying it yet; :meth:`start`
+    empties it, so a server that cannot start (a port taken) leaves an earlier
+    recording alone (:meth:`discard`).
+
+    Args:
+        path: The file, created if missing.
+        keys: The telemetry keys each line has, in order.
+
+    Raises:
+        OSError: the file cannot be opened for writing.
+    """
+
+    def __init__(self, path: str | Path, keys: Sequence[str]) -> None:
+        self.path = str(path)
+        self.keys = tuple(keys)
+        self._created = not os.path.lexists(path)
+        self._file: IO[str] = open(  # noqa: SIM115 - closed by close() or discard()
+            path, "a", encoding="utf-8", buffering=LOG_BUFFER_BYTES
+        )
+        self._lock = threading.Lock()  # the queue and the flags (held for no I/O)
+        self._write_lock = threading.Lock()  # the file: one writer at a time
+        self._pending: list[str] = []
+        self._closed = False
+        self._started = False
+        self._wake = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="armjog-log", daemon=True)
+        #: Lines written to the file so far.
+        self.lines = 0
+        #: Why the recording stopped early, or None.
+        self.error: str | None = None
+        #: Called with :attr:`error` when a write first fails (from the writer thread,
+        #: or from :meth:`close` if the last flush fails).
+        self.on_error: Callable[[str], None] | None = None
+
+    def start(self) -> TelemetryLog:
+        """Empty the file (a regular one: not a pipe or a terminal) and start the
+        writer thread.
+
+        Raises:
+            OSError: the file cannot be emptied.
+        """
+        if stat.S_ISREG(os.fstat(self._file.fileno()).st_mode):
+            self._file.truncate(0)  # opened to append: the lines go from the start
+        self._started = True
+        self._thread.start()
+        return self
+
+    def discard(self) -> None:
+        """Close the file unused, before :meth:`start`: removed if opening created it,
+        else left as it was."""
+        with self._lock:
+            self._closed = True
+        self._file.close()
+        if self._created:
+            with contextlib.suppress(OSError):
+                os.unlink(self.path)
+
+    def __call__(self, telemetry: Telemetry) -> None:
+        line = json.dumps({k: telemetry[k] for k in self.keys}) + "\n"
+        with self._lock:
+            if not self._closed and self.error is None:
+                self._pending.append(line)
+
+    def _run(self) -> None:
+        while not self._wake.wait(LOG_WRITE_INTERVAL_S):
+            self._write_pending()
+
+    def _write_pending(self) -> None:
+        with self._write_lock:
+            with self._lock:
+                lines, self._pending = self._pending, []
+            if not lines or self.error is not None or self._file.closed:
+                return
+            try:
+                self._file.write("".join(lines))
+            except OSError as exc:
+                self._fail(exc)
+                return
+            self.lines += len(lines)
+
+    def _fail(self, exc: OSError) -> None:
+        reason = exc.strerror or str(exc)
+        with self._lock:
+            first = self.error is None
+            self.error = f"writing {self.path} failed: {reason}"
+            self._pending = []
+        if first and self.on_error is not None:
+            self.on_error(self.error)
+
+    def close(self, timeout_s: float = 10.0) -> None:
+        """Write what is queued, flush and close the file; later ticks are dropped.
+        Safe to repeat. Call it after the loop has stopped, so the last ticks are in
+        the file. Before :meth:`start` it is :meth:`discard`."""
+        with self._lock:
+            if self._closed:
+                return
+        if not self._started:
+            self.discard()
+            return
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout_s)
+        with self._lock:
+            self._closed = True  # from now on ticks are dropped
+        self._write_pending()  # what came after the thread's last round
+        with self._write_lock:
+            try:
+                self._file.close()  # flushes
+            except OSError as exc:
+                if self.error is None:
+                    self._fail(exc)
 
 
 class ArmUvicorn(uvicorn.Server):
