@@ -379,7 +379,9 @@ def test_phone_layout_fits_and_stop_is_on_screen(
         browser, pages, viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True
     )
     p = page.open(server.url)
-    assert p.evaluate("document.documentElement.scrollWidth <= window.innerWidth")
+    # Against the phone's width, not innerWidth: a mobile Chromium zooms out to fit a
+    # page that is too wide, and innerWidth grows with it.
+    assert p.evaluate("[document.documentElement.scrollWidth, window.innerWidth]") == [390, 390]
     stop = p.locator("#stop").bounding_box()
     assert stop["y"] + stop["height"] <= 844 and stop["height"] >= 60
     joystick = p.locator("#joystick").bounding_box()

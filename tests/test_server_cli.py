@@ -123,7 +123,7 @@ def drive_briefly(ws_url: str, seconds: float = 0.3) -> None:
             time.sleep(0.025)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_sim_serves_the_page_and_a_signal_stops_the_arm_first(sig: signal.Signals) -> None:
     with armjog("sim", "--no-browser", "--port", "0") as running:
         url = url_of(running)

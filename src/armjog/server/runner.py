@@ -15,12 +15,13 @@ import contextlib
 import ipaddress
 import json
 import os
+import signal
 import socket
 import ssl
 import stat
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
@@ -352,6 +353,21 @@ class ArmUvicorn(uvicorn.Server):
         await super().startup(sockets)
         if not self.should_exit and self.on_ready is not None:
             self.on_ready()
+
+    @contextlib.contextmanager
+    def capture_signals(self) -> Iterator[None]:
+        """uvicorn's (SIGINT, SIGTERM) and SIGHUP too: a closed terminal or SSH session
+        stops the arm and shuts down cleanly instead of killing the process."""
+        with super().capture_signals():
+            hup = getattr(signal, "SIGHUP", None)
+            if hup is None or threading.current_thread() is not threading.main_thread():
+                yield
+                return
+            previous = signal.signal(hup, self.handle_exit)
+            try:
+                yield
+            finally:
+                signal.signal(hup, previous)
 
     def handle_exit(self, sig: int, frame: FrameType | None) -> None:
         # Stop first. From a thread: the signal may have interrupted the main thread
