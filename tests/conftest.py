@@ -13,3 +13,6 @@ from hypothesis import settings
 settings.register_profile("armjog", derandomize=True, deadline=None, print_blob=True)
 settings.register_profile("explore", deadline=None, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "armjog"))
+
+#: The browser tests' fixtures (browser, server, pages).
+pytest_plugins = ["browser_fixtures"]

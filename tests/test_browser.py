@@ -13,7 +13,6 @@ import os
 import shutil
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +23,6 @@ from browser_support import (
     FAKE_GAMEPAD_SCRIPT,
     TIMEOUT_S,
     BrowserPage,
-    chromium_session,
-    collected_pages,
     new_page,
     running_server,
     tip,
@@ -34,13 +31,6 @@ from browser_support import (
     ws_url,
 )
 
-try:
-    import playwright.sync_api as playwright_sync
-except ImportError:  # pragma: no cover - the test extra installs it
-    if os.environ.get("ARMJOG_REQUIRE_BROWSER"):
-        raise
-    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
-
 ROOT = Path(__file__).resolve().parents[1]
 SCREENSHOT = ROOT / "docs" / "screenshot.png"
 TOKEN = "browser-test-token-0123456789ab"
@@ -48,21 +38,6 @@ MS = int(TIMEOUT_S * 1000)
 
 
 # ---------------------------------------------------------------------- fixtures
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium_session(playwright_sync)
-
-
-@pytest.fixture
-def server() -> Iterator[BackgroundServer]:
-    with running_server() as s:
-        yield s
-
-
-@pytest.fixture
-def pages(browser: Any) -> Iterator[list[BrowserPage]]:
-    """Opened pages; each test's pages must not log unexpected errors."""
-    yield from collected_pages()
 
 
 def moved(server: BackgroundServer, start: tuple[float, float], at_least_m: float) -> Any:

@@ -9,9 +9,7 @@ only the page.
 from __future__ import annotations
 
 import math
-import os
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +20,6 @@ from armjog.server.runner import BackgroundServer
 from browser_support import (
     BrowserPage,
     canvas_colours,
-    chromium_session,
-    collected_pages,
     new_page,
     running_server,
     screen_point,
@@ -34,33 +30,9 @@ from browser_support import (
 from program_support import SHORT
 from test_moves_support import GRIPPER_ARM, arm
 
-try:
-    import playwright.sync_api as playwright_sync
-except ImportError:  # pragma: no cover - the test extra installs it
-    if os.environ.get("ARMJOG_REQUIRE_BROWSER"):
-        raise
-    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
-
 HOME = (0.025, 0.3031)  # the desk arm's tip at its start pose, m
 
 LAVENDER = (196, 181, 253)  # the program path's colour (view.js OVERLAYS.program)
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium_session(playwright_sync)
-
-
-@pytest.fixture
-def server() -> Iterator[BackgroundServer]:
-    with running_server() as s:
-        yield s
-
-
-@pytest.fixture
-def pages(browser: Any) -> Iterator[list[BrowserPage]]:
-    """Opened pages; each test's pages must not log unexpected errors."""
-    yield from collected_pages()
 
 
 def move_of(server: BackgroundServer) -> dict[str, Any]:

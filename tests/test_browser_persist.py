@@ -7,17 +7,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-from collections.abc import Iterator
 from typing import Any
-
-import pytest
 
 from armjog.server.runner import BackgroundServer
 from browser_support import (
     BrowserPage,
-    chromium_session,
-    collected_pages,
     new_page,
     running_server,
     tip,
@@ -25,13 +19,6 @@ from browser_support import (
     wait_until,
 )
 from test_moves_support import GRIPPER_ARM, arm
-
-try:
-    import playwright.sync_api as playwright_sync
-except ImportError:  # pragma: no cover - the test extra installs it
-    if os.environ.get("ARMJOG_REQUIRE_BROWSER"):
-        raise
-    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
 
 HOME = (0.025, 0.3031)  # the desk arm's tip at its start pose, m
 
@@ -46,22 +33,6 @@ move_to = [-0.10, 0.25]
 [[step]]
 wait_s = 0.2
 """
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium_session(playwright_sync)
-
-
-@pytest.fixture
-def server() -> Iterator[BackgroundServer]:
-    with running_server() as s:
-        yield s
-
-
-@pytest.fixture
-def pages(browser: Any) -> Iterator[list[BrowserPage]]:
-    yield from collected_pages()
 
 
 def reload(p: Any) -> None:

@@ -14,8 +14,6 @@ A mobile browser does not scroll sideways a page wider than the screen: it zooms
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -24,20 +22,10 @@ import pytest
 from armjog.server.runner import BackgroundServer
 from browser_support import (
     BrowserPage,
-    chromium_session,
-    collected_pages,
     new_page,
-    running_server,
     screen_point,
     wait_until,
 )
-
-try:
-    import playwright.sync_api as playwright_sync
-except ImportError:  # pragma: no cover - the test extra installs it
-    if os.environ.get("ARMJOG_REQUIRE_BROWSER"):
-        raise
-    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -109,23 +97,6 @@ MEASURE = """(width) => {
     cut,
   };
 }"""
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium_session(playwright_sync)
-
-
-@pytest.fixture
-def server() -> Iterator[BackgroundServer]:
-    with running_server() as s:
-        yield s
-
-
-@pytest.fixture
-def pages(browser: Any) -> Iterator[list[BrowserPage]]:
-    """Opened pages; each test's pages must not log unexpected errors."""
-    yield from collected_pages()
 
 
 def phone(browser: Any, pages: list[BrowserPage], size: tuple[int, int]) -> BrowserPage:

@@ -20,7 +20,6 @@ from armjog.server.runner import BackgroundServer, load_tls
 from browser_support import (
     CHROMIUM_ARGS,
     BrowserPage,
-    collected_pages,
     new_page,
     require_chromium,
     running_server,
@@ -57,11 +56,6 @@ def browser() -> Iterator[Any]:
 @pytest.fixture(scope="module")
 def certificate(tmp_path_factory: pytest.TempPathFactory) -> Any:
     return make_certificate(tmp_path_factory.mktemp("tls"))
-
-
-@pytest.fixture
-def pages(browser: Any) -> Iterator[list[BrowserPage]]:
-    yield from collected_pages()
 
 
 def on_lan(server: BackgroundServer) -> str:
