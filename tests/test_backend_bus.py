@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 
 import pytest
@@ -28,6 +29,7 @@ from peers.bus_servos import (
     unstuff,
 )
 from peers.configs import BUS_JOINTS, config, write_until_fault
+from peers.machine import PEER_REPLY_TIMEOUT_S, patient_sdks, run_queue_wait_s
 
 K = 4096 / (2 * math.pi)
 IDS = {"alpha": 1, "beta": 2, "gripper": 6}
@@ -45,6 +47,13 @@ def calibration() -> Calibration:
             "gripper": JointCalibration("gripper", 2048, K, -1, 1000, 3200),
         }
     )
+
+
+@pytest.fixture(autouse=True)
+def _patient_sdks(monkeypatch):
+    """The peers answer from a thread of this process: on a loaded machine, later than
+    the SDKs' 34 ms allow (see peers.machine)."""
+    patient_sdks(monkeypatch)
 
 
 @pytest.fixture(params=sorted(KINDS))
@@ -179,7 +188,8 @@ def test_a_silent_bus_is_a_fault_and_reconnect_works(kind, peer):
     backend.connect()
     targets = {"alpha": 1.0, "beta": 2.0, "gripper": 0.0}
     peer.silent = True
-    write_until_fault(backend, targets, "did not answer")
+    # noticed at the next position check, once the status packet is overdue
+    write_until_fault(backend, targets, "did not answer", within_s=PEER_REPLY_TIMEOUT_S + 0.5)
     status = backend.status()
     assert status["connected"] is False and status["faults"] == 1
     with pytest.raises(BackendIOError, match="not connected"):
@@ -236,14 +246,19 @@ def test_sync_read_and_write_are_used(kind, peer):
 
 
 def test_writes_are_fast_enough_for_the_loop(kind, peer):
-    """Not a benchmark: a sanity bound so a 200 Hz loop has room (5 ms per tick)."""
+    """Not a benchmark: a sanity bound so a 200 Hz loop has room (5 ms per tick). The
+    time this thread and the peer's waited for a CPU (a loaded machine) is left out."""
     backend = make(kind, peer.path)
     backend.connect()
+    threads = (threading.get_native_id(), *peer.thread_ids)
+    waited = run_queue_wait_s(threads)
     start = time.perf_counter()
     for i in range(200):
         backend.write_targets({"alpha": 1.0 + 0.001 * i})
-    per_write = (time.perf_counter() - start) / 200
-    assert per_write < 0.004
+    elapsed = time.perf_counter() - start
+    waited = run_queue_wait_s(threads) - waited
+    per_write = max(0.0, elapsed - waited) / 200
+    assert per_write < 0.004, f"{elapsed:.3f} s for 200 writes, {waited:.3f} s waiting for a CPU"
     backend.close()
 
 

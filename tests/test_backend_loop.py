@@ -2,7 +2,9 @@
 backend against its protocol peer, built from the shipped example configs: it keeps its
 rate, starts from the measured pose, and survives a bus that goes silent — the fault is
 reported in the telemetry and the loop reconnects by itself once the servos answer.
-Timing bounds are loose (CI runs on 2 cores); the PCA9685 runs on the in-memory bus."""
+Timing bounds are loose (CI runs on 2 cores), and leave out the time a loaded machine
+kept the loop's or the peer's thread waiting for a CPU (peers.machine); the PCA9685
+runs on the in-memory bus."""
 
 from __future__ import annotations
 
@@ -20,8 +22,14 @@ from armjog.control.loop import JogLoop
 from peers.bus_servos import DynamixelPeer, FeetechPeer
 from peers.firmata import FirmataPeer
 from peers.i2c_pca9685 import FakeI2C, PCA9685Chip
+from peers.machine import TickRecorder, patient_sdks
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
+
+
+@pytest.fixture(autouse=True)
+def _patient_sdks(monkeypatch):
+    patient_sdks(monkeypatch)
 
 
 def example(tmp_path: Path, name: str, port: str | None) -> Path:
@@ -58,22 +66,44 @@ def example_loop(tmp_path: Path, name: str, port: str | None, **options: Any) ->
     return JogLoop(cfg, registry.make_backend(cfg, clock.now, **options), clock)
 
 
-def run(loop: JogLoop, seconds: float, vx: float = 0.02) -> list[dict]:
-    seen: list[dict] = []
-    loop.add_listener(seen.append)
+def run(loop: JogLoop, seconds: float, vx: float = 0.02, peer: Any = None) -> TickRecorder:
+    """Connect (outside the measured time), then jog for ``seconds`` on the loop's thread,
+    recording every tick and the waits for a CPU of the loop's and the ``peer``'s threads."""
+    if loop.controller is None:
+        loop.connect()
+    recorder = TickRecorder(() if peer is None else peer.thread_ids)
+    loop.add_listener(recorder)
     loop.start()
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         loop.jog(vx, 0.0, hold=True)
         time.sleep(0.02)
-    return seen
+    return recorder
 
 
-def check_rate(loop: JogLoop, seen: list[dict], seconds: float) -> None:
-    expected = seconds * loop.config.rate_hz
-    assert len(seen) >= 0.8 * expected, f"{len(seen)} ticks in {seconds} s, wanted ~{expected}"
-    assert loop.clock.late_ticks <= 0.1 * len(seen)
+def check_rate(loop: JogLoop, recorder: TickRecorder) -> None:
+    """At least 80 % of the ticks due between the first and the last one, and at most
+    10 % of them late, leaving out what the machine took: the time the threads waited
+    for a CPU, and the late ticks after such a wait of half a period or more. (On an idle
+    machine nothing is left out; on a loaded one the CPU time per tick still has to fit.)"""
+    seen = recorder.seen
+    span = seen[-1]["t"] - seen[0]["t"]
+    waited = sum(recorder.waits[1:])
+    expected = max(0.0, span - waited) * loop.config.rate_hz + 1
+    assert len(seen) >= 0.8 * expected, (
+        f"{len(seen)} ticks in {span:.3f} s (threads waited {waited:.3f} s for a CPU), "
+        f"wanted ~{expected:.0f}"
+    )
+    late = recorder.late_ticks_not_excused(loop.clock.late_after * loop.dt)
+    assert late <= 0.1 * len(seen), (
+        f"{late} of {len(seen)} ticks late without a wait for a CPU "
+        f"({loop.clock.late_ticks} late in all)"
+    )
     assert all(t["status"] != "fault" for t in seen)
+    # what no load excuses: the loop thread's own CPU time (the clock's final spin, the
+    # tick, the backend's I/O) fits in half a period
+    cpu_per_tick = (recorder.cpu[-1] - recorder.cpu[0]) / max(1, len(seen) - 1)
+    assert cpu_per_tick <= 0.5 * loop.dt, f"{cpu_per_tick * 1e3:.2f} ms of CPU per tick"
 
 
 @pytest.mark.parametrize("kind", ["feetech", "dynamixel"])
@@ -90,49 +120,57 @@ def test_bus_servos_rate_and_start_from_the_measured_pose(kind, tmp_path):
         assert loop.targets["alpha"] == pytest.approx(
             math.radians(70 if kind == "dynamixel" else 60), abs=0.002
         )
-        seen = run(loop, 0.6)
+        recorder = run(loop, 0.6, peer=peer)
         loop.shutdown()
-        check_rate(loop, seen, 0.6)
+        check_rate(loop, recorder)
+        seen = recorder.seen
         assert seen[-1]["x"] > seen[0]["x"]  # it jogged
         assert peer.bad_packets == 0
 
 
 def test_bus_fault_is_reported_and_the_loop_reconnects(tmp_path, monkeypatch):
-    """RECONNECT_INTERVAL_S is shortened so the test is quick (the loop's own constant)."""
+    """RECONNECT_INTERVAL_S is shortened so the test is quick (the loop's own constant).
+    Each phase jogs until what it waits for is seen (a generous deadline, not a fixed
+    time: a loaded machine may take longer to time out a read or to reconnect)."""
     import armjog.control.loop as loop_module
 
     monkeypatch.setattr(loop_module, "RECONNECT_INTERVAL_S", 0.1)
     with FeetechPeer(list(SO101_PRESENT), SO101_PRESENT) as peer:
         loop = example_loop(tmp_path, "so101_feetech.toml", peer.path)
-        seen = run(loop, 0.2)
+        recorder = run(loop, 0.2)
+        assert recorder.seen[-1]["status"] != "fault"
         peer.silent = True
-        seen += run_more(loop, 0.6)
-        faults = [t for t in seen if t["status"] == "fault"]
-        assert faults and "did not answer" in faults[-1]["fault"]
+        faults = jog_until(loop, lambda t: t["status"] == "fault")
+        assert "did not answer" in faults[-1]["fault"]
         peer.silent = False
-        seen += run_more(loop, 0.8)
-        loop.shutdown()
-        assert seen[-1]["status"] != "fault", seen[-1]["fault"]
-        assert seen[-1]["fault"] is None
+        # reconnected: jogging again, or (a jog posted since the fault) waiting for a release
+        jog_until(loop, lambda t: t["fault"] in (None, loop_module.RELEASE_TO_RESUME))
+        loop.shutdown()  # its stop releases the controls
+        assert recorder.seen[-1]["status"] != "fault", recorder.seen[-1]["fault"]
+        assert recorder.seen[-1]["fault"] is None
 
 
-def run_more(loop: JogLoop, seconds: float) -> list[dict]:
+def jog_until(loop: JogLoop, done: Any, timeout_s: float = 10.0) -> list[dict]:
+    """Hold a jog until a tick's telemetry satisfies ``done``; the ticks until then."""
     seen: list[dict] = []
     loop.add_listener(seen.append)
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        loop.jog(0.01, 0.0, hold=True)
-        time.sleep(0.02)
-    loop.remove_listener(seen.append)
+    try:
+        end = time.monotonic() + timeout_s
+        while not any(done(t) for t in list(seen)):
+            assert time.monotonic() < end, f"not seen within {timeout_s} s: {seen[-1:]}"
+            loop.jog(0.01, 0.0, hold=True)
+            time.sleep(0.02)
+    finally:
+        loop.remove_listener(seen.append)
     return seen
 
 
 def test_firmata_rate_and_slow_start(tmp_path):
     with FirmataPeer() as peer:
         loop = example_loop(tmp_path, "desk_arm_firmata.toml", peer.path)
-        seen = run(loop, 0.6)
+        recorder = run(loop, 0.6, peer=peer)
         loop.shutdown()
-        check_rate(loop, seen, 0.6)
+        check_rate(loop, recorder)
         assert peer.wait_for(lambda: 9 in peer.pulses and 10 in peer.pulses)
         assert (tmp_path / "desk_arm_firmata.state.json").exists()
 
@@ -141,7 +179,7 @@ def test_pca9685_rate(tmp_path):
     chip = PCA9685Chip()
     bus = FakeI2C({0x40: chip})
     loop = example_loop(tmp_path, "desk_arm_pca9685.toml", None, i2c_factory=lambda: bus)
-    seen = run(loop, 0.6)
+    recorder = run(loop, 0.6)
     loop.shutdown()
-    check_rate(loop, seen, 0.6)
+    check_rate(loop, recorder)
     assert chip.pulse_us(0) is not None and chip.pulse_us(1) is not None

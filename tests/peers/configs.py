@@ -85,16 +85,18 @@ direction = -1
 """
 
 
-def write_until_fault(backend: Any, targets: Mapping[str, float], match: str) -> None:
+def write_until_fault(
+    backend: Any, targets: Mapping[str, float], match: str, within_s: float = 1.0
+) -> None:
     """Write ``targets`` every 5 ms, as the jog loop would, until the backend raises a
-    BackendIOError matching ``match``: it must within 1 s of the first write."""
+    BackendIOError matching ``match``: it must within ``within_s`` of the first write."""
     start = time.monotonic()
     with pytest.raises(BackendIOError, match=match):
-        while time.monotonic() - start < 3:
+        while time.monotonic() - start < within_s + 2:
             backend.write_targets(targets)
             time.sleep(0.005)
     elapsed = time.monotonic() - start
-    assert elapsed < 1.0, f"the fault took {elapsed:.2f} s"
+    assert elapsed < within_s, f"the fault took {elapsed:.2f} s"
 
 
 class ManualClock:

@@ -57,6 +57,12 @@ class PtyPeer:
                 with contextlib.suppress(OSError):
                     os.write(self.master, reply)
 
+    @property
+    def thread_ids(self) -> tuple[int, ...]:
+        """Native id of the thread that answers (see :mod:`peers.machine`)."""
+        tid = self._thread.native_id
+        return () if tid is None else (tid,)
+
     def send(self, data: bytes) -> None:
         """Bytes the device sends on its own (a boot message)."""
         os.write(self.master, data)
