@@ -91,6 +91,34 @@ def test_dynamixel_byte_stuffing():
     assert unstuff(stuff(data)) == data
 
 
+def test_position_encodings_of_the_peers():
+    """STS memory table: Goal_Position and Present_Position are sign-magnitude, bit 15
+    the sign; Dynamixel protocol 2.0: a signed 32-bit value, two's complement."""
+    assert FeetechPeer.encode_position(-20) == bytes([0x14, 0x80])  # 20 | 0x8000
+    assert FeetechPeer.encode_position(2048) == bytes([0x00, 0x08])
+    assert FeetechPeer.decode_position(bytes([0x14, 0x80])) == -20
+    assert FeetechPeer.decode_position(bytes([0xEC, 0xFF])) == -32748  # not -20
+    assert DynamixelPeer.encode_position(-20) == bytes([0xEC, 0xFF, 0xFF, 0xFF])
+    assert DynamixelPeer.decode_position(bytes([0xEC, 0xFF, 0xFF, 0xFF])) == -20
+
+
+def test_a_position_below_zero_is_written_back_as_the_same_goal(kind, peer):
+    """A servo may report a present position below 0 (a Feetech with a homing offset, a
+    Dynamixel in extended position mode); connect writes it back as the goal, and the
+    servo must read the same number, or it would drive off to another position."""
+    if kind == "dynamixel":
+        peer.memory[1][11] = 4  # extended position mode
+    peer.set_present(1, -20)
+    backend = make(kind, peer.path)
+    backend.connect()
+    assert backend.present_ticks["alpha"] == -20
+    assert peer.wait_for(lambda: peer.torque(1) == 1)
+    with peer.lock:
+        assert peer.goal_history[1] == [-20]
+        assert peer.present(1) == -20  # torque on: it holds where it was
+    backend.close()
+
+
 def test_goal_with_the_stuffing_pattern_reaches_the_servo():
     """A goal whose bytes contain FF FF FD must arrive stuffed and unstuffed intact."""
     with DynamixelPeer([1]) as peer:

@@ -2,7 +2,11 @@
 (CRC-16, byte stuffing). Each servo is a 256-byte control table; a goal written with
 torque on is reached at once (present = goal), and a test can move a servo "by hand"
 with :meth:`BusPeer.set_present`. The checksum and CRC are computed here from the
-protocol definitions, not taken from the SDKs."""
+protocol definitions, not taken from the SDKs, and so are the position encodings: Feetech
+STS sign-magnitude (bit 15 is the sign of Goal_Position and Present_Position, in the STS
+memory table), Dynamixel protocol 2.0 a 4-byte two's complement (the X series' e-manual
+gives Present Position as a signed 32-bit value; extended position mode takes negative
+goals)."""
 
 from __future__ import annotations
 
@@ -87,21 +91,37 @@ class BusPeer(PtyPeer):
     def blank_table(self) -> bytearray:
         return bytearray(256)
 
+    # -- positions, as the vendor encodes them ------------------------------------------------
+    @staticmethod
+    def encode_position(ticks: int) -> bytes:
+        """A position as the servo's Goal/Present Position register holds it."""
+        raise NotImplementedError
+
+    @staticmethod
+    def decode_position(data: bytes) -> int:
+        """The position in a Goal/Present Position register's bytes, ticks."""
+        raise NotImplementedError
+
     # -- the servos -------------------------------------------------------------------------
     def read(self, sid: int, addr: int, size: int) -> int:
-        return int.from_bytes(self.memory[sid][addr : addr + size], "little", signed=size == 4)
+        """A register as an unsigned little-endian number."""
+        return int.from_bytes(self.memory[sid][addr : addr + size], "little")
 
     def poke(self, sid: int, addr: int, size: int, value: int) -> None:
-        self.memory[sid][addr : addr + size] = int(value).to_bytes(size, "little", signed=value < 0)
+        """Set a register to an unsigned value (signed ones: encode them first)."""
+        self.memory[sid][addr : addr + size] = int(value).to_bytes(size, "little")
 
     def set_present(self, sid: int, ticks: int) -> None:
-        self.poke(sid, self.present_addr, self.present_size, ticks)
+        end = self.present_addr + self.present_size
+        self.memory[sid][self.present_addr : end] = self.encode_position(ticks)
 
     def present(self, sid: int) -> int:
-        return self.read(sid, self.present_addr, self.present_size)
+        end = self.present_addr + self.present_size
+        return self.decode_position(bytes(self.memory[sid][self.present_addr : end]))
 
     def goal(self, sid: int) -> int:
-        return self.read(sid, self.goal_addr, self.goal_size)
+        end = self.goal_addr + self.goal_size
+        return self.decode_position(bytes(self.memory[sid][self.goal_addr : end]))
 
     def torque(self, sid: int) -> int:
         return self.memory[sid][self.torque_addr]
@@ -111,9 +131,7 @@ class BusPeer(PtyPeer):
         if addr <= self.goal_addr < addr + len(data):
             self.goal_history[sid].append(self.goal(sid))
         if self.torque(sid):
-            self.memory[sid][self.present_addr : self.present_addr + self.present_size] = self.goal(
-                sid
-            ).to_bytes(self.present_size, "little", signed=True)
+            self.set_present(sid, self.goal(sid))
 
     def execute(self, sid: int, inst: int, params: bytes) -> list[tuple[int, bytes]]:
         """Carry out one instruction; the status packets to send as ``(id, data)``."""
@@ -164,6 +182,18 @@ class FeetechPeer(BusPeer):
 
     def ping_data(self, sid: int) -> bytes:
         return b""
+
+    @staticmethod
+    def encode_position(ticks: int) -> bytes:
+        """Sign-magnitude: the magnitude in bits 0..14, bit 15 set for a negative one."""
+        if not -0x7FFF <= ticks <= 0x7FFF:
+            raise ValueError(f"{ticks} does not fit a 15-bit magnitude")
+        return (abs(ticks) | (0x8000 if ticks < 0 else 0)).to_bytes(2, "little")
+
+    @staticmethod
+    def decode_position(data: bytes) -> int:
+        raw = data[0] | data[1] << 8
+        return -(raw & 0x7FFF) if raw & 0x8000 else raw
 
     @staticmethod
     def addr_size(params: bytes) -> tuple[int, int]:
@@ -220,6 +250,15 @@ class DynamixelPeer(BusPeer):
 
     def ping_data(self, sid: int) -> bytes:
         return self.model.to_bytes(2, "little") + bytes([52])  # model, firmware version
+
+    @staticmethod
+    def encode_position(ticks: int) -> bytes:
+        """Two's complement, 4 bytes."""
+        return ticks.to_bytes(4, "little", signed=True)
+
+    @staticmethod
+    def decode_position(data: bytes) -> int:
+        return int.from_bytes(data[:4], "little", signed=True)
 
     @staticmethod
     def addr_size(params: bytes) -> tuple[int, int]:

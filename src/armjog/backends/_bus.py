@@ -135,6 +135,11 @@ class BusServoBackend(HardwareBackend):
         """Present position bytes → ticks."""
 
     @abstractmethod
+    def _encode_goal(self, ticks: int) -> list[int]:
+        """Ticks → goal position bytes, as the servo reads them (negative ones too: connect
+        writes back a present position, which may be below 0)."""
+
+    @abstractmethod
     def _check_status(self, name: str, error: int) -> None:
         """Look at a status packet's error byte; raise BackendIOError on a fault."""
 
@@ -168,25 +173,29 @@ class BusServoBackend(HardwareBackend):
         return int.from_bytes(bytes(data[:size]), "little")
 
     def write_register(self, name: str, address: int, size: int, value: int) -> None:
-        """Write one register of one servo and wait for its status (raises BackendIOError)."""
-        data = list(int(value).to_bytes(size, "little", signed=value < 0))
+        """Write one register of one servo, unsigned little-endian, and wait for its status
+        (raises BackendIOError). A signed register's value must be encoded first: the
+        vendors differ (Feetech: sign-magnitude, Dynamixel: two's complement)."""
+        if not 0 <= value < 1 << (8 * size):
+            raise BackendError(f"{value} does not fit {size} unsigned byte(s) (address {address})")
+        data = list(int(value).to_bytes(size, "little"))
         result, error = self._ph.writeTxRx(self._port, self.ids[name], address, size, data)
         self._comm(result, f"writing address {address} of {self._where(name)}")
         self._check_status(name, error)
 
-    def _sync_write(self, address: int, size: int, values: Mapping[str, int]) -> None:
+    def _sync_write(self, address: int, size: int, data: Mapping[str, list[int]]) -> None:
         writer = self.sdk.GroupSyncWrite(self._port, self._ph, address, size)
-        for name, value in values.items():
-            data = list(int(value).to_bytes(size, "little", signed=value < 0))
-            writer.addParam(self.ids[name], data)
+        for name, payload in data.items():
+            writer.addParam(self.ids[name], payload)
         self._comm(writer.txPacket(), f"sync write to the {self.spec.vendor} servos on {self.port}")
 
     def _write_goals(self, ticks: Mapping[str, int]) -> None:
-        self._sync_write(self.spec.goal_address, self.spec.goal_size, ticks)
+        data = {name: self._encode_goal(int(value)) for name, value in ticks.items()}
+        self._sync_write(self.spec.goal_address, self.spec.goal_size, data)
 
     def _write_torque(self, enabled: bool, names: Iterable[str] | None = None) -> None:
         """Torque on or off for ``names`` (default: every joint)."""
-        on = dict.fromkeys(self.ids if names is None else names, int(enabled))
+        on = {name: [int(enabled)] for name in (self.ids if names is None else names)}
         self._sync_write(self.spec.torque_address, 1, on)
 
     def _read_present(self) -> dict[str, int]:

@@ -3,12 +3,13 @@
 
 X-series control table: Operating Mode 11 (1 byte; 3 = position, 4 = extended
 position, 5 = current-based position), Max/Min Position Limit 48/52 (4), Torque Enable
-64 (1), Hardware Error Status 70 (1), Goal Position 116 (4), Present Position 132 (4,
-signed). 4096 ticks per turn. Goals go out in one ``GroupSyncWrite`` (instruction
-0x83), positions come back through ``GroupSyncRead`` (0x82, one status packet per
-servo). A status packet's error byte with bit 7 set is a hardware alert: the servo has
-turned its torque off; the Hardware Error Status says why (input voltage 1,
-overheating 4, motor encoder 8, electrical shock 16, overload 32).
+64 (1), Hardware Error Status 70 (1), Goal Position 116 (4), Present Position 132 (4;
+both signed 32-bit, two's complement: extended position mode takes negative goals).
+4096 ticks per turn. Goals go out in one ``GroupSyncWrite`` (instruction 0x83),
+positions come back through ``GroupSyncRead`` (0x82, one status packet per servo). A
+status packet's error byte with bit 7 set is a hardware alert: the servo has turned its
+torque off; the Hardware Error Status says why (input voltage 1, overheating 4, motor
+encoder 8, electrical shock 16, overload 32).
 """
 
 from __future__ import annotations
@@ -65,6 +66,9 @@ class DynamixelBackend(BusServoBackend):
 
     def _decode_present(self, data: list[int]) -> int:
         return int.from_bytes(bytes(data[:4]), "little", signed=True)
+
+    def _encode_goal(self, ticks: int) -> list[int]:
+        return list(int(ticks).to_bytes(4, "little", signed=True))  # two's complement
 
     def _check_status(self, name: str, error: int) -> None:
         if error & ALERT_BIT:

@@ -4,9 +4,12 @@
 STS control table (little-endian, "protocol end" 0): Torque_Enable 40 (1 byte),
 Goal_Position 42 (2), Present_Position 56 (2), Operating_Mode 33 (1; 0 = position),
 Min/Max_Position_Limit 9/11 (2), Homing_Offset 31 (2, sign-magnitude, sign bit 11).
-Positions are 0..4095 ticks per turn. Goals go out in one ``GroupSyncWrite``, positions
-come back through ``GroupSyncRead`` (one status packet per servo; the error byte flags
-voltage 1, angle 2, overheat 4, overcurrent 8, overload 32).
+Positions are 0..4095 ticks per turn; Goal_Position and Present_Position are
+sign-magnitude too (sign bit 15: −20 is 0x8014), since a homing offset can put the
+present position below 0, and connect writes it back as the goal. Goals go out in one
+``GroupSyncWrite``, positions come back through ``GroupSyncRead`` (one status packet
+per servo; the error byte flags voltage 1, angle 2, overheat 4, overcurrent 8,
+overload 32).
 
 A joint may give ``homing_offset_raw`` (written by ``armjog calibrate --import-lerobot``):
 connect then checks the servo still holds that offset, since ticks mean nothing
@@ -57,6 +60,17 @@ def decode_sign_magnitude(value: int, sign_bit: int) -> int:
     return -magnitude if value & (1 << sign_bit) else magnitude
 
 
+def encode_sign_magnitude(value: int, sign_bit: int) -> int:
+    """The inverse of :func:`decode_sign_magnitude`: |value|, with bit ``sign_bit`` set if
+    negative (as Feetech's ``WritePosEx``; not two's complement)."""
+    magnitude = abs(int(value))
+    if magnitude >= 1 << sign_bit:
+        raise BackendError(
+            f"{value} does not fit a sign-magnitude register with sign bit {sign_bit}"
+        )
+    return magnitude | (1 << sign_bit) if value < 0 else magnitude
+
+
 class FeetechBackend(BusServoBackend):
     """STS-series servos on one bus. Arguments as :class:`~armjog.backends._bus.BusServoBackend`,
     plus ``homing_offsets`` (``{joint: ticks}``) to verify on connect."""
@@ -93,6 +107,9 @@ class FeetechBackend(BusServoBackend):
 
     def _decode_present(self, data: list[int]) -> int:
         return decode_sign_magnitude(data[0] | (data[1] << 8), 15)
+
+    def _encode_goal(self, ticks: int) -> list[int]:
+        return list(encode_sign_magnitude(ticks, 15).to_bytes(2, "little"))
 
     def _check_status(self, name: str, error: int) -> None:
         faults = [text for bit, text in ERROR_FAULTS.items() if error & bit]
