@@ -231,6 +231,76 @@ def test_a_silent_bus_is_a_fault_and_reconnect_works(kind, peer):
     backend.close()
 
 
+def report_fault(kind, peer, sid):
+    """Make servo ``sid`` report overload: Feetech in its error byte, Dynamixel as a
+    hardware alert (bit 7) with overload in Hardware Error Status."""
+    if kind == "feetech":
+        peer.errors[sid] = 32
+    else:
+        peer.memory[sid][70] = 32
+        peer.errors[sid] = 0x80
+    return "overload"
+
+
+def test_a_servo_fault_keeps_holding_by_default(kind, peer):
+    backend = make(kind, peer.path, check_interval_s=0.0)
+    backend.connect()
+    backend.write_targets({"alpha": 1.0})
+    report_fault(kind, peer, 2)
+    with pytest.raises(BackendIOError, match="overload"):
+        backend.write_targets({"alpha": 1.1})
+    assert backend.status()["after_fault"] is None
+    backend.close()
+    with peer.lock:
+        assert [peer.torque(s) for s in (1, 2, 6)] == [1, 1, 1]  # on_stop = "hold"
+
+
+def test_torque_off_is_applied_after_a_servo_fault(kind, peer):
+    """on_stop = "torque_off": a servo reporting overload while the bus still answers is
+    a fault, and every servo is released before the port closes (the loop's stop() after
+    a fault finds the backend disconnected and can do nothing)."""
+    backend = make(kind, peer.path, check_interval_s=0.0, on_stop="torque_off")
+    backend.connect()
+    backend.write_targets({"alpha": 1.0})
+    report_fault(kind, peer, 2)
+    with pytest.raises(BackendIOError, match=r"overload.*torque off on every servo"):
+        backend.write_targets({"alpha": 1.1})
+    with peer.lock:
+        assert [peer.torque(s) for s in (1, 2, 6)] == [0, 0, 0]
+    status = backend.status()
+    assert status["torque_on"] is False and "torque off on every servo" in status["after_fault"]
+    assert "torque off on every servo" in status["last_fault"]
+    backend.stop()  # what the loop does next: nothing to command any more
+    backend.close()
+    with peer.lock:
+        assert [peer.torque(s) for s in (1, 2, 6)] == [0, 0, 0]
+
+
+def test_torque_off_with_one_servo_silent_names_it(kind, peer):
+    backend = make(kind, peer.path, check_interval_s=0.0, on_stop="torque_off")
+    backend.connect()
+    peer.mute.add(2)
+    with pytest.raises(BackendIOError, match="did not answer") as info:
+        backend.write_targets({"alpha": 1.0})
+    message = str(info.value)
+    assert "released: id 1 (alpha), id 6 (gripper)" in message
+    assert "no answer from id 2 (beta), which may still hold torque" in message
+    with peer.lock:
+        assert peer.torque(1) == 0 and peer.torque(6) == 0
+    backend.close()
+
+
+def test_a_dead_bus_cannot_release_and_says_so(kind, peer):
+    backend = make(kind, peer.path, check_interval_s=0.0, on_stop="torque_off")
+    backend.connect()
+    peer.silent = True
+    with pytest.raises(BackendIOError, match=r"no servo answers.*cannot release") as info:
+        backend.write_targets({"alpha": 1.0})
+    assert "did not answer" in str(info.value)
+    assert "cannot release" in backend.status()["after_fault"]
+    backend.close()
+
+
 def test_one_servo_missing(kind, peer):
     peer.mute.add(6)
     backend = make(kind, peer.path)

@@ -159,6 +159,21 @@ def test_a_board_that_stops_answering_is_a_fault_and_reconnect_works(peer):
     backend.close()
 
 
+def test_torque_off_after_the_board_stops_answering(peer):
+    """The port still takes writes: the servos are detached before it is closed, and the
+    message says this cannot be confirmed (the board does not answer)."""
+    backend = make(peer, io_timeout_s=0.2, heartbeat_s=0.02, on_stop="torque_off")
+    backend.connect()
+    targets = {"alpha": 1.0, "beta": 1.0, "wrist": 0.0}
+    backend.write_targets(targets)
+    assert peer.wait_for(lambda: len(peer.pulses) == 3)
+    peer.answers = False
+    write_until_fault(backend, targets, r"stopped answering.*detached.*cannot be confirmed")
+    assert peer.wait_for(lambda: peer.pulses == {} and peer.modes.get(20) == 1)
+    backend.stop()
+    backend.close()
+
+
 def test_a_pulled_cable_is_a_fault(peer):
     backend = make(peer)
     backend.connect()

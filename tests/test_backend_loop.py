@@ -150,6 +150,36 @@ def test_bus_fault_is_reported_and_the_loop_reconnects(tmp_path, monkeypatch):
         assert recorder.seen[-1]["fault"] is None
 
 
+def test_torque_off_after_a_servo_fault_in_the_loop(tmp_path, monkeypatch):
+    """The review's case: on_stop = "torque_off", a servo reports overload while the bus
+    still answers. The loop's stop after the fault finds the backend closed; the backend
+    has released every servo itself, and they stay released through shutdown."""
+    import armjog.control.loop as loop_module
+
+    monkeypatch.setattr(loop_module, "RECONNECT_INTERVAL_S", 0.1)
+    with FeetechPeer(list(SO101_PRESENT), SO101_PRESENT) as peer:
+        path = example(tmp_path, "so101_feetech.toml", peer.path)
+        text = path.read_text(encoding="utf-8").replace(
+            'on_stop = "hold"', 'on_stop = "torque_off"'
+        )
+        path.write_text(text, encoding="utf-8")
+        cfg = load_config(path)
+        clock = RateLimiter(cfg.rate_hz)
+        loop = JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
+        run(loop, 0.1)
+        with peer.lock:
+            assert all(peer.torque(sid) == 1 for sid in SO101_PRESENT)
+        peer.errors[3] = 32  # the elbow: overload
+        faults = jog_until(loop, lambda t: t["status"] == "fault")
+        assert "overload" in faults[-1]["fault"]
+        assert "torque off on every servo" in faults[-1]["fault"]
+        loop.shutdown()
+        with peer.lock:
+            assert {sid: peer.torque(sid) for sid in SO101_PRESENT} == dict.fromkeys(
+                SO101_PRESENT, 0
+            )
+
+
 def jog_until(loop: JogLoop, done: Any, timeout_s: float = 10.0) -> list[dict]:
     """Hold a jog until a tick's telemetry satisfies ``done``; the ticks until then."""
     seen: list[dict] = []

@@ -125,6 +125,54 @@ def test_a_lost_bus_and_a_power_glitch_are_faults(chip, bus):
     assert chip.pulse_us(0) == pytest.approx(500 + math.degrees(1.0) * 2000 / 180, abs=2.6)
 
 
+@pytest.mark.parametrize("on_stop", ["hold", "torque_off"])
+def test_lost_settings_with_torque_off_turn_the_outputs_off(chip, bus, on_stop):
+    """Someone reprogrammed the frequency (the chip still answers): the pulses are wrong
+    and it is a fault; with on_stop = "torque_off" every output goes full off before the
+    bus is closed, with "hold" the outputs are left as they are."""
+    clock = ManualClock()
+    backend = make(bus, clock, on_stop=on_stop)
+    backend.connect()
+    backend.write_targets({"alpha": 1.0, "beta": 1.0, "wrist": 0.0})
+    chip.regs[0xFE] = 100  # PRE_SCALE: another frequency
+    clock.t += 1.0
+    with pytest.raises(BackendIOError, match="lost its settings") as info:
+        backend.write_targets({"alpha": 1.0})
+    backend.stop()  # the loop's stop after a fault: the backend is disconnected
+    pulses = [chip.pulse_us(ch) for ch in (0, 1, 15)]
+    if on_stop == "hold":
+        assert None not in pulses
+        assert backend.status()["after_fault"] is None
+    else:
+        assert pulses == [None, None, None]
+        assert "every output set to full off" in str(info.value)
+        assert backend.status()["released"] is True
+
+
+def test_torque_off_after_a_power_glitch_writes_whole_registers(chip, bus):
+    """A chip that restarted has auto-increment off: the full-off writes must turn it on
+    first, or the four LEDn bytes would all land in LEDn_ON_L."""
+    clock = ManualClock()
+    backend = make(bus, clock, on_stop="torque_off")
+    backend.connect()
+    backend.write_targets({"alpha": 1.0, "beta": 1.0, "wrist": 0.0})
+    chip.power_on()
+    clock.t += 1.0
+    with pytest.raises(BackendIOError, match=r"lost its settings.*full off"):
+        backend.write_targets({"alpha": 1.0})
+    assert [chip.channel(ch) for ch in (0, 1, 15)] == [(0, 0x1000)] * 3
+
+
+def test_a_lost_bus_cannot_turn_the_outputs_off_and_says_so(chip, bus):
+    backend = make(bus, on_stop="torque_off")
+    backend.connect()
+    backend.write_targets({"alpha": 1.0, "beta": 1.0, "wrist": 0.0})
+    bus.fail = True
+    with pytest.raises(BackendIOError, match="the link is dead, so the joints could not be"):
+        backend.write_targets({"alpha": 1.1})
+    assert chip.pulse_us(0) is not None  # still pulsing: nothing could reach the chip
+
+
 def test_no_chip_at_the_address():
     backend = make(FakeI2C({}))
     with pytest.raises(BackendIOError, match="0x40"):

@@ -22,6 +22,9 @@ class FirmataPeer(PtyPeer):
     version = (2, 5)
 
     def __init__(self) -> None:
+        #: False: carry out what arrives but send nothing back (a board whose TX line
+        #: broke), unlike :attr:`silent`, which drops everything.
+        self.answers = True
         self.events: list[tuple[object, ...]] = []
         self.pulses: dict[int, int] = {}
         self.modes: dict[int, int] = {}
@@ -64,7 +67,7 @@ class FirmataPeer(PtyPeer):
             else:
                 self.events.append(("unknown", cmd))
                 del buf[:1]
-        return bytes(out)
+        return bytes(out) if self.answers else b""
 
     def _sysex(self, body: bytes) -> None:
         if body[0] == 0x70 and len(body) == 6:

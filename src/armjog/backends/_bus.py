@@ -9,7 +9,10 @@ as the goals, and only then enables torque. A sync write has no reply, so while
 writing, the present positions are also read every ``check_interval_s``; a servo that
 does not answer, or reports overload or overheating, raises
 :class:`~armjog.errors.BackendIOError` and the backend stops talking until
-:meth:`connect` succeeds again.
+:meth:`connect` succeeds again. With ``on_stop = "torque_off"`` such a fault first
+broadcasts torque off to every servo on the bus and reads each one's Torque Enable back
+(the fault's message says which were released and which did not answer); a port that
+fails (an unplugged adapter) cannot carry it, and the servos keep their last goal.
 """
 
 from __future__ import annotations
@@ -330,6 +333,7 @@ class BusServoBackend(HardwareBackend):
             "clamp_events": self.clamp_events,
             "faults": self.faults,
             "last_fault": self.last_fault,
+            "after_fault": self.after_fault,
         }
 
     # -- raw access for armjog calibrate -----------------------------------------------------
@@ -360,13 +364,63 @@ class BusServoBackend(HardwareBackend):
     def _guard(self, action: Callable[[], Any]) -> Any:
         try:
             return action()
-        except BackendIOError as exc:
-            self._fault(exc)
-            raise
+        except BackendIOError as exc:  # the port works: a servo's error byte, or silence
+            raise self._fault(exc, link_ok=True)  # noqa: B904 - the same error, or one naming it
         except IO_ERRORS as exc:  # pyserial's SerialException when the adapter vanishes
             error = BackendIOError(f"the {self.spec.vendor} bus on {self.port} failed: {exc}")
-            self._fault(error)
-            raise error from exc
+            raise self._fault(error) from exc
+
+    def _release_on_fault(self) -> str:
+        """Broadcast torque off, then read every servo's Torque Enable back."""
+        port, ph = self._port, self._ph
+        if port is None or ph is None:
+            return "the bus port is closed, so the servos could not be released"
+        with contextlib.suppress(Exception):  # a late reply must not pass for an answer below
+            port.ser.reset_input_buffer()
+        port.is_using = False
+        address = self.spec.torque_address
+        try:
+            sent = ph.write1ByteTxOnly(port, self.sdk.BROADCAST_ID, address, 0)
+        except IO_ERRORS as exc:
+            sent = None
+            why = str(exc)
+        else:
+            why = "" if sent == self.sdk.COMM_SUCCESS else ph.getTxRxResult(sent)
+        if sent != self.sdk.COMM_SUCCESS:
+            return (
+                f"torque off could not be sent ({why}): the servos keep their last goal "
+                "until their power is cut"
+            )
+        self.torque_on = False
+        released, silent, holding = [], [], []
+        for name, sid in self.ids.items():
+            try:
+                data, result, _ = ph.readTxRx(port, sid, address, 1)
+            except IO_ERRORS:
+                data, result = [], None
+            if result != self.sdk.COMM_SUCCESS or not data:
+                silent.append(name)
+            elif data[0]:
+                holding.append(name)
+            else:
+                released.append(name)
+        if not released and not holding:
+            return (
+                "torque off was broadcast, but no servo answers (the bus looks dead: power, "
+                "cable?), so it may not have arrived: a dead bus cannot release the servos; "
+                "they keep their last goal until their power is cut"
+            )
+        if not silent and not holding:
+            return 'torque off on every servo (on_stop = "torque_off"; each one read back)'
+        parts = [f"torque off broadcast; released: {self._ids_of(released) or 'none'}"]
+        if silent:
+            parts.append(f"no answer from {self._ids_of(silent)}, which may still hold torque")
+        if holding:
+            parts.append(f"{self._ids_of(holding)} still report torque on")
+        return "; ".join(parts)
+
+    def _ids_of(self, names: Iterable[str]) -> str:
+        return ", ".join(f"id {self.ids[n]} ({n})" for n in names)
 
     def _close_transport(self) -> None:
         port, self._port = self._port, None

@@ -16,7 +16,7 @@ from abc import abstractmethod
 from collections.abc import Callable, Mapping
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
-from armjog.backends.base import HardwareBackend
+from armjog.backends.base import DeviceFaultError, HardwareBackend
 from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
@@ -104,7 +104,14 @@ class PwmServoBackend(HardwareBackend):
         """Stop producing pulses on every joint (servos go limp)."""
 
     def _poll(self) -> None:
-        """Called on every write: check the device is still there (raise BackendIOError)."""
+        """Called on every write: check the device is still there (raise BackendIOError;
+        :class:`~armjog.backends.base.DeviceFaultError` where the link still takes commands)."""
+
+    def _release_after_fault(self) -> str:
+        """Stop the pulses after a fault over a link that still takes commands; what
+        became of them. Default: :meth:`_release`."""
+        self._release()
+        return "the servos were released (no pulses)"
 
     # and _close_transport(), as every HardwareBackend
 
@@ -119,8 +126,7 @@ class PwmServoBackend(HardwareBackend):
             known = {} if self._sent or self._state is None else self._state.load()
             known.update(self._pulses_on_device())
         except BackendIOError as exc:
-            self._fault(exc)
-            raise
+            raise self._fault(exc)  # noqa: B904 - the same error
         for name, value in known.items():
             self._sent.setdefault(name, value)
         self.connected = True
@@ -179,8 +185,7 @@ class PwmServoBackend(HardwareBackend):
             self._poll()
             self._send(pulses)
         except BackendIOError as exc:
-            self._fault(exc)
-            raise
+            raise self._fault(exc, link_ok=isinstance(exc, DeviceFaultError))  # noqa: B904
         self._sent.update(pulses)
         if self._state is not None:
             self._state.save(self._sent)
@@ -197,12 +202,23 @@ class PwmServoBackend(HardwareBackend):
             try:
                 self._release()
             except BackendIOError as exc:
-                self._fault(exc)
-                raise
+                raise self._fault(exc)  # noqa: B904 - the same error
             self._start_ramp()  # limp servos may sag: ramp again from the last pulse
             self._released = True
         if self._state is not None:
             self._state.save(self._sent, force=True)
+
+    def _release_on_fault(self) -> str:
+        try:
+            note = self._release_after_fault()
+        except BackendIOError as exc:
+            return (
+                f"the servos could not be released ({exc}): they keep their last pulse "
+                "until their power is cut"
+            )
+        self._start_ramp()
+        self._released = True
+        return note
 
     @property
     def settling(self) -> bool:
@@ -222,6 +238,7 @@ class PwmServoBackend(HardwareBackend):
             "pulses_us": {k: round(v, 1) for k, v in self._sent.items()},
             "faults": self.faults,
             "last_fault": self.last_fault,
+            "after_fault": self.after_fault,
         }
 
     # -- raw access for armjog calibrate -----------------------------------------------------

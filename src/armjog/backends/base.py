@@ -93,6 +93,12 @@ class Backend(ABC):
         return float(value)
 
 
+class DeviceFaultError(BackendIOError):
+    """A fault the device reported, or showed, over a link that still carries commands
+    (a PCA9685 that lost its settings, a board silent on a port that still takes writes):
+    ``on_stop = "torque_off"`` can still be sent before the link is closed."""
+
+
 class HardwareBackend(Backend):
     """A backend on a port or bus that can fail (the hobby-servo and bus-servo backends).
 
@@ -100,17 +106,36 @@ class HardwareBackend(Backend):
     :meth:`_fault`) is counted, closes the transport and marks the backend disconnected:
     from then on reads and writes raise (:meth:`_require_connected`) until
     :meth:`connect` succeeds again.
+
+    ``on_stop = "torque_off"`` also holds for a fault while connected: if the link still
+    carries commands (a servo's error byte, one servo silent while others answer, a
+    PCA9685 that lost its settings), the joints are released *before* the transport is
+    closed (:meth:`_release_on_fault`); the error raised, :attr:`last_fault` and
+    ``status()["after_fault"]`` say what became of them. A dead link (an unplugged
+    adapter, a port that fails, a bus on which no servo answers) cannot release anything:
+    the servos keep their last goal (hobby servos their last pulse, or none if the board
+    lost power) until their power is cut, and the message says so.
     """
+
+    #: ``"hold"`` or ``"torque_off"``, as the subclasses are configured.
+    on_stop = "hold"
 
     def __init__(self, joint_names: tuple[str, ...]) -> None:
         super().__init__(joint_names)
         self.connected = False
         self.faults = 0
         self.last_fault: str | None = None
+        #: What became of the joints at the last fault with ``on_stop = "torque_off"``.
+        self.after_fault: str | None = None
 
     @abstractmethod
     def _close_transport(self) -> None:
         """Release the port or bus; must not raise."""
+
+    def _release_on_fault(self) -> str:
+        """Release every joint over a link that still carries commands, after a fault;
+        say what became of them. Must not raise."""
+        return "the joints could not be released: this backend cannot do it after a fault"
 
     def close(self) -> None:
         with contextlib.suppress(BackendIOError):
@@ -118,11 +143,35 @@ class HardwareBackend(Backend):
         self._close_transport()
         self.connected = False
 
-    def _fault(self, exc: BaseException) -> None:
+    def _fault(self, exc: BackendIOError, *, link_ok: bool = False) -> BackendIOError:
+        """Count the fault, release the joints if configured to and the link allows
+        (``link_ok``: the device answered or still takes commands), close the transport.
+
+        Returns:
+            The error to raise: ``exc`` itself, or (after a fault while connected with
+            ``on_stop = "torque_off"``) one whose message adds what became of the joints.
+        """
         self.faults += 1
-        self.last_fault = str(exc)
+        note = None
+        if self.connected and self.on_stop == "torque_off":
+            if link_ok:
+                note = self._release_on_fault()
+            else:
+                note = (
+                    "the link is dead, so the joints could not be released "
+                    '(on_stop = "torque_off"): they keep their last command until their '
+                    "power is cut"
+                )
+            self.after_fault = note
         self.connected = False
         self._close_transport()
+        if note is None:
+            self.last_fault = str(exc)
+            return exc
+        error = BackendIOError(f"{exc}; {note}")
+        error.__cause__ = exc
+        self.last_fault = str(error)
+        return error
 
     def _require_connected(self) -> None:
         if not self.connected:

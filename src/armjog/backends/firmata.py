@@ -29,7 +29,7 @@ from typing import Any
 
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
 from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
-from armjog.backends.base import import_extra
+from armjog.backends.base import DeviceFaultError, import_extra
 from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
@@ -214,7 +214,7 @@ class FirmataBackend(PwmServoBackend):
             self._heartbeat_sent = None
             self._last_heartbeat = now
         if self._heartbeat_sent is not None and now - self._heartbeat_sent > self.io_timeout_s:
-            raise BackendIOError(
+            raise DeviceFaultError(  # the port itself still takes writes
                 f"the Arduino on {self.port} stopped answering "
                 f"(no reply to a heartbeat within {self.io_timeout_s:g} s)"
             )
@@ -249,6 +249,13 @@ class FirmataBackend(PwmServoBackend):
         self._write(bytes(out))
         self._attached.clear()
         self._on_board.clear()
+
+    def _release_after_fault(self) -> str:
+        self._release()
+        return (
+            "the servo pins were set to OUTPUT low (detached), but the board does not answer, "
+            "so that cannot be confirmed"
+        )
 
     def _close_transport(self) -> None:
         ser, self._ser = self._ser, None

@@ -23,13 +23,14 @@ from typing import Any
 
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
 from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
-from armjog.backends.base import import_extra
+from armjog.backends.base import DeviceFaultError, import_extra
 from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
 
 MODE1_SLEEP = 0x10
 MODE1_AI = 0x20
+MODE1_RESTART = 0x80
 #: Pulse widths any hobby servo is given, µs (for armjog calibrate).
 PULSE_BOUNDS_US = (400.0, 2700.0)
 #: How often the chip's settings are checked while writing, s.
@@ -167,7 +168,7 @@ class PCA9685Backend(PwmServoBackend):
         except (OSError, ValueError) as exc:
             raise BackendIOError(f"the PCA9685 stopped answering on I2C: {exc}") from exc
         if mode1 & MODE1_SLEEP or prescale != self._prescale:
-            raise BackendIOError(
+            raise DeviceFaultError(
                 "the PCA9685 lost its settings (a power glitch on its logic supply?); "
                 f"MODE1 = 0x{mode1:02x}, prescale = {prescale}"
             )
@@ -189,6 +190,21 @@ class PCA9685Backend(PwmServoBackend):
         except OSError as exc:
             raise BackendIOError(f"I2C error writing to the PCA9685: {exc}") from exc
         self._on_chip.clear()
+
+    def _release_after_fault(self) -> str:
+        """Every output full off, after the chip lost its settings (it still answers):
+        auto-increment first (a reset chip has it off, and LEDn writes need it)."""
+        try:
+            mode1 = self._pca.mode1_reg
+            self._pca.mode1_reg = (mode1 & ~MODE1_RESTART) | MODE1_AI
+            self._release()
+            off = [n for n, ch in self.channels.items() if self._pca.pwm_regs[ch][1] & 0x1000]
+        except (OSError, ValueError) as exc:
+            raise BackendIOError(f"I2C error writing to the PCA9685: {exc}") from exc
+        if len(off) < len(self.channels):
+            still = ", ".join(n for n in self.channels if n not in off)
+            return f"full off written, but {still} still read back as pulsing"
+        return "every output set to full off (read back): the servos are limp"
 
     def _close_transport(self) -> None:
         i2c, self._i2c, self._pca = self._i2c, None, None
