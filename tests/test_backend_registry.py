@@ -79,6 +79,11 @@ def test_a_missing_extra_names_it(tmp_path, monkeypatch):
     assert info.value.extra == "feetech"
     ((key, message),) = registry.validate_backend(cfg)
     assert key == "backend.kind" and "armjog[feetech]" in message
+    # the rest of the file is checked all the same (the checks need no SDK)
+    cfg = config(tmp_path, BUS_JOINTS, 'kind = "feetech"\nbaud = 1000000')
+    problems = registry.validate_backend(cfg)
+    assert problems[0][0] == "backend.kind" and "armjog[feetech]" in problems[0][1]
+    assert {"backend.port", "backend.baud"} <= {k for k, _ in problems}
 
 
 def test_state_file_is_next_to_the_config(tmp_path):
@@ -107,6 +112,63 @@ def test_check_config_reports_backend_problems(tmp_path):
     assert result.returncode == 1, result.stdout + result.stderr
     assert "backend.port: missing" in result.stdout
     assert "joints.beta.id: must be a whole number in 0..252" in result.stdout
+
+
+def test_limits_are_checked_whatever_the_other_backend_problems(tmp_path):
+    """The jog limits of a joint whose calibration is fine are checked while other keys
+    still have problems (they used to wait until every other problem was fixed)."""
+    joints = BUS_JOINTS.replace("max_deg = 0.0", "max_deg = 30.0")  # gripper: too wide
+    joints = joints.replace("raw_max = 3900", "raw_max = 5000")  # beta: beyond the servo
+    cfg = config(tmp_path, joints, 'kind = "feetech"')
+    problems = dict(registry.validate_backend(cfg))
+    assert "missing" in problems["backend.port"]
+    assert "outside what this hardware accepts" in problems["joints.beta.raw_max"]
+    assert "outside the calibrated range" in problems["joints.gripper.min_deg"]
+
+
+MIXED = BUS_JOINTS.replace("max_deg = 0.0", "max_deg = 30.0").replace("id = 2", "id = 1")
+MIXED = MIXED.replace("raw_max = 3900", "raw_max = 5000\nraw_sero = 3")
+
+
+def problem_lines(result: subprocess.CompletedProcess[str]) -> list[str]:
+    return [line.strip() for line in result.stdout.splitlines()[1:]]
+
+
+def test_check_config_lists_arm_and_backend_problems_in_one_run(tmp_path):
+    """One arm problem and several backend ones: all of them at once, and fixing the arm
+    problem brings no new ones."""
+    backend = 'kind = "feetech"\nbaud = 1000000\non_stop = "limp"'
+    path = write_config(tmp_path, MIXED, backend)
+    path.write_text(path.read_text().replace("l1 = 0.20", "l1 = -0.20"))
+    first = run_cli("check-config", str(path))
+    assert first.returncode == 1, first.stderr
+    lines = problem_lines(first)
+    keys = [line.split(":")[0] for line in lines]
+    for key in (
+        "arm.l1",
+        "backend.baud",
+        "backend.port",
+        "backend.on_stop",
+        "joints.beta.id",
+        "joints.beta.raw_max",
+        "joints.beta.raw_sero",
+        "joints.gripper.min_deg",
+    ):
+        assert key in keys, (key, first.stdout)
+    assert f"{len(lines)} problem(s)" in first.stdout.splitlines()[0]
+    path.write_text(path.read_text().replace("l1 = -0.20", "l1 = 0.20"))
+    second = run_cli("check-config", str(path))
+    assert problem_lines(second) == [line for line in lines if not line.startswith("arm.l1")]
+
+
+def test_a_backend_check_waiting_for_an_arm_value_says_so(tmp_path):
+    joints = BUS_JOINTS.replace("max_deg = 0.0", 'max_deg = "zero"')
+    path = write_config(tmp_path, joints, 'kind = "feetech"\nport = "/dev/null"')
+    result = run_cli("check-config", str(path))
+    assert result.returncode == 1
+    (line,) = [line for line in problem_lines(result) if line.startswith("joints.gripper")]
+    assert line.startswith("joints.gripper.max_deg: must be a number")
+    assert "check-config also checks joint gripper's limits against its motor's" in line
 
 
 def test_check_config_passes_the_examples():

@@ -75,8 +75,8 @@ raw_zero = 2048
 motor_angle = "relative"
 
 [joints.gripper]
-min_deg = 0.0
-max_deg = 90.0
+min_deg = -90.0
+max_deg = 0.0
 id = 6
 raw_min = 2000
 raw_max = 3200

@@ -257,6 +257,29 @@ def read_calibration(
         The calibration (None if there were problems) and the problems as
         ``(dotted key, message)`` pairs.
     """
+    out, problems = read_joint_calibrations(
+        joints, units, elbow, provisional=provisional, bounds=bounds
+    )
+    if problems:
+        return None, problems
+    try:
+        return Calibration(out), problems
+    except InputError as exc:
+        return None, [("joints", str(exc))]
+
+
+def read_joint_calibrations(
+    joints: Mapping[str, Any],
+    units: Units,
+    elbow: str,
+    *,
+    provisional: bool = False,
+    bounds: tuple[float, float] | None = None,
+) -> tuple[dict[str, JointCalibration], list[tuple[str, str]]]:
+    """As :func:`read_calibration`, joint by joint: the maps of the joints whose keys have
+    no problem (so ``armjog check-config`` can check their limits while other joints
+    still have problems), and every problem. The couplings are not checked together
+    (:class:`Calibration` does that)."""
     problems: list[tuple[str, str]] = []
     out: dict[str, JointCalibration] = {}
     if units == "us":
@@ -274,6 +297,7 @@ def read_calibration(
     for name, jc in joints.items():
         hw: dict[str, Any] = dict(jc.hardware)
         prefix = f"joints.{name}"
+        problems_before = len(problems)
 
         def number(
             key: str,
@@ -371,7 +395,7 @@ def read_calibration(
                         )
                 coupling = {str(k): float(v) for k, v in table.items()}
 
-        if None not in (lo, hi, zero, per_rad):
+        if None not in (lo, hi, zero, per_rad) and len(problems) == problems_before:
             out[name] = JointCalibration(
                 name,
                 float(zero),  # type: ignore[arg-type]
@@ -381,27 +405,27 @@ def read_calibration(
                 float(hi),  # type: ignore[arg-type]
                 coupling,
             )
-    if problems:
-        return None, problems
-    try:
-        return Calibration(out), problems
-    except InputError as exc:
-        return None, [("joints", str(exc))]
+    return out, problems
 
 
 def limit_problems(
-    calibration: Calibration, joints: Mapping[str, Any], units: Units
+    calibration: Calibration | Mapping[str, JointCalibration],
+    joints: Mapping[str, Any],
+    units: Units,
 ) -> list[tuple[str, str]]:
     """Jog limits (``min_deg``/``max_deg``) that reach outside the calibrated range.
 
     Only checked for uncoupled joints: a coupled motor's range depends on the other
-    joints (and on the link-angle limits), so the backend's clamp is the guard there.
+    joints (and on the link-angle limits). A joint whose calibration is not given, or
+    whose limits are not known (``min_rad``/``max_rad`` None: the arm file has a problem
+    there), is left out.
     """
+    maps = calibration.joints if isinstance(calibration, Calibration) else calibration
     problems: list[tuple[str, str]] = []
     word = "µs" if units == "us" else "ticks"
     for name, jc in joints.items():
-        j = calibration.joints.get(name)
-        if j is None or j.coupling:
+        j = maps.get(name)
+        if j is None or j.coupling or jc.min_rad is None or jc.max_rad is None:
             continue
         ends = sorted((j.units_from_motor_angle(jc.min_rad), j.units_from_motor_angle(jc.max_rad)))
         tol = 1e-6 * max(1.0, abs(j.upper))

@@ -23,7 +23,12 @@ from pathlib import Path
 from typing import Any
 
 from armjog.backends.base import Backend, import_extra
-from armjog.backends.calibration import Calibration, limit_problems, read_calibration
+from armjog.backends.calibration import (
+    Calibration,
+    limit_problems,
+    read_calibration,
+    read_joint_calibrations,
+)
 from armjog.backends.pose_state import PoseStateFile
 from armjog.backends.sim import SimBackend
 from armjog.errors import ConfigError, MissingExtraError
@@ -66,32 +71,53 @@ def _bounds(kind: str) -> tuple[float, float]:
 
 
 def validate_backend(config: Any, kind: str | None = None) -> list[tuple[str, str]]:
-    """Every problem of the backend table and the joints' hardware keys.
+    """Every problem of the backend table and the joints' hardware keys, all at once.
 
     Args:
-        config: An :class:`armjog.config.ArmConfig`.
+        config: An :class:`armjog.config.ArmConfig`, or for ``armjog check-config`` of a
+            file whose arm part has problems, anything with the same ``backend``,
+            ``joints`` (each with ``hardware``, and ``min_rad``/``max_rad``, None where
+            unknown) and ``elbow``: the checks that need an unknown value are left out
+            (:func:`checks_waiting_for` names them).
         kind: Check for this backend instead of ``config.backend["kind"]``.
 
     Returns:
         ``(dotted key, message with a hint)`` pairs; empty if the backend can be built.
-        A missing extra is reported as a problem of ``backend.kind``.
+        A missing extra is reported as a problem of ``backend.kind``; the file is
+        checked all the same. The jog limits are checked against the calibrated range of
+        every joint whose calibration keys are fine, whatever the other problems.
     """
     kind = kind or config.backend.get("kind", "sim")
     found = _kind_problems(kind)
-    if found:
+    if found or kind == "sim":
         return found
-    if kind == "sim":
-        return []
     try:
         require_extra(kind)
     except MissingExtraError as exc:
-        return [("backend.kind", str(exc))]
-    found = list(_module(kind).problems(config))
-    if not found:
-        calibration, _ = read_calibration(config.joints, UNITS[kind], config.elbow)  # type: ignore[arg-type]
-        if calibration is not None:
-            found += limit_problems(calibration, config.joints, UNITS[kind])  # type: ignore[arg-type]
+        found.append(("backend.kind", str(exc)))
+    found += _module(kind).problems(config)
+    maps, _ = read_joint_calibrations(config.joints, UNITS[kind], config.elbow)  # type: ignore[arg-type]
+    found += limit_problems(maps, config.joints, UNITS[kind])  # type: ignore[arg-type]
     return found
+
+
+def checks_waiting_for(config: Any, kind: str | None = None) -> dict[str, str]:
+    """The backend checks :func:`validate_backend` had to leave out, by the arm key whose
+    value they need (a joint's limits with a problem: ``min_rad``/``max_rad`` None), each
+    with a sentence to add to that key's problem."""
+    kind = kind or config.backend.get("kind", "sim")
+    if kind not in UNITS:
+        return {}
+    maps, _ = read_joint_calibrations(config.joints, UNITS[kind], config.elbow)  # type: ignore[arg-type]
+    out: dict[str, str] = {}
+    for name, jc in config.joints.items():
+        if name in maps and not maps[name].coupling and (jc.min_rad is None or jc.max_rad is None):
+            note = (
+                f"once it is fixed, check-config also checks joint {name}'s limits against "
+                "its motor's calibrated range"
+            )
+            out[f"joints.{name}.min_deg"] = out[f"joints.{name}.max_deg"] = note
+    return out
 
 
 def state_file_path(config: Any) -> Path | None:

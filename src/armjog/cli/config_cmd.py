@@ -1,12 +1,29 @@
-"""``armjog check-config FILE``: every problem in an arm file at once."""
+"""``armjog check-config FILE``: every problem in an arm file at once.
+
+The arm part (geometry, limits, workspace, control) and the backend part (the
+``[backend]`` table and the joints' hardware keys) are checked in the same run: a
+problem in one does not hide the other's. Where the arm part has a problem, the backend
+is checked on what could be read (:class:`ArmView`), and a backend check that needs the
+broken value says so in that value's problem.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-from armjog.config import load_config
+from armjog.config import JOINT_KEYS, load_config
 from armjog.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -19,17 +36,86 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+@dataclass(frozen=True)
+class JointView:
+    """What the backend checks read of a joint: its hardware keys, and its limits in rad
+    (None where the file's value has a problem)."""
+
+    name: str
+    hardware: dict[str, Any]
+    min_rad: float | None
+    max_rad: float | None
+
+
+@dataclass(frozen=True)
+class ArmView:
+    """What the backend checks read of an arm file whose arm part has problems: the
+    ``[backend]`` table, the joints, and the arm values they need, each None (or the
+    default, with its key in :attr:`unknown`) where it has a problem."""
+
+    backend: dict[str, Any]
+    joints: dict[str, JointView]
+    elbow: str
+    link_angle_min: float | None
+    link_angle_max: float | None
+    source: str
+    #: Arm keys whose values have problems.
+    unknown: frozenset[str] = field(default_factory=frozenset)
+
+
+def _number(table: dict[str, Any], key: str) -> float | None:
+    value = table.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value) if math.isfinite(value) else None
+
+
+def arm_view(path: str, problems: list[tuple[str, str]]) -> ArmView | None:
+    """Read ``path`` again, leniently, for the backend checks; None if it cannot be read
+    at all (its problem says why)."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+    bad = {key for key, _ in problems}
+    arm = data.get("arm") if isinstance(data.get("arm"), dict) else {}
+    elbow = arm.get("elbow", "absolute")
+    if "arm.elbow" in bad or elbow not in ("absolute", "relative"):
+        elbow = "absolute"
+    links = []
+    for key in ("link_angle_min_deg", "link_angle_max_deg"):
+        value = None if f"arm.{key}" in bad else _number(arm, key)
+        links.append(None if value is None else math.radians(value))
+    joints: dict[str, JointView] = {}
+    table = data.get("joints")
+    for name, jt in table.items() if isinstance(table, dict) else ():
+        if not isinstance(jt, dict):
+            continue
+        limits = []
+        for key in ("min_deg", "max_deg"):
+            value = None if f"joints.{name}.{key}" in bad else _number(jt, key)
+            limits.append(None if value is None else math.radians(value))
+        hardware = {k: v for k, v in jt.items() if k not in JOINT_KEYS}
+        joints[name] = JointView(name, hardware, limits[0], limits[1])
+    backend = data.get("backend")
+    backend = dict(backend) if isinstance(backend, dict) and backend else {"kind": "sim"}
+    backend.setdefault("kind", "sim")
+    return ArmView(backend, joints, elbow, links[0], links[1], path, frozenset(bad))
+
+
 def run(args: argparse.Namespace) -> int:
     try:
-        config = load_config(args.file)
+        config: Any = load_config(args.file)
         problems: list[tuple[str, str]] = []
     except ConfigError as exc:
-        problems = exc.problems
-        config = None
+        problems = list(exc.problems)
+        config = arm_view(args.file, problems)
     if config is not None and importlib.util.find_spec("armjog.backends.registry") is not None:
         from armjog.backends import registry
 
-        problems = registry.validate_backend(config)
+        waiting = registry.checks_waiting_for(config)
+        problems = [(k, f"{m}; {waiting[k]}" if k in waiting else m) for k, m in problems]
+        problems += registry.validate_backend(config)
     if not problems:
         print(f"{args.file}: ok")
         return 0
