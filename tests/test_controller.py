@@ -213,3 +213,22 @@ def test_braking_speed_lands_exactly() -> None:
 def test_default_config_is_the_shipped_example() -> None:
     cfg = default_config()
     assert cfg.to_dict() == config_from(DESK).to_dict() | {"backend": "sim"}
+
+
+@pytest.mark.parametrize("direction_deg", [15.0, 285.0])
+def test_zero_command_brings_rest_along_the_folded_pose(direction_deg: float) -> None:
+    """Sliding along the inner reach (folded), the commanded point lies on the reach
+    circle, where projecting it again can move it by an ulp: the reference, projected
+    after snapping, never landed on it and the arm never came to rest."""
+    cfg = DESK_CFG
+    ctl = JogController(cfg, math.radians(173.0), math.radians(-4.0))
+    assert ctl.ws.violation(ctl.alpha, ctl.beta) is None
+    u = math.radians(direction_deg)
+    for _ in range(40):
+        ctl.step(0.2 * math.cos(u), 0.2 * math.sin(u), cfg.dt)
+    for _ in range(2000):
+        ctl.step(0.0, 0.0, cfg.dt)
+        if ctl.at_rest():
+            break
+    assert ctl.at_rest(), (ctl.cmd, ctl.ref)
+    assert ctl.step(0.0, 0.0, cfg.dt).status == "stopped"

@@ -247,9 +247,12 @@ class JogController:
         if dv > dv_max:
             dvx, dvy = dvx * dv_max / dv, dvy * dv_max / dv
         nx, ny = sx + (self.v[0] + dvx) * dt, sy + (self.v[1] + dvy) * dt
+        nx, ny, _ = ws.project_tip(nx, ny)
+        # Snap after projecting: the commanded point is allowed already, and projecting
+        # it again may move it by an ulp (on the reach circles), so that the reference
+        # never landed on it and the arm never came to rest.
         if math.hypot(cx - nx, cy - ny) <= SNAP * arm.reach:
             nx, ny = cx, cy
-        nx, ny, _ = ws.project_tip(nx, ny)
         nx, ny = self._leash(nx, ny, tx, ty, self.max_lead)
         self.v = ((nx - sx) / dt, (ny - sy) / dt)
         self.ref = (nx, ny)
