@@ -183,12 +183,34 @@ def test_goals_and_positions(kind, peer):
 
 
 def test_targets_are_clamped_and_reported(kind, peer):
+    """A clamp of less than 1 deg (rounding at a limit) is sent and reported."""
     backend = make(kind, peer.path)
     backend.connect()
-    backend.write_targets({"alpha": 3.5, "beta": 3.5, "gripper": -2.0})
+    alpha, gripper = (3105 - 1024) / K, -(3205 - 2048) / K  # 5 ticks (0.44 deg) beyond
+    backend.write_targets({"alpha": alpha, "beta": alpha + 0.5, "gripper": gripper})
     assert peer.wait_for(lambda: peer.goal(1) == 3100)
     assert peer.goal(6) == 3200
     assert backend.status()["clamped"] == ["alpha", "gripper"]
+    backend.close()
+
+
+def test_a_large_clamp_is_refused_and_visible(kind, peer):
+    """Clamped by more than 1 deg, the motor would stop while the model goes on: nothing
+    is sent, and the error says which motor and how far; the bus stays open."""
+    backend = make(kind, peer.path)
+    backend.connect()
+    backend.write_targets({"alpha": 1.0, "beta": 2.0, "gripper": 0.0})
+    assert peer.wait_for(lambda: peer.goal(1) == round(1024 + K))
+    with pytest.raises(BackendIOError, match=r"joint beta's motor .* beyond its calibrated"):
+        backend.write_targets({"beta": 1.0 + (3950 - 2048) / K})  # 50 ticks beyond 3900
+    time.sleep(0.05)
+    with peer.lock:
+        assert peer.goal(2) == round(2048 + K)  # unchanged
+    status = backend.status()
+    assert status["connected"] is True and status["faults"] == 1
+    assert "4.39 deg beyond" in status["last_fault"]
+    backend.stop()  # the loop's stop after it: still holds
+    assert peer.wait_for(lambda: peer.goal(2) == peer.present(2))
     backend.close()
 
 

@@ -9,14 +9,18 @@ import numpy as np
 import pytest
 
 from armjog.backends.calibration import (
+    MAX_CLAMP_RAD,
     Calibration,
     JointCalibration,
+    check_overshoot,
+    coupled_limit_problems,
+    coupled_motor_range,
     coupling_for_motor_angle,
     limit_problems,
     read_calibration,
 )
 from armjog.errors import InputError
-from peers.configs import BUS_JOINTS, PWM_JOINTS, config
+from peers.configs import BUS_JOINTS, COUPLED_JOINTS, HEAD, PWM_JOINTS, config
 
 K_TICKS = 4096 / (2 * math.pi)
 
@@ -168,3 +172,90 @@ def test_jog_limits_outside_the_calibrated_range_are_a_problem(tmp_path):
     ((key, message),) = limit_problems(cal, cfg.joints, "us")
     assert key == "joints.alpha.min_deg"
     assert "outside the calibrated range" in message and "narrow them" in message
+
+
+def coupled_config(tmp_path, head_extra: str = "", joints: str = COUPLED_JOINTS):
+    """COUPLED_JOINTS under HEAD, with ``head_extra`` added to [arm]."""
+    cfg_text = HEAD.replace('elbow = "absolute"\n', 'elbow = "absolute"\n' + head_extra)
+    path = tmp_path / "coupled.toml"
+    path.write_text(cfg_text + joints + '\n[backend]\nkind = "sim"\n', encoding="utf-8")
+    from armjog.config import load_config
+
+    return load_config(path)
+
+
+def test_a_coupled_motor_must_cover_the_link_angles_the_limits_allow(tmp_path):
+    """Elbow motor over 1000..3000 ticks = link angles -92.1..83.7 deg; with no link-angle
+    limits the joint limits allow beta - alpha from 20 - 175 to 200 - 5 deg."""
+    cfg = coupled_config(tmp_path)
+    cal, _ = read_calibration(cfg.joints, "ticks", cfg.elbow)
+    assert cal is not None
+    lo, hi = coupled_motor_range(cal.joints["beta"], cfg.joints, cfg.elbow, None, None)
+    assert (math.degrees(lo), math.degrees(hi)) == pytest.approx((-155.0, 195.0))
+    problems = dict(coupled_limit_problems(cal, cfg.joints, "ticks", cfg.elbow, None, None))
+    assert set(problems) == {"arm.link_angle_min_deg", "arm.link_angle_max_deg"}
+    assert "set arm.link_angle_min_deg = -92.1 (or higher)" in problems["arm.link_angle_min_deg"]
+    assert "set arm.link_angle_max_deg = 83.6 (or lower)" in problems["arm.link_angle_max_deg"]
+    assert "joints.beta.raw_min..raw_max = [1000, 3000]" in problems["arm.link_angle_max_deg"]
+    assert "is not set" in problems["arm.link_angle_max_deg"]
+    # what it says is right: with those limits the controller keeps the motor in range
+    fixed = coupled_config(tmp_path, "link_angle_min_deg = -92.1\nlink_angle_max_deg = 83.6\n")
+    args = (fixed.elbow, fixed.link_angle_min, fixed.link_angle_max)
+    assert coupled_limit_problems(cal, fixed.joints, "ticks", *args) == []
+    wide = coupled_config(tmp_path, "link_angle_min_deg = -60.0\nlink_angle_max_deg = 90.0\n")
+    args = (wide.elbow, wide.link_angle_min, wide.link_angle_max)
+    ((key, message),) = coupled_limit_problems(cal, wide.joints, "ticks", *args)
+    assert key == "arm.link_angle_max_deg" and "(arm.link_angle_max_deg = 90)" in message
+
+
+def test_joint_limits_alone_may_keep_a_coupled_motor_in_range(tmp_path):
+    """alpha 40..120 and beta 60..130 keep beta - alpha within -60..90 deg: still past
+    83.7 at the top, until a link-angle limit of 80 deg cuts that corner off."""
+    joints = COUPLED_JOINTS.replace("min_deg = 5.0", "min_deg = 40.0")
+    joints = joints.replace("max_deg = 175.0", "max_deg = 120.0")
+    joints = joints.replace("min_deg = 20.0", "min_deg = 60.0").replace(
+        "max_deg = 200.0", "max_deg = 130.0"
+    )
+    cfg = coupled_config(tmp_path, joints=joints)
+    cal, _ = read_calibration(cfg.joints, "ticks", cfg.elbow)
+    assert cal is not None
+    assert coupled_limit_problems(cal, cfg.joints, "ticks", cfg.elbow, None, None)
+    assert coupled_limit_problems(cal, cfg.joints, "ticks", cfg.elbow, None, math.radians(80)) == []
+
+
+def test_a_generic_coupling_names_the_joint_limits(tmp_path):
+    """A model with relative angles and a motor turning link 2's absolute angle: the
+    motor angle is beta + alpha, which no single limit bounds."""
+    text = HEAD.replace('elbow = "absolute"', 'elbow = "relative"').replace(
+        "beta_deg = 120.0", "beta_deg = 60.0"
+    )
+    joints = COUPLED_JOINTS.replace('motor_angle = "relative"', 'motor_angle = "absolute"')
+    joints = joints.replace("min_deg = 20.0", "min_deg = 10.0").replace(
+        "max_deg = 200.0", "max_deg = 150.0"
+    )
+    path = tmp_path / "rel.toml"
+    path.write_text(text + joints + '\n[backend]\nkind = "sim"\n', encoding="utf-8")
+    from armjog.config import load_config
+
+    cfg = load_config(path)
+    cal, _ = read_calibration(cfg.joints, "ticks", cfg.elbow)
+    assert cal is not None and cal.joints["beta"].coupling == {"alpha": 1.0}
+    ((key, message),) = coupled_limit_problems(cal, cfg.joints, "ticks", cfg.elbow, None, None)
+    assert key == "joints.beta.motor_angle"
+    assert "turns beta + alpha, which the jog limits let reach [15, 325] deg" in message
+    assert "joints.beta.min_deg/max_deg, joints.alpha.min_deg/max_deg" in message
+    assert 'elbow = "absolute"' in message
+
+
+def test_only_a_large_clamp_is_refused():
+    cal = four_joints()
+    q = {"base": 0.0, "alpha": (3200 - 1024) / K_TICKS, "beta": 0.0, "gripper": 0.3}
+    small = dict(q, alpha=q["alpha"] + 0.9 * MAX_CLAMP_RAD)
+    large = dict(q, alpha=q["alpha"] + 1.1 * MAX_CLAMP_RAD)
+    for angles, refused in ((small, False), (large, True)):
+        q_all = dict(angles, beta=angles["alpha"] + 0.5)
+        command = cal.units_from_model(q_all)
+        assert command.clamped == ("alpha",)
+        why = check_overshoot(command, cal, "ticks")
+        assert (why is not None) == refused
+    assert "1.1 deg beyond its calibrated range [900, 3200] ticks" in str(why)

@@ -86,7 +86,7 @@ def test_only_changed_pulses_are_sent_and_targets_are_clamped(peer):
     backend = make(peer)
     backend.connect()
     backend.write_targets({"alpha": math.radians(90), "beta": math.radians(45), "wrist": 0.0})
-    backend.write_targets({"alpha": math.radians(200)})  # beyond the calibrated range
+    backend.write_targets({"alpha": math.radians(171.5)})  # 0.5 deg beyond the range
     assert peer.wait_for(lambda: peer.pulses.get(9) == 2400)
     assert backend.status()["clamped"] == ["alpha"]
     with peer.lock:

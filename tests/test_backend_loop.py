@@ -20,6 +20,7 @@ from armjog.config import load_config
 from armjog.control.clock import RateLimiter
 from armjog.control.loop import JogLoop
 from peers.bus_servos import DynamixelPeer, FeetechPeer
+from peers.configs import COUPLED_JOINTS, write_config
 from peers.firmata import FirmataPeer
 from peers.i2c_pca9685 import FakeI2C, PCA9685Chip
 from peers.machine import TickRecorder, patient_sdks
@@ -180,15 +181,46 @@ def test_torque_off_after_a_servo_fault_in_the_loop(tmp_path, monkeypatch):
             )
 
 
-def jog_until(loop: JogLoop, done: Any, timeout_s: float = 10.0) -> list[dict]:
-    """Hold a jog until a tick's telemetry satisfies ``done``; the ticks until then."""
+def test_a_coupled_motor_driven_past_its_range_is_a_visible_fault(tmp_path):
+    """The review's case: an elbow motor turning beta - alpha over 1000..3000 ticks and no
+    link-angle limits (check-config now says which to set). Folding the arm used to go on
+    with status ok while the motor was clamped: the model's tip (0.030, 0.200) m, the
+    servos' (0.010, 0.245). Now the loop stops with a fault naming the motor, and the
+    servos are where the model was at the last tick it sent, but for a clamp of at most
+    1 deg (what a limit's rounding may need)."""
+    k = 4096 / 360
+    present = {1: round(1024 + 60 * k), 2: round(2048 + 60 * k)}  # the start pose 60, 120
+    with FeetechPeer(list(present), present) as peer:
+        path = write_config(tmp_path, COUPLED_JOINTS, f'kind = "feetech"\nport = "{peer.path}"')
+        cfg = load_config(path)
+        clock = RateLimiter(cfg.rate_hz)
+        loop = JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
+        run(loop, 0.1, vx=0.0)
+        ticks = jog_until(loop, lambda t: t["status"] == "fault", v=(0.0, -0.05))
+        fault = ticks[-1]["fault"]
+        assert "joint beta's motor" in fault and "beyond its calibrated range" in fault
+        assert "arm.link_angle_min_deg/max_deg" in fault
+        sent = [t for t in ticks if t["status"] != "fault"][-1]
+        loop.shutdown()
+        with peer.lock:
+            alpha = (peer.goal(1) - 1024) / k
+            beta = alpha + (peer.goal(2) - 2048) / k
+        one_tick = 1 / k
+        assert alpha == pytest.approx(math.degrees(sent["joints"]["alpha"]), abs=one_tick)
+        assert beta == pytest.approx(math.degrees(sent["joints"]["beta"]), abs=1.0 + one_tick)
+
+
+def jog_until(
+    loop: JogLoop, done: Any, timeout_s: float = 10.0, v: tuple[float, float] = (0.01, 0.0)
+) -> list[dict]:
+    """Hold a jog at ``v`` until a tick's telemetry satisfies ``done``; the ticks until then."""
     seen: list[dict] = []
     loop.add_listener(seen.append)
     try:
         end = time.monotonic() + timeout_s
         while not any(done(t) for t in list(seen)):
             assert time.monotonic() < end, f"not seen within {timeout_s} s: {seen[-1:]}"
-            loop.jog(0.01, 0.0, hold=True)
+            loop.jog(*v, hold=True)
             time.sleep(0.02)
     finally:
         loop.remove_listener(seen.append)

@@ -63,12 +63,17 @@ def test_pulse_widths_at_50_hz(chip, bus):
 
 
 def test_clamped_to_the_calibrated_range(chip, bus):
+    """Less than 1 deg beyond: clamped and reported; more: refused, nothing sent."""
     backend = make(bus)
     backend.connect()
-    backend.write_targets({"alpha": math.radians(250), "beta": math.radians(-80), "wrist": 0.0})
+    backend.write_targets({"alpha": math.radians(171.5), "beta": math.radians(17.5), "wrist": 0.0})
     assert chip.pulse_us(0) == pytest.approx(2400, abs=2.6)
     assert chip.pulse_us(1) == pytest.approx(2300, abs=2.6)
     assert backend.status()["clamped"] == ["alpha", "beta"]
+    with pytest.raises(BackendIOError, match=r"joint alpha's motor .* 79 deg beyond"):
+        backend.write_targets({"alpha": math.radians(250)})
+    assert chip.pulse_us(0) == pytest.approx(2400, abs=2.6)
+    assert backend.status()["connected"] is True
 
 
 def test_a_restart_picks_up_the_running_pulses(chip, bus):

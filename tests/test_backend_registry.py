@@ -15,7 +15,7 @@ from armjog.backends.firmata import FirmataBackend
 from armjog.backends.sim import SimBackend
 from armjog.config import default_config, load_config
 from armjog.errors import ConfigError, MissingExtraError
-from peers.configs import BUS_JOINTS, PWM_JOINTS, config, write_config
+from peers.configs import BUS_JOINTS, COUPLED_JOINTS, PWM_JOINTS, config, write_config
 
 EXAMPLES = sorted(
     p
@@ -169,6 +169,35 @@ def test_a_backend_check_waiting_for_an_arm_value_says_so(tmp_path):
     (line,) = [line for line in problem_lines(result) if line.startswith("joints.gripper")]
     assert line.startswith("joints.gripper.max_deg: must be a number")
     assert "check-config also checks joint gripper's limits against its motor's" in line
+
+
+def test_check_config_names_the_link_angle_limits_a_coupled_motor_needs(tmp_path):
+    """The review's case: check-config said ok, and the jog drove the elbow motor past
+    its range (clamped silently: the real tip drifted from the model's)."""
+    path = write_config(tmp_path, COUPLED_JOINTS, 'kind = "feetech"\nport = "/dev/null"')
+    result = run_cli("check-config", str(path))
+    assert result.returncode == 1, result.stdout
+    lines = problem_lines(result)
+    assert [line.split(":")[0] for line in lines] == [
+        "arm.link_angle_min_deg",
+        "arm.link_angle_max_deg",
+    ]
+    text = path.read_text().replace(
+        'elbow = "absolute"',
+        'elbow = "absolute"\nlink_angle_min_deg = -92.1\nlink_angle_max_deg = 83.6',
+    )
+    path.write_text(text)
+    result = run_cli("check-config", str(path))
+    assert result.returncode == 0, result.stdout
+
+
+def test_a_coupled_check_waiting_for_the_elbow_says_so(tmp_path):
+    path = write_config(tmp_path, COUPLED_JOINTS, 'kind = "feetech"\nport = "/dev/null"')
+    path.write_text(path.read_text().replace('elbow = "absolute"', 'elbow = "bent"'))
+    result = run_cli("check-config", str(path))
+    (line,) = problem_lines(result)
+    assert line.startswith("arm.elbow: must be")
+    assert "joint beta's coupled motor reaches every angle" in line
 
 
 def test_check_config_passes_the_examples():

@@ -276,11 +276,17 @@ def test_import_lerobot_calibration(tmp_path):
     }
     (tmp_path / "follower.json").write_text(json.dumps(calib, indent=4))
     path = tmp_path / "arm.toml"
+    # absolute angles: the elbow servo turns beta - alpha, so the link-angle limits must
+    # keep it, and the start pose, within its recorded range (-6.4..186.4 deg with the
+    # guessed zero)
     path.write_text(
         FEETECH_FILE.format(port="/dev/ttyACM0")
-        .replace('elbow = "relative"', 'elbow = "absolute"')
+        .replace(
+            'elbow = "relative"',
+            'elbow = "absolute"\nlink_angle_min_deg = 0.0\nlink_angle_max_deg = 180.0',
+        )
         .replace("min_deg = -150.0\nmax_deg = -10.0", "min_deg = -30.0\nmax_deg = 210.0")
-        .replace("beta_deg = -90.0", "beta_deg = 20.0")
+        .replace("beta_deg = -90.0", "beta_deg = 120.0")
         + "\n[joints.gripper]   # the jaw\nmin_deg = 0.0\nmax_deg = 90.0\n",
         encoding="utf-8",
     )

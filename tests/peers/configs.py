@@ -65,9 +65,9 @@ raw_min = 1000
 raw_max = 3100
 raw_zero = 1024
 
-[joints.beta]
-min_deg = -30.0
-max_deg = 210.0
+[joints.beta]           # its motor turns beta - alpha, within [-155, 155] deg
+min_deg = 20.0
+max_deg = 160.0
 id = 2
 raw_min = 200
 raw_max = 3900
@@ -107,3 +107,26 @@ class ManualClock:
 
     def __call__(self) -> float:
         return self.t
+
+
+#: The review's case: an elbow motor turning beta - alpha (motor_angle = "relative" in a
+#: model with absolute angles), calibrated over 1000..3000 ticks, which is link angles
+#: -92.1..83.7 deg; no arm.link_angle_min_deg/max_deg, so the joint limits allow more.
+COUPLED_JOINTS = """
+[joints.alpha]
+min_deg = 5.0
+max_deg = 175.0
+id = 1
+raw_min = 1000
+raw_max = 3100
+raw_zero = 1024
+
+[joints.beta]
+min_deg = 20.0
+max_deg = 200.0
+id = 2
+raw_min = 1000
+raw_max = 3000
+raw_zero = 2048
+motor_angle = "relative"
+"""

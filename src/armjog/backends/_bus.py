@@ -26,7 +26,7 @@ from typing import Any
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import HardwareBackend, import_extra
-from armjog.backends.calibration import Calibration
+from armjog.backends.calibration import Calibration, check_overshoot
 from armjog.errors import BackendError, BackendIOError
 
 try:  # pyserial's flush() raises termios.error, not an OSError, when the adapter vanishes
@@ -297,6 +297,9 @@ class BusServoBackend(HardwareBackend):
         if command.clamped:
             self.clamp_events += 1
         self.clamped = command.clamped
+        refused = check_overshoot(command, self.calibration, "ticks")
+        if refused is not None:  # not sent; the link is fine, so no fault of the transport
+            raise self._refused(refused)
         goals = {name: round(u) for name, u in command.units.items()}
         self._guard(lambda: self._write_goals(goals))
         self._target_model = merged

@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import DeviceFaultError, HardwareBackend
-from armjog.backends.calibration import Calibration
+from armjog.backends.calibration import Calibration, check_overshoot
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
 
@@ -151,6 +151,9 @@ class PwmServoBackend(HardwareBackend):
         if command.clamped:
             self.clamp_events += 1
         self.clamped = command.clamped
+        refused = check_overshoot(command, self.calibration, "µs")
+        if refused is not None:  # not sent; the link is fine, so no fault of the transport
+            raise self._refused(refused)
         self._target_model = merged
         self._target_units = command.units
         self._output(command.units)

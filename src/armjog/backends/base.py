@@ -173,6 +173,14 @@ class HardwareBackend(Backend):
         self.last_fault = str(error)
         return error
 
+    def _refused(self, message: str) -> BackendIOError:
+        """A command not sent because it would take the arm off the model (a motor clamped
+        far beyond its range): counted and reported like a fault, but the link is fine and
+        stays open, so the loop's stop() still holds or releases the joints."""
+        self.faults += 1
+        self.last_fault = message
+        return BackendIOError(message)
+
     def _require_connected(self) -> None:
         if not self.connected:
             raise BackendIOError(

@@ -10,6 +10,11 @@ The map, per motor ``i`` (a joint of the config), with the model angles ``q`` in
     u_i = zero_i + direction_i · k_i · m_i        motor units (µs or ticks)
     u_i ← clip(u_i, lower_i, upper_i)             never outside the calibrated range
 
+A clamp is for rounding at a limit: a motor asked for more than :data:`MAX_CLAMP_RAD`
+(1°) beyond its range is not sent at all (:func:`check_overshoot`), since the arm would
+leave the model. ``armjog check-config`` checks that the jog limits keep every motor in
+its range (:func:`limit_problems`, :func:`coupled_limit_problems`).
+
 ``c_ij`` is the linkage coupling (zero for most joints). A parallel-linkage desk arm whose
 beta motor sits at the base turns link 2's *absolute* angle; a serial arm's elbow motor
 turns the angle *between* the links, β_abs − α. The inverse is
@@ -112,16 +117,27 @@ class JointCalibration:
         return (units - self.zero) / (self.direction * self.units_per_rad)
 
 
+#: A clamp larger than this (motor angle, rad) is no rounding at a limit: the motor would
+#: stop while the model goes on, and the arm would no longer be where the model says.
+#: The backends raise instead of sending it (:func:`check_overshoot`).
+MAX_CLAMP_RAD = math.radians(1.0)
+
+
 class MotorCommand(NamedTuple):
     """What :meth:`Calibration.units_from_model` gives.
 
     Attributes:
         units: Motor units per joint, inside the calibrated range.
         clamped: Names of the joints whose units were clamped to the range, in order.
+        overshoot_rad: For each of ``clamped``, how far beyond its range the motor was
+            asked to go, rad of motor angle.
+        wanted: For each of ``clamped``, the units it was asked for.
     """
 
     units: dict[str, float]
     clamped: tuple[str, ...]
+    overshoot_rad: tuple[float, ...] = ()
+    wanted: tuple[float, ...] = ()
 
 
 class Calibration:
@@ -178,14 +194,19 @@ class Calibration:
         motor = self.motor_angles_from_model(q_rad)
         units: dict[str, float] = {}
         clamped: list[str] = []
+        overshoot: list[float] = []
+        wanted: list[float] = []
         for name in self.names:
             j = self.joints[name]
             u = j.units_from_motor_angle(motor[name])
             if u < j.lower or u > j.upper:
                 clamped.append(name)
-                u = min(max(u, j.lower), j.upper)
+                wanted.append(u)
+                inside = min(max(u, j.lower), j.upper)
+                overshoot.append(abs(u - inside) / j.units_per_rad)
+                u = inside
             units[name] = u
-        return MotorCommand(units, tuple(clamped))
+        return MotorCommand(units, tuple(clamped), tuple(overshoot), tuple(wanted))
 
     def model_from_units(self, units: Mapping[str, float]) -> dict[str, float]:
         """Model angles (rad) for motor units: q = (I + C)⁻¹ m. ``units`` must hold every
@@ -443,3 +464,194 @@ def limit_problems(
                 )
             )
     return problems
+
+
+def _clip(
+    polygon: list[tuple[float, float]], ka: float, kb: float, k0: float
+) -> list[tuple[float, float]]:
+    """The part of a convex polygon where ka·a + kb·b + k0 ≥ 0 (Sutherland–Hodgman)."""
+    out: list[tuple[float, float]] = []
+    for i, p in enumerate(polygon):
+        q = polygon[(i + 1) % len(polygon)]
+        gp, gq = ka * p[0] + kb * p[1] + k0, ka * q[0] + kb * q[1] + k0
+        if gp >= 0:
+            out.append(p)
+        if (gp >= 0) != (gq >= 0):
+            t = gp / (gp - gq)
+            out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+    return out
+
+
+def _formula(coef: Mapping[str, float], name: str) -> str:
+    text = name
+    for other, c in coef.items():
+        if other == name or c == 0:
+            continue
+        sign = "-" if c < 0 else "+"
+        factor = "" if abs(c) == 1 else f"{abs(c):g}·"
+        text += f" {sign} {factor}{other}"
+    return text
+
+
+def coupled_motor_range(
+    joint: JointCalibration,
+    joints: Mapping[str, Any],
+    elbow: str,
+    link_angle_min: float | None,
+    link_angle_max: float | None,
+) -> tuple[float, float] | None:
+    """The motor angles (rad) a coupled motor is asked for over every pose the jog limits
+    allow: each joint within its ``min_rad``..``max_rad``, and alpha and beta within the
+    link-angle limits (β_abs − α, that is β − α with ``elbow = "absolute"``, β with
+    ``"relative"``). None if a limit it depends on is unknown or no pose is allowed.
+
+    The motor angle m = q_own + Σ c q_other is linear in the joint angles, so its extremes
+    over that convex set are at its corners: the alpha–beta rectangle cut by the
+    link-angle band, and each other joint's ends.
+    """
+    coef = {joint.name: 1.0}
+    for other, c in joint.coupling.items():
+        coef[other] = coef.get(other, 0.0) + float(c)
+    lo = hi = 0.0
+    planar = [n for n in ("alpha", "beta") if n in joints]
+    for name, c in coef.items():
+        if name in planar:
+            continue
+        jc = joints.get(name)
+        if jc is None or jc.min_rad is None or jc.max_rad is None:
+            return None
+        ends = (c * jc.min_rad, c * jc.max_rad)
+        lo, hi = lo + min(ends), hi + max(ends)
+    if any(coef.get(n, 0.0) for n in planar):
+        if len(planar) < 2:
+            return None
+        ja, jb = joints["alpha"], joints["beta"]
+        if None in (ja.min_rad, ja.max_rad, jb.min_rad, jb.max_rad):
+            return None
+        poly = [
+            (ja.min_rad, jb.min_rad),
+            (ja.max_rad, jb.min_rad),
+            (ja.max_rad, jb.max_rad),
+            (ja.min_rad, jb.max_rad),
+        ]
+        s = 1.0 if elbow == "absolute" else 0.0  # link angle d = beta - s·alpha
+        if link_angle_min is not None:
+            poly = _clip(poly, -s, 1.0, -link_angle_min)
+        if poly and link_angle_max is not None:
+            poly = _clip(poly, s, -1.0, link_angle_max)
+        if not poly:
+            return None
+        values = [coef.get("alpha", 0.0) * a + coef.get("beta", 0.0) * b for a, b in poly]
+        lo, hi = lo + min(values), hi + max(values)
+    return lo, hi
+
+
+def coupled_limit_problems(
+    calibration: Calibration | Mapping[str, JointCalibration],
+    joints: Mapping[str, Any],
+    units: Units,
+    elbow: str,
+    link_angle_min: float | None,
+    link_angle_max: float | None,
+) -> list[tuple[str, str]]:
+    """Coupled motors whose calibrated range does not cover what the jog limits allow.
+
+    The controller keeps the joints within ``min_deg``/``max_deg`` and the link angle
+    within ``arm.link_angle_min_deg``/``link_angle_max_deg``; a coupled motor (an elbow
+    motor turning β − α, or any ``coupling``) must reach every motor angle those allow,
+    or the backend clamps it and the real arm leaves the model. The problem names the
+    limits to set and the range that would be right: for an elbow motor turning the link
+    angle (``motor_angle = "relative"`` with ``elbow = "absolute"``), the link-angle
+    limits themselves.
+    """
+    maps = calibration.joints if isinstance(calibration, Calibration) else calibration
+    word = "µs" if units == "us" else "ticks"
+    problems: list[tuple[str, str]] = []
+    for name, j in maps.items():
+        if not j.coupling:
+            continue
+        span = coupled_motor_range(j, joints, elbow, link_angle_min, link_angle_max)
+        if span is None:
+            continue
+        cal_lo, cal_hi = sorted(j.motor_angle_from_units(u) for u in (j.lower, j.upper))
+        tol = 1e-6 * max(1.0, abs(j.upper)) / j.units_per_rad
+        low, high = span[0] < cal_lo - tol, span[1] > cal_hi + tol
+        if not (low or high):
+            continue
+        lo_deg, hi_deg = math.degrees(cal_lo), math.degrees(cal_hi)
+        right = (math.ceil(lo_deg * 10) / 10, math.floor(hi_deg * 10) / 10)  # inward
+        hw = joints[name].hardware if name in joints else {}
+        link_motor = name == "beta" and elbow == "absolute" and dict(j.coupling) == {"alpha": -1.0}
+        lo_key, hi_key = (
+            ("pulse_min_us", "pulse_max_us") if units == "us" else ("raw_min", "raw_max")
+        )
+        covers = (
+            f"its calibrated range joints.{name}.{lo_key}..{hi_key} = [{j.lower:g}, {j.upper:g}] "
+            f"{word} covers {'link' if link_motor else 'motor'} angles "
+            f"[{lo_deg:.4g}, {hi_deg:.4g}] deg"
+        )
+        if link_motor:
+            for end, bad, limit, value, word_end in (
+                ("min", low, link_angle_min, right[0], "down to"),
+                ("max", high, link_angle_max, right[1], "up to"),
+            ):
+                if not bad:
+                    continue
+                allowed = math.degrees(span[0] if end == "min" else span[1])
+                now = (
+                    f"arm.link_angle_{end}_deg = {math.degrees(limit):g}"
+                    if limit is not None
+                    else f"arm.link_angle_{end}_deg is not set, and the joint limits allow it"
+                )
+                better = "or higher" if end == "min" else "or lower"
+                problems.append(
+                    (
+                        f"arm.link_angle_{end}_deg",
+                        f"joint beta's motor turns the link angle beta - alpha "
+                        f'(motor_angle = "relative"), and {covers}; the jog limits allow link '
+                        f"angles {word_end} {allowed:.4g} deg ({now}), where the motor would "
+                        f"be clamped and the arm leave the model: set "
+                        f"arm.link_angle_{end}_deg = {value:.1f} ({better}), or recalibrate",
+                    )
+                )
+            continue
+        coef = {name: 1.0, **{o: float(c) for o, c in j.coupling.items()}}
+        keys = ", ".join(f"joints.{n}.min_deg/max_deg" for n in coef if coef[n])
+        formula = _formula(coef, name)
+        hint = ""
+        if name == "beta" and elbow == "relative" and dict(j.coupling) == {"alpha": 1.0}:
+            hint = (
+                '; or describe the arm with elbow = "absolute", where joints.beta.min_deg/'
+                "max_deg limit this motor's angle directly"
+            )
+        key = f"joints.{name}.{'motor_angle' if 'motor_angle' in hw else 'coupling'}"
+        problems.append(
+            (
+                key,
+                f"joint {name}'s motor turns {formula}, which the jog limits let reach "
+                f"[{math.degrees(span[0]):.4g}, {math.degrees(span[1]):.4g}] deg, but {covers}: "
+                f"the motor would be clamped and the arm leave the model. Narrow {keys} "
+                f"(and arm.link_angle_min_deg/max_deg) so that {formula} stays within "
+                f"[{right[0]:.1f}, {right[1]:.1f}] deg, or recalibrate{hint}",
+            )
+        )
+    return problems
+
+
+def check_overshoot(command: MotorCommand, calibration: Calibration, word: str) -> str | None:
+    """Why ``command`` must not be sent: a motor clamped by more than
+    :data:`MAX_CLAMP_RAD` of motor angle; None if every clamp is smaller."""
+    for name, over, wanted in zip(
+        command.clamped, command.overshoot_rad, command.wanted, strict=False
+    ):
+        if over > MAX_CLAMP_RAD:
+            j = calibration.joints[name]
+            return (
+                f"joint {name}'s motor was asked for {wanted:.6g} {word}, "
+                f"{math.degrees(over):.3g} deg beyond its calibrated range "
+                f"[{j.lower:g}, {j.upper:g}] {word}: clamped there, the arm would no longer be "
+                "where the model puts it, so nothing was sent. The jog limits reach past the "
+                "motor's range: armjog check-config names the limits to set"
+                + (" (arm.link_angle_min_deg/max_deg for a coupled motor)" if j.coupling else "")
+            )
+    return None

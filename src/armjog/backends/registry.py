@@ -25,6 +25,8 @@ from typing import Any
 from armjog.backends.base import Backend, import_extra
 from armjog.backends.calibration import (
     Calibration,
+    JointCalibration,
+    coupled_limit_problems,
     limit_problems,
     read_calibration,
     read_joint_calibrations,
@@ -98,20 +100,52 @@ def validate_backend(config: Any, kind: str | None = None) -> list[tuple[str, st
     found += _module(kind).problems(config)
     maps, _ = read_joint_calibrations(config.joints, UNITS[kind], config.elbow)  # type: ignore[arg-type]
     found += limit_problems(maps, config.joints, UNITS[kind])  # type: ignore[arg-type]
+    unknown = set(getattr(config, "unknown", ()))
+    coupled = {n: j for n, j in maps.items() if not _coupled_needs(j, config) & unknown}
+    found += coupled_limit_problems(
+        coupled,
+        config.joints,
+        UNITS[kind],  # type: ignore[arg-type]
+        config.elbow,
+        config.link_angle_min,
+        config.link_angle_max,
+    )
     return found
+
+
+def _coupled_needs(joint: JointCalibration, config: Any) -> set[str]:
+    """The arm keys the range check of a coupled motor reads."""
+    if not joint.coupling:
+        return set()
+    names = {joint.name, *joint.coupling, "alpha", "beta"}
+    keys = {f"joints.{n}.{end}_deg" for n in names for end in ("min", "max")}
+    keys |= {"arm.link_angle_min_deg", "arm.link_angle_max_deg"}
+    if "motor_angle" in config.joints[joint.name].hardware:
+        keys.add("arm.elbow")
+    return keys
 
 
 def checks_waiting_for(config: Any, kind: str | None = None) -> dict[str, str]:
     """The backend checks :func:`validate_backend` had to leave out, by the arm key whose
-    value they need (a joint's limits with a problem: ``min_rad``/``max_rad`` None), each
-    with a sentence to add to that key's problem."""
+    value they need (a joint's limits with a problem: ``min_rad``/``max_rad`` None; for a
+    coupled motor also the elbow and link-angle limits, keys listed in
+    ``config.unknown``), each with a sentence to add to that key's problem."""
     kind = kind or config.backend.get("kind", "sim")
     if kind not in UNITS:
         return {}
     maps, _ = read_joint_calibrations(config.joints, UNITS[kind], config.elbow)  # type: ignore[arg-type]
     out: dict[str, str] = {}
-    for name, jc in config.joints.items():
-        if name in maps and not maps[name].coupling and (jc.min_rad is None or jc.max_rad is None):
+    unknown = set(getattr(config, "unknown", ()))
+    for name, j in maps.items():
+        jc = config.joints[name]
+        if j.coupling:
+            note = (
+                f"once it is fixed, check-config also checks that joint {name}'s coupled "
+                "motor reaches every angle the jog and link-angle limits allow"
+            )
+            for key in _coupled_needs(j, config) & unknown:
+                out.setdefault(key, note)
+        elif jc.min_rad is None or jc.max_rad is None:
             note = (
                 f"once it is fixed, check-config also checks joint {name}'s limits against "
                 "its motor's calibrated range"
