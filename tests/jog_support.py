@@ -127,3 +127,123 @@ class InvariantChecker:
             self.accel_yields += 1
         self.prev_rate = (t.alpha_rate, t.beta_rate)
         self.prev_tip = (t.x, t.y)
+
+
+#: The limits of a pose in the order the controller names the first broken one; the
+#: box's sides are separate here (each alone must not get worse) but named as one.
+LIMIT_ORDER = (
+    "joints.alpha.min_deg",
+    "joints.alpha.max_deg",
+    "joints.beta.min_deg",
+    "joints.beta.max_deg",
+    "arm.link_angle_min_deg",
+    "arm.link_angle_max_deg",
+    "workspace.floor_m",
+    "workspace.box.x_min_m",
+    "workspace.box.x_max_m",
+    "workspace.box.y_min_m",
+    "workspace.box.y_max_m",
+)
+
+
+def excesses(cfg: ArmConfig, alpha: float, beta: float) -> dict[str, float]:
+    """How far the pose is past each configured limit, rad or m: > 0 is broken. Written
+    from the config alone, independently of the controller's workspace."""
+    ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+    x, y = cfg.arm.tip(alpha, beta)
+    d = beta if cfg.elbow == "relative" else beta - alpha
+    out = {
+        "joints.alpha.min_deg": ja.min_rad - alpha,
+        "joints.alpha.max_deg": alpha - ja.max_rad,
+        "joints.beta.min_deg": jb.min_rad - beta,
+        "joints.beta.max_deg": beta - jb.max_rad,
+    }
+    if cfg.link_angle_min is not None:
+        out["arm.link_angle_min_deg"] = cfg.link_angle_min - d
+    if cfg.link_angle_max is not None:
+        out["arm.link_angle_max_deg"] = d - cfg.link_angle_max
+    if cfg.floor is not None:
+        out["workspace.floor_m"] = cfg.floor - y
+    if cfg.box is not None:
+        b = cfg.box
+        out["workspace.box.x_min_m"] = b.x_min - x
+        out["workspace.box.x_max_m"] = x - b.x_max
+        out["workspace.box.y_min_m"] = b.y_min - y
+        out["workspace.box.y_max_m"] = y - b.y_max
+    return out
+
+
+def broken(cfg: ArmConfig, alpha: float, beta: float) -> list[str]:
+    """The limits the pose breaks (box sides by name), in :data:`LIMIT_ORDER`."""
+    e = excesses(cfg, alpha, beta)
+    return [k for k in LIMIT_ORDER if e.get(k, 0.0) > 1e-12]
+
+
+def reported_name(key: str) -> str:
+    """The name the telemetry gives a limit: the box's sides are ``workspace.box``."""
+    return "workspace.box" if key.startswith("workspace.box.") else key
+
+
+#: How close (rad or m) to a limit, widened or not, a pose counts as on it.
+WALL = 1e-9
+
+
+class OutsideChecker:
+    """Feeds ticks from a pose that may be outside the limits and asserts the rule for
+    it: no limit's excess ever grows past the best it has reached (a broken limit never
+    gets worse, a satisfied one is never broken); joint rates and the tip speed within
+    their limits; status ``at_limit`` naming the first broken limit while outside; and
+    once inside, every promise of :class:`InvariantChecker`."""
+
+    def __init__(self, ctl: JogController) -> None:
+        self.ctl = ctl
+        self.cfg = ctl.config
+        self.best = excesses(self.cfg, ctl.alpha, ctl.beta)
+        self.inner = InvariantChecker(ctl)
+        self.outside_ticks = 0
+        self.on_wall = True  # it starts on the widened limits
+        #: Ticks outside where a joint's acceleration went over its limit.
+        self.accel_over = 0
+
+    def check(self, t: Tick, dt: float) -> bool:
+        """Check one tick; returns whether the pose is still outside."""
+        cfg = self.cfg
+        e = excesses(cfg, t.alpha, t.beta)
+        on_wall = self.on_wall  # the step started on a wall, or ends on one
+        self.on_wall = False
+        for key, value in e.items():
+            wall = max(self.best[key], 0.0)  # the limit as widened to admit the pose
+            assert value <= wall + 2e-12, (key, value, self.best[key], t)
+            self.on_wall = self.on_wall or value >= wall - WALL
+            self.best[key] = min(self.best[key], value)
+        now = [k for k in LIMIT_ORDER if e.get(k, 0.0) > 1e-12]
+        if not now:
+            self.inner.check(t, dt)
+            return False
+        self.outside_ticks += 1
+        assert t.status == "at_limit" and t.limit == reported_name(now[0]), (now, t)
+        ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+        values = (t.alpha, t.beta, t.alpha_rate, t.beta_rate, t.x, t.y, t.ref_x, t.ref_y)
+        assert all(math.isfinite(v) for v in values), t
+        assert abs(t.alpha_rate) <= ja.max_rate * (1 + TOL), t
+        assert abs(t.beta_rate) <= jb.max_rate * (1 + TOL), t
+        prev_tip, prev_rate = self.inner.prev_tip, self.inner.prev_rate
+        speed = math.hypot(t.x - prev_tip[0], t.y - prev_tip[1]) / dt
+        assert speed <= cfg.max_tip_speed * (1 + 1e-6), (speed, t)
+        acc = max(
+            abs(t.alpha_rate - prev_rate[0]) / dt / ja.max_accel,
+            abs(t.beta_rate - prev_rate[1]) / dt / jb.max_accel,
+        )
+        if acc > 1 + 1e-6:
+            # As inside: only where a position limit (here, widened or not) or the tip
+            # speed limit must win over the acceleration limit.
+            assert on_wall or self.on_wall or speed >= 0.999 * cfg.max_tip_speed, (
+                acc,
+                e,
+                self.best,
+                t,
+            )
+            self.accel_over += 1
+        self.inner.prev_rate = (t.alpha_rate, t.beta_rate)
+        self.inner.prev_tip = (t.x, t.y)
+        return True

@@ -20,6 +20,19 @@ returns the new joint targets. Each tick:
    configured ``elbow_preference``, so an inward command bends the elbow instead of
    stalling. Each joint moves toward its goal within its rate, acceleration and braking
    limits; a step that would break the floor or the box is shortened by bisection.
+
+**Starting outside the limits.** Bus servos report where they are, which may be just
+past a soft limit (an elbow at −5° with ``joints.beta.max_deg = −10``) or with the tip
+on the table below ``floor_m``. Such a pose is not frozen: every limit it breaks is
+widened to the pose itself (:meth:`Workspace.admit`), and after each step it is
+tightened again as far as the pose has come back (:meth:`Workspace.tighten`). With
+g_i(q) ≤ 0 the condition of limit i (e.g. g = β − β_max, g = floor − y), a step
+q → q′ is allowed iff g_i(q′) ≤ max(0, min over the poses so far of g_i): no broken
+limit gets worse and no satisfied one is broken. Every step above then works as it does
+at a wall (the tip slides with what remains of the command, joints brake before the
+widened bound), nothing moves without a command, and every tick reports ``at_limit``
+with ``limit`` the first broken limit until the pose is inside; from then on the limits
+are the configured ones again and nothing differs from an arm that started inside.
 """
 
 from __future__ import annotations
@@ -165,6 +178,22 @@ class JogController:
         self.sign = self._branch_sign(self.alpha, self.beta, self.ref)
         self.goal = (self.alpha, self.beta)
         self.stalled = 0
+        #: The first limit the pose breaks (a config key), or None: inside the limits.
+        #: A pose outside is admitted by widening the broken limits to it; each step may
+        #: then not make them worse, and they tighten as the pose comes back in.
+        self.outside = self.ws.admit(self.alpha, self.beta)
+
+    def outside_notice(self) -> str | None:
+        """What is wrong when the pose is outside its limits, in words (for a warning),
+        or None when it is inside."""
+        if self.outside is None:
+            return None
+        broken = "; ".join(self.ws.describe_broken(self.alpha, self.beta))
+        return (
+            f"the arm is outside its limits: {broken}. It moves only as far as a jog "
+            "takes it back inside (a step that would go further out is cut as at a wall); "
+            f"until it is inside, the status is at_limit with limit {self.outside}"
+        )
 
     def at_rest(self) -> bool:
         """True when nothing moves: rates zero and the reference on the commanded point."""
@@ -204,7 +233,11 @@ class JogController:
         scaled = False
         if vx == 0.0 and vy == 0.0 and self.at_rest():
             x, y = ws.tip(self.alpha, self.beta)
-            return Tick(self.alpha, self.beta, 0.0, 0.0, x, y, x, y, 0.0, 0.0, "stopped", None, 1.0)
+            if self.outside is not None:
+                status, limit = "at_limit", self.outside
+            else:
+                status = "stopped"
+            return Tick(self.alpha, self.beta, 0.0, 0.0, x, y, x, y, 0.0, 0.0, status, limit, 1.0)
 
         # 1. Speed limit, then rate limits by uniform scaling (direction kept).
         speed = math.hypot(vx, vy)
@@ -355,6 +388,12 @@ class JogController:
             self.stalled = 0
         self.alpha, self.beta = new_a, new_b
         self.rate = (rate_a, rate_b)
+        if self.outside is not None:
+            # Outside the limits: the step kept the widened ones; tighten them to it,
+            # and keep the commanded point within a floor or box side that moved in
+            # (the reference, projected each tick, could never land on it otherwise).
+            self.outside = ws.tighten(new_a, new_b)
+            self.cmd = ws.within_walls(*self.cmd)
 
         x, y = ws.tip(new_a, new_b)
         moving = rate_a != 0.0 or rate_b != 0.0 or vx != 0.0 or vy != 0.0
@@ -368,6 +407,8 @@ class JogController:
             status = "ok"
         else:
             status = "stopped"
+        if self.outside is not None:  # reported until the pose is back inside
+            status, limit = "at_limit", self.outside
         return Tick(new_a, new_b, rate_a, rate_b, x, y, nx, ny, vx, vy, status, limit, k)
 
     # ------------------------------------------------------------------ helpers

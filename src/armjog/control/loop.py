@@ -205,7 +205,8 @@ class JogLoop:
         """Connect the backend and start the controller from where the arm is.
 
         Where the backend reports positions, the controller starts from them (no jump);
-        otherwise from the config's start pose.
+        otherwise from the config's start pose. A pose outside the limits is logged as a
+        warning; the arm can then be jogged back in (see :class:`JogController`).
         """
         self.backend.connect()
         # After a reconnect, servos that cannot report keep the last targets.
@@ -217,6 +218,11 @@ class JogLoop:
         self.targets = pose
         self.controller = JogController(self.config, pose["alpha"], pose["beta"])
         self.fault = None
+        # Bus servos may power up just past a soft limit, or with the tip on the table
+        # below the floor: say so (the telemetry names the limit until it is inside).
+        notice = self.controller.outside_notice()
+        if notice is not None:
+            log.warning("%s", notice)
 
     def add_listener(self, callback: Callable[[Telemetry], None]) -> None:
         """Call ``callback(telemetry)`` after every tick, in the loop's thread."""
