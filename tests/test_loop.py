@@ -157,6 +157,10 @@ def test_fault_stops_commanding_reports_and_reconnects() -> None:
     assert ticks[0]["status"] == "fault" and "no answer" in ticks[0]["fault"]
     assert backend.writes == writes  # nothing more was commanded
     assert all(t["status"] == "fault" for t in ticks)
+    ticks = run_ticks(loop, clock, round(3.5 / CFG.dt))  # three reconnects fail
+    assert ticks[-1]["fault"] == (
+        "servo bus: no answer from id 2 (reconnect failed: servo bus: port is gone)"
+    )  # the first fault and the latest attempt, not one more copy per attempt
     backend.failing = False
     ticks = run_ticks(loop, clock, round(1.5 / CFG.dt))
     assert ticks[-1]["status"] == "stopped" and ticks[-1]["fault"] is None

@@ -497,7 +497,9 @@ class JogLoop:
                     self._awaiting_release = True
                     self.fault = RELEASE_TO_RESUME
             except BackendError as exc:
-                self.fault = f"{self.fault} (reconnect failed: {exc})" if self.fault else str(exc)
+                # The first fault, and the latest reconnect error (not every one).
+                first = (self.fault or "").split(" (reconnect failed: ")[0]
+                self.fault = f"{first} (reconnect failed: {exc})" if first else str(exc)
         ctl = self.controller
         assert ctl is not None
         x, y = ctl.tip()
