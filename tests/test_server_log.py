@@ -13,18 +13,11 @@ import errno
 import io
 import json
 import math
-import os
-import queue
 import re
-import shutil
 import signal
 import socket
-import subprocess
-import sys
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +37,7 @@ from armjog.moves.telemetry import load_telemetry
 from armjog.server import runner
 from armjog.server.runner import LOG_WRITE_INTERVAL_S, TelemetryLog
 from browser_support import TIMEOUT_S, wait_until
+from cli_support import armjog
 from test_moves_support import GRIPPER_ARM, arm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,81 +45,6 @@ EXAMPLE = ROOT / "examples" / "desk_arm.toml"
 
 
 # ---------------------------------------------------------------------- the command
-def armjog_command() -> list[str]:
-    """The installed console script if it is next to this Python, else the same main."""
-    script = Path(sys.executable).with_name("armjog")
-    if script.exists():
-        return [str(script)]
-    found = shutil.which("armjog")
-    return [found] if found else [sys.executable, "-m", "armjog.cli.main"]
-
-
-class Running:
-    """An armjog process, its output (stdout and stderr) collected line by line."""
-
-    def __init__(self, args: list[str]) -> None:
-        self.process = subprocess.Popen(
-            [*armjog_command(), *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env={**_environment(), "PYTHONUNBUFFERED": "1"},
-            cwd=ROOT,
-        )
-        self.lines: list[str] = []
-        self._queue: queue.Queue[str | None] = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            self._queue.put(line)
-        self._queue.put(None)
-
-    def wait_for(self, pattern: str) -> re.Match[str]:
-        regex = re.compile(pattern)
-        deadline = time.monotonic() + TIMEOUT_S
-        for line in self.lines:
-            if m := regex.search(line):
-                return m
-        while time.monotonic() < deadline:
-            try:
-                line = self._queue.get(timeout=max(0.01, deadline - time.monotonic()))
-            except queue.Empty:
-                break
-            if line is None:
-                raise AssertionError(f"armjog exited before printing {pattern!r}:\n{self.output}")
-            self.lines.append(line)
-            if m := regex.search(line):
-                return m
-        raise AssertionError(f"no {pattern!r} within {TIMEOUT_S} s:\n{self.output}")
-
-    def finish(self) -> int:
-        rc = self.process.wait(TIMEOUT_S)
-        while (line := self._queue.get(timeout=TIMEOUT_S)) is not None:
-            self.lines.append(line)
-        return rc
-
-    @property
-    def output(self) -> str:
-        return "".join(self.lines)
-
-
-def _environment() -> dict[str, str]:
-    return {k: v for k, v in os.environ.items() if k != "ARMJOG_TOKEN"}
-
-
-@contextmanager
-def armjog(*args: str) -> Iterator[Running]:
-    running = Running(list(args))
-    try:
-        yield running
-    finally:
-        if running.process.poll() is None:
-            running.process.kill()
-            running.process.wait(TIMEOUT_S)
-
-
 def jog(ws: Any, vx: float, vy: float, seconds: float) -> None:
     """Hold a jog for ``seconds`` (resent at 40 Hz, as a page does), then let go."""
     end = time.monotonic() + seconds
