@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import sys
@@ -13,37 +12,15 @@ from collections.abc import Iterator
 from typing import IO, Any
 
 from armjog.cli.common import add_config_arguments, load, open_backend, signals_as_interrupt
-from armjog.config import ARM_JOINTS, ArmConfig
+from armjog.config import ArmConfig
 from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.commands import TimedCommand, parse_command
 from armjog.control.loop import JogLoop, Telemetry
 from armjog.errors import CommandError
+from armjog.moves.telemetry import log_keys, log_line
 
 #: With the sim clock, give up waiting for the arm to come to rest after this long, s.
 MAX_SETTLE_S = 30.0
-
-#: Keys written per tick (the loop's telemetry has a few more).
-LOG_KEYS = (
-    "t",
-    "alpha",
-    "beta",
-    "alpha_rate",
-    "beta_rate",
-    "x",
-    "y",
-    "cmd_vx",
-    "cmd_vy",
-    "status",
-    "limit",
-    "scale",
-    "fault",
-)
-
-
-def log_keys(config: ArmConfig) -> tuple[str, ...]:
-    """The keys a log line has: :data:`LOG_KEYS`, and ``joints`` ({name: rad}, every
-    joint's target) when the arm has joints beyond the planar pair."""
-    return LOG_KEYS + (("joints",) if set(config.joints) - set(ARM_JOINTS) else ())
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -92,7 +69,7 @@ class _Writer:
         if self.broken:
             return
         try:
-            self.out.write(json.dumps({k: telemetry[k] for k in self.keys}) + "\n")
+            self.out.write(log_line(telemetry, self.keys))
         except BrokenPipeError:
             self.broken = True
             # Further writes, and the flush at exit, go nowhere instead of failing.

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import sys
 import time
@@ -13,14 +12,13 @@ from pathlib import Path
 from typing import IO, Any
 
 from armjog.cli.common import add_config_arguments, load, open_backend, signals_as_interrupt
-from armjog.cli.drive_cmd import log_keys
 from armjog.config import ArmConfig
 from armjog.control.clock import Clock, RateLimiter, SimClock
 from armjog.control.loop import JogLoop, Telemetry
 from armjog.errors import ArmjogError
 from armjog.moves.program import ProgramPlan, load_program, plan_program
 from armjog.moves.teach import TOLERANCE_M, program_from_log
-from armjog.moves.telemetry import load_telemetry
+from armjog.moves.telemetry import load_telemetry, log_keys, log_line
 from armjog.moves.trajectory import Timeline
 
 #: After the program, give the arm this long to come to rest, s.
@@ -165,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
             keys = log_keys(config)
 
             def write(tel: Telemetry) -> None:
-                log_file.write(json.dumps({k: tel[k] for k in keys}) + "\n")
+                log_file.write(log_line(tel, keys))
 
             loop.add_listener(write)
         loop.connect()
@@ -178,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _execute(loop: JogLoop, config: ArmConfig, program: Any, args: argparse.Namespace) -> int:
     clock = loop.clock
+    loop.enter_realtime()  # this thread ticks
     # Hobby servos creep to the start pose on their own first: wait for them.
     deadline = clock.now() + SETTLE_S
     while getattr(loop.backend, "settling", False) and clock.now() < deadline:

@@ -6,8 +6,8 @@ says otherwise; any other address needs an access token, generated and printed i
 the URL unless ``--token`` or ``ARMJOG_TOKEN`` gives one. ``--tls-cert`` and
 ``--tls-key`` serve https (and wss), which browsers need off localhost for the Gamepad
 API. ``--log FILE`` records every control tick as a JSON line, as ``armjog drive --log``
-does, for ``armjog teach``, ``armjog plot log`` and ``armjog animate``. Ctrl-C or
-SIGTERM stops the arm first, then closes the sockets and the backend, then the log.
+does, for ``armjog teach``, ``armjog plot log`` and ``armjog animate``. Ctrl-C, SIGTERM
+or SIGHUP stops the arm first, then closes the sockets and the backend, then the log.
 """
 
 from __future__ import annotations
@@ -21,9 +21,8 @@ import threading
 import webbrowser
 from typing import TYPE_CHECKING, Any
 
-from armjog.cli.common import add_config_arguments, load, open_backend
+from armjog.cli.common import UsageError, add_config_arguments, load, open_backend
 from armjog.config import ArmConfig, default_config, load_config
-from armjog.errors import ArmjogError
 
 if TYPE_CHECKING:  # the web extra's: imported when serving
     from armjog.server.runner import TelemetryLog, TlsFiles
@@ -51,10 +50,6 @@ then: {command} --host 0.0.0.0 --tls-cert armjog-cert.pem --tls-key armjog-key.p
 The browser warns once about a self-signed certificate (accept it, or install the
 certificate on the phone as trusted); the page and its WebSocket then use https and wss.
 """
-
-
-class _UsageError(ArmjogError, ValueError):
-    """Bad arguments (exit status 2)."""
 
 
 class _HelpFormatter(argparse.HelpFormatter):
@@ -144,7 +139,7 @@ def run_sim(args: argparse.Namespace) -> int:
 
 def run_serve(args: argparse.Namespace) -> int:
     if args.config is None:
-        raise _UsageError("serve needs --config FILE (armjog sim runs the built-in desk arm)")
+        raise UsageError("serve needs --config FILE (armjog sim runs the built-in desk arm)")
     return _serve(args, load(args), args.backend)
 
 
@@ -157,7 +152,7 @@ def _token(args: argparse.Namespace) -> tuple[str | None, bool]:
         try:
             return check_token(given), False
         except ValueError as exc:
-            raise _UsageError(str(exc)) from None
+            raise UsageError(str(exc)) from None
     if is_loopback_host(args.host):
         return None, False
     return generate_token(), True
@@ -171,18 +166,18 @@ def _tls(args: argparse.Namespace) -> TlsFiles | None:
     if cert is None and key is None:
         return None
     if key is None:
-        raise _UsageError("--tls-cert needs --tls-key FILE too (the certificate's private key)")
+        raise UsageError("--tls-cert needs --tls-key FILE too (the certificate's private key)")
     if cert is None:
-        raise _UsageError("--tls-key needs --tls-cert FILE too (the certificate)")
+        raise UsageError("--tls-key needs --tls-cert FILE too (the certificate)")
     try:
         return load_tls(cert, key)
     except TlsError as exc:
-        raise _UsageError(str(exc)) from None
+        raise UsageError(str(exc)) from None
 
 
 def _open_log(args: argparse.Namespace, config: ArmConfig) -> TelemetryLog | None:
     """The --log file, opened to check it can be written (None without the flag)."""
-    from armjog.cli.drive_cmd import log_keys
+    from armjog.moves.telemetry import log_keys
     from armjog.server.runner import TelemetryLog
 
     if args.log is None:
@@ -193,8 +188,8 @@ def _open_log(args: argparse.Namespace, config: ArmConfig) -> TelemetryLog | Non
         raise _cannot_write_log(args.log, exc) from None
 
 
-def _cannot_write_log(path: str, exc: OSError) -> _UsageError:
-    return _UsageError(f"--log: cannot write {path}: {exc.strerror or exc}")
+def _cannot_write_log(path: str, exc: OSError) -> UsageError:
+    return UsageError(f"--log: cannot write {path}: {exc.strerror or exc}")
 
 
 def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None) -> int:
@@ -211,7 +206,7 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
 
     name = f"armjog {args.command}"
     if not 0 <= args.port <= 65535:
-        raise _UsageError(f"--port must be within 0..65535, got {args.port}")
+        raise UsageError(f"--port must be within 0..65535, got {args.port}")
     token, generated = _token(args)
     tls = _tls(args)
     https = tls is not None

@@ -113,6 +113,8 @@ class JogLoop:
         self.realtime = "normal"
         #: Reconnected after a fault while a jog was held: wait for a stop or zero jog.
         self._awaiting_release = False
+        #: The message of the fault in progress (``fault`` adds the latest reconnect error).
+        self._first_fault = ""
         self.rejected = 0
         self.last_rejection: str | None = None
         self.fault: str | None = None
@@ -289,7 +291,7 @@ class JogLoop:
         stale jog that the watchdog has stopped counts as nothing."""
         c = self.controller
         cmd = self._command
-        stale = not cmd.hold and self.clock.now() - cmd.received > self.config.command_timeout
+        stale = self._stale(cmd, self.clock.now())
         return (
             c is not None
             and c.rate == (0.0, 0.0)
@@ -357,7 +359,7 @@ class JogLoop:
             status_override = "stopped" if cmd.kind == "stop" else None
         elif cmd.kind == "rejected":
             status_override = "rejected"
-        elif not cmd.hold and now - cmd.received > self.config.command_timeout:
+        elif self._stale(cmd, now):
             vx = vy = 0.0
             status_override = "timeout"
 
@@ -464,7 +466,7 @@ class JogLoop:
 
     def _enter_fault(self, now: float, message: str) -> None:
         log.error("backend fault: %s; motion stopped, reconnecting", message)
-        self.fault = message
+        self.fault = self._first_fault = message
         self._awaiting_release = False
         self._next_reconnect = now + RECONNECT_INTERVAL_S
         with self._lock:  # a fault cancels the command: nothing resumes by itself
@@ -498,8 +500,7 @@ class JogLoop:
                     self.fault = RELEASE_TO_RESUME
             except BackendError as exc:
                 # The first fault, and the latest reconnect error (not every one).
-                first = (self.fault or "").split(" (reconnect failed: ")[0]
-                self.fault = f"{first} (reconnect failed: {exc})" if first else str(exc)
+                self.fault = f"{self._first_fault} (reconnect failed: {exc})"
         ctl = self.controller
         assert ctl is not None
         x, y = ctl.tip()
@@ -512,7 +513,11 @@ class JogLoop:
     def _held(self, cmd: Command, now: float) -> bool:
         """Whether ``cmd`` is a motion someone is still commanding (not stale)."""
         moving = cmd.kind == "jog" and (cmd.vx != 0.0 or cmd.vy != 0.0)
-        return moving and (cmd.hold or now - cmd.received <= self.config.command_timeout)
+        return moving and not self._stale(cmd, now)
+
+    def _stale(self, cmd: Command, now: float) -> bool:
+        """A live (not held) command older than ``command_timeout_s``: the watchdog's."""
+        return not cmd.hold and now - cmd.received > self.config.command_timeout
 
     def _publish(self, telemetry: Telemetry) -> None:
         self.telemetry = telemetry

@@ -14,12 +14,42 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from armjog.config import ARM_JOINTS, ArmConfig
 from armjog.errors import ArmjogError
 
 #: Keys every record must have, as finite numbers.
 REQUIRED = ("t", "alpha", "beta", "x", "y")
 #: Numeric keys read when present (NaN where a record lacks one).
 OPTIONAL = ("alpha_rate", "beta_rate", "cmd_vx", "cmd_vy", "scale")
+
+
+#: Keys written per tick (the loop's telemetry has a few more).
+LOG_KEYS = (
+    "t",
+    "alpha",
+    "beta",
+    "alpha_rate",
+    "beta_rate",
+    "x",
+    "y",
+    "cmd_vx",
+    "cmd_vy",
+    "status",
+    "limit",
+    "scale",
+    "fault",
+)
+
+
+def log_keys(config: ArmConfig) -> tuple[str, ...]:
+    """The keys a log line has: :data:`LOG_KEYS`, and ``joints`` ({name: rad}, every
+    joint's target) when the arm has joints beyond the planar pair."""
+    return LOG_KEYS + (("joints",) if set(config.joints) - set(ARM_JOINTS) else ())
+
+
+def log_line(telemetry: dict[str, Any], keys: tuple[str, ...]) -> str:
+    """One log line: the ``keys`` of a tick's telemetry as a JSON object, and a newline."""
+    return json.dumps({k: telemetry[k] for k in keys}) + "\n"
 
 
 class TelemetryError(ArmjogError, ValueError):

@@ -3,7 +3,7 @@
 :func:`bind` opens the listening socket first, so port 0 gives a known free port
 before anything starts; :func:`load_tls` checks a certificate and its key then too,
 for serving https (:class:`TlsFiles`). :class:`ArmUvicorn` stops the arm the moment
-Ctrl-C or SIGTERM arrives (then uvicorn closes the sockets and the app's lifespan
+Ctrl-C, SIGTERM or SIGHUP arrives (then uvicorn closes the sockets and the app's lifespan
 shuts the loop down) and exits normally instead of re-raising the signal.
 :class:`TelemetryLog` records every tick of the loop as a JSON line (``--log``).
 :class:`BackgroundServer` runs a whole server in a thread, for tests and benchmarks.
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import ipaddress
-import json
 import os
 import signal
 import socket
@@ -31,6 +30,7 @@ import uvicorn
 
 from armjog.config import ArmConfig
 from armjog.control.loop import JogLoop, Telemetry
+from armjog.moves.telemetry import log_line
 from armjog.server.app import ArmServer, create_app
 from armjog.server.auth import TOKEN_PARAM, AccessPolicy, uvicorn_log_config
 
@@ -206,12 +206,13 @@ LOG_BUFFER_BYTES = 64 * 1024
 
 class TelemetryLog:
     """Records a jog loop's every tick as one JSON line: the format ``armjog drive
-    --log`` writes (``keys`` are :func:`armjog.cli.drive_cmd.log_keys`), which ``armjog
+    --log`` writes (``keys`` are :func:`armjog.moves.telemetry.log_keys`), which ``armjog
     teach``, ``armjog plot log`` and ``armjog animate`` read.
 
     It is the loop's listener (``loop.add_listener(log)``), called in the loop's thread
-    at the control rate, so it only formats the line and queues it. A writer thread
-    appends the queued lines to the buffered file every :data:`LOG_WRITE_INTERVAL_S`,
+    at the control rate, so it only queues the tick's telemetry (a fresh dict each tick).
+    A writer thread formats the queued ticks and appends them to the buffered file every
+    :data:`LOG_WRITE_INTERVAL_S`,
     so the loop's thread never waits for the disk and nothing is flushed per tick.
     :meth:`close` writes the rest, flushes and closes the file. A failing write (a
     full disk) ends the recording, not the session: :attr:`error` says why.
@@ -237,7 +238,7 @@ class TelemetryLog:
         )
         self._lock = threading.Lock()  # the queue and the flags (held for no I/O)
         self._write_lock = threading.Lock()  # the file: one writer at a time
-        self._pending: list[str] = []
+        self._pending: list[Telemetry] = []
         self._closed = False
         self._started = False
         self._wake = threading.Event()
@@ -274,10 +275,9 @@ class TelemetryLog:
                 os.unlink(self.path)
 
     def __call__(self, telemetry: Telemetry) -> None:
-        line = json.dumps({k: telemetry[k] for k in self.keys}) + "\n"
         with self._lock:
             if not self._closed and self.error is None:
-                self._pending.append(line)
+                self._pending.append(telemetry)
 
     def _run(self) -> None:
         while not self._wake.wait(LOG_WRITE_INTERVAL_S):
@@ -290,7 +290,7 @@ class TelemetryLog:
             if not lines or self.error is not None or self._file.closed:
                 return
             try:
-                self._file.write("".join(lines))
+                self._file.write("".join(log_line(t, self.keys) for t in lines))
             except OSError as exc:
                 self._fail(exc)
                 return
