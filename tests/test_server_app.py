@@ -14,10 +14,10 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 
 from armjog.backends.base import Backend
-from armjog.cli.drive_cmd import LOG_KEYS
 from armjog.config import default_config
 from armjog.control.loop import JogLoop
 from armjog.errors import BackendIOError
+from armjog.moves.telemetry import LOG_KEYS
 from armjog.server import schema
 from armjog.server.runner import BackgroundServer
 from browser_support import (
@@ -94,6 +94,7 @@ def test_api_state_has_telemetry_geometry_and_the_region(server: BackgroundServe
     assert len(ws["singular_rings"]) == 2
     assert state["session"] == {"driver": None, "clients": 0, "max_clients": 16}
     assert state["server"]["backend"] == "sim"
+    assert state["server"]["loop_scheduling"] == "normal"  # no realtime_priority configured
     assert state["server"]["arm_name"] == "built-in desk arm"
     assert state["server"]["state_hz"] >= 30
 

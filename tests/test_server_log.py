@@ -27,13 +27,12 @@ import pytest
 from websockets.sync.client import connect
 
 from armjog.cli import drive_cmd, sim_cmd
-from armjog.cli.drive_cmd import log_keys
 from armjog.cli.main import main
 from armjog.config import ArmConfig, default_config
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop
 from armjog.moves.program import parse_program
-from armjog.moves.telemetry import load_telemetry
+from armjog.moves.telemetry import load_telemetry, log_keys
 from armjog.server import runner
 from armjog.server.runner import LOG_WRITE_INTERVAL_S, TelemetryLog
 from browser_support import TIMEOUT_S, wait_until

@@ -116,6 +116,7 @@ class ArmServer:
                 "move_link_timeout_s": schema.MOVE_LINK_TIMEOUT_S,
                 "client_key_header": schema.CLIENT_KEY_HEADER,
                 "backend": self.loop.backend.kind,
+                "loop_scheduling": self.loop.realtime,
                 "arm_name": arm_name(self.loop.config.source),
             },
         }
