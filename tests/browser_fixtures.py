@@ -1,8 +1,9 @@
-"""The fixtures every browser test module uses (registered in conftest.py).
+"""Fixtures the browser and server test modules share (registered in conftest.py).
 
 ``browser`` is one headless Chromium per module (Debian's, by path; see
 :func:`browser_support.require_chromium`), ``server`` a fresh armjog server on loopback
-per test, ``pages`` the pages a test opens, none of which may log an unexpected error.
+per test (a module may define its own instead), ``pages`` the pages a test opens, none
+of which may log an unexpected error.
 Without Playwright the browser tests are skipped, unless ARMJOG_REQUIRE_BROWSER is set
 (as in CI), where that is an error.
 """

@@ -14,5 +14,5 @@ settings.register_profile("armjog", derandomize=True, deadline=None, print_blob=
 settings.register_profile("explore", deadline=None, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "armjog"))
 
-#: The browser tests' fixtures (browser, server, pages).
+#: The browser and server tests' fixtures (browser, server, pages).
 pytest_plugins = ["browser_fixtures"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import httpx
@@ -32,12 +32,6 @@ from browser_support import (
 )
 
 TOKEN = "test-token-0123456789abcdef"
-
-
-@pytest.fixture
-def server() -> Iterator[BackgroundServer]:
-    with running_server() as s:
-        yield s
 
 
 def ws_connect(server: BackgroundServer, **kwargs: Any) -> ClientConnection:

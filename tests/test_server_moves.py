@@ -36,12 +36,6 @@ from test_moves_support import GRIPPER_ARM, arm
 TOKEN = "moves-test-token-0123456789ab"
 
 
-@pytest.fixture
-def server() -> Iterator[BackgroundServer]:
-    with running_server() as s:
-        yield s
-
-
 @contextlib.contextmanager
 def client(server: BackgroundServer, **kwargs: Any) -> Iterator[tuple[ClientConnection, str, str]]:
     """A socket, its key and its role."""
