@@ -26,7 +26,7 @@ from typing import Any
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import HardwareBackend, import_extra
-from armjog.backends.calibration import Calibration, check_overshoot
+from armjog.backends.calibration import Calibration
 from armjog.errors import BackendError, BackendIOError
 
 try:  # pyserial's flush() raises termios.error, not an OSError, when the adapter vanishes
@@ -104,12 +104,11 @@ class BusServoBackend(HardwareBackend):
         on_stop: str = "hold",
         check_interval_s: float = 0.1,
     ) -> None:
-        super().__init__(calibration.names)
+        super().__init__(calibration)
         self.sdk = import_extra(self.sdk_module, self.kind)
         self.port = port
         self.baud_rate = baud_rate
         self.ids = dict(ids)
-        self.calibration = calibration
         self._clock = clock
         self.on_stop = on_stop
         self.check_interval_s = check_interval_s
@@ -122,8 +121,6 @@ class BusServoBackend(HardwareBackend):
         self.models: dict[str, int] = {}
         self.present_ticks: dict[str, int] = {}
         self.servo_warnings: dict[str, str] = {}
-        self.clamped: tuple[str, ...] = ()
-        self.clamp_events = 0
         self.torque_on = False
 
     units = "ticks"
@@ -293,13 +290,7 @@ class BusServoBackend(HardwareBackend):
         merged = dict(self._target_model)
         for name, value in targets_rad.items():
             merged[name] = self._target_value(name, value)
-        command = self.calibration.units_from_model(merged)
-        if command.clamped:
-            self.clamp_events += 1
-        self.clamped = command.clamped
-        refused = check_overshoot(command, self.calibration, "ticks")
-        if refused is not None:  # not sent; the link is fine, so no fault of the transport
-            raise self._refused(refused)
+        command = self._motor_command(merged, "ticks")
         goals = {name: round(u) for name, u in command.units.items()}
         self._guard(lambda: self._write_goals(goals))
         self._target_model = merged

@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import DeviceFaultError, HardwareBackend
-from armjog.backends.calibration import Calibration, check_overshoot
+from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
 
@@ -67,8 +67,7 @@ class PwmServoBackend(HardwareBackend):
         pulse_bounds_us: tuple[float, float],
         state: PoseStateFile | None = None,
     ) -> None:
-        super().__init__(calibration.names)
-        self.calibration = calibration
+        super().__init__(calibration)
         self._clock = clock
         self.addresses = dict(addresses)
         self._ramp_rad_s = math.radians(startup_speed_dps)
@@ -81,8 +80,6 @@ class PwmServoBackend(HardwareBackend):
         self._ramping = True
         self._ramp_t: float | None = None
         self._released = False
-        self.clamped: tuple[str, ...] = ()
-        self.clamp_events = 0
         self.jumped: tuple[str, ...] = ()
 
     # -- what a transport provides -------------------------------------------------------
@@ -147,13 +144,7 @@ class PwmServoBackend(HardwareBackend):
             raise BackendError(
                 f"the first write must give every joint; missing {', '.join(missing)}"
             )
-        command = self.calibration.units_from_model(merged)
-        if command.clamped:
-            self.clamp_events += 1
-        self.clamped = command.clamped
-        refused = check_overshoot(command, self.calibration, "µs")
-        if refused is not None:  # not sent; the link is fine, so no fault of the transport
-            raise self._refused(refused)
+        command = self._motor_command(merged, "µs")
         self._target_model = merged
         self._target_units = command.units
         self._output(command.units)

@@ -17,6 +17,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import Any
 
+from armjog.backends.calibration import Calibration, MotorCommand, check_overshoot
 from armjog.errors import BackendError, BackendIOError, MissingExtraError
 
 
@@ -120,13 +121,36 @@ class HardwareBackend(Backend):
     #: ``"hold"`` or ``"torque_off"``, as the subclasses are configured.
     on_stop = "hold"
 
-    def __init__(self, joint_names: tuple[str, ...]) -> None:
-        super().__init__(joint_names)
+    def __init__(self, calibration: Calibration) -> None:
+        super().__init__(calibration.names)
+        self.calibration = calibration
         self.connected = False
         self.faults = 0
         self.last_fault: str | None = None
         #: What became of the joints at the last fault with ``on_stop = "torque_off"``.
         self.after_fault: str | None = None
+        #: The joints the last command clamped into their calibrated ranges.
+        self.clamped: tuple[str, ...] = ()
+        #: Commands that clamped a joint, so far.
+        self.clamp_events = 0
+
+    def _motor_command(self, model: dict[str, float], unit: str) -> MotorCommand:
+        """The motor units (``unit``: "µs", "ticks") for the model angles ``model``,
+        each clamped into its calibrated range; clamps are counted in :attr:`clamped`
+        and :attr:`clamp_events`.
+
+        Raises:
+            BackendIOError: a motor clamped far beyond its range (see
+                :func:`~armjog.backends.calibration.check_overshoot`); nothing is sent.
+        """
+        command = self.calibration.units_from_model(model)
+        if command.clamped:
+            self.clamp_events += 1
+        self.clamped = command.clamped
+        refused = check_overshoot(command, self.calibration, unit)
+        if refused is not None:  # not sent; the link is fine, so no fault of the transport
+            raise self._refused(refused)
+        return command
 
     @abstractmethod
     def _close_transport(self) -> None:
