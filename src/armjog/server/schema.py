@@ -137,18 +137,6 @@ class AliveMessage(_Message):
     type: Literal["alive"]
 
 
-ClientMessage = Annotated[
-    JogMessage
-    | StopMessage
-    | TakeOverMessage
-    | ReleaseMessage
-    | ProgramPauseMessage
-    | ProgramResumeMessage
-    | ProgramStopMessage
-    | AliveMessage,
-    Field(discriminator="type"),
-]
-
 ParsedMessage = (
     JogMessage
     | StopMessage
@@ -159,6 +147,8 @@ ParsedMessage = (
     | ProgramStopMessage
     | AliveMessage
 )
+
+ClientMessage = Annotated[ParsedMessage, Field(discriminator="type")]
 
 _ADAPTER: TypeAdapter[Any] = TypeAdapter(ClientMessage)
 
