@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import os
 import sys
 import threading
@@ -159,22 +158,15 @@ def _is_joint(item: TimedCommand | CommandError) -> bool:
 
 
 def _apply(loop: JogLoop, item: TimedCommand, hold: bool, at: float | None = None) -> None:
-    """Give the loop one parsed line: a jog, a stop, or a joint's new angle (checked
-    against that joint's limits: a bad one is reported and treated as stop)."""
+    """Give the loop one parsed line: a jog, a stop, or a joint's new angle (a bad one,
+    e.g. outside that joint's limits, is reported and treated as stop)."""
     if item.joint is None:
         if item.stop:
             loop.stop(source="commands", at=at)
         else:
             loop.jog(item.vx, item.vy, source="commands", hold=hold, at=at)
         return
-    joint = loop.config.joints.get(item.joint)
     try:
-        if joint is not None and not joint.min_rad <= item.angle_rad <= joint.max_rad:
-            raise CommandError(
-                f"joint {item.joint!r}: {math.degrees(item.angle_rad):g} deg is outside "
-                f"joints.{item.joint} limits [{math.degrees(joint.min_rad):g}, "
-                f"{math.degrees(joint.max_rad):g}] deg"
-            )
         loop.set_joint(item.joint, item.angle_rad)
     except CommandError as exc:
         error = CommandError(f"line {item.line}: {exc}")

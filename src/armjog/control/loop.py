@@ -170,11 +170,11 @@ class JogLoop:
 
     def set_joint(self, name: str, angle_rad: float) -> None:
         """Move a joint outside the planar pair (a gripper, a wrist) to ``angle_rad``,
-        at up to its rate limit, clamped to its limits.
+        at up to its rate limit.
 
         Raises:
-            CommandError: for ``alpha``/``beta`` (jog those), an unknown joint, or a
-                non-finite angle.
+            CommandError: for ``alpha``/``beta`` (jog those), an unknown joint, a
+                non-finite angle, or one outside the joint's limits (nothing moves).
         """
         if name in ARM_JOINTS or name not in self.config.joints:
             others = [n for n in self.config.joints if n not in ARM_JOINTS]
@@ -185,7 +185,12 @@ class JogLoop:
         if not math.isfinite(angle_rad):
             raise CommandError(f"joint {name!r}: angle must be finite, got {angle_rad!r}")
         j = self.config.joints[name]
-        with self._lock:
+        if not j.min_rad - 1e-12 <= angle_rad <= j.max_rad + 1e-12:
+            raise CommandError(
+                f"joint {name!r}: {math.degrees(angle_rad):g} deg is outside joints.{name} "
+                f"limits [{math.degrees(j.min_rad):g}, {math.degrees(j.max_rad):g}] deg"
+            )
+        with self._lock:  # (within rounding of a limit: exactly on it)
             self._extra_goals[name] = min(j.max_rad, max(j.min_rad, float(angle_rad)))
 
     @property
