@@ -253,6 +253,29 @@ def test_the_loop_thread_survives_an_unexpected_error() -> None:
         loop.shutdown()
 
 
+def test_shutdown_waits_for_a_tick_that_has_seen_its_stop() -> None:
+    """The race CI once lost: shutdown posted its stop while a tick was running (here
+    held inside a listener) with the arm already at rest, ended the thread after that
+    tick, and the last telemetry was from before the stop (a fault waiting for a release
+    stayed the last word). The last telemetry must answer the shutdown's stop."""
+    loop = JogLoop(CFG, None, RateLimiter(CFG.rate_hz))
+    in_tick, release = threading.Event(), threading.Event()
+
+    def hold_one_tick(telemetry: dict) -> None:
+        if not in_tick.is_set():
+            in_tick.set()
+            release.wait(5)
+
+    loop.start()
+    loop.add_listener(hold_one_tick)
+    assert in_tick.wait(5)
+    seq_before = loop._seq
+    threading.Timer(0.3, release.set).start()
+    loop.shutdown()
+    assert not loop.running
+    assert loop.telemetry["cmd_seq"] > seq_before, loop.telemetry
+
+
 def test_invariants_hold_through_the_loop_with_the_simulated_servos() -> None:
     loop, clock = make_loop()
     checker = InvariantChecker(loop.controller)

@@ -310,10 +310,14 @@ class JogLoop:
     def shutdown(self, timeout_s: float = 2.0) -> None:
         """Stop the arm (decelerating, up to ``timeout_s`` on the real clock), end the
         loop, and leave the backend stopped and closed."""
-        self.stop(source="shutdown")
+        seq = self.stop(source="shutdown")
         if self._thread is not None and self._thread.is_alive():
             deadline = self.clock.now() + timeout_s
-            while not self.at_rest() and self.clock.now() < deadline:
+            # at rest, and a tick has seen the stop (else its telemetry, e.g. a fault
+            # waiting for a release, would be the last word although the stop ends it)
+            while (
+                not self.at_rest() or self.telemetry.get("cmd_seq", -1) < seq
+            ) and self.clock.now() < deadline:
                 threading.Event().wait(self.dt)
             self._stop_event.set()
             self._thread.join(timeout=timeout_s)
