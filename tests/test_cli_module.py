@@ -27,4 +27,4 @@ def test_python_dash_m_passes_the_exit_status() -> None:
         check=False,
     )
     assert out.returncode == 1  # check-config: problems found
-    assert "no-such-arm.toml" in out.stderr
+    assert "no-such-arm.toml" in out.stdout
