@@ -320,7 +320,9 @@ def test_the_loop_warns_reports_and_lets_the_arm_be_jogged_back(
 
 def test_the_watchdog_still_stops_an_arm_outside(caplog: pytest.LogCaptureFixture) -> None:
     """A live jog that goes stale while the pose is still outside: the arm decelerates
-    to rest (status stays at_limit, naming the limit, since the pose is still out)."""
+    to rest. The status says at_limit while the jog is live, then timeout (the
+    watchdog's stop is news); the limit field names the limit throughout, since the pose
+    is still out."""
     case = CASES[IDS.index("so101-elbow")]
     cfg = case.cfg
     loop, clock = _loop_from(case)
@@ -334,6 +336,10 @@ def test_the_watchdog_still_stops_an_arm_outside(caplog: pytest.LogCaptureFixtur
         ticks.append(loop.tick())
     assert ticks[-1]["alpha_rate"] == 0.0 and ticks[-1]["beta_rate"] == 0.0
     assert ctl.outside is not None  # 0.1 s at 5 mm/s does not bring it in
-    assert all(t["status"] == "at_limit" and t["limit"] == ctl.outside for t in ticks)
+    assert all(t["limit"] == ctl.outside for t in ticks)
+    live = [t for t in ticks if t["status"] != "timeout"]
+    assert live and all(t["status"] == "at_limit" for t in live)
+    assert all(t["status"] == "timeout" for t in ticks[len(live) :])
+    assert len(live) * cfg.dt <= cfg.command_timeout + 2 * cfg.dt
     moved = excesses(cfg, ctl.alpha, ctl.beta)["joints.beta.max_deg"]
     assert 0.0 < moved < excesses(cfg, *case.pose)["joints.beta.max_deg"]  # it came in a bit

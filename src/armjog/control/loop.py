@@ -36,6 +36,13 @@ RELEASE_TO_RESUME = (
 #: Ticks between refreshes of the backend's status in telemetry.
 STATUS_EVERY_TICKS = 20
 
+#: Command states the telemetry's status shows over any the motion has, at_limit too:
+#: the watchdog stopped the arm, or a command was refused. (A plain stop, or hobby
+#: servos still starting, give way to at_limit, which says more then.)
+NEWS_STATUSES = ("timeout", "rejected")
+#: Tick statuses of the motion alone, which any command state overrides.
+MOTION_STATUSES = ("ok", "scaled", "stopped", "near_singular")
+
 Telemetry = dict[str, Any]
 
 
@@ -400,8 +407,12 @@ class JogLoop:
             return self._faulted(now, cmd)
 
         status = t.status
-        if status_override is not None and status in ("ok", "scaled", "stopped", "near_singular"):
-            # The command's state tells more than the motion's while it decelerates.
+        # The command's state tells more than the motion's while it decelerates; the
+        # watchdog's or a refusal's even at a limit (an arm that started outside is
+        # at_limit on every tick), where the limit field still names the limit.
+        if status_override is not None and (
+            status_override in NEWS_STATUSES or status in MOTION_STATUSES
+        ):
             status = status_override
         mode = "move" if trajectory is not None and point is not None else "jog"
         progress = trajectory.progress() if trajectory is not None else None
