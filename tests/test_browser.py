@@ -106,12 +106,18 @@ def test_keys_move_the_tip_the_right_way_and_release_stops_it(
         start = tip(server)
         p.keyboard.down(key)
         wait_until(moved(server, start, 0.012), what=f"{key} to move the tip")
-        released_at = tip(server)
+        ticks: list[dict[str, Any]] = []
+        server.loop.add_listener(ticks.append)
         p.keyboard.up(key)
         rest = wait_at_rest(server)
+        server.loop.remove_listener(ticks.append)
         assert rest["status"] == "stopped", key  # the page sent stop, not the watchdog
         assert_direction(start, (rest["x"], rest["y"]), ux, uy)
-        assert math.dist((rest["x"], rest["y"]), released_at) < 0.015  # it braked
+        # It braked: from the first tick that had the stop. (Measured from before the
+        # key went up, the bound also held the key-up's way through the browser and the
+        # socket, at 0.1 m/s, to 90 ms: a loaded machine took longer.)
+        braking = next(t for t in ticks if t["status"] == "stopped")
+        assert math.dist((rest["x"], rest["y"]), (braking["x"], braking["y"])) < 0.015, key
         assert_stays_still(server)
 
 

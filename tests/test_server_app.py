@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import httpx
@@ -30,6 +30,7 @@ from browser_support import (
     wait_until,
     ws_url,
 )
+from peers.machine import process_thread_ids, run_queue_wait_s
 
 TOKEN = "test-token-0123456789abcdef"
 
@@ -49,6 +50,19 @@ def jog_for(ws: ClientConnection, vx: float, vy: float, seconds: float) -> None:
     """Send jog messages at 40 Hz for ``seconds``."""
     end = time.monotonic() + seconds
     while time.monotonic() < end:
+        ws.send(json.dumps({"type": "jog", "vx": vx, "vy": vy}))
+        time.sleep(0.025)
+
+
+def jog_until(
+    ws: ClientConnection, vx: float, vy: float, done: Callable[[], bool], what: str
+) -> None:
+    """Send jog messages at 40 Hz until ``done()`` (at most TIMEOUT_S). Not a fixed
+    time: on a loaded machine the loop gets fewer ticks, or a late jog lets the
+    watchdog brake, and a fixed time then covers less distance than it does here."""
+    deadline = time.monotonic() + TIMEOUT_S
+    while not done():
+        assert time.monotonic() < deadline, f"timed out after {TIMEOUT_S} s waiting for {what}"
         ws.send(json.dumps({"type": "jog", "vx": vx, "vy": vy}))
         time.sleep(0.025)
 
@@ -105,7 +119,7 @@ def test_jog_moves_the_tip_and_stop_stops_it(server: BackgroundServer) -> None:
         hello = welcome(ws)
         assert hello["role"] == "driver" and hello["protocol"] == schema.PROTOCOL_VERSION
         x0, y0 = tip(server)
-        jog_for(ws, 0.05, 0.0, 0.4)
+        jog_until(ws, 0.05, 0.0, lambda: tip(server)[0] - x0 > 0.008, "the tip to move right")
         x1, y1 = tip(server)
         assert x1 - x0 > 0.008 and abs(y1 - y0) < 0.3 * (x1 - x0)
         ws.send(json.dumps({"type": "stop"}))
@@ -156,13 +170,28 @@ def test_oversized_message_is_refused_without_disturbing_the_loop(server: Backgr
     with ws_connect(server) as ws:
         welcome(ws)
         jog_for(ws, 0.04, 0.0, 0.2)
+        # Every tick from here on: the refusal must neither stop nor reject (a single
+        # look at the latest tick after the error raced the watchdog on a loaded machine:
+        # the test's own pause could outlast command_timeout_s).
+        seen: list[dict[str, Any]] = []
+        server.loop.add_listener(seen.append)
         ws.send(json.dumps({"type": "jog", "vx": 0.04, "vy": 0.0, "pad": "x" * 5000}))
         jog_for(ws, 0.04, 0.0, 0.1)
         error = recv_until(ws, error_with("too_large"))
         assert f"limit is {schema.MAX_MESSAGE_BYTES} bytes" in error["message"]
         assert error["stopped"] is False
         assert server.loop.rejected == 0
-        assert server.loop.telemetry["status"] in ("ok", "scaled")  # still jogging
+        after = len(seen)
+        jog_until(
+            ws,
+            0.04,
+            0.0,
+            lambda: any(t["status"] in ("ok", "scaled") for t in seen[after:]),
+            "jogging after the refusal",
+        )  # still jogging
+        server.loop.remove_listener(seen.append)
+        statuses = {t["status"] for t in seen}
+        assert statuses <= {"ok", "scaled", "timeout"}, statuses  # never stopped or rejected
         ws.send(json.dumps({"type": "stop"}))
         wait_at_rest(server)
 
@@ -186,6 +215,8 @@ def test_a_frame_beyond_the_transport_limit_closes_the_socket_and_stops(
 def test_a_flood_is_rate_limited_but_stop_always_gets_through(server: BackgroundServer) -> None:
     with ws_connect(server) as ws:
         welcome(ws)
+        threads = process_thread_ids()  # the loop's, the server's, this one, the client's
+        waited0 = run_queue_wait_s(threads)
         t0 = dict(server.loop.telemetry)
         wall0 = time.monotonic()
         for _ in range(1000):
@@ -195,10 +226,16 @@ def test_a_flood_is_rate_limited_but_stop_always_gets_through(server: Background
         assert error["stopped"] is False
         rest = wait_at_rest(server)
         assert rest["status"] == "stopped"
-        # The loop kept its rate: ticks advanced with the wall clock.
+        # The loop kept its rate: ticks advanced with the wall clock, but for the time
+        # this process's threads waited for a CPU (a loaded machine's, not the flood's:
+        # the loop's thread, or one holding the GIL it needs, such as the server's
+        # parsing the flood; under load the flood's own time was mostly that).
         elapsed = time.monotonic() - wall0
+        waited = run_queue_wait_s(threads) - waited0
         ticks = server.loop.telemetry["tick"] - t0["tick"]
-        assert ticks >= 0.5 * elapsed * server.loop.config.rate_hz
+        assert ticks >= 0.5 * max(0.0, elapsed - waited) * server.loop.config.rate_hz, (
+            f"{ticks} ticks in {elapsed:.2f} s (threads waited {waited:.2f} s for a CPU)"
+        )
         assert server.loop.rejected == 0
         # Only one rate-limit notice per second, not one per dropped message.
         ws.send('{"type": "jog", "vx": 0.0, "vy": 0.0}')
@@ -237,8 +274,7 @@ def test_second_client_views_until_it_takes_over(server: BackgroundServer) -> No
             ),
         )
         assert state["session"]["clients"] == 2
-        jog_for(second, 0.05, 0.0, 0.3)
-        assert tip(server)[0] > x0 + 0.005
+        jog_until(second, 0.05, 0.0, lambda: tip(server)[0] > x0 + 0.005, "the new driver")
         jog_for(first, -0.05, 0.0, 0.1)  # the old driver is a viewer now
         recv_until(first, error_with("not_driver"))
 
@@ -271,8 +307,7 @@ def test_a_take_over_holds_when_the_old_driver_lets_go(server: BackgroundServer)
         driver = server.arm_server.session.driver
         assert driver is not None and driver.id == two["client"]["id"]
         x0, _ = tip(server)
-        jog_for(second, 0.05, 0.0, 0.3)
-        assert tip(server)[0] > x0 + 0.005  # still driving
+        jog_until(second, 0.05, 0.0, lambda: tip(server)[0] > x0 + 0.005, "still driving")
 
 
 def test_the_driver_leaving_stops_the_arm_and_frees_the_seat(server: BackgroundServer) -> None:
@@ -397,8 +432,13 @@ def test_any_backend_works_and_a_fault_is_reported() -> None:
     loop = JogLoop(config, backend)
     with running_server(config=config, loop=loop) as server, ws_connect(server) as ws:
         welcome(ws)
-        jog_for(ws, 0.0, -0.05, 0.3)
-        assert backend.writes and backend.writes[-1]["alpha"] != config.start["alpha"]
+        jog_until(
+            ws,
+            0.0,
+            -0.05,
+            lambda: bool(backend.writes) and backend.writes[-1]["alpha"] != config.start["alpha"],
+            "the recording backend to be driven",
+        )
         assert api_state(server)["server"]["backend"] == "recording"
         backend.broken = True
         state = recv_until(ws, lambda m: m["type"] == "state" and m["telemetry"]["fault"])

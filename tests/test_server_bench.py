@@ -21,7 +21,14 @@ def test_latency_benchmark_runs_and_matches_every_message() -> None:
     )
     result = json.loads(done.stdout.strip().splitlines()[-1])
     assert result["samples"] == 40
-    assert result["matched"] >= 38  # a tick may rarely be skipped on a loaded machine
+    # A message is missed when a newer one replaces it before a tick reads it: two
+    # arriving within one tick, which takes a tick at least two periods after the one
+    # before (the client waits 15..35 ms between sends), so a late one. Two are
+    # allowed on a quiet machine; a loaded one excuses one per late tick it caused.
+    allowed = max(2, result["late_ticks"])
+    assert result["matched"] >= result["samples"] - allowed, (
+        f"{result['matched']} of {result['samples']} matched, {result['late_ticks']} late ticks"
+    )
     assert result["budget_ms"] == result["period_ms"] + 2.0
     assert all(0.0 <= ms < 1000.0 for ms in result["server_ms"])
     # The target can reach the backend no sooner than the message arrived, and at the

@@ -44,10 +44,14 @@ EXAMPLE = ROOT / "examples" / "desk_arm.toml"
 
 
 # ---------------------------------------------------------------------- the command
-def jog(ws: Any, vx: float, vy: float, seconds: float) -> None:
-    """Hold a jog for ``seconds`` (resent at 40 Hz, as a page does), then let go."""
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+def jog(ws: Any, url: str, vx: float, vy: float, until: Any) -> None:
+    """Hold a jog (resent at 40 Hz, as a page does) until the served arm's telemetry
+    satisfies ``until`` (at most TIMEOUT_S), then let go. Not for a fixed time: on a
+    loaded machine the loop gets fewer ticks, or a late jog lets the watchdog brake, and
+    a fixed time covers less distance."""
+    deadline = time.monotonic() + TIMEOUT_S
+    while not until(httpx.get(url + "api/state", timeout=TIMEOUT_S).json()["telemetry"]):
+        assert time.monotonic() < deadline, f"the jog ({vx}, {vy}) m/s did not get there"
         ws.send(json.dumps({"type": "jog", "vx": vx, "vy": vy}))
         time.sleep(0.025)
     ws.send(json.dumps({"type": "stop"}))
@@ -75,10 +79,10 @@ def test_a_session_jogged_over_the_websocket_is_recorded_and_taught(
         start = rest(url)
         ws_url = url.replace("http://", "ws://") + "ws"
         with connect(ws_url, open_timeout=TIMEOUT_S, max_queue=None) as ws:
-            jog(ws, -0.05, 0.0, 0.8)  # left
+            jog(ws, url, -0.05, 0.0, lambda t: t["x"] < start["x"] - 0.03)  # left
             rest(url)
             time.sleep(0.6)  # a rest: a wait in the taught program
-            jog(ws, 0.0, -0.05, 0.6)  # down
+            jog(ws, url, 0.0, -0.05, lambda t: t["y"] < start["y"] - 0.02)  # down
             end = rest(url)
         running.process.send_signal(sig)
         assert running.finish() == 0, running.output
@@ -92,7 +96,11 @@ def test_a_session_jogged_over_the_websocket_is_recorded_and_taught(
     telemetry = load_telemetry(log)
     t = telemetry["t"]
     assert np.all(np.diff(t) > 0)
-    assert np.median(np.diff(t)) == pytest.approx(1 / 200, rel=0.2)  # every tick at 200 Hz
+    # Every tick, from the first: the tick the state showed at rest is that line of the
+    # log (the loop's clock times, so exact). This replaced a median interval within 20 %
+    # of 5 ms, which a loaded machine stretched without a tick missing from the log.
+    (at_end,) = np.flatnonzero(t == end["t"])
+    assert at_end == end["tick"] - 1, (at_end, end["tick"])
     assert math.dist(telemetry.xy[0], (start["x"], start["y"])) < 1e-9
     assert math.dist(telemetry.xy[-1], (end["x"], end["y"])) < 1e-6
     assert end["x"] < start["x"] - 0.03 and end["y"] < start["y"] - 0.02  # it moved

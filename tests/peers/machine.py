@@ -15,6 +15,7 @@ fault of the code under test. Two remedies, both keeping what the tests check:
 from __future__ import annotations
 
 import importlib
+import os
 import threading
 from collections.abc import Iterable
 from typing import Any
@@ -52,6 +53,16 @@ def run_queue_wait_s(thread_ids: Iterable[int]) -> float:
     """Total time the given threads (native ids) of this process have spent runnable but
     waiting for a CPU, s; 0 for a thread gone or where the kernel does not tell."""
     return _schedstat(thread_ids, 1)
+
+
+def process_thread_ids() -> tuple[int, ...]:
+    """Native ids of this process's threads now. A thread of a server in this process
+    that waits for a CPU while it holds the GIL holds up every other thread, the loop's
+    too: its wait counts against a rate the loop could not keep."""
+    try:
+        return tuple(int(name) for name in os.listdir("/proc/self/task"))
+    except OSError:
+        return ()
 
 
 def cpu_time_s(thread_ids: Iterable[int]) -> float:

@@ -67,8 +67,10 @@ class PtyPeer:
         """Bytes the device sends on its own (a boot message)."""
         os.write(self.master, data)
 
-    def wait_for(self, predicate: Callable[[], bool], timeout: float = 2.0) -> bool:
-        """Poll ``predicate`` (under the lock) until true or ``timeout`` s pass."""
+    def wait_for(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Poll ``predicate`` (under the lock) until true or ``timeout`` s pass (generous:
+        it returns as soon as it holds, and a loaded machine may keep the peer's thread
+        waiting for a CPU)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             with self.lock:
