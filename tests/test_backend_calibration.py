@@ -170,8 +170,36 @@ def test_jog_limits_outside_the_calibrated_range_are_a_problem(tmp_path):
     )
     cfg = config(tmp_path, wide, 'kind = "sim"')
     ((key, message),) = limit_problems(cal, cfg.joints, "us")
-    assert key == "joints.alpha.min_deg"
-    assert "outside the calibrated range" in message and "narrow them" in message
+    assert key == "joints.alpha.max_deg"  # the end that is past, not always min_deg
+    assert message.startswith(
+        "joints.alpha.max_deg = 180 is past the calibrated range of joint alpha's motor, "
+        "which ends at 175.5 deg (joints.alpha.pulse_min_us..pulse_max_us = [550, 2450] µs "
+        "is [4.5, 175.5] deg)"
+    )
+    assert "Set joints.alpha.max_deg = 175.5 (or lower)" in message
+    # kept with the calibration, which a backend refuses to be built on
+    cal, problems = read_calibration(cfg.joints, "us", cfg.elbow)
+    assert problems == [] and cal is not None
+    assert cal.jog_limit_problems == ((key, message),)
+    cal, _ = read_calibration(cfg.joints, "us", cfg.elbow, provisional=True)
+    assert cal is not None and cal.jog_limit_problems == ()  # calibrating fixes it
+
+
+def test_a_jog_limit_problem_names_the_motor_by_its_address(tmp_path):
+    for address, label in (
+        ("pin = 9", "the servo on pin 9"),
+        ("channel = 3", "the servo on channel 3"),
+    ):
+        joints = PWM_JOINTS.format(alpha_addr=address, beta_addr="").replace(
+            "min_deg = 5.0", "min_deg = 0.0"
+        )
+        cfg = config(tmp_path, joints, 'kind = "sim"')
+        cal, _ = read_calibration(cfg.joints, "us", cfg.elbow)
+        assert cal is not None
+        ((key, message),) = cal.jog_limit_problems
+        assert key == "joints.alpha.min_deg"
+        assert f"past the calibrated range of {label}, which ends at 4.5 deg" in message
+        assert "Set joints.alpha.min_deg = 4.5 (or higher)" in message
 
 
 def coupled_config(tmp_path, head_extra: str = "", joints: str = COUPLED_JOINTS):

@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from armjog.backends.calibration import Calibration, MotorCommand, check_overshoot
-from armjog.errors import BackendError, BackendIOError, MissingExtraError
+from armjog.errors import BackendError, BackendIOError, ConfigError, MissingExtraError
 
 
 def import_extra(module: str, kind: str) -> Any:
@@ -122,6 +122,15 @@ class HardwareBackend(Backend):
     on_stop = "hold"
 
     def __init__(self, calibration: Calibration) -> None:
+        """Refuse a calibration the jog limits reach past.
+
+        Raises:
+            ConfigError: the jog limits reach past the calibrated range of a motor
+                (:attr:`~armjog.backends.calibration.Calibration.jog_limit_problems`): a
+                jog there would be a fault, so it is said now, before anything moves.
+        """
+        if calibration.jog_limit_problems:
+            raise ConfigError(list(calibration.jog_limit_problems), "the arm file")
         super().__init__(calibration.names)
         self.calibration = calibration
         self.connected = False

@@ -10,10 +10,13 @@ The map, per motor ``i`` (a joint of the config), with the model angles ``q`` in
     u_i = zero_i + direction_i · k_i · m_i        motor units (µs or ticks)
     u_i ← clip(u_i, lower_i, upper_i)             never outside the calibrated range
 
-A clamp is for rounding at a limit: a motor asked for more than :data:`MAX_CLAMP_RAD`
-(1°) beyond its range is not sent at all (:func:`check_overshoot`), since the arm would
-leave the model. ``armjog check-config`` checks that the jog limits keep every motor in
-its range (:func:`limit_problems`, :func:`coupled_limit_problems`).
+The calibrated range is a limit the jog limits must respect, not one the jog finds out
+about: ``armjog check-config`` checks that the jog limits keep every motor in its range
+(:func:`limit_problems`, :func:`coupled_limit_problems`), and a backend is not built on
+a calibration whose uncoupled joints' jog limits reach past it (:func:`read_calibration`,
+:attr:`Calibration.jog_limit_problems`). A clamp is then only rounding at a limit; as the
+last line of defence, a motor asked for more than :data:`MAX_CLAMP_RAD` (1°) beyond its
+range is not sent at all (:func:`check_overshoot`), since the arm would leave the model.
 
 ``c_ij`` is the linkage coupling (zero for most joints). A parallel-linkage desk arm whose
 beta motor sits at the base turns link 2's *absolute* angle; a serial arm's elbow motor
@@ -145,14 +148,24 @@ class Calibration:
 
     Args:
         joints: One :class:`JointCalibration` per motor.
+        jog_limit_problems: The jog limits that reach past these ranges, as
+            :func:`limit_problems` gives them (:func:`read_calibration` fills them in);
+            a :class:`~armjog.backends.base.HardwareBackend` refuses to be built on a
+            calibration with any.
 
     Raises:
         InputError: a coupling names an unknown joint, or the coupling matrix I + C is
             singular (no way back from motor angles to model angles).
     """
 
-    def __init__(self, joints: Mapping[str, JointCalibration]) -> None:
+    def __init__(
+        self,
+        joints: Mapping[str, JointCalibration],
+        *,
+        jog_limit_problems: tuple[tuple[str, str], ...] = (),
+    ) -> None:
         self.joints: dict[str, JointCalibration] = dict(joints)
+        self.jog_limit_problems = tuple(jog_limit_problems)
         self.names: tuple[str, ...] = tuple(self.joints)
         index = {name: i for i, name in enumerate(self.names)}
         matrix = np.eye(len(self.names))
@@ -266,13 +279,20 @@ def read_calibration(
     """Build a :class:`Calibration` from the joints' hardware keys, collecting problems.
 
     Args:
-        joints: ``{name: JointConfig}`` (anything with a ``hardware`` dict).
+        joints: ``{name: JointConfig}`` (anything with a ``hardware`` dict and the jog
+            limits ``min_rad``/``max_rad``, None where unknown).
         units: ``"us"`` for PWM servos, ``"ticks"`` for bus servos.
         elbow: The config's elbow convention, for ``motor_angle``.
         provisional: For ``armjog calibrate``: fill missing keys with placeholders (the
             whole ``bounds`` as the range, zero at its middle) instead of reporting them.
         bounds: What the hardware accepts at all, in units; a calibrated range outside it
             is a problem.
+
+    Jog limits of an uncoupled joint that reach past its calibrated range
+    (:func:`limit_problems`) are kept in :attr:`Calibration.jog_limit_problems` (not when
+    ``provisional``): a backend is not built on such a calibration, since it would fault
+    as soon as a jog reached them. They are not among the problems returned, so that
+    ``armjog calibrate``, which is how such a range is fixed, can still use the keys.
 
     Returns:
         The calibration (None if there were problems) and the problems as
@@ -283,8 +303,10 @@ def read_calibration(
     )
     if problems:
         return None, problems
+    # not for calibrating, which is how a range too narrow for the limits is fixed
+    past = () if provisional else tuple(limit_problems(out, joints, units))
     try:
-        return Calibration(out), problems
+        return Calibration(out, jog_limit_problems=past), problems
     except InputError as exc:
         return None, [("joints", str(exc))]
 
@@ -429,38 +451,75 @@ def read_joint_calibrations(
     return out, problems
 
 
+def motor_label(name: str, hardware: Mapping[str, Any]) -> str:
+    """How a message names joint ``name``'s motor: by its address where the file gives
+    one (``servo id 1``, ``the servo on pin 9``, ``the servo on channel 3``)."""
+    if "id" in hardware:
+        return f"servo id {hardware['id']}"
+    for key in ("pin", "channel"):
+        if key in hardware:
+            return f"the servo on {key} {hardware[key]}"
+    return f"joint {name}'s motor"
+
+
 def limit_problems(
     calibration: Calibration | Mapping[str, JointCalibration],
     joints: Mapping[str, Any],
     units: Units,
 ) -> list[tuple[str, str]]:
-    """Jog limits (``min_deg``/``max_deg``) that reach outside the calibrated range.
+    """Jog limits (``min_deg``/``max_deg``) that reach past the calibrated range: one
+    problem per offending end, keyed by that limit, naming the motor (its servo id, pin
+    or channel), where its range ends and the value to set.
+
+    The controller keeps each joint within its jog limits, so a limit past the motor's
+    range is where a jog would drive the motor into a clamp and the arm off the model
+    (the backend then refuses the command: a fault). Reported by ``armjog check-config``
+    and, through :func:`read_calibration`, when a backend is built (which it then is
+    not), so it is said before anything moves.
 
     Only checked for uncoupled joints: a coupled motor's range depends on the other
-    joints (and on the link-angle limits). A joint whose calibration is not given, or
-    whose limits are not known (``min_rad``/``max_rad`` None: the arm file has a problem
-    there), is left out.
+    joints (and on the link-angle limits; :func:`coupled_limit_problems`). A joint whose
+    calibration is not given, or whose limits are not known (``min_rad``/``max_rad``
+    None: the arm file has a problem there), is left out.
     """
     maps = calibration.joints if isinstance(calibration, Calibration) else calibration
     problems: list[tuple[str, str]] = []
     word = "µs" if units == "us" else "ticks"
+    lo_key, hi_key = ("pulse_min_us", "pulse_max_us") if units == "us" else ("raw_min", "raw_max")
     for name, jc in joints.items():
         j = maps.get(name)
         if j is None or j.coupling or jc.min_rad is None or jc.max_rad is None:
             continue
-        ends = sorted((j.units_from_motor_angle(jc.min_rad), j.units_from_motor_angle(jc.max_rad)))
-        tol = 1e-6 * max(1.0, abs(j.upper))
-        if ends[0] < j.lower - tol or ends[1] > j.upper + tol:
-            lo_deg, hi_deg = sorted(
-                math.degrees(j.motor_angle_from_units(u)) for u in (j.lower, j.upper)
-            )
+        # uncoupled: the motor angle is the joint's model angle
+        cal_lo, cal_hi = sorted(j.motor_angle_from_units(u) for u in (j.lower, j.upper))
+        tol_rad = 1e-6 * max(1.0, abs(j.upper)) / j.units_per_rad
+        lo_deg, hi_deg = math.degrees(cal_lo), math.degrees(cal_hi)
+        # the value to set: to 0.1 deg, inward, as far as the check lets it go
+        slack_deg = math.degrees(tol_rad)
+        motor = motor_label(name, jc.hardware)
+        covers = (
+            f"joints.{name}.{lo_key}..{hi_key} = [{j.lower:g}, {j.upper:g}] {word} "
+            f"is [{lo_deg:.4g}, {hi_deg:.4g}] deg"
+        )
+        ends = (
+            ("min", jc.min_rad, jc.min_rad < cal_lo - tol_rad, lo_deg, "higher"),
+            ("max", jc.max_rad, jc.max_rad > cal_hi + tol_rad, hi_deg, "lower"),
+        )
+        for end, limit, bad, range_end_deg, better in ends:
+            if not bad:
+                continue
+            key = f"joints.{name}.{end}_deg"
+            if end == "min":
+                edge = math.ceil((range_end_deg - slack_deg) * 10) / 10
+            else:
+                edge = math.floor((range_end_deg + slack_deg) * 10) / 10
             problems.append(
                 (
-                    f"joints.{name}.min_deg",
-                    f"jog limits [{math.degrees(jc.min_rad):g}, {math.degrees(jc.max_rad):g}] deg "
-                    f"map to [{ends[0]:.6g}, {ends[1]:.6g}] {word}, outside the calibrated range "
-                    f"[{j.lower:g}, {j.upper:g}] {word}; narrow them to within "
-                    f"[{lo_deg:.4g}, {hi_deg:.4g}] deg or recalibrate",
+                    key,
+                    f"{key} = {math.degrees(limit):g} is past the calibrated range of {motor}, "
+                    f"which ends at {range_end_deg:.4g} deg ({covers}): "
+                    "a jog there would drive the motor into a clamp and the arm off the model. "
+                    f"Set {key} = {edge:.1f} (or {better}), or recalibrate (armjog calibrate)",
                 )
             )
     return problems
