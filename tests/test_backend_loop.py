@@ -181,6 +181,66 @@ def test_torque_off_after_a_servo_fault_in_the_loop(tmp_path, monkeypatch):
             )
 
 
+def torque_off_loop(tmp_path: Path, peer: FeetechPeer) -> JogLoop:
+    """The SO-101 example on ``peer`` with on_stop = "torque_off"."""
+    path = example(tmp_path, "so101_feetech.toml", peer.path)
+    text = path.read_text(encoding="utf-8").replace('on_stop = "hold"', 'on_stop = "torque_off"')
+    path.write_text(text, encoding="utf-8")
+    cfg = load_config(path)
+    clock = RateLimiter(cfg.rate_hz)
+    return JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
+
+
+def test_after_a_torque_off_fault_a_reconnect_leaves_the_arm_limp(tmp_path, monkeypatch):
+    """on_stop = "torque_off": the fault released the servos, and a stopped arm is limp.
+    The reconnect used to enable torque at the present pose, stiffening the arm while
+    nothing was commanded. Now it stays limp (the telemetry following a hand that moves
+    it) until a jog, which takes the servos again from where the hand left them."""
+    import armjog.control.loop as loop_module
+
+    monkeypatch.setattr(loop_module, "RECONNECT_INTERVAL_S", 0.1)
+    with FeetechPeer(list(SO101_PRESENT), SO101_PRESENT) as peer:
+        loop = torque_off_loop(tmp_path, peer)
+        run(loop, 0.1)
+        peer.errors[3] = 32  # the elbow: overload
+        jog_until(loop, lambda t: t["status"] == "fault")
+        with peer.lock:
+            assert {sid: peer.torque(sid) for sid in SO101_PRESENT} == dict.fromkeys(
+                SO101_PRESENT, 0
+            )
+        del peer.errors[3]  # cooled down
+        loop.stop()  # the controls let go: nothing is commanded
+        back = jog_until(loop, lambda t: t["fault"] is None and t["backend"]["connected"], v=(0, 0))
+        start = back[-1]["tick"]
+        ticks = jog_until(loop, lambda t: t["tick"] >= start + 30, v=(0.0, 0.0))
+        assert all(t["status"] == "stopped" and t["fault"] is None for t in ticks[-30:])
+        with peer.lock:  # thirty ticks after the reconnect, still limp
+            assert {sid: peer.torque(sid) for sid in SO101_PRESENT} == dict.fromkeys(
+                SO101_PRESENT, 0
+            )
+            peer.set_present(2, ticks_of(70, 1024))  # the shoulder, moved by hand
+        followed = jog_until(
+            loop,
+            lambda t: abs(t["alpha"] - math.radians(70)) < 0.002,
+            v=(0.0, 0.0),
+        )
+        assert followed[-1]["status"] == "stopped"
+        with peer.lock:
+            assert peer.torque(2) == 0
+        moving = jog_until(loop, lambda t: t["status"] in ("ok", "scaled"), v=(0.005, 0.0))
+        assert abs(moving[-1]["alpha"] - math.radians(70)) < math.radians(1)  # no jump back
+        with peer.lock:
+            assert {sid: peer.torque(sid) for sid in SO101_PRESENT} == dict.fromkeys(
+                SO101_PRESENT, 1
+            )
+            assert abs(peer.goal(2) - ticks_of(70, 1024)) <= ticks_of(1, 0)
+        loop.shutdown()
+        with peer.lock:  # and the shutdown releases them again
+            assert {sid: peer.torque(sid) for sid in SO101_PRESENT} == dict.fromkeys(
+                SO101_PRESENT, 0
+            )
+
+
 def test_a_coupled_motor_driven_past_its_range_is_a_visible_fault(tmp_path):
     """The review's case: an elbow motor turning beta - alpha over 1000..3000 ticks and no
     link-angle limits (check-config now says which to set). Folding the arm used to go on

@@ -154,6 +154,29 @@ def test_lost_settings_with_torque_off_turn_the_outputs_off(chip, bus, on_stop):
         assert backend.status()["released"] is True
 
 
+def test_released_by_a_fault_the_servos_stay_limp_through_a_reconnect(chip, bus):
+    """on_stop = "torque_off": the fault turned every output off. A reconnect leaves them
+    off and says the joints are released (the jog loop then writes nothing until a
+    motion is commanded); the next write pulses again, from the last pulses."""
+    clock = ManualClock()
+    backend = make(bus, clock, on_stop="torque_off")
+    backend.connect()
+    backend.write_targets({"alpha": 1.0, "beta": 1.0, "wrist": 0.0})
+    assert backend.released is False
+    chip.regs[0xFE] = 100  # PRE_SCALE: another frequency
+    clock.t += 1.0
+    with pytest.raises(BackendIOError, match="lost its settings"):
+        backend.write_targets({"alpha": 1.0})
+    assert [chip.pulse_us(ch) for ch in (0, 1, 15)] == [None, None, None]
+    backend.connect()
+    assert backend.released is True and backend.settling is False
+    assert [chip.pulse_us(ch) for ch in (0, 1, 15)] == [None, None, None]
+    assert backend.status()["released"] is True
+    backend.write_targets({"alpha": 1.0, "beta": 1.0, "wrist": 0.0})  # commanded again
+    assert backend.released is False
+    assert None not in [chip.pulse_us(ch) for ch in (0, 1, 15)]
+
+
 def test_torque_off_after_a_power_glitch_writes_whole_registers(chip, bus):
     """A chip that restarted has auto-increment off: the full-off writes must turn it on
     first, or the four LEDn bytes would all land in LEDn_ON_L."""

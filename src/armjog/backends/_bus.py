@@ -5,9 +5,11 @@ Both vendors' SDKs have the same shape — ``PortHandler``, ``PacketHandler``,
 told the addresses and sizes by a :class:`BusSpec`.
 
 Connect never moves a joint: it pings every id, reads the present positions, writes them
-as the goals, and only then enables torque. A sync write has no reply, so while
-writing, the present positions are also read every ``check_interval_s``; a servo that
-does not answer, or reports overload or overheating, raises
+as the goals, and only then enables torque (not after the stop policy released the
+servos: they stay limp until :meth:`BusServoBackend.write_targets` is called). A sync
+write has no reply, so while writing, the present positions are also read every
+``check_interval_s``; a servo that does not answer, or reports overload or overheating,
+raises
 :class:`~armjog.errors.BackendIOError` and the backend stops talking until
 :meth:`connect` succeeds again. With ``on_stop = "torque_off"`` such a fault first
 broadcasts torque off to every servo on the bus and reads each one's Torque Enable back
@@ -122,6 +124,9 @@ class BusServoBackend(HardwareBackend):
         self.present_ticks: dict[str, int] = {}
         self.servo_warnings: dict[str, str] = {}
         self.torque_on = False
+        #: Released by the stop policy (a torque-off stop or fault): a reconnect keeps
+        #: the torque off; the next write_targets turns it on.
+        self._limp = False
 
     units = "ticks"
 
@@ -222,7 +227,9 @@ class BusServoBackend(HardwareBackend):
         return True
 
     def connect(self) -> None:
-        """Open the port, ping every servo, set goal = present, then enable torque."""
+        """Open the port, ping every servo, set goal = present, then enable torque, unless
+        ``on_stop = "torque_off"`` released the servos (a stop, or a fault while the bus
+        answered): a reconnect must not stiffen a limp arm by itself."""
         self._close_transport()
         self.connected = False
         try:
@@ -243,8 +250,11 @@ class BusServoBackend(HardwareBackend):
         self._connect_checks()
         present = self._read_present()
         self._write_goals(present)
-        self._write_torque(True)
-        self.torque_on = True
+        if self._limp:  # released by on_stop = "torque_off": limp until commanded again
+            self.torque_on = False
+        else:
+            self._write_torque(True)
+            self.torque_on = True
         return present
 
     def _open_port(self) -> None:
@@ -297,6 +307,7 @@ class BusServoBackend(HardwareBackend):
         if not self.torque_on:
             self._guard(lambda: self._write_torque(True))
             self.torque_on = True
+        self._limp = False
         if self._clock() - self._last_check >= self.check_interval_s:
             self._guard(self._read_present)
 
@@ -307,11 +318,16 @@ class BusServoBackend(HardwareBackend):
         if self.on_stop == "torque_off":
             self._guard(lambda: self._write_torque(False))
             self.torque_on = False
+            self._limp = True
             present = self._guard(self._read_present)
         else:
             present = self._guard(self._read_present)
             self._guard(lambda: self._write_goals(present))
         self._target_model = self.calibration.model_from_units(present)
+
+    @property
+    def released(self) -> bool:
+        return self._limp and not self.torque_on
 
     def status(self) -> dict[str, object]:
         return {
@@ -344,6 +360,7 @@ class BusServoBackend(HardwareBackend):
         goals = {n: round(min(max(float(v), lo), hi)) for n, v in ticks.items()}
         self._guard(lambda: self._write_goals(goals))
         self._guard(lambda: self._write_torque(True, goals))
+        self._limp = False
 
     def set_torque(self, enabled: bool) -> None:
         """Torque on (after goal = present, so nothing jumps) or off on every joint."""
@@ -353,6 +370,8 @@ class BusServoBackend(HardwareBackend):
             self._guard(lambda: self._write_goals(present))
         self._guard(lambda: self._write_torque(enabled))
         self.torque_on = enabled
+        if enabled:
+            self._limp = False
 
     # -- helpers ---------------------------------------------------------------------------
     def _guard(self, action: Callable[[], Any]) -> Any:
@@ -386,6 +405,7 @@ class BusServoBackend(HardwareBackend):
                 "until their power is cut"
             )
         self.torque_on = False
+        self._limp = True
         released, silent, holding = [], [], []
         for name, sid in self.ids.items():
             try:

@@ -127,7 +127,9 @@ class PwmServoBackend(HardwareBackend):
         for name, value in known.items():
             self._sent.setdefault(name, value)
         self.connected = True
+        released = self._released  # by on_stop = "torque_off": limp until commanded
         self._start_ramp()
+        self._released = released
 
     def _start_ramp(self) -> None:
         self._ramping = True
@@ -216,7 +218,12 @@ class PwmServoBackend(HardwareBackend):
 
     @property
     def settling(self) -> bool:
-        return self._ramping
+        """Ramping to the targets; not while released (no pulses go out then)."""
+        return self._ramping and not self._released
+
+    @property
+    def released(self) -> bool:
+        return self._released and self.on_stop == "torque_off"
 
     def status(self) -> dict[str, object]:
         return {

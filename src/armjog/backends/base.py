@@ -53,6 +53,14 @@ class Backend(ABC):
         return False
 
     @property
+    def released(self) -> bool:
+        """True while the joints are limp by the stop policy (``on_stop = "torque_off"``,
+        after a stop or a fault that released them) and nothing has commanded them
+        since. The loop then writes no targets until a motion is commanded: the next
+        write takes the joints again, and a reconnect in between leaves them limp."""
+        return False
+
+    @property
     def settling(self) -> bool:
         """True while the backend is still bringing the joints to the loop's targets on
         its own (a slow start of hobby servos); the loop holds jog commands meanwhile."""

@@ -169,8 +169,8 @@ class JogLoop:
     def follow(self, trajectory: Trajectory, *, source: str = "") -> int:
         """Follow a planned path until it ends; any later jog or stop command ends it
         (a stop decelerates from the path's speed). Returns the sequence number."""
-        seq = self._post(0.0, 0.0, "move", source, True, None)
-        with self._lock:
+        with self._lock:  # one step: a tick between must not see the move without its path
+            seq = self._post_locked(0.0, 0.0, "move", source, True, None)
             self._trajectory = trajectory
             self._trajectory_seq = seq
         return seq
@@ -209,10 +209,15 @@ class JogLoop:
         self, vx: float, vy: float, kind: str, source: str, hold: bool, at: float | None
     ) -> int:
         with self._lock:
-            self._seq += 1
-            received = self.clock.now() if at is None else at
-            self._command = Command(vx, vy, received, self._seq, kind, hold, source)
-            return self._seq
+            return self._post_locked(vx, vy, kind, source, hold, at)
+
+    def _post_locked(
+        self, vx: float, vy: float, kind: str, source: str, hold: bool, at: float | None
+    ) -> int:
+        self._seq += 1
+        received = self.clock.now() if at is None else at
+        self._command = Command(vx, vy, received, self._seq, kind, hold, source)
+        return self._seq
 
     # ------------------------------------------------------------------ lifecycle
     def connect(self) -> None:
@@ -328,6 +333,12 @@ class JogLoop:
                 threading.Event().wait(self.dt)
             self._stop_event.set()
             self._thread.join(timeout=timeout_s)
+            if self._thread.is_alive():  # stuck in the backend: it will not reconnect now
+                log.warning(
+                    "the jog loop's thread did not end within %g s (a backend call that "
+                    "does not return?); closing the backend anyway",
+                    timeout_s,
+                )
         self._stop_event.set()
         for action in (self.backend.stop, self.backend.close):
             try:
@@ -379,6 +390,20 @@ class JogLoop:
             vx = vy = 0.0
             status_override = "timeout"
 
+        # Limp by the stop policy (on_stop = "torque_off" after a fault, and a reconnect
+        # since): no targets go out, so nothing takes the joints again by itself, until
+        # a motion is commanded; it starts from where they are (a hand may have moved
+        # them), and its write takes them. Meanwhile the telemetry follows the hand.
+        limp = self.backend.released
+        if limp:
+            moving = trajectory is not None or vx != 0.0 or vy != 0.0 or bool(self._extra_goals)
+            if moving or (self.backend.can_read and self.ticks % STATUS_EVERY_TICKS == 0):
+                try:
+                    ctl = self._pose_from_backend()
+                except BackendError as exc:
+                    return self._io_fault(now, cmd, exc)
+            limp = not moving
+
         point = trajectory.sample(self.dt) if trajectory is not None else None
         if point is not None:
             t = ctl.track(point[0], point[1], self.dt)
@@ -397,14 +422,11 @@ class JogLoop:
         self.targets["alpha"], self.targets["beta"] = t.alpha, t.beta
         if self._extra_goals:
             self._step_extra_joints()
-        try:
-            self.backend.write_targets(self.targets)
-        except BackendIOError as exc:
-            self._enter_fault(now, str(exc))
-            return self._faulted(now, cmd)
-        except BackendError as exc:  # not an I/O hiccup: a setup problem; say so
-            self._enter_fault(now, f"{exc} (a setup problem: check the config)")
-            return self._faulted(now, cmd)
+        if not limp:
+            try:
+                self.backend.write_targets(self.targets)
+            except BackendError as exc:
+                return self._io_fault(now, cmd, exc)
 
         status = t.status
         # The command's state tells more than the motion's while it decelerates; the
@@ -419,6 +441,24 @@ class JogLoop:
         telemetry = self._telemetry(now, t, status, cmd, vx, vy, None, mode, progress)
         self._publish(telemetry)
         return telemetry
+
+    def _io_fault(self, now: float, cmd: Command, exc: BackendError) -> Telemetry:
+        """Enter the fault state for a backend call that raised; that tick's telemetry."""
+        if isinstance(exc, BackendIOError):
+            self._enter_fault(now, str(exc))
+        else:  # not an I/O hiccup: a setup problem; say so
+            self._enter_fault(now, f"{exc} (a setup problem: check the config)")
+        return self._faulted(now, cmd)
+
+    def _pose_from_backend(self) -> JogController:
+        """Restart the controller at rest from the pose the backend measures (as
+        :meth:`connect` does; where it cannot read, from the last targets)."""
+        if self.backend.can_read:
+            measured = self.backend.read_positions()
+            if measured:
+                self.targets.update({k: v for k, v in measured.items() if k in self.targets})
+        self.controller = JogController(self.config, self.targets["alpha"], self.targets["beta"])
+        return self.controller
 
     def _telemetry(
         self,
@@ -508,7 +548,8 @@ class JogLoop:
                 self._awaiting_release = False
                 self.fault = None
                 log.info("controls released after the fault; jogging again")
-        elif now >= self._next_reconnect:
+        elif now >= self._next_reconnect and not self._stop_event.is_set():
+            # (not once shutdown has begun: it closes the backend, which must stay closed)
             self._next_reconnect = now + RECONNECT_INTERVAL_S
             with contextlib.suppress(BackendError):
                 self.backend.close()
