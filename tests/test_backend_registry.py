@@ -123,7 +123,7 @@ def test_limits_are_checked_whatever_the_other_backend_problems(tmp_path):
     problems = dict(registry.validate_backend(cfg))
     assert "missing" in problems["backend.port"]
     assert "outside what this hardware accepts" in problems["joints.beta.raw_max"]
-    assert "outside the calibrated range" in problems["joints.gripper.min_deg"]
+    assert "past the calibrated range" in problems["joints.gripper.max_deg"]
 
 
 MIXED = BUS_JOINTS.replace("max_deg = 0.0", "max_deg = 30.0").replace("id = 2", "id = 1")
@@ -152,7 +152,7 @@ def test_check_config_lists_arm_and_backend_problems_in_one_run(tmp_path):
         "joints.beta.id",
         "joints.beta.raw_max",
         "joints.beta.raw_sero",
-        "joints.gripper.min_deg",
+        "joints.gripper.max_deg",
     ):
         assert key in keys, (key, first.stdout)
     assert f"{len(lines)} problem(s)" in first.stdout.splitlines()[0]
