@@ -135,12 +135,21 @@ def test_state_is_streamed_at_30_hz_or_more(server: BackgroundServer) -> None:
     with ws_connect(server) as ws:
         welcome(ws)
         recv_until(ws, lambda m: m["type"] == "state")
+        # 30 a second, but for the time this process's threads waited for a CPU (the
+        # event loop's, the client's, one holding the GIL they need): a loaded machine
+        # gave 24 in a second (as check_rate in test_backend_loop does for the loop).
+        threads = process_thread_ids()
+        waited0 = run_queue_wait_s(threads)
         start = time.monotonic()
         count = 0
         while time.monotonic() - start < 1.0:
             if json.loads(ws.recv(timeout=TIMEOUT_S))["type"] == "state":
                 count += 1
-        assert count >= 30
+        elapsed = time.monotonic() - start
+        waited = run_queue_wait_s(threads) - waited0
+        assert count >= 30 * max(0.0, min(1.0, elapsed) - waited), (
+            f"{count} states in {elapsed:.2f} s (threads waited {waited:.2f} s for a CPU)"
+        )
 
 
 def test_stale_jogs_time_out(server: BackgroundServer) -> None:

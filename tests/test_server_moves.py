@@ -387,7 +387,9 @@ def test_program_runs_pauses_resumes_and_finishes(server: BackgroundServer) -> N
         )
         assert state["move"]["label"].startswith("line_to")
         ws.send('{"type": "program_resume"}')
-        wait_move(server, "running")
+        # running for the rest of the line and the 0.2 s wait; a poller kept off the CPU
+        # that long sees it finished (which it only is if it resumed)
+        wait_move(server, "running", "finished")
         done = wait_move(server, "finished")
         assert done["progress"] == 1.0
     assert math.dist(tip(server), (-0.1, 0.15)) < 1e-6
