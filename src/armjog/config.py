@@ -323,9 +323,18 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
     start_t = r.table(data, "start")
     r.unknown(start_t, "start", {**START_KEYS, **{f"{n}_deg": "" for n in joints}})
     start: dict[str, float] = {}
+    #: Joints whose start angle is not known: not a number, or not given and the
+    #: middle of limits that have a problem of their own.
+    unknown_start: set[str] = set()
     for name, jc in joints.items():
         default = 0.5 * (math.degrees(jc.min_rad) + math.degrees(jc.max_rad))
+        limits_bad = {f"joints.{name}.min_deg", f"joints.{name}.max_deg"} & {
+            k for k, _ in r.problems
+        }
+        before = len(r.problems)
         value = r.number(start_t, "start", f"{name}_deg", default, hint="deg")
+        if len(r.problems) > before or (f"{name}_deg" not in start_t and limits_bad):
+            unknown_start.add(name)
         start[name] = math.radians(value if value is not None else default)
         if not jc.min_rad <= start[name] <= jc.max_rad:
             r.problem(
@@ -358,26 +367,45 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         backend=backend,
         source=source,
     )
-    if not r.problems and all(n in joints for n in ARM_JOINTS):
-        _check_start_pose(cfg, r)
+    if all(n in joints for n in ARM_JOINTS):
+        _check_start_pose(cfg, r, unknown_start)
     if r.problems:
         raise ConfigError(r.problems, source)
     return cfg
 
 
-def _check_start_pose(cfg: ArmConfig, r: _Reader) -> None:
-    """The start pose must satisfy the workspace limits too."""
+def _check_start_pose(cfg: ArmConfig, r: _Reader, unknown_start: set[str]) -> None:
+    """The start pose must satisfy the workspace limits too.
+
+    Checked alongside the file's other problems, so that check-config reports them all
+    at once: a check is left out only where a value it needs has a problem of its own
+    (``cfg`` holds a default there, and the check would speak of a pose or a limit the
+    file does not give). ``unknown_start``: the joints whose start angle is not known.
+    """
+    if unknown_start & set(ARM_JOINTS):
+        return
+    bad = {key for key, _ in r.problems}
+
+    def known(*keys: str) -> bool:
+        return not any(p == k or p.startswith(k + ".") for k in keys for p in bad)
+
     arm = cfg.arm
     a, b = cfg.start["alpha"], cfg.start["beta"]
     x, y = arm.tip(a, b)
-    if cfg.floor is not None and y < cfg.floor:
+    geometry = known("arm.l1", "arm.l2")
+    if geometry and cfg.floor is not None and y < cfg.floor:
         r.problem("start", f"the start pose puts the tip at y = {y:.4g} m, below workspace.floor_m")
-    if cfg.box is not None and not (
-        cfg.box.x_min <= x <= cfg.box.x_max and cfg.box.y_min <= y <= cfg.box.y_max
+    if (
+        geometry
+        and cfg.box is not None
+        and known("workspace.box")
+        and not (cfg.box.x_min <= x <= cfg.box.x_max and cfg.box.y_min <= y <= cfg.box.y_max)
     ):
         r.problem(
             "start", f"the start pose puts the tip at ({x:.4g}, {y:.4g}) m, outside workspace.box"
         )
+    if not known("arm.elbow", "arm.link_angle_min_deg", "arm.link_angle_max_deg"):
+        return
     d = arm.to_absolute(a, b) - a
     if cfg.link_angle_min is not None and d < cfg.link_angle_min:
         r.problem("start", "the start pose's link angle is below arm.link_angle_min_deg")
