@@ -10,6 +10,7 @@ Tables a backend owns (``[backend]`` and any key of a joint not listed in
 from __future__ import annotations
 
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -430,8 +431,94 @@ def load_config(path: str | Path | None = None) -> ArmConfig:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError([("toml", f"not valid TOML: {exc}")], str(p)) from None
+        raise ConfigError(
+            [("toml", f"not valid TOML: {exc}{_opened_at(text, exc)}")], str(p)
+        ) from None
     return parse_config(data, str(p))
+
+
+_AT = re.compile(r"\(at line (\d+), column (\d+)\)$")
+
+
+def _opened_at(text: str, exc: tomllib.TOMLDecodeError) -> str:
+    """Where the array the error is in was opened, if on an earlier line; else "".
+
+    tomllib finds an unclosed array only where the next key stands, lines after the
+    ``[`` missing its ``]`` ("Unclosed array" or, after a trailing comma, "Invalid
+    value" at that key). The brackets are counted up to the error's position, skipping
+    strings and comments; a ``[`` at the start of a line outside any value is a table
+    header, not an array. For an error other than "Unclosed array" the array is named
+    only if a ``]`` put before the error's line lets the parse go past it.
+    """
+    match = _AT.search(str(exc))
+    if match is None:
+        return ""
+    line, column = int(match.group(1)), int(match.group(2))
+    line_start = 0  # lines as tomllib counts them: split at "\n" only
+    for _ in range(line - 1):
+        line_start = text.find("\n", line_start) + 1
+        if line_start == 0:
+            return ""
+    end = line_start + column - 1
+    # the innermost one open from an earlier line (one on the error's line, such as a
+    # table header read as a nested array, is what tomllib already points at)
+    earlier = [i for i in _open_brackets(text[:end]) if text.count("\n", 0, i) + 1 < line]
+    if not earlier or text[earlier[-1]] != "[":
+        return ""
+    at_line = text.count("\n", 0, earlier[-1]) + 1
+    at_column = earlier[-1] - (text.rfind("\n", 0, earlier[-1]) + 1) + 1
+    if not str(exc).startswith("Unclosed array"):
+        # e.g. "Invalid value": the missing ']' only if adding one lets the parse go on
+        try:
+            tomllib.loads(text[:line_start] + "]\n" + text[line_start:])
+        except tomllib.TOMLDecodeError as again:
+            later = _AT.search(str(again))
+            if later is None or int(later.group(1)) <= line + 1:
+                return ""
+    return f"; the array opened at line {at_line}, column {at_column} has no closing ']'"
+
+
+def _open_brackets(text: str) -> list[int]:
+    """Offsets of the value brackets (``[``, ``{``) still open at the end of ``text``."""
+    stack: list[int] = []
+    i, n = 0, len(text)
+    line_start = True
+    while i < n:
+        c = text[i]
+        if c == "\n":
+            line_start = True
+            i += 1
+            continue
+        if c in " \t\r":
+            i += 1
+            continue
+        if c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        if c in "\"'":
+            quote = text[i : i + 3] if text[i : i + 3] in ('"""', "'''") else c
+            j = i + len(quote)
+            while j < n and not text.startswith(quote, j):
+                if c == '"' and text[j] == "\\":
+                    j += 1
+                elif len(quote) == 1 and text[j] == "\n":
+                    break  # an unclosed one-line string: its own error
+                j += 1
+            i = j + len(quote)
+            line_start = False
+            continue
+        if c == "[" and line_start and not stack:  # a table header: [t] or [[t]]
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        line_start = False
+        if c in "[{":
+            stack.append(i)
+        elif c in "]}" and stack:
+            stack.pop()
+        i += 1
+    return stack
 
 
 def default_config() -> ArmConfig:
