@@ -73,6 +73,13 @@ def test_clamps_to_the_calibrated_range_and_says_which():
     assert cmd.clamped == ("alpha", "gripper")
     assert cmd.units["alpha"] == 3200
     assert cmd.units["gripper"] == 3100
+    # each clamp keeps its own joint's numbers (they were parallel tuples, zipped
+    # non-strictly: a mismatch would have paired a joint with another's overshoot)
+    alpha, gripper = cmd.clamps
+    assert alpha.name == "alpha" and alpha.wanted == pytest.approx(1024 + 4.0 * K_TICKS)
+    assert alpha.overshoot_rad == pytest.approx(4.0 - (3200 - 1024) / K_TICKS)
+    assert gripper.name == "gripper" and gripper.wanted == pytest.approx(3000 + 2.0 * K_TICKS)
+    assert gripper.overshoot_rad == pytest.approx((3000 + 2.0 * K_TICKS - 3100) / K_TICKS)
     for name, j in cal.joints.items():
         assert j.lower <= cmd.units[name] <= j.upper
 

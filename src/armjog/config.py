@@ -145,7 +145,7 @@ class ArmConfig:
                 zip(
                     BOX_KEYS,
                     (self.box.x_min, self.box.x_max, self.box.y_min, self.box.y_max),
-                    strict=False,
+                    strict=True,
                 )
             ),
             "link_angle_min_deg": None

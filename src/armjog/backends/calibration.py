@@ -126,21 +126,37 @@ class JointCalibration:
 MAX_CLAMP_RAD = math.radians(1.0)
 
 
+class Clamp(NamedTuple):
+    """One motor's units clamped into its calibrated range.
+
+    Attributes:
+        name: The joint.
+        wanted: The units it was asked for.
+        overshoot_rad: How far beyond its range that is, rad of motor angle.
+    """
+
+    name: str
+    wanted: float
+    overshoot_rad: float
+
+
 class MotorCommand(NamedTuple):
     """What :meth:`Calibration.units_from_model` gives.
 
     Attributes:
         units: Motor units per joint, inside the calibrated range.
-        clamped: Names of the joints whose units were clamped to the range, in order.
-        overshoot_rad: For each of ``clamped``, how far beyond its range the motor was
-            asked to go, rad of motor angle.
-        wanted: For each of ``clamped``, the units it was asked for.
+        clamps: The joints whose units were clamped to the range, in joint order, each
+            with what it was asked for (one record per joint, so nothing can pair a
+            joint with another's numbers).
     """
 
     units: dict[str, float]
-    clamped: tuple[str, ...]
-    overshoot_rad: tuple[float, ...] = ()
-    wanted: tuple[float, ...] = ()
+    clamps: tuple[Clamp, ...] = ()
+
+    @property
+    def clamped(self) -> tuple[str, ...]:
+        """Names of the joints that were clamped, in order."""
+        return tuple(c.name for c in self.clamps)
 
 
 class Calibration:
@@ -193,7 +209,7 @@ class Calibration:
         """m = (I + C) q, rad. ``q_rad`` must hold every joint."""
         q = self._vector(q_rad, "q_rad")
         m = self._motor_from_model @ q
-        return {name: float(v) for name, v in zip(self.names, m, strict=False)}
+        return {name: float(v) for name, v in zip(self.names, m, strict=True)}
 
     def units_from_model(self, q_rad: Mapping[str, float]) -> MotorCommand:
         """Motor units for model angles, clamped to each motor's calibrated range.
@@ -202,24 +218,20 @@ class Calibration:
             q_rad: Model angle of every joint, rad.
 
         Returns:
-            The units and the names of the joints that were clamped.
+            The units and the joints that were clamped, with what they were asked for.
         """
         motor = self.motor_angles_from_model(q_rad)
         units: dict[str, float] = {}
-        clamped: list[str] = []
-        overshoot: list[float] = []
-        wanted: list[float] = []
+        clamps: list[Clamp] = []
         for name in self.names:
             j = self.joints[name]
             u = j.units_from_motor_angle(motor[name])
             if u < j.lower or u > j.upper:
-                clamped.append(name)
-                wanted.append(u)
                 inside = min(max(u, j.lower), j.upper)
-                overshoot.append(abs(u - inside) / j.units_per_rad)
+                clamps.append(Clamp(name, u, abs(u - inside) / j.units_per_rad))
                 u = inside
             units[name] = u
-        return MotorCommand(units, tuple(clamped), tuple(overshoot), tuple(wanted))
+        return MotorCommand(units, tuple(clamps))
 
     def model_from_units(self, units: Mapping[str, float]) -> dict[str, float]:
         """Model angles (rad) for motor units: q = (I + C)⁻¹ m. ``units`` must hold every
@@ -228,7 +240,7 @@ class Calibration:
             [self.joints[n].motor_angle_from_units(float(units[n])) for n in self._require(units)]
         )
         q = self._model_from_motor @ m
-        return {name: float(v) for name, v in zip(self.names, q, strict=False)}
+        return {name: float(v) for name, v in zip(self.names, q, strict=True)}
 
     def _require(self, values: Mapping[str, float]) -> tuple[str, ...]:
         missing = [n for n in self.names if n not in values]
@@ -700,9 +712,7 @@ def coupled_limit_problems(
 def check_overshoot(command: MotorCommand, calibration: Calibration, word: str) -> str | None:
     """Why ``command`` must not be sent: a motor clamped by more than
     :data:`MAX_CLAMP_RAD` of motor angle; None if every clamp is smaller."""
-    for name, over, wanted in zip(
-        command.clamped, command.overshoot_rad, command.wanted, strict=False
-    ):
+    for name, wanted, over in command.clamps:
         if over > MAX_CLAMP_RAD:
             j = calibration.joints[name]
             return (
