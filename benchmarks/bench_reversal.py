@@ -1,0 +1,146 @@
+r"""Reversal: does the tip ever move back against a constant jog command?
+
+Random constant-command segments near the limits, for several arms: each stream starts
+at a random allowed pose near the stretched or folded pose or a joint limit, then holds
+12 random commands (direction uniform, speed up to the arm's tip speed limit, 0.5 to
+1.2 s each). From ``--settle`` s (0.3) after each change of command until the next, the
+tip's progress along the command s(t) = (p(t) − p(t₀))·u (u the command's unit vector)
+should never decrease: the tip moves with the command, slides along a wall, or stops
+at a corner, but never goes back. A segment counts as a reversal when
+max over t of (max_{t' ≤ t} s(t') − s(t)) exceeds 0.1 mm; the worst such drop is
+printed too. ``--speed 0.05 --no-floor`` repeats it at a slow jog away from the floor.
+
+Deterministic (seeded); run: ``python benchmarks/bench_reversal.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import random
+import sys
+import time
+from pathlib import Path
+
+from armjog.config import ArmConfig, load_config
+from armjog.control.controller import JogController
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+
+from jog_support import BOXED, DESK, config_from  # noqa: E402
+
+#: Reversals smaller than this (m) are not counted.
+THRESHOLD_M = 1e-4
+
+
+def arms(no_floor: bool) -> dict[str, ArmConfig]:
+    """The arms measured: the test configs and two example arms."""
+    relative = config_from(
+        arm={"elbow": "relative"},
+        joints={
+            "alpha": {"min_deg": 0.0, "max_deg": 180.0},
+            "beta": {"min_deg": -150.0, "max_deg": 150.0},
+        },
+        start={"alpha_deg": 60.0, "beta_deg": 60.0},
+    )
+    out = {
+        "desk": config_from(DESK),
+        "relative": relative,
+        "boxed": BOXED,
+        "so101": load_config(ROOT / "examples" / "so101_feetech.toml"),
+        "dynamixel": load_config(ROOT / "examples" / "dynamixel_arm.toml"),
+    }
+    if no_floor:
+        out = {name: dataclasses.replace(cfg, floor=None) for name, cfg in out.items()}
+    return out
+
+
+def start_pose(cfg: ArmConfig, rng: random.Random) -> tuple[float, float]:
+    """A random allowed pose near the stretched or folded pose or a joint limit."""
+    ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+    ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
+    ws = ctl.ws
+    for _ in range(10000):
+        alpha = rng.uniform(ja.min_rad, ja.max_rad)
+        kind = rng.randrange(3)
+        if kind == 0:  # stretched: link angle near 0
+            d = rng.uniform(-0.15, 0.15)
+        elif kind == 1:  # folded: link angle near ±π
+            d = math.pi + rng.uniform(-0.15, 0.15)
+        else:  # near a limit of beta
+            d = None
+        if d is None:
+            beta = rng.choice((jb.min_rad + 0.05, jb.max_rad - 0.05))
+        else:
+            beta = d if cfg.elbow == "relative" else alpha + d
+            beta += 2.0 * math.pi * round((0.5 * (jb.min_rad + jb.max_rad) - beta) / (2 * math.pi))
+        if ws.violation(alpha, beta) is None:
+            return alpha, beta
+    raise RuntimeError("no allowed start pose found")
+
+
+def measure(
+    cfg: ArmConfig, streams: int, segments: int, speed: float | None, settle_s: float, seed: int
+) -> tuple[int, int, float, int]:
+    """Returns (segments, reversals over the threshold, worst reversal m, ticks)."""
+    rng = random.Random(seed)
+    dt = cfg.dt
+    settle = round(settle_s / dt)
+    count = worst_n = 0
+    worst = 0.0
+    ticks = 0
+    for _ in range(streams):
+        ctl = JogController(cfg, *start_pose(cfg, rng))
+        for _ in range(segments):
+            phi = rng.uniform(0.0, 2.0 * math.pi)
+            v = speed if speed is not None else rng.uniform(0.2, 1.0) * cfg.max_tip_speed
+            ux, uy = math.cos(phi), math.sin(phi)
+            n = round(rng.uniform(0.5, 1.2) / dt)
+            best = -math.inf
+            back = 0.0
+            x0 = y0 = 0.0
+            for i in range(n):
+                t = ctl.step(v * ux, v * uy, dt)
+                ticks += 1
+                if i + 1 == settle:
+                    x0, y0 = t.x, t.y
+                if i + 1 >= settle:
+                    s = (t.x - x0) * ux + (t.y - y0) * uy
+                    best = max(best, s)
+                    back = max(back, best - s)
+            count += 1
+            if back > THRESHOLD_M:
+                worst_n += 1
+            worst = max(worst, back)
+    return count, worst_n, worst, ticks
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--streams", type=int, default=60)
+    parser.add_argument("--segments", type=int, default=12)
+    parser.add_argument("--speed", type=float, default=None, help="m/s (default: random)")
+    parser.add_argument("--no-floor", action="store_true", help="remove the floor")
+    parser.add_argument("--settle", type=float, default=0.3, help="s after each change")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    print(
+        f"{args.streams} streams x {args.segments} segments per arm, measured from "
+        f"{args.settle} s after each change; speed "
+        f"{'random' if args.speed is None else f'{args.speed} m/s'}"
+        f"{', no floor' if args.no_floor else ''}"
+    )
+    print(f"{'arm':<10} {'segments':>8} {'> 0.1 mm':>9} {'worst mm':>9} {'us/tick':>8}")
+    for i, (name, cfg) in enumerate(arms(args.no_floor).items()):
+        t0 = time.process_time()
+        n, bad, worst, ticks = measure(
+            cfg, args.streams, args.segments, args.speed, args.settle, args.seed + i
+        )
+        us = (time.process_time() - t0) / ticks * 1e6
+        print(f"{name:<10} {n:>8} {bad:>9} {worst * 1000:>9.2f} {us:>8.1f}")
+
+
+if __name__ == "__main__":
+    main()
