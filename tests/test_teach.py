@@ -283,3 +283,30 @@ def test_telemetry_errors_name_the_line() -> None:
     bad = json.dumps({"t": 0, "alpha": 1, "beta": 2, "x": 0.1, "y": 0.2, "joints": {"g": None}})
     with pytest.raises(TelemetryError, match=r"log:2: key 'joints' must be an object of joint"):
         parse_telemetry([good, bad], "log")
+
+
+def test_the_elbow_side_is_worked_out_only_where_the_program_names_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At the start and after each change of branch: not at every record of the log."""
+    from armjog.moves import teach
+
+    commands = tmp_path / "cross.jsonl"
+    commands.write_text("".join(json.dumps(c) + "\n" for c in OVER_THE_TOP))
+    rec = _run(
+        "drive", "--clock", "sim", "--commands", str(commands), "--log", "rec.jsonl", cwd=tmp_path
+    )
+    assert rec.returncode == 0, rec.stderr
+    calls: list[tuple[float, float]] = []
+    real = teach.PoseLimits.elbow_side
+
+    def counted(self: Any, alpha: float, beta: float) -> Any:
+        calls.append((alpha, beta))
+        return real(self, alpha, beta)
+
+    monkeypatch.setattr(teach.PoseLimits, "elbow_side", counted)
+    log = load_telemetry(tmp_path / "rec.jsonl")
+    program = parse_program(program_from_log(log))
+    named = [s.options["elbow"] for s in program.steps if "elbow" in s.options]
+    assert len(named) >= 2  # the start, and the change
+    assert len(calls) == len(named) < len(log["alpha"]) / 10

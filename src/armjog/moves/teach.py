@@ -263,8 +263,9 @@ def program_from_log(
     items += [(s, s, action) for s, _, action in pending]  # while the tip moved
     # Where the elbow went over to the other side (through a straight or folded pose,
     # as the controller does there), the program changes it at that point too.
-    sides = _elbow_sides(log, ok, config)
-    items += [(k, k, f"elbow {sides[k + 1]}") for k in _elbow_flips(log, ok, config)]
+    flips = _elbow_flips(log, ok, config)
+    sides = _elbow_sides(log, ok, config, [0, *(k + 1 for k in flips)])
+    items += [(k, k, f"elbow {sides[k + 1]}") for k in flips]
     items.sort(key=lambda item: (item[0], item[2] == "wait"))
 
     first: dict[str, Any] = {"move_to": _pt(xy[0])}
@@ -297,14 +298,15 @@ def program_from_log(
     return format_program(steps, settings, comments, gripper)
 
 
-def _elbow_sides(log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None) -> list[str]:
-    """The elbow's side ("up", "down", or "" at a singular pose) at each usable record,
-    in the arm's convention (the built-in arm's if no config is given)."""
+def _elbow_sides(
+    log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None, records: list[int]
+) -> dict[int, str]:
+    """The elbow's side ("up", "down", or "" at a singular pose) at the usable records
+    ``records`` (indices among them), in the arm's convention (the built-in arm's if no
+    config is given): only where the program names it, the start and after each flip."""
     limits = PoseLimits(config or default_config())
-    return [
-        limits.elbow_side(float(a), float(b)) or ""
-        for a, b in zip(log["alpha"][ok], log["beta"][ok], strict=True)
-    ]
+    alpha, beta = log["alpha"][ok], log["beta"][ok]
+    return {k: limits.elbow_side(float(alpha[k]), float(beta[k])) or "" for k in records}
 
 
 def _elbow_flips(log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None) -> list[int]:
