@@ -4,8 +4,10 @@ seat, the bounds on messages, the access policy and shutdown."""
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 import httpx
@@ -475,3 +477,17 @@ def test_state_hz_below_30_is_refused() -> None:
 
     with pytest.raises(ValueError, match="at least 30"):
         create_app(JogLoop(default_config()), state_hz=10)
+
+
+def test_the_page_takes_the_servers_limits_from_the_state(server: BackgroundServer) -> None:
+    """The page's limits for keyframe waits and names come from /api/state's server
+    block: written once, in the schema, not copied into the page's scripts."""
+    limits = httpx.get(server.base + "/api/state", timeout=TIMEOUT_S).json()["server"]
+    assert limits["max_wait_s"] == schema.MAX_WAIT_S
+    assert limits["max_name_chars"] == schema.MAX_NAME_CHARS
+    assert limits["max_keyframes"] == schema.MAX_KEYFRAMES
+    static = Path(schema.__file__).with_name("static")
+    for name in ("teach.js", "program.js", "main.js", "index.html"):
+        text = (static / name).read_text(encoding="utf-8")
+        for value in (schema.MAX_WAIT_S, schema.MAX_NAME_CHARS, schema.MAX_KEYFRAMES):
+            assert not re.search(rf"(?<![\w.]){value:g}(?![\w.])", text), (name, value)

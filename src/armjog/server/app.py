@@ -113,6 +113,8 @@ class ArmServer:
                 "max_program_bytes": schema.MAX_PROGRAM_BYTES,
                 "max_program_steps": MAX_PROGRAM_STEPS,
                 "max_keyframes": schema.MAX_KEYFRAMES,
+                "max_wait_s": schema.MAX_WAIT_S,
+                "max_name_chars": schema.MAX_NAME_CHARS,
                 "move_link_timeout_s": schema.MOVE_LINK_TIMEOUT_S,
                 "client_key_header": schema.CLIENT_KEY_HEADER,
                 "backend": self.loop.backend.kind,

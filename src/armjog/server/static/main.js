@@ -201,6 +201,7 @@ const editor = new ProgramEditor(
   },
   {
     maxBytes: limits.max_program_bytes,
+    maxNameChars: limits.max_name_chars,
     tip: () => tip,
     onChange: () => refreshButtons(),
     toast,
@@ -231,6 +232,8 @@ const teach = new Teach(
     speed: () => drive.speed,
     hasGripper: "gripper" in arm.joints,
     maxKeyframes: limits.max_keyframes,
+    maxWaitS: limits.max_wait_s,
+    maxNameChars: limits.max_name_chars,
     reach: arm.l1 + arm.l2,
     toast,
     saved: saved.teach,

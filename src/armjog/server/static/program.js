@@ -21,15 +21,13 @@ export function formatDuration(seconds) {
   return `${m} min ${Math.round(seconds - 60 * m)} s`;
 }
 
-/** Longest file name kept with the text, characters (as the server allows). */
-const MAX_SOURCE_CHARS = 120;
-
 export class ProgramEditor {
-  constructor(api, view, els, { maxBytes, tip, onChange, toast, saved = null }) {
+  constructor(api, view, els, { maxBytes, maxNameChars, tip, onChange, toast, saved = null }) {
     this.api = api;
     this.view = view;
     this.els = els; // {text, file, open, save, run, summary, problems, steps}
     this.maxBytes = maxBytes;
+    this.maxNameChars = maxNameChars; // longest file name kept with the text (the server's)
     this.tip = tip; // () => {x, y} or null
     this.onChange = onChange;
     this.toast = toast;
@@ -74,7 +72,7 @@ export class ProgramEditor {
     const usable =
       typeof source === "string" &&
       source.length > 0 &&
-      source.length <= MAX_SOURCE_CHARS &&
+      source.length <= this.maxNameChars &&
       !/[\x00-\x1f]/.test(source);
     this.els.text.value = text;
     this.source = usable ? source : "program";

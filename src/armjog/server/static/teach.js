@@ -8,21 +8,21 @@ import { saveFile } from "./program.js";
 
 const mm = (v) => (v * 1000).toFixed(1);
 
-/** Longest wait at a keyframe, s (as the server allows). */
-const MAX_WAIT_S = 3600;
-
-/** Longest program name, characters (as the server allows). */
-const MAX_NAME_CHARS = 120;
-
 export class Teach {
   constructor(api, view, els, options) {
-    const { tip, speed, hasGripper, maxKeyframes, reach, toast, onProgram, saved = null } = options;
+    const { tip, speed, hasGripper, reach, toast, onProgram, saved = null } = options;
+    // the server's limits (/api/state's server block), not copies of them
+    const { maxKeyframes, maxWaitS, maxNameChars } = options;
     this.api = api;
     this.view = view;
     this.els = els; // {mark, gripper, gripperRow, wait, list, count, clear, name, save, edit}
     this.tip = tip; // () => {x, y} or null
     this.speed = speed; // () => m/s for the program
     this.maxKeyframes = maxKeyframes;
+    this.maxWaitS = maxWaitS; // longest wait at a keyframe, s
+    this.maxNameChars = maxNameChars; // longest program name, characters
+    els.wait.max = String(maxWaitS);
+    els.name.maxLength = maxNameChars;
     this.toast = toast;
     this.onProgram = onProgram; // (text, filename) => put it in the editor
     this.hasGripper = hasGripper;
@@ -52,7 +52,7 @@ export class Teach {
     if (!keyframes || keyframes.length === 0) return 0;
     this.keyframes = keyframes;
     const name = data.name;
-    if (typeof name === "string" && name.trim() && name.length <= MAX_NAME_CHARS) {
+    if (typeof name === "string" && name.trim() && name.length <= this.maxNameChars) {
       this.els.name.value = name;
     }
     this.restoring = true;
@@ -77,7 +77,7 @@ export class Teach {
         keyframe.gripper = gripper;
       }
       if (wait !== undefined) {
-        if (typeof wait !== "number" || !(wait > 0 && wait <= MAX_WAIT_S)) return null;
+        if (typeof wait !== "number" || !(wait > 0 && wait <= this.maxWaitS)) return null;
         keyframe.wait_s = wait;
       }
       out.push(keyframe);
@@ -105,8 +105,8 @@ export class Teach {
     if (gripper) keyframe.gripper = gripper;
     const wait = Number(this.els.wait.value);
     if (this.els.wait.value !== "" && Number.isFinite(wait) && wait > 0) {
-      if (wait > MAX_WAIT_S) {
-        this.toast(`a wait is at most ${MAX_WAIT_S} s`, "error");
+      if (wait > this.maxWaitS) {
+        this.toast(`a wait is at most ${this.maxWaitS} s`, "error");
         return false;
       }
       keyframe.wait_s = wait;
