@@ -423,18 +423,33 @@ def load_config(path: str | Path | None = None) -> ArmConfig:
     """
     if path is None:
         return default_config()
+    return parse_config(read_arm_file(path), str(path))
+
+
+def read_arm_file(path: str | Path) -> dict[str, Any]:
+    """An arm file's TOML, parsed but not checked (:func:`parse_config` checks it), so
+    that ``armjog check-config`` can read what it needs of a file with problems without
+    reading it again.
+
+    Raises:
+        ConfigError: the file cannot be read, is not UTF-8 text or not valid TOML (one
+            problem, with its line and column).
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError([("file", f"cannot read {p}: {exc.strerror or exc}")], str(p)) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            [("file", f"{p} is not UTF-8 text (byte {exc.start}); save it as UTF-8")], str(p)
+        ) from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(
             [("toml", f"not valid TOML: {exc}{_opened_at(text, exc)}")], str(p)
         ) from None
-    return parse_config(data, str(p))
 
 
 _AT = re.compile(r"\(at line (\d+), column (\d+)\)$")

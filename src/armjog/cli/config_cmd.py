@@ -3,8 +3,8 @@
 The arm part (geometry, limits, workspace, control) and the backend part (the
 ``[backend]`` table and the joints' hardware keys) are checked in the same run: a
 problem in one does not hide the other's. Where the arm part has a problem, the backend
-is checked on what could be read (:class:`ArmView`), and a backend check that needs the
-broken value says so in that value's problem.
+is checked on what could be read of the parsed file (:class:`ArmView`), and a backend
+check that needs the broken value says so in that value's problem.
 """
 
 from __future__ import annotations
@@ -12,18 +12,11 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import math
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-from armjog.config import JOINT_KEYS, load_config
+from armjog.config import JOINT_KEYS, parse_config, read_arm_file
 from armjog.errors import ConfigError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -70,15 +63,12 @@ def _number(table: dict[str, Any], key: str) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def arm_view(path: str, problems: list[tuple[str, str]]) -> ArmView | None:
-    """Read ``path`` again, leniently, for the backend checks; None if it cannot be read
-    at all (its problem says why)."""
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-        return None
+def arm_view(data: dict[str, Any], path: str, problems: list[tuple[str, str]]) -> ArmView:
+    """What the backend checks need of the parsed arm file ``data``, whose arm part has
+    ``problems``: read leniently, each value with a problem left unknown."""
     bad = {key for key, _ in problems}
-    arm = data.get("arm") if isinstance(data.get("arm"), dict) else {}
+    table = data.get("arm")
+    arm: dict[str, Any] = table if isinstance(table, dict) else {}
     elbow = arm.get("elbow", "absolute")
     if "arm.elbow" in bad or elbow not in ("absolute", "relative"):
         elbow = "absolute"
@@ -104,12 +94,18 @@ def arm_view(path: str, problems: list[tuple[str, str]]) -> ArmView | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    config: Any = None
+    problems: list[tuple[str, str]] = []
     try:
-        config: Any = load_config(args.file)
-        problems: list[tuple[str, str]] = []
-    except ConfigError as exc:
+        data = read_arm_file(args.file)
+    except ConfigError as exc:  # not readable, or not TOML: nothing to check further
         problems = list(exc.problems)
-        config = arm_view(args.file, problems)
+    else:
+        try:
+            config = parse_config(data, args.file)
+        except ConfigError as exc:
+            problems = list(exc.problems)
+            config = arm_view(data, args.file, problems)
     if config is not None and importlib.util.find_spec("armjog.backends.registry") is not None:
         from armjog.backends import registry
 
