@@ -23,7 +23,7 @@ from peers.bus_servos import DynamixelPeer, FeetechPeer
 from peers.configs import COUPLED_JOINTS, write_config
 from peers.firmata import FirmataPeer
 from peers.i2c_pca9685 import FakeI2C, PCA9685Chip
-from peers.machine import TickRecorder, patient_sdks
+from peers.machine import TickRecorder, patient_sdks, process_thread_ids
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
@@ -69,10 +69,15 @@ def example_loop(tmp_path: Path, name: str, port: str | None, **options: Any) ->
 
 def run(loop: JogLoop, seconds: float, vx: float = 0.02, peer: Any = None) -> TickRecorder:
     """Connect (outside the measured time), then jog for ``seconds`` on the loop's thread,
-    recording every tick and the waits for a CPU of the loop's and the ``peer``'s threads."""
+    recording every tick and the waits for a CPU of the loop's thread and every other
+    thread of this process: the ``peer``'s, and this one, which jogs. Any of them that
+    waits for a CPU while it holds the GIL holds up the loop's thread too (a loaded
+    machine left 11 late ticks of 70 unexcused when only the loop's and the peer's
+    waits counted)."""
     if loop.controller is None:
         loop.connect()
-    recorder = TickRecorder(() if peer is None else peer.thread_ids)
+    others = set(process_thread_ids()) | set(() if peer is None else peer.thread_ids)
+    recorder = TickRecorder(sorted(others))
     loop.add_listener(recorder)
     loop.start()
     end = time.monotonic() + seconds

@@ -276,6 +276,34 @@ def test_shutdown_waits_for_a_tick_that_has_seen_its_stop() -> None:
     assert loop.telemetry["cmd_seq"] > seq_before, loop.telemetry
 
 
+@pytest.mark.parametrize("clock_kind", ["sim", "real"])
+def test_shutdown_of_a_loop_its_caller_ticks_brakes_to_rest(clock_kind: str) -> None:
+    """armjog run and drive tick the loop in their own thread: shutdown then has no
+    thread to wait for, and used to close the backend at once, the arm moving and the
+    last telemetry mid-motion (a SIGTERM'd ``armjog run`` on a loaded machine logged
+    0.2 rad/s last, its wall-clock ramp deadline passed). It ticks to rest."""
+    clock = SimClock(CFG.rate_hz) if clock_kind == "sim" else RateLimiter(CFG.rate_hz)
+    loop = JogLoop(CFG, None, clock)
+    loop.connect()
+    for _ in range(60):
+        loop.jog(0.1, 0.0)
+        clock.sleep()
+        loop.tick()
+    assert speed(loop.telemetry) > 0
+    seen: list[dict] = []
+    loop.add_listener(seen.append)
+    loop.shutdown()
+    assert seen, "shutdown did not tick"
+    assert seen[-1]["status"] == "stopped" and speed(seen[-1]) == 0.0
+    assert loop.at_rest() and not loop.backend.connected  # type: ignore[attr-defined]
+    for a, b in itertools.pairwise(seen):  # braked within the limits, not cut off
+        for key, joint in (("alpha_rate", "alpha"), ("beta_rate", "beta")):
+            assert abs(b[key] - a[key]) / CFG.dt <= CFG.joints[joint].max_accel * (1 + 1e-6)
+    ticked = len(seen)
+    loop.shutdown()  # again: nothing more to do
+    assert len(seen) == ticked
+
+
 def test_invariants_hold_through_the_loop_with_the_simulated_servos() -> None:
     loop, clock = make_loop()
     checker = InvariantChecker(loop.controller)

@@ -200,10 +200,15 @@ def _execute(loop: JogLoop, config: ArmConfig, program: Any, args: argparse.Name
         bar.done()
         print("armjog run: interrupted; stopping on the path", file=sys.stderr)
         timeline.stop()
-        deadline = clock.now() + max(2.0, 2.0 * timeline.ramp_s)
-        while loop.moving_on_path and clock.now() < deadline:
+        # The ramp down the path, for that much loop time (ticks, not the real clock: a
+        # loaded machine ticking late would be cut off mid-ramp); then the stop, which
+        # shutdown brakes to rest.
+        ticks = math.ceil(max(2.0, 2.0 * timeline.ramp_s) / loop.dt)
+        wall_deadline = time.monotonic() + 5 * max(2.0, 2.0 * timeline.ramp_s)
+        while loop.moving_on_path and ticks > 0 and time.monotonic() < wall_deadline:
             clock.sleep()
             loop.tick()
+            ticks -= 1
         loop.stop(source="interrupt")
         return 130
     bar.done()

@@ -12,6 +12,7 @@ import contextlib
 import logging
 import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -32,6 +33,10 @@ RELEASE_TO_RESUME = (
     "the backend is back; release the controls (or press STOP) to move again: "
     "a command held through a fault does not restart the arm"
 )
+
+#: :meth:`JogLoop.shutdown` waits for ``timeout_s`` of loop time (that many seconds'
+#: ticks), but at most this many times ``timeout_s`` on the real clock.
+SHUTDOWN_WALL_FACTOR = 5.0
 
 #: Ticks between refreshes of the backend's status in telemetry.
 STATUS_EVERY_TICKS = 20
@@ -320,31 +325,51 @@ class JogLoop:
         )
 
     def shutdown(self, timeout_s: float = 2.0) -> None:
-        """Stop the arm (decelerating, up to ``timeout_s`` on the real clock), end the
-        loop, and leave the backend stopped and closed."""
+        """Stop the arm, decelerating to rest, end the loop, and leave the backend
+        stopped and closed.
+
+        It waits for up to ``timeout_s`` of loop time: that many seconds' worth of
+        ticks, since a tick moves the arm by one period however late it runs, so a
+        loaded machine that ticks late still brakes to rest instead of being cut off
+        mid-motion (at most :data:`SHUTDOWN_WALL_FACTOR` × ``timeout_s`` on the real
+        clock, for a backend that hangs). A loop whose caller ticks it (``armjog run``,
+        ``armjog drive``: no thread of :meth:`start`) is ticked here until it rests;
+        it used to be closed at once, moving.
+        """
         seq = self.stop(source="shutdown")
-        if self._thread is not None and self._thread.is_alive():
-            deadline = self.clock.now() + timeout_s
-            # at rest, and a tick has seen the stop (else its telemetry, e.g. a fault
-            # waiting for a release, would be the last word although the stop ends it)
-            while (
-                not self.at_rest() or self.telemetry.get("cmd_seq", -1) < seq
-            ) and self.clock.now() < deadline:
-                threading.Event().wait(self.dt)
+        last_tick = self.ticks + max(1, math.ceil(timeout_s / self.dt))
+        wall_deadline = time.monotonic() + SHUTDOWN_WALL_FACTOR * timeout_s
+
+        def out_of_time() -> bool:
+            return self.ticks >= last_tick or time.monotonic() >= wall_deadline
+
+        try:
+            if self._thread is not None and self._thread.is_alive():
+                # at rest, and a tick has seen the stop (else its telemetry, e.g. a fault
+                # waiting for a release, would be the last word although the stop ends it)
+                while (
+                    not self.at_rest() or self.telemetry.get("cmd_seq", -1) < seq
+                ) and not out_of_time():
+                    threading.Event().wait(self.dt)
+                self._stop_event.set()
+                self._thread.join(timeout=timeout_s)
+                if self._thread.is_alive():  # stuck in the backend: it will not reconnect now
+                    log.warning(
+                        "the jog loop's thread did not end within %g s (a backend call that "
+                        "does not return?); closing the backend anyway",
+                        timeout_s,
+                    )
+            elif self.controller is not None and not self._stop_event.is_set():
+                while not self.at_rest() and not out_of_time():
+                    self.clock.sleep()
+                    self.tick()
+        finally:  # (a second Ctrl-C while braking still closes the backend)
             self._stop_event.set()
-            self._thread.join(timeout=timeout_s)
-            if self._thread.is_alive():  # stuck in the backend: it will not reconnect now
-                log.warning(
-                    "the jog loop's thread did not end within %g s (a backend call that "
-                    "does not return?); closing the backend anyway",
-                    timeout_s,
-                )
-        self._stop_event.set()
-        for action in (self.backend.stop, self.backend.close):
-            try:
-                action()
-            except BackendError as exc:  # already failing: nothing more to command
-                log.warning("backend %s during shutdown: %s", action.__name__, exc)
+            for action in (self.backend.stop, self.backend.close):
+                try:
+                    action()
+                except BackendError as exc:  # already failing: nothing more to command
+                    log.warning("backend %s during shutdown: %s", action.__name__, exc)
 
     # ------------------------------------------------------------------ the tick
     def tick(self) -> Telemetry:
