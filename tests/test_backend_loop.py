@@ -173,8 +173,8 @@ def test_torque_off_after_a_servo_fault_in_the_loop(tmp_path, monkeypatch):
         clock = RateLimiter(cfg.rate_hz)
         loop = JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
         run(loop, 0.1)
-        with peer.lock:
-            assert all(peer.torque(sid) == 1 for sid in SO101_PRESENT)
+        # (a sync write has no reply: wait until the peer has seen connect's torque on)
+        assert peer.wait_for(lambda: all(peer.torque(sid) == 1 for sid in SO101_PRESENT))
         peer.errors[3] = 32  # the elbow: overload
         faults = jog_until(loop, lambda t: t["status"] == "fault")
         assert "overload" in faults[-1]["fault"]
@@ -234,10 +234,9 @@ def test_after_a_torque_off_fault_a_reconnect_leaves_the_arm_limp(tmp_path, monk
             assert peer.torque(2) == 0
         moving = jog_until(loop, lambda t: t["status"] in ("ok", "scaled"), v=(0.005, 0.0))
         assert abs(moving[-1]["alpha"] - math.radians(70)) < math.radians(1)  # no jump back
+        # (sync writes have no reply: wait until the peer has them)
+        assert peer.wait_for(lambda: all(peer.torque(sid) == 1 for sid in SO101_PRESENT))
         with peer.lock:
-            assert {sid: peer.torque(sid) for sid in SO101_PRESENT} == dict.fromkeys(
-                SO101_PRESENT, 1
-            )
             assert abs(peer.goal(2) - ticks_of(70, 1024)) <= ticks_of(1, 0)
         loop.shutdown()
         with peer.lock:  # and the shutdown releases them again
