@@ -71,7 +71,9 @@ export class WorkspaceView {
     const worldW = Math.max(b.x_max, 0) - Math.min(b.x_min, 0);
     const worldH = Math.max(b.y_max, 0) - Math.min(b.y_min, 0);
     canvas.parentElement.style.setProperty("--world-aspect", String(worldW / worldH));
-    new ResizeObserver(() => this.resize()).observe(canvas);
+    const observer = new ResizeObserver(() => this.resize());
+    observer.observe(canvas);
+    for (const el of Object.values(this.padElements())) if (el) observer.observe(el);
     this.bindPointer();
     this.resize();
     const frame = () => {
@@ -96,13 +98,38 @@ export class WorkspaceView {
     const x1 = Math.max(b.x_max, 0);
     const y0 = Math.min(b.y_min, 0);
     const y1 = Math.max(b.y_max, 0);
-    const sx = (w - PAD.left - PAD.right) / (x1 - x0);
-    const sy = (h - PAD.top - PAD.bottom) / (y1 - y0);
+    const pad = this.pads(h);
+    // Narrow layouts make the stage as tall as the drawing plus this room (style.css).
+    this.canvas.parentElement.style.setProperty("--pad-y", `${Math.ceil(pad.top + pad.bottom)}px`);
+    const sx = (w - pad.left - pad.right) / (x1 - x0);
+    const sy = (h - pad.top - pad.bottom) / (y1 - y0);
     this.scale = Math.max(1, Math.min(sx, sy)); // px per m
-    this.ox = PAD.left + (w - PAD.left - PAD.right - this.scale * (x1 - x0)) / 2 - this.scale * x0;
-    this.oy = PAD.top + (h - PAD.top - PAD.bottom - this.scale * (y1 - y0)) / 2 + this.scale * y1;
+    this.ox = pad.left + (w - pad.left - pad.right - this.scale * (x1 - x0)) / 2 - this.scale * x0;
+    this.oy = pad.top + (h - pad.top - pad.bottom - this.scale * (y1 - y0)) / 2 + this.scale * y1;
     this.drawLayer();
     this.dirty = true;
+  }
+
+  /** The toggle above the drawing and the legend below it. */
+  padElements() {
+    const stage = this.canvas.parentElement;
+    return { mode: stage.querySelector(".mode"), legend: stage.querySelector(".legend") };
+  }
+
+  /**
+   * Room kept clear around the drawing (CSS px): the fixed margins, or more where the
+   * mode toggle or the legend need it (on a phone the toggle's buttons stack and the
+   * legend wraps onto two lines; drawn under them, the arm would be hidden). The status
+   * chips are not measured: they change size as the arm moves, and the drawing must
+   * not rescale while jogging.
+   */
+  pads(h) {
+    const pad = { ...PAD };
+    const { mode, legend } = this.padElements();
+    const top = this.canvas.getBoundingClientRect().top;
+    if (mode) pad.top = Math.max(pad.top, mode.getBoundingClientRect().bottom - top + 8);
+    if (legend) pad.bottom = Math.max(pad.bottom, top + h - legend.getBoundingClientRect().top + 6);
+    return pad;
   }
 
   /** Screen (CSS px, canvas-relative) of world (m). */
