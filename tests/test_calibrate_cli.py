@@ -11,6 +11,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 import tomllib
@@ -72,12 +73,17 @@ port = "{port}"
 """
 
 
+#: The real command line, with the SDKs as patient as in-process tests (a peer thread of
+#: this process may answer a ping late on a loaded machine).
+PATIENT_CLI = str(Path(__file__).resolve().parent / "peers" / "patient_cli.py")
+
+
 class Cli:
     """``armjog calibrate`` in a subprocess; :meth:`expect` waits for text on stdout."""
 
     def __init__(self, *args: str) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "armjog.cli.main", "calibrate", *args],
+            [sys.executable, PATIENT_CLI, "calibrate", *args],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
