@@ -23,8 +23,10 @@ from typing import Any
 #: The SDKs' ``LATENCY_TIMER`` in these tests, ms; a status packet is awaited
 #: ``2 × LATENCY_TIMER + 2`` ms (+ the bytes' time). The SDKs' own 16 ms (34 ms in all)
 #: is what a USB adapter needs; a peer thread on a loaded machine needed up to 111 ms
-#: (two CPUs, other test runs and two busy loops), so 250 (0.5 s) leaves room.
-PEER_LATENCY_TIMER_MS = 250
+#: (two CPUs, other test runs and two busy loops), and once, at a load of 5 to 8 on two
+#: CPUs, more than 0.5 s (a ping after a replug); 500 (1 s) leaves room. It costs time
+#: only where a test makes a servo silent on purpose.
+PEER_LATENCY_TIMER_MS = 500
 #: The longest wait for a status packet with :func:`patient_sdks`, s.
 PEER_REPLY_TIMEOUT_S = (2 * PEER_LATENCY_TIMER_MS + 2) / 1000
 
