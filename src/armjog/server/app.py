@@ -124,8 +124,12 @@ class ArmServer:
         }
 
     async def _broadcast(self) -> None:
-        """Send the newest telemetry, the session and the move to every client."""
+        """Send the newest telemetry, the session and the move to every client, on a
+        fixed timeline of ``state_hz`` (a period's work does not delay the next one; a
+        late wake-up restarts the timeline instead of sending a burst)."""
         period = 1.0 / self.state_hz
+        clock = asyncio.get_running_loop()
+        next_s = clock.time()
         last: tuple[Any, int] | None = None
         while True:
             self._check_move_link()
@@ -143,7 +147,11 @@ class ArmServer:
                 )
                 for client in self.session.clients:
                     client.outbox.put_state(text)
-            await asyncio.sleep(period)
+            next_s += period
+            now = clock.time()
+            if next_s < now:
+                next_s = now
+            await asyncio.sleep(next_s - now)
 
     def _check_move_link(self) -> None:
         """Stop the move in progress if its driver has gone silent: a move holds no jog,
