@@ -47,10 +47,31 @@ def test_an_unreachable_step_stops_before_moving(tmp_path: Path) -> None:
     prog = tmp_path / "far.program.toml"
     prog.write_text("[[step]]\nmove_to = [-0.1, 0.2]\n[[step]]\nline_to = [-0.1, -0.1]\n")
     log = tmp_path / "log.jsonl"
+    log.write_text('{"t": 0.0}\n')  # the log of an earlier run
     run = _armjog("run", str(prog), "--backend", "sim", "--clock", "sim", "--log", str(log))
     assert run.returncode == 2
     assert "far.program.toml:4: step 2 (line_to (-0.1, -0.1)): unreachable at" in run.stderr
-    assert log.read_text() == ""  # checked before anything moved
+    assert log.read_text() == '{"t": 0.0}\n'  # refused before anything moved: left as it was
+    log.unlink()
+    run = _armjog("run", str(prog), "--backend", "sim", "--clock", "sim", "--log", str(log))
+    assert run.returncode == 2 and not log.exists()  # and none made
+
+
+@pytest.mark.parametrize("command", ["run", "drive"])
+def test_a_log_that_cannot_be_written_is_refused_before_anything_starts(
+    tmp_path: Path, command: str
+) -> None:
+    target = str(EXAMPLES / "square.program.toml") if command == "run" else "--commands=-"
+    for log, why in (
+        (tmp_path / "no-such-folder" / "log.jsonl", "does not exist"),
+        (tmp_path, "is a folder"),
+    ):
+        out = _armjog(command, target, "--backend", "sim", "--clock", "sim", "--log", str(log))
+        assert out.returncode == 2, out.stderr
+        assert out.stderr.startswith(f"armjog {command}: error: --log: "), out.stderr
+        assert str(log) in out.stderr and "Traceback" not in out.stderr, out.stderr
+        if command == "run":
+            assert why in out.stderr, out.stderr
 
 
 def test_run_on_the_simulated_arm_with_progress_and_log(tmp_path: Path) -> None:

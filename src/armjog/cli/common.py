@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.util
+import os
 import signal
 import threading
 from collections.abc import Iterator
+from pathlib import Path
 from types import FrameType
+from typing import IO
 
 from armjog.backends.base import Backend
 from armjog.config import ArmConfig, load_config
@@ -19,6 +22,27 @@ from armjog.errors import ArmjogError
 
 class UsageError(ArmjogError, ValueError):
     """Bad command-line input (the main entry point exits with status 2)."""
+
+
+def open_log(path: str) -> IO[str]:
+    """Open ``--log FILE`` for writing, or say why it cannot be (exit status 2)."""
+    try:
+        return open(path, "w", encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"--log: cannot write {path}: {exc.strerror or exc}") from None
+
+
+def check_log_writable(path: str) -> None:
+    """Refuse a ``--log FILE`` that cannot be written, before anything connects, without
+    creating or emptying it (so a run refused later leaves an earlier log as it was)."""
+    file = Path(path)
+    folder = file.parent
+    if file.is_dir():
+        raise UsageError(f"--log: {path} is a folder; give a file name")
+    if not folder.is_dir():
+        raise UsageError(f"--log: cannot write {path}: the folder {folder} does not exist")
+    if not os.access(file if file.exists() else folder, os.W_OK):
+        raise UsageError(f"--log: cannot write {path}: permission denied")
 
 
 def add_config_arguments(p: argparse.ArgumentParser) -> None:

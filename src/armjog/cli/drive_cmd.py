@@ -10,7 +10,13 @@ import threading
 from collections.abc import Iterator
 from typing import IO, Any
 
-from armjog.cli.common import add_config_arguments, load, open_backend, signals_as_interrupt
+from armjog.cli.common import (
+    add_config_arguments,
+    load,
+    open_backend,
+    open_log,
+    signals_as_interrupt,
+)
 from armjog.config import ArmConfig
 from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.commands import TimedCommand, parse_command
@@ -80,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     config = load(args)
     out: IO[str]
     with contextlib.ExitStack() as stack:
-        out = stack.enter_context(open(args.log, "w", encoding="utf-8")) if args.log else sys.stdout
+        out = stack.enter_context(open_log(args.log)) if args.log else sys.stdout
         try:
             lines = _lines(args.commands)
             if args.clock == "sim":

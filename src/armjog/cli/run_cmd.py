@@ -4,14 +4,20 @@ turn a recorded telemetry log into a program."""
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import sys
 import time
 from pathlib import Path
 from typing import IO, Any
 
-from armjog.cli.common import add_config_arguments, load, open_backend, signals_as_interrupt
+from armjog.cli.common import (
+    add_config_arguments,
+    check_log_writable,
+    load,
+    open_backend,
+    open_log,
+    signals_as_interrupt,
+)
 from armjog.config import ArmConfig
 from armjog.control.clock import Clock, RateLimiter, SimClock
 from armjog.control.loop import JogLoop, Telemetry
@@ -155,26 +161,59 @@ def run(args: argparse.Namespace) -> int:
         print("  (planned from the config's start pose; nothing moved)", file=sys.stdout)
         return 0
     clock: Clock = SimClock(config.rate_hz) if args.clock == "sim" else RateLimiter(config.rate_hz)
-    with contextlib.ExitStack() as stack:
-        out = stack.enter_context(open(args.log, "w", encoding="utf-8")) if args.log else None
+    if args.log:
+        check_log_writable(args.log)
+    log = _LogSink(args.log, config) if args.log else None
+    try:
         loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
-        if out is not None:
-            log_file = out
-            keys = log_keys(config)
-
-            def write(tel: Telemetry) -> None:
-                log_file.write(log_line(tel, keys))
-
-            loop.add_listener(write)
+        if log is not None:
+            loop.add_listener(log.write)
         loop.connect()
         try:
             with signals_as_interrupt():
-                return _execute(loop, config, program, args)
+                return _execute(loop, config, program, args, log)
         finally:
             loop.shutdown()
+    finally:
+        if log is not None:
+            log.close()
 
 
-def _execute(loop: JogLoop, config: ArmConfig, program: Any, args: argparse.Namespace) -> int:
+class _LogSink:
+    """``--log FILE``: telemetry lines are kept in memory until the program is planned
+    from the pose the arm is in, then FILE is opened (emptied) and gets them all; a
+    program refused at that point leaves an earlier log of the same name as it was."""
+
+    def __init__(self, path: str, config: ArmConfig) -> None:
+        self.path = path
+        self.keys = log_keys(config)
+        self.pending: list[str] = []
+        self.file: IO[str] | None = None
+
+    def write(self, telemetry: Telemetry) -> None:
+        line = log_line(telemetry, self.keys)
+        if self.file is None:
+            self.pending.append(line)
+        else:
+            self.file.write(line)
+
+    def start(self) -> None:
+        self.file = open_log(self.path)
+        self.file.writelines(self.pending)
+        self.pending.clear()
+
+    def close(self) -> None:
+        if self.file is not None:
+            self.file.close()
+
+
+def _execute(
+    loop: JogLoop,
+    config: ArmConfig,
+    program: Any,
+    args: argparse.Namespace,
+    log: _LogSink | None = None,
+) -> int:
     clock = loop.clock
     loop.enter_realtime()  # this thread ticks
     # Hobby servos creep to the start pose on their own first: wait for them.
@@ -183,6 +222,8 @@ def _execute(loop: JogLoop, config: ArmConfig, program: Any, args: argparse.Name
         clock.sleep()
         loop.tick()
     plan = plan_program(program, config, dict(loop.targets), loop.set_joint)
+    if log is not None:
+        log.start()
     timeline = plan.timeline()
     bar = _Progress(plan, timeline, enabled=not args.quiet)
     loop.follow(timeline, source="program")
