@@ -29,7 +29,7 @@ from armjog.control.controller import JogController
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from jog_support import BOXED, DESK, config_from  # noqa: E402
+from jog_support import BOXED, DESK, RELATIVE, config_from  # noqa: E402
 
 #: Reversals smaller than this (m) are not counted.
 THRESHOLD_M = 1e-4
@@ -37,17 +37,9 @@ THRESHOLD_M = 1e-4
 
 def arms(no_floor: bool) -> dict[str, ArmConfig]:
     """The arms measured: the test configs and two example arms."""
-    relative = config_from(
-        arm={"elbow": "relative"},
-        joints={
-            "alpha": {"min_deg": 0.0, "max_deg": 180.0},
-            "beta": {"min_deg": -150.0, "max_deg": 150.0},
-        },
-        start={"alpha_deg": 60.0, "beta_deg": 60.0},
-    )
     out = {
         "desk": config_from(DESK),
-        "relative": relative,
+        "relative": RELATIVE,
         "boxed": BOXED,
         "so101": load_config(ROOT / "examples" / "so101_feetech.toml"),
         "dynamixel": load_config(ROOT / "examples" / "dynamixel_arm.toml"),

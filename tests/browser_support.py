@@ -237,6 +237,18 @@ def new_page(browser: Any, pages: list[BrowserPage], **options: Any) -> BrowserP
     return page
 
 
+def phone_page(browser: Any, pages: list[BrowserPage], size: tuple[int, int]) -> BrowserPage:
+    """A new page as a phone of ``size`` (width, height CSS px) shows it: touch, mobile."""
+    width, height = size
+    return new_page(
+        browser,
+        pages,
+        viewport={"width": width, "height": height},
+        has_touch=True,
+        is_mobile=True,
+    )
+
+
 # ---------------------------------------------------------------------- fixture bodies
 # The browser test modules define their fixtures as one-line ``yield from`` these.
 def chromium_session(playwright_sync: Any) -> Iterator[Any]:

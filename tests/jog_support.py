@@ -77,6 +77,16 @@ BOXED = config_from(
     start={"alpha_deg": 80.0, "beta_deg": -90.0},
 )
 
+#: The desk arm with an elbow motor: β is the elbow joint's own angle (β_rel).
+RELATIVE = config_from(
+    arm={"elbow": "relative"},
+    joints={
+        "alpha": {"min_deg": 0.0, "max_deg": 180.0},
+        "beta": {"min_deg": -150.0, "max_deg": 150.0},
+    },
+    start={"alpha_deg": 60.0, "beta_deg": 60.0},
+)
+
 TOL = 1e-9
 
 #: The limits the acceleration limit yields to.

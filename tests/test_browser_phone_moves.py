@@ -22,7 +22,7 @@ import pytest
 from armjog.server.runner import BackgroundServer
 from browser_support import (
     BrowserPage,
-    new_page,
+    phone_page,
     screen_point,
     wait_until,
 )
@@ -99,17 +99,6 @@ MEASURE = """(width) => {
 }"""
 
 
-def phone(browser: Any, pages: list[BrowserPage], size: tuple[int, int]) -> BrowserPage:
-    width, height = size
-    return new_page(
-        browser,
-        pages,
-        viewport={"width": width, "height": height},
-        has_touch=True,
-        is_mobile=True,
-    )
-
-
 #: Where a control's box is, scrolled as asked, and what a tap at its centre lands on
 #: ('' for the control itself or something inside it).
 LOCATE = """([selector, centre]) => {
@@ -168,7 +157,7 @@ def run_long_program(p: Any) -> None:
 def test_idle_tabs_and_a_refused_target_fit_the_phone(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage], size: tuple[int, int]
 ) -> None:
-    p = phone(browser, pages, size).open(server.url)
+    p = phone_page(browser, pages, size).open(server.url)
     assert_fits(p, size, "idle")
 
     p.click("#tab-program")
@@ -199,7 +188,7 @@ def test_idle_tabs_and_a_refused_target_fit_the_phone(
     assert_fits(p, size, "a refused target", "#target-go", "#target-clear")
     p.click("#target-clear")
 
-    watcher = phone(browser, pages, size).open(server.url, role="viewer")
+    watcher = phone_page(browser, pages, size).open(server.url, role="viewer")
     watcher.wait_for_selector("#take-over:not([hidden])")
     assert_fits(watcher, size, "watching", "#take-over")
 
@@ -208,7 +197,7 @@ def test_idle_tabs_and_a_refused_target_fit_the_phone(
 def test_a_running_move_with_a_long_name_and_its_end_fit_the_phone(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage], size: tuple[int, int]
 ) -> None:
-    p = phone(browser, pages, size).open(server.url)
+    p = phone_page(browser, pages, size).open(server.url)
     run_long_program(p)
     assert_fits(p, size, "a program running")
     p.click("#tab-readouts")
@@ -230,13 +219,13 @@ def test_a_running_move_with_a_long_name_and_its_end_fit_the_phone(
 def test_a_page_loaded_after_a_move_ended_fits_the_phone(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage], size: tuple[int, int]
 ) -> None:
-    first = phone(browser, pages, size).open(server.url)
+    first = phone_page(browser, pages, size).open(server.url)
     run_long_program(first)
     first.locator("#stop").tap()
     first.wait_for_selector("body[data-move=cancelled]")
 
     # The server still describes the finished move: a page loaded now shows it for a while.
-    p = phone(browser, pages, size).open(server.url, role="viewer")
+    p = phone_page(browser, pages, size).open(server.url, role="viewer")
     p.wait_for_selector("body[data-move=cancelled]")
     p.wait_for_selector("#move-bar:not([hidden])")
     assert "STOP from" in (p.text_content("#move-detail") or "")

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from armjog.server.runner import BackgroundServer
-from browser_support import BrowserPage, new_page, screen_point
+from browser_support import BrowserPage, phone_page, screen_point
 
 SIZE = (320, 568)
 
@@ -60,14 +60,7 @@ TAP = """(name) => {
 
 
 def small_phone(browser: Any, pages: list[BrowserPage]) -> BrowserPage:
-    width, height = SIZE
-    return new_page(
-        browser,
-        pages,
-        viewport={"width": width, "height": height},
-        has_touch=True,
-        is_mobile=True,
-    )
+    return phone_page(browser, pages, SIZE)
 
 
 def overlap(a: list[float], b: list[float]) -> bool:

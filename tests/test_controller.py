@@ -10,17 +10,10 @@ from hypothesis import strategies as st
 
 from armjog.config import ArmConfig, default_config
 from armjog.control.controller import JogController, braking_speed
-from jog_support import BOXED, DESK, InvariantChecker, config_from
+from jog_support import BOXED, DESK, RELATIVE, InvariantChecker, config_from
 
 DESK_CFG = config_from(DESK)
-RELATIVE_CFG = config_from(
-    arm={"elbow": "relative"},
-    joints={
-        "alpha": {"min_deg": 0.0, "max_deg": 180.0},
-        "beta": {"min_deg": -150.0, "max_deg": 150.0},
-    },
-    start={"alpha_deg": 60.0, "beta_deg": 60.0},
-)
+RELATIVE_CFG = RELATIVE
 
 velocity = st.floats(-0.4, 0.4, allow_nan=False)
 segment = st.tuples(velocity, velocity, st.integers(1, 300))

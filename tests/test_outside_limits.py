@@ -22,6 +22,7 @@ from armjog.control.loop import JogLoop
 from jog_support import (
     BOXED,
     DESK,
+    RELATIVE,
     OutsideChecker,
     broken,
     config_from,
@@ -30,14 +31,7 @@ from jog_support import (
 )
 
 DESK_CFG = config_from(DESK)
-RELATIVE_CFG = config_from(
-    arm={"elbow": "relative"},
-    joints={
-        "alpha": {"min_deg": 0.0, "max_deg": 180.0},
-        "beta": {"min_deg": -150.0, "max_deg": 150.0},
-    },
-    start={"alpha_deg": 60.0, "beta_deg": 60.0},
-)
+RELATIVE_CFG = RELATIVE
 #: A parallel-linkage desk arm: motors at the base, the link angle β − α limited.
 PARALLEL_CFG = config_from(
     arm={"link_angle_min_deg": 20.0, "link_angle_max_deg": 160.0},
