@@ -233,18 +233,13 @@ class JogLoop:
         warning; the arm can then be jogged back in (see :class:`JogController`).
         """
         self.backend.connect()
-        # After a reconnect, servos that cannot report keep the last targets.
-        pose = dict(self.targets) if self.controller is not None else dict(self.config.start)
-        if self.backend.can_read:
-            measured = self.backend.read_positions()
-            if measured:
-                pose.update({k: v for k, v in measured.items() if k in pose})
-        self.targets = pose
-        self.controller = JogController(self.config, pose["alpha"], pose["beta"])
+        if self.controller is None:  # (after a reconnect, servos that cannot report
+            self.targets = dict(self.config.start)  # keep the last targets)
+        controller = self._pose_from_backend()
         self.fault = None
         # Bus servos may power up just past a soft limit, or with the tip on the table
         # below the floor: say so (the telemetry names the limit until it is inside).
-        notice = self.controller.outside_notice()
+        notice = controller.outside_notice()
         if notice is not None:
             log.warning("%s", notice)
 
