@@ -15,10 +15,12 @@ from typing import Any
 
 import pytest
 
-from armjog.backends import registry
+from armjog.backends import feetech, registry
+from armjog.backends.calibration import read_calibration
 from armjog.config import load_config
 from armjog.control.clock import RateLimiter
 from armjog.control.loop import JogLoop
+from armjog.errors import ConfigError
 from peers.bus_servos import DynamixelPeer, FeetechPeer
 from peers.configs import COUPLED_JOINTS, write_config
 from peers.firmata import FirmataPeer
@@ -245,9 +247,24 @@ def test_after_a_torque_off_fault_a_reconnect_leaves_the_arm_limp(tmp_path, monk
             )
 
 
+def test_a_coupled_motor_past_its_range_is_refused_before_connecting(tmp_path):
+    """The review's case below: the backend is not built on such a file (the peer sees no
+    byte); the error names the file and the link-angle limits to set."""
+    with FeetechPeer([1, 2], {1: 1706, 2: 2730}) as peer:
+        path = write_config(tmp_path, COUPLED_JOINTS, f'kind = "feetech"\nport = "{peer.path}"')
+        cfg = load_config(path)
+        with pytest.raises(ConfigError) as err:
+            registry.make_backend(cfg, RateLimiter(cfg.rate_hz).now)
+        assert str(err.value).startswith(f"{path}: ")
+        keys = [key for key, _ in err.value.problems]
+        assert keys == ["arm.link_angle_min_deg", "arm.link_angle_max_deg"], keys
+        assert peer.received == bytearray()  # nothing was sent
+
+
 def test_a_coupled_motor_driven_past_its_range_is_a_visible_fault(tmp_path):
-    """The review's case: an elbow motor turning beta - alpha over 1000..3000 ticks and no
-    link-angle limits (check-config now says which to set). Folding the arm used to go on
+    """The last line of defence, with the backend built past the registry's check (as a
+    program building it by hand could): an elbow motor turning beta - alpha over
+    1000..3000 ticks and no link-angle limits. Folding the arm used to go on
     with status ok while the motor was clamped: the model's tip (0.030, 0.200) m, the
     servos' (0.010, 0.245). Now the loop stops with a fault naming the motor, and the
     servos are where the model was at the last tick it sent, but for a clamp of at most
@@ -258,7 +275,9 @@ def test_a_coupled_motor_driven_past_its_range_is_a_visible_fault(tmp_path):
         path = write_config(tmp_path, COUPLED_JOINTS, f'kind = "feetech"\nport = "{peer.path}"')
         cfg = load_config(path)
         clock = RateLimiter(cfg.rate_hz)
-        loop = JogLoop(cfg, registry.make_backend(cfg, clock.now), clock)
+        calibration, problems = read_calibration(cfg.joints, "ticks", cfg.elbow)
+        assert calibration is not None and not problems
+        loop = JogLoop(cfg, feetech.from_config(cfg, clock.now, calibration), clock)
         run(loop, 0.1, vx=0.0)
         ticks = jog_until(loop, lambda t: t["status"] == "fault", v=(0.0, -0.05))
         fault = ticks[-1]["fault"]

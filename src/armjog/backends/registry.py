@@ -213,6 +213,19 @@ def make_backend(
         provisional=provisional,
         bounds=_bounds(kind),
     )
+    if calibration is not None and not provisional:
+        # Jog limits that would take a motor past its calibrated range, a coupled one
+        # (a parallel linkage's elbow motor) included: said before anything connects,
+        # with the file's name. (``armjog calibrate`` is how such a range gets fixed.)
+        problems += list(calibration.jog_limit_problems)
+        problems += coupled_limit_problems(
+            calibration,
+            config.joints,
+            UNITS[kind],  # type: ignore[arg-type]
+            config.elbow,
+            config.link_angle_min,
+            config.link_angle_max,
+        )
     if problems or calibration is None:
         raise ConfigError(problems or calib_problems, config.source)
     return _build(kind, mod, config, clock, calibration, i2c_factory)
