@@ -20,6 +20,16 @@ returns the new joint targets. Each tick:
    configured ``elbow_preference``, so an inward command bends the elbow instead of
    stalling. Each joint moves toward its goal within its rate, acceleration and braking
    limits; a step that would break the floor or the box is shortened by bisection.
+5. **No going back**: sliding along a limit never includes moving backwards. Under a
+   jog command, a step whose tip displacement has a negative component along the
+   command (beyond rounding) is not taken — unless the tip was already moving back
+   (braking after a change of command). Instead the joints brake, their rates scaled
+   down alike within their accelerations, and hold at rest until a step toward the
+   goal no longer goes back. This is the corner rule: where the only joint motion left
+   (a joint on its stop, the elbow branch kept) would move the tip back, e.g. at the
+   folded pose with alpha on its stop, the tip stops there instead of sliding back.
+   When the joints are already fast as the step turns back, the braking itself may
+   still take the tip back a little (a joint reaching its stop while braking).
 
 **Starting outside the limits.** Bus servos report where they are, which may be just
 past a soft limit (an elbow at −5° with ``joints.beta.max_deg = −10``) or with the tip
@@ -178,6 +188,8 @@ class JogController:
         self.sign = self._branch_sign(self.alpha, self.beta, self.ref)
         self.goal = (self.alpha, self.beta)
         self.stalled = 0
+        self.last_step = (0.0, 0.0)  # the tip's displacement in the last tick, m
+        self.holding = False  # braking: the only motion left would go back
         #: The first limit the pose breaks (a config key), or None: inside the limits.
         #: A pose outside is admitted by widening the broken limits to it; each step may
         #: then not make them worse, and they tighten as the pose comes back in.
@@ -290,7 +302,9 @@ class JogController:
         self.v = ((nx - sx) / dt, (ny - sy) / dt)
         self.ref = (nx, ny)
 
-        return self._close_loop(nx, ny, dt, hit, limit, near_singular, scaled, k, vx, vy)
+        return self._close_loop(
+            nx, ny, dt, hit, limit, near_singular, scaled, k, vx, vy, guard=True
+        )
 
     def track(self, x: float, y: float, dt: float) -> Tick:
         """Advance one tick with the reference placed at (x, y) m directly.
@@ -321,6 +335,7 @@ class JogController:
         k: float,
         vx: float,
         vy: float,
+        guard: bool = False,
     ) -> Tick:
         """Step 4: joints toward the exact IK of the reference (nx, ny), within limits."""
         ws = self.ws
@@ -367,9 +382,19 @@ class JogController:
             new_a, new_b = self._slide_step(new_a, new_b, gx, gy)
             rate_a, rate_b = (new_a - self.alpha) / dt, (new_b - self.beta) / dt
             jhit = broken  # this limit cut the step: it is the one to report
+        if guard and (vx != 0.0 or vy != 0.0):
+            back = self._no_going_back(new_a, new_b, vx, vy, dt)
+            if back is not None:
+                new_a, new_b = back
+                rate_a, rate_b = (new_a - self.alpha) / dt, (new_b - self.beta) / dt
+                limit = limit or "workspace"
+        else:
+            self.holding = False
         if jhit is not None:
             limit = jhit
         tip_now = ws.tip(new_a, new_b)
+        tip_then = ws.tip(self.alpha, self.beta)
+        self.last_step = (tip_now[0] - tip_then[0], tip_now[1] - tip_then[1])
         behind = math.hypot(self.ref[0] - tip_now[0], self.ref[1] - tip_now[1])
         if (
             new_a == self.alpha
@@ -412,6 +437,44 @@ class JogController:
         return Tick(new_a, new_b, rate_a, rate_b, x, y, nx, ny, vx, vy, status, limit, k)
 
     # ------------------------------------------------------------------ helpers
+    def _no_going_back(
+        self, new_a: float, new_b: float, vx: float, vy: float, dt: float
+    ) -> tuple[float, float] | None:
+        """None when the step to (new_a, new_b) does not move the tip back against the
+        command (vx, vy); else the braking step that replaces it.
+
+        A step whose tip displacement has a negative component along the command
+        (beyond rounding) is not taken when the tip was not already moving back (as
+        it does, braking, after a change of command): the joints brake instead, their
+        rates scaled down alike within their accelerations (so the tip goes on along
+        its last, forward, direction while it slows), and hold once at rest until a
+        step toward the goal no longer goes back.
+        """
+        ws = self.ws
+        eps = SNAP * self.arm.reach
+        speed = math.hypot(vx, vy)
+        ux, uy = vx / speed, vy / speed
+        x0, y0 = ws.tip(self.alpha, self.beta)
+        x1, y1 = ws.tip(new_a, new_b)
+        if (x1 - x0) * ux + (y1 - y0) * uy >= -eps:
+            self.holding = False
+            return None
+        if not self.holding and self.last_step[0] * ux + self.last_step[1] * uy < -eps:
+            return None  # already moving back: the ordinary deceleration
+        self.holding = True
+        pa, pb = self.rate
+        s = 0.0
+        for p, a in ((pa, self.max_accel[0]), (pb, self.max_accel[1])):
+            if p != 0.0:
+                s = max(s, 1.0 - a * dt / abs(p))
+        if s * max(abs(pa), abs(pb)) * dt < JOINT_EPS:
+            return self.alpha, self.beta
+        a1 = min(ws.a_hi, max(ws.a_lo, self.alpha + s * pa * dt))
+        b1 = min(ws.b_hi, max(ws.b_lo, self.beta + s * pb * dt))
+        if ws.violation(a1, b1) is not None:
+            a1, b1 = self._bisect(a1, b1)
+        return a1, b1
+
     def _rate_scale(self, vx: float, vy: float) -> tuple[float, bool]:
         """The factor k ≤ 1 that keeps ω = J⁺(k·v) within RATE_MARGIN of every joint's
         rate limit, and whether the pose is near a singularity."""
