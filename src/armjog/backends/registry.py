@@ -18,7 +18,7 @@ dynamixel Dynamixel, protocol 2.0   ``armjog[dynamixel]``  ticks (4096/turn)
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -102,15 +102,22 @@ def validate_backend(config: Any, kind: str | None = None) -> list[tuple[str, st
     found += limit_problems(maps, config.joints, UNITS[kind])  # type: ignore[arg-type]
     unknown = set(getattr(config, "unknown", ()))
     coupled = {n: j for n, j in maps.items() if not _coupled_needs(j, config) & unknown}
-    found += coupled_limit_problems(
-        coupled,
+    found += _coupled_problems(coupled, config, kind)
+    return found
+
+
+def _coupled_problems(
+    calibration: Calibration | Mapping[str, JointCalibration], config: Any, kind: str
+) -> list[tuple[str, str]]:
+    """Coupled motors whose range the config's jog and link-angle limits leave."""
+    return coupled_limit_problems(
+        calibration,
         config.joints,
         UNITS[kind],  # type: ignore[arg-type]
         config.elbow,
         config.link_angle_min,
         config.link_angle_max,
     )
-    return found
 
 
 def _coupled_needs(joint: JointCalibration, config: Any) -> set[str]:
@@ -218,14 +225,7 @@ def make_backend(
         # (a parallel linkage's elbow motor) included: said before anything connects,
         # with the file's name. (``armjog calibrate`` is how such a range gets fixed.)
         problems += list(calibration.jog_limit_problems)
-        problems += coupled_limit_problems(
-            calibration,
-            config.joints,
-            UNITS[kind],  # type: ignore[arg-type]
-            config.elbow,
-            config.link_angle_min,
-            config.link_angle_max,
-        )
+        problems += _coupled_problems(calibration, config, kind)
     if problems or calibration is None:
         raise ConfigError(problems or calib_problems, config.source)
     return _build(kind, mod, config, clock, calibration, i2c_factory)
