@@ -24,12 +24,17 @@ class UsageError(ArmjogError, ValueError):
     """Bad command-line input (the main entry point exits with status 2)."""
 
 
+def cannot_write_log(path: str, exc: OSError) -> UsageError:
+    """The error for a ``--log FILE`` the system refused to open (exit status 2)."""
+    return UsageError(f"--log: cannot write {path}: {exc.strerror or exc}")
+
+
 def open_log(path: str) -> IO[str]:
     """Open ``--log FILE`` for writing, or say why it cannot be (exit status 2)."""
     try:
         return open(path, "w", encoding="utf-8")
     except OSError as exc:
-        raise UsageError(f"--log: cannot write {path}: {exc.strerror or exc}") from None
+        raise cannot_write_log(path, exc) from None
 
 
 def check_log_writable(path: str) -> None:

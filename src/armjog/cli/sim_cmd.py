@@ -21,7 +21,13 @@ import threading
 import webbrowser
 from typing import TYPE_CHECKING, Any
 
-from armjog.cli.common import UsageError, add_config_arguments, load, open_backend
+from armjog.cli.common import (
+    UsageError,
+    add_config_arguments,
+    cannot_write_log,
+    load,
+    open_backend,
+)
 from armjog.config import ArmConfig, default_config, load_config
 
 if TYPE_CHECKING:  # the web extra's: imported when serving
@@ -185,11 +191,7 @@ def _open_log(args: argparse.Namespace, config: ArmConfig) -> TelemetryLog | Non
     try:
         return TelemetryLog(args.log, log_keys(config))
     except OSError as exc:
-        raise _cannot_write_log(args.log, exc) from None
-
-
-def _cannot_write_log(path: str, exc: OSError) -> UsageError:
-    return UsageError(f"--log: cannot write {path}: {exc.strerror or exc}")
+        raise cannot_write_log(args.log, exc) from None
 
 
 def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None) -> int:
@@ -245,7 +247,7 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
             try:
                 log.start()
             except OSError as exc:
-                raise _cannot_write_log(args.log, exc) from None
+                raise cannot_write_log(args.log, exc) from None
             loop.add_listener(log)
         loop.connect()
         cleanup.callback(loop.shutdown)
