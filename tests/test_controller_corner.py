@@ -67,10 +67,6 @@ def slow_mirror_back() -> float:
 
 def test_slow_mirror_case_goes_back_less() -> None:
     # The joints are fast when the step turns back; braking alpha reaches its stop and
-    # beta's remaining braking lifts the tip: 7.7 mm now.
+    # beta's remaining braking lifts the tip: 7.7 mm now, not yet the 0.1 mm of the
+    # floor corner (braking that looks ahead is needed; the README says so).
     assert slow_mirror_back() <= 8e-3
-
-
-@pytest.mark.xfail(strict=True, reason="braking from full joint rates still lifts the tip")
-def test_slow_mirror_case_never_goes_back() -> None:
-    assert slow_mirror_back() <= BACK_M
