@@ -14,6 +14,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from browser_support import TIMEOUT_S
 
@@ -96,3 +97,16 @@ def armjog(*args: str, env: dict[str, str] | None = None) -> Iterator[Running]:
         yield running
     finally:
         running.kill()
+
+
+def forbid_start(monkeypatch: Any, checked: str) -> None:
+    """Make ``armjog sim``/``serve`` fail the test if they bind a socket or open a
+    backend: what is checked (``checked``, e.g. "the log") must be refused first."""
+    from armjog.cli import sim_cmd
+    from armjog.server import runner
+
+    def started(*args: object, **kwargs: object) -> None:
+        raise AssertionError(f"something started before {checked} had been checked")
+
+    monkeypatch.setattr(runner, "bind", started)
+    monkeypatch.setattr(sim_cmd, "open_backend", started)

@@ -257,3 +257,12 @@ class OutsideChecker:
         self.inner.prev_rate = (t.alpha_rate, t.beta_rate)
         self.inner.prev_tip = (t.x, t.y)
         return True
+
+
+def run_ticks(loop: Any, clock: Any, n: int) -> list[dict]:
+    """``n`` ticks of a jog loop on a simulated clock; their telemetry."""
+    out = []
+    for _ in range(n):
+        clock.sleep()
+        out.append(loop.tick())
+    return out

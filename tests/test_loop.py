@@ -19,7 +19,7 @@ from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.controller import Tick
 from armjog.control.loop import JogLoop
 from armjog.errors import BackendError, BackendIOError, CommandError
-from jog_support import DESK, InvariantChecker, config_from
+from jog_support import DESK, InvariantChecker, config_from, run_ticks
 
 CFG = config_from(DESK)
 
@@ -29,14 +29,6 @@ def make_loop(cfg=CFG, backend=None):
     loop = JogLoop(cfg, backend, clock)
     loop.connect()
     return loop, clock
-
-
-def run_ticks(loop: JogLoop, clock: SimClock, n: int) -> list[dict]:
-    out = []
-    for _ in range(n):
-        clock.sleep()
-        out.append(loop.tick())
-    return out
 
 
 def speed(t: dict) -> float:

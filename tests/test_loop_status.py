@@ -12,7 +12,7 @@ from armjog.backends.sim import SimBackend
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop
 from armjog.errors import CommandError
-from jog_support import DESK, config_from
+from jog_support import DESK, config_from, run_ticks
 
 CFG = config_from(DESK)
 LIMIT = "joints.beta.max_deg"
@@ -30,19 +30,15 @@ def outside_loop() -> tuple[JogLoop, SimClock]:
     return loop, clock
 
 
-def ticks(loop: JogLoop, clock: SimClock, n: int) -> list[dict]:
-    out = []
-    for _ in range(n):
-        clock.sleep()
-        out.append(loop.tick())
-    return out
-
-
 def test_outside_the_limits_a_stop_shows_the_limit() -> None:
     loop, clock = outside_loop()
-    assert all(t["status"] == "at_limit" and t["limit"] == LIMIT for t in ticks(loop, clock, 10))
+    assert all(
+        t["status"] == "at_limit" and t["limit"] == LIMIT for t in run_ticks(loop, clock, 10)
+    )
     loop.stop()
-    assert all(t["status"] == "at_limit" and t["limit"] == LIMIT for t in ticks(loop, clock, 10))
+    assert all(
+        t["status"] == "at_limit" and t["limit"] == LIMIT for t in run_ticks(loop, clock, 10)
+    )
 
 
 def test_outside_the_limits_the_watchdog_is_still_seen() -> None:
@@ -50,7 +46,7 @@ def test_outside_the_limits_the_watchdog_is_still_seen() -> None:
     watchdog stops it. Before the fix every tick said at_limit, the timeout unseen."""
     loop, clock = outside_loop()
     loop.jog(*INWARD)
-    seen = ticks(loop, clock, round(0.5 / CFG.dt))
+    seen = run_ticks(loop, clock, round(0.5 / CFG.dt))
     live = [t for t in seen if t["status"] != "timeout"]
     stale = seen[len(live) :]
     assert live and all(t["status"] == "at_limit" and t["limit"] == LIMIT for t in live)
@@ -64,14 +60,14 @@ def test_outside_the_limits_the_watchdog_is_still_seen() -> None:
 def test_outside_the_limits_a_rejected_command_is_still_seen() -> None:
     loop, clock = outside_loop()
     loop.jog(*INWARD, hold=True)
-    ticks(loop, clock, 5)
+    run_ticks(loop, clock, 5)
     try:
         loop.jog(float("nan"), 0.0)
     except CommandError:
         pass
     else:  # pragma: no cover - the loop must refuse it
         raise AssertionError("a NaN velocity was accepted")
-    seen = ticks(loop, clock, 60)
+    seen = run_ticks(loop, clock, 60)
     assert all(t["status"] == "rejected" and t["limit"] == LIMIT for t in seen)
     assert seen[-1]["rejected"] == 1
     assert seen[-1]["alpha_rate"] == 0.0 and seen[-1]["beta_rate"] == 0.0
@@ -87,10 +83,10 @@ def test_inside_the_limits_the_watchdog_wins_over_a_wall_too() -> None:
     walled = []
     for _ in range(round(3.0 / CFG.dt)):
         loop.jog(0.0, -0.25)
-        walled = ticks(loop, clock, 1)
+        walled = run_ticks(loop, clock, 1)
         if walled[0]["status"] == "at_limit":
             break
     assert walled[0]["status"] == "at_limit", walled[0]
-    seen = ticks(loop, clock, round(0.5 / CFG.dt))
+    seen = run_ticks(loop, clock, round(0.5 / CFG.dt))
     assert seen[-1]["status"] == "timeout"
     assert "at_limit" not in {t["status"] for t in seen[round(CFG.command_timeout / CFG.dt) + 2 :]}

@@ -15,12 +15,10 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from armjog.cli import sim_cmd
 from armjog.cli.main import main
-from armjog.server import runner
 from armjog.server.runner import load_tls
 from browser_support import TIMEOUT_S
-from cli_support import Running, armjog
+from cli_support import Running, armjog, forbid_start
 from tls_support import make_certificate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -165,11 +163,7 @@ def test_tls_flags_are_checked_before_anything_starts(
 ) -> None:
     monkeypatch.delenv("ARMJOG_TOKEN", raising=False)
 
-    def started(*args: object, **kwargs: object) -> None:
-        raise AssertionError("something started before the TLS files were checked")
-
-    monkeypatch.setattr(runner, "bind", started)
-    monkeypatch.setattr(sim_cmd, "open_backend", started)
+    forbid_start(monkeypatch, "the TLS files")
     cert = make_certificate(tmp_path)
     garbage = tmp_path / "garbage.pem"
     garbage.write_text("not PEM at all\n")

@@ -26,17 +26,16 @@ import numpy as np
 import pytest
 from websockets.sync.client import connect
 
-from armjog.cli import drive_cmd, sim_cmd
+from armjog.cli import drive_cmd
 from armjog.cli.main import main
 from armjog.config import ArmConfig, default_config
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop
 from armjog.moves.program import parse_program
 from armjog.moves.telemetry import load_telemetry, log_keys
-from armjog.server import runner
 from armjog.server.runner import LOG_WRITE_INTERVAL_S, TelemetryLog
 from browser_support import TIMEOUT_S, wait_until
-from cli_support import armjog
+from cli_support import armjog, forbid_start
 from test_moves_support import GRIPPER_ARM, arm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -135,11 +134,7 @@ def test_a_log_that_cannot_be_written_is_refused_before_anything_starts(
 ) -> None:
     monkeypatch.delenv("ARMJOG_TOKEN", raising=False)
 
-    def started(*args: object, **kwargs: object) -> None:
-        raise AssertionError("something started before the log was checked")
-
-    monkeypatch.setattr(runner, "bind", started)
-    monkeypatch.setattr(sim_cmd, "open_backend", started)
+    forbid_start(monkeypatch, "the log")
     path = tmp_path / where
     config = ["--config", str(EXAMPLE)] if command == "serve" else []
     args = [command, *config, "--no-browser", "--port", "0", "--log", str(path)]
