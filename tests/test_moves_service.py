@@ -42,8 +42,8 @@ def test_preview_program_lists_steps_with_lines_and_paths() -> None:
     out = preview_program(desk(), SQUARE, source="square")
     json.dumps(out)
     assert out["ok"] and out["name"] == "square and circle"
-    assert [s["line"] for s in out["steps"]] == [13, 16, 24, 27, 31, 34]
-    assert out["steps"][2]["kind"] == "wait_s" and out["steps"][2]["at"] == [-0.2, 0.245]
+    assert [s["line"] for s in out["steps"]] == [17, 20, 28, 31, 35, 38]
+    assert out["steps"][2]["kind"] == "wait_s" and out["steps"][2]["at"] == [0.145, 0.295]
     assert len(out["steps"][1]["path"]) > 10
     assert out["duration_s"] == pytest.approx(sum(s["duration_s"] for s in out["steps"]))
 
