@@ -8,12 +8,17 @@ from armjog.core.kinematics import (
     JointRatesArray,
     TwoLinkArm,
 )
+from armjog.core.spatial import AXIS_STATUSES, CylindricalArm, SpatialRates, SpatialRatesArray
 
 __all__ = [
+    "AXIS_STATUSES",
     "DEFAULT_SINGULAR_BAND",
     "SINGULAR_EPS",
     "STATUSES",
+    "CylindricalArm",
     "JointRates",
     "JointRatesArray",
+    "SpatialRates",
+    "SpatialRatesArray",
     "TwoLinkArm",
 ]
