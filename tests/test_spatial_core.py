@@ -39,7 +39,7 @@ GEOMETRIES: list[dict[str, Any]] = [
         tool_radial=0.048,
         tool_height=-0.01,
     ),
-    # Unequal links, shoulder behind the axis, a tool hanging down.
+    # Unequal links, shoulder behind the axis, a tool hanging down, off the arm's plane.
     dict(
         l1=0.3,
         l2=0.1,
@@ -48,8 +48,17 @@ GEOMETRIES: list[dict[str, Any]] = [
         tool="level",
         tool_radial=0.0,
         tool_height=-0.05,
+        tool_lateral=0.01,
     ),
-    dict(l1=0.1, l2=0.25, shoulder_radial=0.0, shoulder_height=0.0, tool="wrist", tool_length=0.05),
+    dict(
+        l1=0.1,
+        l2=0.25,
+        shoulder_radial=0.0,
+        shoulder_height=0.0,
+        tool="wrist",
+        tool_length=0.05,
+        tool_lateral=-0.0004,
+    ),
 ]
 CASES = [(g, elbow) for g in GEOMETRIES for elbow in ("absolute", "relative")]
 IDS = [f"{g['tool']}-{g['l1']}-{g['l2']}-{e}" for g, e in CASES]
@@ -63,6 +72,7 @@ def make(geometry: dict[str, Any], elbow: str, **extra: Any) -> CylindricalArm:
 def sympy_model(geometry: dict[str, Any], elbow: str) -> tuple[Any, Any]:
     """p(q) and ∂p/∂q from the definitions, lambdified: (forward, jacobian)."""
     g = geometry
+    d = g.get("tool_lateral", 0.0)
     psi, a, b, th = sp.symbols("psi alpha beta theta", real=True)
     b_abs = a + b if elbow == "relative" else b
     u = g["shoulder_radial"] + g["l1"] * sp.cos(a) + g["l2"] * sp.cos(b_abs)
@@ -72,12 +82,12 @@ def sympy_model(geometry: dict[str, Any], elbow: str) -> tuple[Any, Any]:
         u += g["tool_length"] * sp.cos(phi)
         z += g["tool_length"] * sp.sin(phi)
         q = [psi, a, b, th]
-        p = [u * sp.cos(psi), u * sp.sin(psi), z, phi]
+        p = [u * sp.cos(psi) - d * sp.sin(psi), u * sp.sin(psi) + d * sp.cos(psi), z, phi]
     else:
         u += g["tool_radial"]
         z += g["tool_height"]
         q = [psi, a, b]
-        p = [u * sp.cos(psi), u * sp.sin(psi), z]
+        p = [u * sp.cos(psi) - d * sp.sin(psi), u * sp.sin(psi) + d * sp.cos(psi), z]
     jac = sp.Matrix(p).jacobian(sp.Matrix(q))
     return sp.lambdify([q], p, "numpy"), sp.lambdify([q], jac, "numpy")
 
@@ -138,8 +148,10 @@ def test_jacobian_matches_finite_differences(geometry: dict[str, Any], elbow: st
 
 
 def test_yaw_rate_is_the_tangential_closed_form() -> None:
-    """dψ/dt = (x·vy − y·vx) / r², r the tool point's distance from the yaw axis."""
+    """dψ/dt = (x·vy − y·vx) / r², r the tool point's distance from the yaw axis (a
+    tool point in the arm's plane through the axis)."""
     arm = make(GEOMETRIES[0], "relative")
+    assert arm.tool_lateral == 0.0
     rng = np.random.default_rng(13)
     for q, v in zip(*random_states(arm, rng, 200), strict=True):
         r = rates(arm, q, v)
@@ -249,6 +261,9 @@ def test_inverse_refuses_an_unreachable_point() -> None:
     with pytest.raises(InputError, match="out of reach") as e:
         arm.inverse(np.array([1.0, 0.0, 0.1, 0.0]), -1.0, np.zeros(4))
     assert e.value.argument == "p"
+    offset = make(GEOMETRIES[2], "absolute")  # 10 mm off the arm's plane
+    with pytest.raises(InputError, match="lateral offset"):
+        offset.inverse(np.array([0.005, 0.0, 0.3]), -1.0, np.zeros(3))
 
 
 @pytest.mark.parametrize(("geometry", "elbow"), CASES, ids=IDS)
@@ -401,6 +416,7 @@ def test_bad_arguments_are_named() -> None:
         (dict(l1=0.1, l2=0.1, tool="wrist", tool_length=0.1, tool_radial=0.1), "tool_radial"),
         (dict(l1=0.1, l2=0.1, tool_length=0.1), "tool_length"),
         (dict(l1=0.1, l2=0.1, tool_height=math.inf), "tool_height"),
+        (dict(l1=0.1, l2=0.1, tool_lateral=math.nan), "tool_lateral"),
         (dict(l1=0.1, l2=0.1, axis_band=0.0), "axis_band"),
         (dict(l1=0.1, l2=0.1, joint_names=("a", "a", "b")), "joint_names"),
         (dict(l1=0.1, l2=0.1, joint_names=("a", "b")), "joint_names"),

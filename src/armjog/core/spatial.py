@@ -26,15 +26,17 @@ Every common desktop arm (SO-100/101, Koch, MeArm, uArm, Dobot, PincherX/Reactor
 
 So the tool point is at signed radial distance u and height z in the arm's plane,
 u = u_w + t_u, z = z_w + t_z (t = the tool's offset: constant, or ``tool_length``·(cos φ,
-sin φ)), and x = u cos ψ, y = u sin ψ. u < 0 means the tool point is behind the yaw axis
-(reaching over it).
+sin φ)), and x = u cos ψ − d sin ψ, y = u sin ψ + d cos ψ, where d (``tool_lateral``,
+usually 0) is the tool point's offset along the pair's axes from the plane through the
+yaw axis. u < 0 means the tool point is behind the yaw axis (reaching over it).
 
 The velocity map's exact inverse, in closed form. Split the request (vx, vy) into its
 radial and tangential parts, v_r = vx cos ψ + vy sin ψ and v_t = vy cos ψ − vx sin ψ;
 then
 
-    dψ/dt = v_t / u                                 (= (x·vy − y·vx)/r² with r = |u|)
-    (v_r + L sin φ · dφ/dt,  vz − L cos φ · dφ/dt)  → the pair's exact 2×2 inverse → dα/dt, dβ/dt
+    dψ/dt = v_t / u                     (= (x·vy − y·vx)/r² with r = |u| when d = 0)
+    (v_r + d·dψ/dt + L sin φ · dφ/dt,  vz − L cos φ · dφ/dt)
+                                        → the pair's exact 2×2 inverse → dα/dt, dβ/dt
     dθ/dt = dφ/dt − dβ_abs/dt   (relative)          dθ/dt = dφ/dt   (absolute)
 
 (with L = 0 for a level tool). It is singular where the pair is (sin(β_abs − α) = 0: the
@@ -184,6 +186,8 @@ class CylindricalArm:
         tool_radial: Level tool: the tool point's radial offset from the wrist point, m.
         tool_height: Level tool: its vertical offset from the wrist point, m.
         tool_length: Wrist tool: the wrist axis to the tool point along the tool axis, m.
+        tool_lateral: The tool point's offset along the pair's axes from the arm's
+            vertical plane through the yaw axis, m (+: to the left of the arm); 0 for most.
         singular_band: The pair's damping band, in |sin(β_abs − α)|, in (0, 1).
         axis_band: Half-width of the yaw axis band, m (default 5% of ℓ1 + ℓ2).
         joint_names: The names of the joints in q (the arm file's); default
@@ -209,6 +213,7 @@ class CylindricalArm:
         tool_radial: float = 0.0,
         tool_height: float = 0.0,
         tool_length: float | None = None,
+        tool_lateral: float = 0.0,
         singular_band: float = DEFAULT_SINGULAR_BAND,
         axis_band: float | None = None,
         joint_names: tuple[str, ...] | None = None,
@@ -243,6 +248,7 @@ class CylindricalArm:
             self.tool_length = 0.0
             self.tool_radial = _offset("tool_radial", tool_radial)
             self.tool_height = _offset("tool_height", tool_height)
+        self.tool_lateral = _offset("tool_lateral", tool_lateral)
         if axis_band is None:
             band = DEFAULT_AXIS_BAND_FRACTION * self.pair.reach
         else:
@@ -275,6 +281,7 @@ class CylindricalArm:
             band,
             band * band,
             AXIS_EPS * band,
+            self.tool_lateral,
         )
 
     def __repr__(self) -> str:
@@ -287,6 +294,7 @@ class CylindricalArm:
             f"CylindricalArm(l1={self.l1!r}, l2={self.l2!r}, elbow={self.elbow!r}, "
             f"shoulder_radial={self.shoulder_radial!r}, "
             f"shoulder_height={self.shoulder_height!r}, tool={self.tool!r}, {tool}, "
+            f"tool_lateral={self.tool_lateral!r}, "
             f"singular_band={self.pair.singular_band!r}, axis_band={self.axis_band!r}, "
             f"joint_names={self.joint_names!r})"
         )
@@ -333,7 +341,8 @@ class CylindricalArm:
         qa = self._q(q)
         u, z = self.plane_points(qa)["tool"]
         psi = qa[..., 0]
-        parts = [u * np.cos(psi), u * np.sin(psi), z]
+        d = self.tool_lateral
+        parts = [u * np.cos(psi) - d * np.sin(psi), u * np.sin(psi) + d * np.cos(psi), z]
         if self.has_wrist:
             parts.append(self.pitch(qa[..., 1], qa[..., 2], qa[..., 3]))
         return np.stack(parts, axis=-1)
@@ -369,8 +378,9 @@ class CylindricalArm:
             cols_u = [cols_u[0] + lu * dphi[0], cols_u[1] + lu * dphi[1], lu * dphi[2]]
             cols_z = [cols_z[0] + lz * dphi[0], cols_z[1] + lz * dphi[1], lz * dphi[2]]
             cols_phi = [dphi[0] + 0.0 * a, dphi[1] + 0.0 * a, dphi[2] + 0.0 * a]
-        jac[..., 0, 0] = -u * sp
-        jac[..., 1, 0] = u * cp
+        d = self.tool_lateral
+        jac[..., 0, 0] = -u * sp - d * cp  # ∂(x, y)/∂ψ = (−y, x)
+        jac[..., 1, 0] = u * cp - d * sp
         for j, (cu, cz) in enumerate(zip(cols_u, cols_z, strict=True), start=1):
             jac[..., 0, j] = cp * cu
             jac[..., 1, j] = sp * cu
@@ -445,20 +455,31 @@ class CylindricalArm:
         """
         x, y, z, phi = self._task(p)
         qn = self._q(near).reshape(-1)
+        d = self.tool_lateral
         r = math.hypot(x, y)
-        psi0 = math.atan2(y, x) if r > 0.0 else float(qn[0])
+        theta = math.atan2(y, x) if r > 0.0 else float(qn[0]) + math.atan2(d, 1.0)
+        # |u| = √(r² − d²): the tool point's distance from the yaw axis in the arm's plane.
+        excess = (r - d) * (r + d)
+        if excess < -1e-12 * max(r * r, 1e-300):
+            raise InputError(
+                f"point {tuple(round(v, 6) for v in (x, y, z))} is out of reach: it is "
+                f"{r:.6g} m from the yaw axis, less than the tool's lateral offset "
+                f"{abs(d):.6g} m",
+                "p",
+            )
+        u_abs = math.sqrt(max(excess, 0.0))
         near_u = float(self.radial(qn))
         sides = (1.0, -1.0) if near_u >= 0.0 else (-1.0, 1.0)
         sign = -1.0 if branch == 0 else math.copysign(1.0, branch)
         error: InputError | None = None
         for side in sides:
-            wu, wz = self._pair_target(side * r, z, phi)
+            wu, wz = self._pair_target(side * u_abs, z, phi)
             try:
                 a, b = self.pair.inverse(wu, wz, sign)
             except InputError as e:
                 error = error or e
                 continue
-            psi = psi0 if side > 0 else psi0 + math.pi
+            psi = theta - math.atan2(d, side * u_abs)  # (x, y) = R(ψ)·(u, d)
             a = _unwrap(a, float(qn[1]))
             b = _unwrap(b, float(qn[2]))
             q = [_unwrap(psi, float(qn[0])), a, b]
@@ -475,23 +496,29 @@ class CylindricalArm:
         )
 
     def project_reach(self, p: Any) -> NDArray[np.float64]:
-        """The nearest point of the reachable set, the pitch held: the pair's annulus about
-        the shoulder, swept round the yaw axis (either side of it)."""
+        """A nearest point of the reachable set, the pitch held: the pair's annulus about
+        the shoulder, swept round the yaw axis (either side of it). With a lateral tool
+        offset d the point is moved in the arm's plane through it (its distance from the
+        yaw axis kept ≥ |d|), which is the nearest point to within d²/r."""
         x, y, z, phi = self._task(p)
+        d = self.tool_lateral
         r = math.hypot(x, y)
-        cx, cy = (x / r, y / r) if r > 0.0 else (1.0, 0.0)
+        theta = math.atan2(y, x) if r > 0.0 else 0.0
+        u_abs = math.sqrt(max((r - d) * (r + d), 0.0))
         tu, tz = self._tool_offset(phi)
         cu = self.shoulder_radial + float(tu)
         cz = self.shoulder_height + float(tz)
-        best: tuple[float, float, float] | None = None
+        best: tuple[float, float, float, float] | None = None
         for side in (1.0, -1.0):  # the arm's plane in front of the axis, then behind it
-            nu, nz = _nearest_in_annulus(side * r, z, cu, cz, self.inner_reach, self.reach)
-            d = math.hypot(nu - side * r, nz - z)
-            if best is None or d < best[0]:
-                best = (d, side * nu, nz)
+            nu, nz = _nearest_in_annulus(side * u_abs, z, cu, cz, self.inner_reach, self.reach)
+            psi = theta - math.atan2(d, side * u_abs)
+            px = nu * math.cos(psi) - d * math.sin(psi)
+            py = nu * math.sin(psi) + d * math.cos(psi)
+            dist = math.hypot(px - x, py - y, nz - z)
+            if best is None or dist < best[0]:
+                best = (dist, px, py, nz)
         assert best is not None
-        _, u, zz = best
-        out = [u * cx, u * cy, zz]
+        out = [best[1], best[2], best[3]]
         if self.has_wrist:
             out.append(phi)
         return np.array(out)
@@ -573,7 +600,7 @@ class CylindricalArm:
         mr: Any,
     ) -> SpatialRates:
         """The scalar path on checked floats; ``mr`` None, a float or a tuple per joint."""
-        pair, su, _sz, wrist, length, tr, _th, band, band_sq, on_axis = self._fast
+        pair, su, _sz, wrist, length, tr, _th, band, band_sq, on_axis, lat = self._fast
         l1, l2, pband, relative, damp = pair
         b = alpha + beta if relative else beta
         try:
@@ -613,7 +640,7 @@ class CylindricalArm:
             yr = vt * u / band_sq
             axis = "on_axis" if -on_axis <= u <= on_axis else "near_axis"
         # The wrist point's velocity in the plane (the tool's share taken out).
-        vrw = vr + sf * pr
+        vrw = vr + sf * pr + lat * yr
         vzw = vz - cf * pr if wrist else vz
         sd = sb * ca - cb * sa
         if sd >= pband or sd <= -pband:
@@ -639,7 +666,7 @@ class CylindricalArm:
                 ar *= scale
                 br *= scale
                 pr *= scale
-        avr = -l1 * sa * ar - l2 * sb * br
+        avr = -l1 * sa * ar - l2 * sb * br - lat * yr
         avz = l1 * ca * ar + l2 * cb * br
         if wrist:
             avr -= sf * pr
@@ -740,7 +767,7 @@ class CylindricalArm:
         self, arrays: list[NDArray[np.float64]], mr: tuple[float, float, float, float] | None
     ) -> SpatialRatesArray:
         """The array path: the scalar path's equations, vectorised with numpy."""
-        pair, su, _sz, wrist, length, tr, _th, band, band_sq, on_axis = self._fast
+        pair, su, _sz, wrist, length, tr, _th, band, band_sq, on_axis, lat = self._fast
         l1, l2, pband, relative, damp = pair
         psi, a, b = (_reduced(x) for x in arrays[:3])
         vx, vy, vz = arrays[3:6]
@@ -765,7 +792,7 @@ class CylindricalArm:
         with np.errstate(divide="ignore", invalid="ignore"):
             yr = np.where(near_axis, vt * u / band_sq, vt / u)
         axis_code = near_axis.astype(np.uint8) + (np.abs(u) <= on_axis)
-        vrw = vr + sf * pr
+        vrw = vr + sf * pr + lat * yr
         vzw = vz - cf * pr if wrist else vz
         sd = sb * ca - cb * sa
         near = np.abs(sd) < pband
@@ -793,7 +820,7 @@ class CylindricalArm:
             pr = pr * scale
         else:
             scale = np.ones(a.shape)
-        avr = -l1 * sa * ar - l2 * sb * br - sf * pr
+        avr = -l1 * sa * ar - l2 * sb * br - sf * pr - lat * yr
         avz = l1 * ca * ar + l2 * cb * br + (cf * pr if wrist else 0.0)
         wr = (pr - br if relative else pr) if wrist else np.zeros(a.shape)
         avt = u * yr
