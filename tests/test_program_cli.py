@@ -138,7 +138,7 @@ def test_a_termination_signal_stops_the_arm_on_its_path(tmp_path: Path, sig: int
 
 
 def _readme_section() -> str:
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "moves.md").read_text(encoding="utf-8")
     start = text.index("<!-- section: moves -->")
     return text[start : text.index("<!-- end section: moves -->", start)]
 

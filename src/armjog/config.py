@@ -62,6 +62,28 @@ TABLES = ("arm", "joints", "workspace", "control", "start", "backend")
 #: ISO 10218-1 reduced speed for teaching/jogging: 250 mm/s.
 ISO_REDUCED_SPEED_MPS = 0.25
 
+#: What an optional key is when the file does not give it, in the file's units (a joint's
+#: keys under ``joints.*``). Keys not here and not in :data:`REQUIRED_KEYS` are off when
+#: not given (no floor, no box, no link-angle limits, the normal scheduling priority).
+DEFAULTS: dict[str, float | str] = {
+    "arm.elbow": "absolute",
+    "arm.elbow_preference": "up",
+    "arm.singular_band": DEFAULT_SINGULAR_BAND,
+    "joints.*.max_rate_dps": 90.0,
+    "joints.*.max_accel_dps2": 360.0,
+    "workspace.max_tip_speed_mps": ISO_REDUCED_SPEED_MPS,
+    "control.rate_hz": 200.0,
+    "control.command_timeout_s": 0.1,
+    "backend.kind": "sim",
+}
+#: Optional keys whose default depends on the rest of the file.
+DERIVED_DEFAULTS = {
+    "workspace.max_tip_accel_mps2": "what the joints' acceleration limits allow",
+    "start.*": "the middle of the joint's limits",
+}
+#: Keys every arm file must give.
+REQUIRED_KEYS = ("arm.l1", "arm.l2", "joints.*.min_deg", "joints.*.max_deg")
+
 
 @dataclass(frozen=True)
 class JointConfig:
@@ -227,6 +249,10 @@ class _Reader:
 DEFAULT_CONFIG_TOML = Path(__file__).with_name("data") / "desk_arm.toml"
 
 
+def _default(key: str) -> float:
+    return float(DEFAULTS[key])
+
+
 def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
     """Build an :class:`ArmConfig` from parsed TOML, raising one :class:`ConfigError`
     that lists every problem found."""
@@ -238,9 +264,13 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
     r.unknown(arm, "arm", ARM_KEYS)
     l1 = r.number(arm, "arm", "l1", 0.2, positive=True, required=True, hint=ARM_KEYS["l1"])
     l2 = r.number(arm, "arm", "l2", 0.15, positive=True, required=True, hint=ARM_KEYS["l2"])
-    elbow = r.choice(arm, "arm", "elbow", ("absolute", "relative"), "absolute")
-    preference = r.choice(arm, "arm", "elbow_preference", ("up", "down"), "up")
-    band = r.number(arm, "arm", "singular_band", DEFAULT_SINGULAR_BAND, positive=True)
+    elbow = r.choice(arm, "arm", "elbow", ("absolute", "relative"), str(DEFAULTS["arm.elbow"]))
+    preference = r.choice(
+        arm, "arm", "elbow_preference", ("up", "down"), str(DEFAULTS["arm.elbow_preference"])
+    )
+    band = r.number(
+        arm, "arm", "singular_band", float(DEFAULTS["arm.singular_band"]), positive=True
+    )
     if band is not None and band >= 1:
         r.problem("arm.singular_band", f"must be below 1, got {band!r}")
         band = DEFAULT_SINGULAR_BAND
@@ -267,8 +297,22 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
             continue
         lo = r.number(table, prefix, "min_deg", required=True, hint=JOINT_KEYS["min_deg"])
         hi = r.number(table, prefix, "max_deg", required=True, hint=JOINT_KEYS["max_deg"])
-        rate = r.number(table, prefix, "max_rate_dps", 90.0, positive=True, hint="deg/s")
-        accel = r.number(table, prefix, "max_accel_dps2", 360.0, positive=True, hint="deg/s^2")
+        rate = r.number(
+            table,
+            prefix,
+            "max_rate_dps",
+            _default("joints.*.max_rate_dps"),
+            positive=True,
+            hint="deg/s",
+        )
+        accel = r.number(
+            table,
+            prefix,
+            "max_accel_dps2",
+            _default("joints.*.max_accel_dps2"),
+            positive=True,
+            hint="deg/s^2",
+        )
         if lo is not None and hi is not None and lo >= hi:
             r.problem(f"{prefix}.min_deg", f"must be below {prefix}.max_deg ({lo} >= {hi})")
         hardware = {k: v for k, v in table.items() if k not in JOINT_KEYS}
@@ -276,8 +320,8 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
             name,
             math.radians(lo if lo is not None else -180.0),
             math.radians(hi if hi is not None else 180.0),
-            math.radians(rate or 90.0),
-            math.radians(accel or 360.0),
+            math.radians(rate or _default("joints.*.max_rate_dps")),
+            math.radians(accel or _default("joints.*.max_accel_dps2")),
             hardware,
         )
 
@@ -285,7 +329,12 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
     r.unknown(ws, "workspace", WORKSPACE_KEYS)
     floor = r.number(ws, "workspace", "floor_m", hint=WORKSPACE_KEYS["floor_m"])
     tip_speed = r.number(
-        ws, "workspace", "max_tip_speed_mps", ISO_REDUCED_SPEED_MPS, positive=True, hint="m/s"
+        ws,
+        "workspace",
+        "max_tip_speed_mps",
+        _default("workspace.max_tip_speed_mps"),
+        positive=True,
+        hint="m/s",
     )
     tip_accel = r.number(ws, "workspace", "max_tip_accel_mps2", None, positive=True, hint="m/s^2")
     box = None
@@ -306,11 +355,20 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
 
     control = r.table(data, "control")
     r.unknown(control, "control", CONTROL_KEYS)
-    rate_hz = r.number(control, "control", "rate_hz", 200.0, positive=True, hint="Hz")
+    rate_hz = r.number(
+        control, "control", "rate_hz", _default("control.rate_hz"), positive=True, hint="Hz"
+    )
     if rate_hz is not None and not 1 <= rate_hz <= 2000:
         r.problem("control.rate_hz", f"must be within 1..2000 Hz, got {rate_hz}")
-        rate_hz = 200.0
-    timeout = r.number(control, "control", "command_timeout_s", 0.1, positive=True, hint="s")
+        rate_hz = _default("control.rate_hz")
+    timeout = r.number(
+        control,
+        "control",
+        "command_timeout_s",
+        _default("control.command_timeout_s"),
+        positive=True,
+        hint="s",
+    )
     priority = control.get("realtime_priority")
     if priority is not None and (
         isinstance(priority, bool) or not isinstance(priority, int) or not 1 <= priority <= 99
@@ -345,8 +403,8 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
             )
 
     backend = r.table(data, "backend")
-    backend = dict(backend) if backend else {"kind": "sim"}
-    backend.setdefault("kind", "sim")
+    backend = dict(backend) if backend else {}
+    backend.setdefault("kind", DEFAULTS["backend.kind"])
 
     cfg = ArmConfig(
         l1=l1 or 0.2,
@@ -356,13 +414,13 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         singular_band=band or DEFAULT_SINGULAR_BAND,
         joints=joints,
         floor=floor,
-        max_tip_speed=tip_speed or ISO_REDUCED_SPEED_MPS,
+        max_tip_speed=tip_speed or _default("workspace.max_tip_speed_mps"),
         max_tip_accel=tip_accel,
         box=box,
         link_angle_min=None if link_min is None else math.radians(link_min),
         link_angle_max=None if link_max is None else math.radians(link_max),
-        rate_hz=rate_hz or 200.0,
-        command_timeout=timeout or 0.1,
+        rate_hz=rate_hz or _default("control.rate_hz"),
+        command_timeout=timeout or _default("control.command_timeout_s"),
         realtime_priority=priority,
         start=start,
         backend=backend,
