@@ -1,15 +1,12 @@
-"""``armjog calibrate`` through the real entry point in a subprocess, its stdin scripted,
-against protocol peers on ptys (a Feetech bus: the joint is moved "by hand" between
-commands; a StandardFirmata board: the joint is moved by the commands), and the LeRobot
-import. The arm file is rewritten with its comments kept."""
+"""``armjog calibrate`` driven through a pseudo-terminal (the real entry point in a
+subprocess) against protocol peers on ptys: Feetech and Dynamixel buses (a joint moved
+"by hand" between commands with the peer's present position; an overload, a silent
+servo, a servo's own position limit made to happen mid-move), and a StandardFirmata
+board (moved only by the commands). The arm file is rewritten with its comments kept."""
 
 from __future__ import annotations
 
 import itertools
-import json
-import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
@@ -17,8 +14,10 @@ import pytest
 import tomllib
 
 from armjog.backends import registry
+from armjog.cli.calibrate_cmd import write_text
 from armjog.config import load_config
-from peers.bus_servos import FeetechPeer
+from calibrate_support import PtyCli
+from peers.bus_servos import DynamixelPeer, FeetechPeer
 from peers.firmata import FirmataPeer
 
 FEETECH_FILE = """\
@@ -51,6 +50,9 @@ kind = "feetech"
 port = "{port}"
 """
 
+#: alpha with a range, 1000..3100 ticks, and its zero: -2.1..182.5 deg.
+ALPHA_RANGE = "id = 2\nraw_min = 1000\nraw_max = 3100\nraw_zero = 1024\n"
+
 FIRMATA_FILE = """\
 # desk arm
 [arm]
@@ -72,84 +74,81 @@ kind = "firmata"
 port = "{port}"
 """
 
-
-#: The real command line, with the SDKs as patient as in-process tests (a peer thread of
-#: this process may answer a ping late on a loaded machine).
-PATIENT_CLI = str(Path(__file__).resolve().parent / "peers" / "patient_cli.py")
+#: Ticks per degree of an STS3215 / Dynamixel X.
+K = 4096 / 360
 
 
-class Cli:
-    """``armjog calibrate`` in a subprocess; :meth:`expect` waits for text on stdout."""
+def arm_file(
+    tmp_path: Path, port: str, *, alpha_range: bool = False, kind: str = "feetech"
+) -> Path:
+    text = FEETECH_FILE.format(port=port).replace('"feetech"', f'"{kind}"')
+    if alpha_range:
+        text = text.replace("id = 2\n", ALPHA_RANGE, 1)
+    path = tmp_path / "so101.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
 
-    def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, PATIENT_CLI, "calibrate", *args],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            bufsize=1,
-        )
-        self.out = ""
-        self._seen = 0
-        self._lock = threading.Lock()
-        threading.Thread(target=self._read, daemon=True).start()
 
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        while True:
-            ch = self.proc.stdout.read(1)
-            if not ch:
+def ramp_ok(goals: list[int], speed_dps: float) -> bool:
+    """Every goal at most one ramp step (speed × 20 ms, rounded to whole ticks) from the
+    one before."""
+    step = speed_dps * K * 0.02
+    return all(abs(b - a) <= step + 1 for a, b in itertools.pairwise(goals))
+
+
+class TrippingFeetech(FeetechPeer):
+    """A Feetech bus whose servo ``sid`` starts reporting ``error`` (or falls silent) once
+    it has been sent ``trip_at`` goals in all."""
+
+    def __init__(self, ids: list[int], present: dict[int, int]) -> None:
+        self.trip: tuple[int, int, int | None] | None = None  # (sid, at, error or None: mute)
+        super().__init__(ids, present)
+
+    def write(self, sid: int, addr: int, data: bytes) -> None:
+        super().write(sid, addr, data)
+        trip = self.trip
+        if trip is not None and sid == trip[0] and len(self.goal_history[sid]) >= trip[1]:
+            if trip[2] is None:
+                self.mute.add(sid)
+            else:
+                self.errors[sid] = trip[2]
+
+
+class LimitedDynamixel(DynamixelPeer):
+    """An XL430 that takes no goal outside its Min/Max Position Limit (addresses 52/48):
+    a sync write has no status packet, so the goal is just not taken."""
+
+    def write(self, sid: int, addr: int, data: bytes) -> None:
+        if addr == self.goal_addr:
+            ticks = self.decode_position(data[:4])
+            if not self.read(sid, 52, 4) <= ticks <= self.read(sid, 48, 4):
                 return
-            with self._lock:
-                self.out += ch
-
-    def expect(self, text: str, timeout: float = 10.0) -> str:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            with self._lock:
-                i = self.out.find(text, self._seen)
-                if i >= 0:
-                    chunk = self.out[self._seen : i + len(text)]
-                    self._seen = i + len(text)
-                    return chunk
-            time.sleep(0.005)
-        raise AssertionError(f"no {text!r} in output:\n{self.out}")
-
-    def send(self, line: str) -> None:
-        assert self.proc.stdin is not None
-        self.proc.stdin.write(line + "\n")
-        self.proc.stdin.flush()
-
-    def finish(self, timeout: float = 20.0) -> int:
-        try:
-            return self.proc.wait(timeout)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
+        super().write(sid, addr, data)
 
 
 def test_bus_servo_joint_by_hand(tmp_path):
-    """Torque off, the joint moved by hand to each mark (the peer's present position
-    changes between commands), two angles marked: limits, zero and direction result."""
+    """Torque off on this joint only, moved by hand to each mark (the peer's present
+    position changes between commands), two angles marked: limits, zero and direction."""
     with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
-        path = tmp_path / "so101.toml"
-        path.write_text(FEETECH_FILE.format(port=peer.path), encoding="utf-8")
-        cli = Cli("--config", str(path), "--joint", "alpha")
-        cli.expect("alpha [2048 ticks]> ")
-        cli.send("free")
-        cli.expect("move it by hand")
-        assert peer.wait_for(lambda: peer.torque(2) == 0)
-        for ticks, command in ((1000, "low"), (3100, "high"), (1024, "at 0"), (2048, "at 90")):
+        path = arm_file(tmp_path, peer.path)
+        original = path.read_text()
+        with PtyCli("--config", str(path), "--joint", "alpha") as cli:
+            cli.expect("alpha [2048 ticks = ")
             cli.expect("]> ")
-            with peer.lock:
-                peer.set_present(2, ticks)
-            cli.send(command)
-        cli.expect("]> ")
-        cli.send("done")
-        cli.expect("? [y/N] ")
-        cli.send("y")
-        assert cli.finish() == 0, cli.out
+            cli.send("free")
+            cli.expect("move it by hand")
+            assert peer.wait_for(lambda: peer.torque(2) == 0)
+            for ticks, command in ((1000, "low"), (3100, "high"), (1024, "at 0"), (2048, "at 90")):
+                cli.expect("]> ")
+                with peer.lock:
+                    peer.set_present(2, ticks)
+                cli.send(command)
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("holds again where it is")
+            cli.expect("? [y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
     text = path.read_text(encoding="utf-8")
     assert "# my SO-101, calibrated by hand" in text and "# keep this comment" in text
     alpha = tomllib.loads(text)["joints"]["alpha"]
@@ -162,35 +161,400 @@ def test_bus_servo_joint_by_hand(tmp_path):
         "raw_zero": 1024,
         "direction": 1,
     }
-    assert (tmp_path / "so101.toml.bak").read_text() == FEETECH_FILE.format(port=peer.path)
+    assert (tmp_path / "so101.toml.bak").read_text() == original
     assert registry.validate_backend(load_config(path)) == []
 
 
+@pytest.mark.parametrize("kind", ["feetech", "dynamixel"])
+def test_free_releases_only_this_joint_and_hold_takes_it_back_without_a_jump(tmp_path, kind):
+    peer_class = FeetechPeer if kind == "feetech" else DynamixelPeer
+    with peer_class([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path, kind=kind)
+        with PtyCli("--config", str(path), "--joint", "alpha") as cli:
+            cli.expect("]> ")
+            assert peer.wait_for(lambda: peer.torque(2) == 1 and peer.torque(3) == 1)
+            cli.send("free")
+            cli.expect("the other joints hold")
+            assert peer.wait_for(lambda: peer.torque(2) == 0)
+            assert peer.torque(3) == 1  # the elbow still holds
+            with peer.lock:
+                peer.set_present(2, 1500)  # moved by hand
+                goals_of_2 = len(peer.goal_history[2])
+            cli.expect("]> ")
+            cli.send("hold")
+            cli.expect("it holds where it is")
+            assert peer.wait_for(lambda: peer.torque(2) == 1)
+            with peer.lock:
+                assert peer.goal_history[2][goals_of_2:] == [1500]  # goal = present: no jump
+                assert peer.present(2) == 1500
+            cli.expect("]> ")
+            cli.send("free")
+            cli.expect("]> ")
+            cli.send("skip")
+            cli.expect("holds again where it is")  # not left limp without a word
+            assert cli.finish() == 0, cli.out
+        with peer.lock:
+            assert peer.torque(2) == 1 and peer.torque(3) == 1
+            assert set(peer.goal_history[3]) == {1000}  # never moved: held where it was
+
+
+def test_goals_are_ramped_and_kept_in_the_range_unless_confirmed(tmp_path):
+    """'step 500' then '+': ramped, not one jump; 'g 9999 ticks' is never sent; a goal
+    past the file's range goes only once confirmed; 'g 90' asks for its unit; 'g abc'
+    is explained."""
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path, alpha_range=True)
+        with PtyCli("--config", str(path), "--joint", "alpha", "--speed-dps", "60") as cli:
+            cli.expect("range [1000, 3100] ticks = [-2.1, 182.5]°")
+            cli.expect("zero 1024 ticks")
+            cli.expect("]> ")
+            cli.send("step 500")
+            cli.expect("]> ")
+            cli.send("+")
+            cli.expect("at 2548 ticks")
+            cli.expect("]> ")
+            cli.send("g 90")
+            cli.expect("90 what? Give the unit: 'g 90 ticks', or 'g 90 deg'")
+            cli.expect("]> ")
+            cli.send("g abc")
+            cli.expect("'g' needs a number and its unit")
+            cli.expect("]> ")
+            cli.send("g 9999 ticks")
+            cli.expect("not moved: 9999 ticks is outside what the feetech servo takes")
+            cli.expect("]> ")
+            cli.send("g 3300 ticks")
+            cli.expect("is past the file's range [1000, 3100] by 200 ticks (17.6°)")
+            cli.send("n")
+            cli.expect("not moved")
+            cli.expect("]> ")
+            with peer.lock:
+                assert max(peer.goal_history[2]) == 2548
+            cli.send("g 3300 ticks")
+            cli.expect("[y/N] ")
+            cli.send("y")
+            cli.expect("at 3300 ticks")
+            cli.expect("]> ")
+            cli.send("g 90 deg")
+            cli.expect("at 2048 ticks (90.0°)")
+            cli.expect("]> ")
+            cli.send("quit")
+            assert cli.finish() == 1, cli.out
+        with peer.lock:
+            goals = list(peer.goal_history[2])
+    assert ramp_ok(goals, 60), goals
+    assert max(goals) == 3300 and min(goals) >= 1000
+    assert 2548 in goals and goals[-1] == 2048
+
+
+@pytest.mark.parametrize("fault", ["overload", "silent"])
+def test_a_fault_mid_move_stops_the_move_and_says_so(tmp_path, fault):
+    """The servo reports overload (or stops answering) a few goals into a move: no more
+    goals are sent, the message says what happened, the marks made before are written."""
+    with TrippingFeetech([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path, alpha_range=True)
+        with PtyCli("--config", str(path), "--joint", "alpha", "--speed-dps", "20") as cli:
+            cli.expect("]> ")
+            cli.send("low")
+            cli.expect("low limit = 2048")
+            with peer.lock:
+                peer.set_present(2, 1000)
+            cli.expect("]> ")
+            cli.send("high")  # the marks are the wrong way round: sorted when written
+            cli.expect("high limit = 1000")
+            with peer.lock:
+                peer.set_present(2, 2048)
+                peer.trip = (2, len(peer.goal_history[2]) + 10, 32 if fault == "overload" else None)
+            cli.expect("]> ")
+            cli.send("g 3000 ticks")
+            said = cli.expect("]> ")
+            with peer.lock:
+                tripped = len(peer.goal_history[2]) - peer.trip[1]
+                last = peer.goal_history[2][-1]
+            assert "the move was stopped" in said and "Your marks are kept" in said, said
+            if fault == "overload":
+                assert "reports overload" in said, said
+            else:
+                assert "did not answer" in said, said
+            assert "at 3000" not in said
+            assert tripped <= 1  # the goal after which it failed, no more
+            assert last < 2300
+            cli.send("done")
+            cli.expect("? [y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert alpha["raw_min"] == 1000 and alpha["raw_max"] == 2048
+
+
+def test_a_servo_position_limit_is_reported_not_claimed(tmp_path):
+    """A Dynamixel whose Max Position Limit (3099) is narrower than the file's range
+    (3200): calibrate still connects and says so; a goal past the limit stops there and
+    the move says why."""
+    with LimitedDynamixel([2, 3], {2: 2048, 3: 1000}) as peer:
+        peer.poke(2, 48, 4, 3099)
+        path = arm_file(tmp_path, peer.path, alpha_range=True, kind="dynamixel")
+        path.write_text(path.read_text().replace("raw_max = 3100", "raw_max = 3200"))
+        with PtyCli("--config", str(path), "--joint", "alpha", "--speed-dps", "60") as cli:
+            cli.expect("the servo itself takes goals in [0, 3099] ticks only")
+            cli.expect("]> ")
+            cli.send("g 3150 ticks")
+            said = cli.expect("]> ")
+            assert "the servo's own position limit is 3099 ticks" in said, said
+            assert "at 3150" not in said
+            with peer.lock:
+                assert peer.present(2) <= 3099
+            cli.send("quit")
+            assert cli.finish() == 1
+
+
+def test_a_key_stops_a_move_and_keeps_the_marks(tmp_path):
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path, alpha_range=True)
+        with PtyCli("--config", str(path), "--joint", "alpha", "--speed-dps", "5") as cli:
+            cli.expect("]> ")
+            cli.send("low")
+            cli.expect("]> ")
+            cli.send("at 90")
+            cli.expect("marked 90 deg at 2048 ticks")
+            cli.expect("]> ")
+            cli.send("g 3000 ticks")  # 84 deg at 5 deg/s: 17 s
+            cli.expect("(a key stops)")
+            assert peer.wait_for(lambda: len(peer.goal_history[2]) > 20)
+            cli.key("x")
+            cli.expect("stopped at")
+            cli.expect("]> ")
+            with peer.lock:
+                count = len(peer.goal_history[2])
+                where = peer.present(2)
+            time.sleep(0.3)
+            with peer.lock:
+                assert len(peer.goal_history[2]) == count  # nothing more sent
+            assert 2048 + 20 < where < 2500
+            cli.send("high")
+            cli.expect(f"high limit = {where} ticks")
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("[y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert (alpha["raw_min"], alpha["raw_max"], alpha["raw_zero"]) == (2048, where, 1024)
+
+
+def test_two_angles_at_one_position_are_refused(tmp_path):
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path)
+        with PtyCli("--config", str(path), "--joint", "alpha") as cli:
+            cli.expect("]> ")
+            cli.send("at 0")
+            cli.expect("]> ")
+            cli.send("at 90")
+            cli.expect("2048 ticks is where you marked 0 deg")
+            cli.expect("]> ")
+            cli.send("done")  # one mark: a zero, no direction
+            cli.expect("[y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert alpha["raw_zero"] == 2048 and "direction" not in alpha
+
+
+def test_a_file_with_new_problems_is_not_written(tmp_path):
+    """A hand-moved servo below 0 ticks (a homing offset can put it there) marked as the
+    low limit: the range is not one the servo takes, so check-config would fail: the
+    file is left as it was."""
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path)
+        before = path.read_text()
+        with PtyCli("--config", str(path), "--joint", "alpha", "--yes") as cli:
+            cli.expect("]> ")
+            cli.send("free")
+            cli.expect("]> ")
+            with peer.lock:
+                peer.set_present(2, -20)
+            cli.send("low")
+            cli.expect("low limit = -20")
+            with peer.lock:
+                peer.set_present(2, 3000)
+            cli.expect("]> ")
+            cli.send("high")
+            cli.expect("]> ")
+            cli.send("done")
+            said = cli.expect("would have new problems:")
+            assert cli.finish() == 1, cli.out
+    assert "joints.alpha.raw_min" in cli.out[len(said) :], cli.out
+    assert path.read_text() == before
+    assert not (tmp_path / "so101.toml.bak").exists()
+
+
+def test_a_range_narrower_than_the_jog_limits_is_written_with_a_warning(tmp_path):
+    with FeetechPeer([2, 3], {2: 1500, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path, alpha_range=True)
+        with PtyCli("--config", str(path), "--joint", "alpha", "--yes") as cli:
+            cli.expect("]> ")
+            cli.send("low")
+            cli.expect("]> ")
+            cli.send("free")
+            cli.expect("]> ")
+            with peer.lock:
+                peer.set_present(2, 3000)
+            cli.send("high")
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("wrote ")
+            assert cli.finish() == 0, cli.out
+    assert "still has problems" in cli.out
+    assert "Set joints.alpha.min_deg = 41.9" in cli.out, cli.out
+    assert tomllib.loads(path.read_text())["joints"]["alpha"]["raw_min"] == 1500
+
+
+def test_sweep_records_the_extremes_a_hand_move_reached(tmp_path):
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path, alpha_range=True)
+        with PtyCli("--config", str(path), "--joint", "alpha") as cli:
+            cli.expect("]> ")
+            cli.send("sweep")
+            cli.expect("then press a key")
+            assert peer.wait_for(lambda: peer.torque(2) == 0)
+            assert peer.torque(3) == 1
+            for ticks in (1800, 1200, 905, 1500, 2600, 3210, 2900):
+                with peer.lock:
+                    peer.set_present(2, ticks)
+                cli.expect(f"now {ticks} |")
+            cli.expect("min 905 | now 2900 | max 3210 ticks")
+            cli.key("\n")
+            cli.expect("swept from 905 ticks")
+            cli.expect("[Y/n] ")
+            assert peer.wait_for(lambda: peer.torque(2) == 1)  # taken back where it is
+            assert peer.goal(2) == 2900
+            cli.send("y")
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("[y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert alpha["raw_min"] == 905 and alpha["raw_max"] == 3210
+
+
+def test_the_direction_check_moves_a_little_and_turns_a_wrong_direction_round(tmp_path):
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path, alpha_range=True)
+        with PtyCli("--config", str(path), "--joint", "alpha", "--speed-dps", "30") as cli:
+            cli.expect("]> ")
+            cli.send("check")
+            cli.expect("did it turn the way its angle grows?")
+            with peer.lock:
+                assert peer.present(2) == 2048 + 34  # 3 deg the way the angle grows
+            cli.send("n")
+            cli.expect("it will be written as -1")
+            with peer.lock:
+                assert peer.present(2) == 2048  # and back
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("the zero must be marked again")
+            cli.expect("]> ")
+            cli.send("at 90")
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("[y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
+        with peer.lock:
+            goals = list(peer.goal_history[2])
+    assert ramp_ok(goals, 30) and max(goals) == 2082
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert alpha["direction"] == -1 and alpha["raw_zero"] == round(2048 + 90 * K)
+
+
+def test_quit_asks_before_dropping_finished_joints_and_write_keeps_them(tmp_path):
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path)
+        with PtyCli("--config", str(path)) as cli:
+            cli.expect("alpha [")
+            cli.expect("]> ")
+            cli.send("at 90")
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("beta [")
+            cli.expect("]> ")
+            cli.send("quit")
+            cli.expect("quit without writing the marks of alpha? ('write' writes them) [y/N] ")
+            cli.send("n")
+            cli.expect("]> ")
+            cli.send("write")
+            cli.expect("[y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
+    data = tomllib.loads(path.read_text())["joints"]
+    assert data["alpha"]["raw_zero"] == 1024  # 90 deg at 2048 ticks
+    assert data["beta"]["raw_zero"] == 2048 and data["beta"]["raw_min"] == 300
+
+
+def test_a_step_after_moving_by_hand_starts_from_where_the_joint_is(tmp_path):
+    """Torque off, moved by hand to 1000, then '+': the goal is 1010, not the old position
+    plus a step (which would make the joint jump back)."""
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path)
+        with PtyCli("--config", str(path), "--joint", "alpha", "--step", "10") as cli:
+            cli.expect("]> ")
+            cli.send("free")
+            cli.expect("]> ")
+            with peer.lock:
+                peer.set_present(2, 1000)
+            cli.send("+")
+            cli.expect("at 1010 ticks")
+            assert peer.wait_for(lambda: peer.torque(2) == 1 and peer.goal(2) == 1010)
+            assert 2058 not in peer.goal_history[2]
+            cli.expect("]> ")
+            cli.send("quit")
+            assert cli.finish() == 1
+
+
+def test_a_wrong_mark_is_explained_and_the_joint_stays_open(tmp_path):
+    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
+        path = arm_file(tmp_path, peer.path)
+        with PtyCli("--config", str(path), "--joint", "alpha") as cli:
+            cli.expect("]> ")
+            cli.send("low")
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("mark both limits")
+            cli.send("at nan")
+            cli.expect("finite")
+            cli.send("quit")
+            cli.expect("[y/N] ")
+            cli.send("y")
+            assert cli.finish() == 1
+
+
 def test_hobby_servo_moved_slowly_by_commands(tmp_path):
-    """The servo's position is unknown: Enter sends the middle of the range; 'g N' ramps
-    at --speed-dps; the marks give the µs per degree as well."""
+    """The servo's position is unknown: Enter sends the middle of the range; 'g N us'
+    ramps at --speed-dps; the marks give the µs per degree as well."""
     with FirmataPeer() as peer:
         path = tmp_path / "desk.toml"
         path.write_text(FIRMATA_FILE.format(port=peer.path), encoding="utf-8")
-        cli = Cli("--config", str(path), "--joint", "alpha", "--speed-dps", "400", "--yes")
-        cli.expect("Enter sends")
-        cli.send("")
-        for command in (
-            "g 1000",
-            "low",
-            "g 2000",
-            "high",
-            "g 1050",
-            "at 0",
-            "g 2050",
-            "at 90",
-            "-",
-            "+",
-            "done",
-        ):
-            cli.expect("]> ")
-            cli.send(command)
-        assert cli.finish() == 0, cli.out
+        with PtyCli(
+            "--config", str(path), "--joint", "alpha", "--speed-dps", "400", "--yes"
+        ) as cli:
+            cli.expect("Enter sends")
+            cli.send("")
+            for command in (
+                "g 1000 us",
+                "low",
+                "g 2000 us",
+                "high",
+                "g 1050 us",
+                "at 0",
+                "g 2050 us",
+                "at 90",
+                "-",
+                "+",
+                "done",
+            ):
+                cli.expect("]> ")
+                cli.send(command)
+            assert cli.finish() == 0, cli.out
         with peer.lock:
             pulses = [e[2] for e in peer.events if e[:2] == ("pulse", 9)]
     assert pulses[0] == round(0.5 * (544 + 2908))  # the middle of what Firmata can send
@@ -204,170 +568,17 @@ def test_hobby_servo_moved_slowly_by_commands(tmp_path):
     assert "pin = 9   # D9" in path.read_text()
 
 
-def test_quit_writes_nothing(tmp_path):
-    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
-        path = tmp_path / "so101.toml"
-        path.write_text(FEETECH_FILE.format(port=peer.path), encoding="utf-8")
-        before = path.read_text()
-        cli = Cli("--config", str(path))
-        cli.expect("]> ")
-        cli.send("low")
-        cli.send("quit")
-        assert cli.finish() == 1
-        assert "nothing written" in cli.out
-        assert path.read_text() == before
-
-
-def test_a_wrong_mark_is_explained_and_the_joint_stays_open(tmp_path):
-    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
-        path = tmp_path / "so101.toml"
-        path.write_text(FEETECH_FILE.format(port=peer.path), encoding="utf-8")
-        cli = Cli("--config", str(path), "--joint", "alpha")
-        cli.expect("]> ")
-        cli.send("low")
-        cli.expect("]> ")
-        cli.send("done")
-        cli.expect("mark both limits")
-        cli.send("at nan")
-        cli.expect("finite")
-        cli.send("quit")
-        assert cli.finish() == 1
-
-
-def test_import_lerobot_calibration(tmp_path):
-    """A calibration JSON as lerobot-calibrate writes it for an SO-101 follower."""
-    calib = {
-        "shoulder_pan": {
-            "id": 1,
-            "drive_mode": 0,
-            "homing_offset": -120,
-            "range_min": 884,
-            "range_max": 3320,
-        },
-        "shoulder_lift": {
-            "id": 2,
-            "drive_mode": 0,
-            "homing_offset": 1003,
-            "range_min": 756,
-            "range_max": 3353,
-        },
-        "elbow_flex": {
-            "id": 3,
-            "drive_mode": 0,
-            "homing_offset": -998,
-            "range_min": 868,
-            "range_max": 3061,
-        },
-        "wrist_flex": {
-            "id": 4,
-            "drive_mode": 0,
-            "homing_offset": 47,
-            "range_min": 805,
-            "range_max": 3153,
-        },
-        "wrist_roll": {
-            "id": 5,
-            "drive_mode": 0,
-            "homing_offset": 12,
-            "range_min": 0,
-            "range_max": 4095,
-        },
-        "gripper": {
-            "id": 6,
-            "drive_mode": 0,
-            "homing_offset": 1400,
-            "range_min": 1899,
-            "range_max": 3363,
-        },
-    }
-    (tmp_path / "follower.json").write_text(json.dumps(calib, indent=4))
+def test_backups_keep_several_versions(tmp_path):
     path = tmp_path / "arm.toml"
-    # absolute angles: the elbow servo turns beta - alpha, so the link-angle limits must
-    # keep it, and the start pose, within its recorded range (-6.4..186.4 deg with the
-    # guessed zero)
-    path.write_text(
-        FEETECH_FILE.format(port="/dev/ttyACM0")
-        .replace(
-            'elbow = "relative"',
-            'elbow = "absolute"\nlink_angle_min_deg = 0.0\nlink_angle_max_deg = 180.0',
-        )
-        .replace("min_deg = -150.0\nmax_deg = -10.0", "min_deg = -30.0\nmax_deg = 210.0")
-        .replace("beta_deg = -90.0", "beta_deg = 120.0")
-        + "\n[joints.gripper]   # the jaw\nmin_deg = 0.0\nmax_deg = 90.0\n",
-        encoding="utf-8",
-    )
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armjog.cli.main",
-            "calibrate",
-            "--config",
-            str(path),
-            "--import-lerobot",
-            str(tmp_path / "follower.json"),
-            "--angle-at-homing",
-            "alpha=90",
-            "--yes",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert "CHECK beta" in result.stdout and "CHECK alpha" not in result.stdout
-    data = tomllib.loads(path.read_text())["joints"]
-    assert (
-        data["alpha"]["id"] == 2
-        and data["alpha"]["raw_min"] == 756
-        and data["alpha"]["raw_max"] == 3353
-    )
-    assert data["alpha"]["homing_offset_raw"] == 1003
-    assert data["alpha"]["raw_zero"] == pytest.approx(2047 - 4096 / 360 * 90, abs=0.05)
-    assert data["beta"]["motor_angle"] == "relative" and data["beta"]["id"] == 3
-    assert data["gripper"]["id"] == 6 and data["gripper"]["raw_max"] == 3363
-    assert "# the jaw" in path.read_text()
-    assert registry.validate_backend(load_config(path)) == []
-
-
-def test_import_rejects_a_malformed_file(tmp_path):
-    (tmp_path / "bad.json").write_text(json.dumps({"shoulder_lift": {"id": 2}}))
-    path = tmp_path / "arm.toml"
-    path.write_text(FEETECH_FILE.format(port="/dev/null"), encoding="utf-8")
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armjog.cli.main",
-            "calibrate",
-            "--config",
-            str(path),
-            "--import-lerobot",
-            str(tmp_path / "bad.json"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert result.returncode == 2
-    assert "shoulder_lift.range_min" in result.stderr
-
-
-def test_a_step_after_moving_by_hand_starts_from_where_the_joint_is(tmp_path):
-    """Torque off, moved by hand to 1000, then '+': the goal is 1010, not the old position
-    plus a step (which would make the joint jump back)."""
-    with FeetechPeer([2, 3], {2: 2048, 3: 1000}) as peer:
-        path = tmp_path / "so101.toml"
-        path.write_text(FEETECH_FILE.format(port=peer.path), encoding="utf-8")
-        cli = Cli("--config", str(path), "--joint", "alpha", "--step", "10")
-        cli.expect("]> ")
-        cli.send("free")
-        cli.expect("]> ")
-        with peer.lock:
-            peer.set_present(2, 1000)
-        cli.send("+")
-        cli.expect("]> ")
-        assert peer.wait_for(lambda: peer.torque(2) == 1 and peer.goal(2) == 1010)
-        assert 2058 not in peer.goal_history[2]
-        cli.send("quit")
-        assert cli.finish() == 1
+    path.write_text("v0\n")
+    for i in range(1, 8):
+        write_text(path, f"v{i}\n")
+    assert path.read_text() == "v7\n"
+    assert (tmp_path / "arm.toml.bak").read_text() == "v6\n"
+    assert [(tmp_path / f"arm.toml.bak.{i}").read_text() for i in range(1, 5)] == [
+        "v5\n",
+        "v4\n",
+        "v3\n",
+        "v2\n",
+    ]
+    assert not (tmp_path / "arm.toml.bak.5").exists()

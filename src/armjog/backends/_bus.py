@@ -123,6 +123,11 @@ class BusServoBackend(HardwareBackend):
         self.models: dict[str, int] = {}
         self.present_ticks: dict[str, int] = {}
         self.servo_warnings: dict[str, str] = {}
+        #: The servos' own goal limits read on connect, ``{joint: (lo, hi)}`` ticks.
+        self.position_limits: dict[str, tuple[int, int]] = {}
+        #: Refuse to connect if a servo's own limits do not hold the calibrated range.
+        #: ``armjog calibrate`` turns it off: calibrating is how that range gets fixed.
+        self.require_position_limits = True
         self.torque_on = False
         #: Released by the stop policy (a torque-off stop or fault): a reconnect keeps
         #: the torque off; the next write_targets turns it on.
@@ -154,8 +159,9 @@ class BusServoBackend(HardwareBackend):
     def _check_position_limits(self, name: str, lo: int, hi: int, register: str) -> None:
         """The servo's own goal limits, ``[lo, hi]`` ticks, must hold the calibrated range
         (a goal outside them is not reached); ``register`` names them in the vendor's words."""
+        self.position_limits[name] = (lo, hi)
         j = self.calibration.joints[name]
-        if not (lo <= j.lower and j.upper <= hi):
+        if self.require_position_limits and not (lo <= j.lower and j.upper <= hi):
             raise BackendError(
                 f"{self._where(name)} limits its goals to [{lo}, {hi}] ticks, but the "
                 f"calibrated range is [{j.lower:g}, {j.upper:g}]; narrow raw_min/raw_max or "
@@ -362,14 +368,17 @@ class BusServoBackend(HardwareBackend):
         self._guard(lambda: self._write_torque(True, goals))
         self._limp = False
 
-    def set_torque(self, enabled: bool) -> None:
-        """Torque on (after goal = present, so nothing jumps) or off on every joint."""
+    def set_torque(self, enabled: bool, names: Iterable[str] | None = None) -> None:
+        """Torque on (after goal = present, so nothing jumps) or off, on ``names`` only
+        (default: every joint)."""
         self._require_connected()
+        chosen = list(self.ids if names is None else names)
         if enabled:
             present = self._guard(self._read_present)
-            self._guard(lambda: self._write_goals(present))
-        self._guard(lambda: self._write_torque(enabled))
-        self.torque_on = enabled
+            self._guard(lambda: self._write_goals({n: present[n] for n in chosen}))
+        self._guard(lambda: self._write_torque(enabled, chosen))
+        if names is None:
+            self.torque_on = enabled
         if enabled:
             self._limp = False
 

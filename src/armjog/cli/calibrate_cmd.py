@@ -1,44 +1,60 @@
 """``armjog calibrate``: find each joint's limits and zero on the real arm, one joint at a
 time, and write them into the arm file keeping its comments and layout (tomlkit).
 
-Line commands (type, then Enter), so a script can drive it through a pipe::
+Line commands (type, then Enter)::
 
-    +  -         move by one step (+++ for three); hobby servos step in µs, bus servos in ticks
-    g N          go to N (µs or ticks) slowly, at --speed-dps
-    step N       set the step
-    free / hold  torque off (move the joint by hand) / on again   (bus servos only)
+    +  -         move one step (+++ for three), slowly, as every move
+    g N UNIT     go to N ticks, µs or deg (motor angle): 'g 2048 ticks', 'g 90 deg'
+    step N [UNIT]  set the step (ticks or µs if no unit; 'step 2 deg')
+    (a key)      during a move: stop it (Ctrl-C too); the marks are kept
+    free / hold  torque off on this joint only (move it by hand) / on again, where it is
+    sweep        free this joint and move it by hand through its range: the lowest and
+                 highest positions it reached become the limits (bus servos)
+    check        move a little and ask which way it went: checks the direction
     (Enter)      show where the joint is
     low / high   mark the present position as the joint's low / high limit
     at DEG       mark: the motor angle is DEG degrees now (mark two angles to also get the
                  direction and, for hobby servos, the µs per degree)
-    done         finish this joint; skip: leave it unchanged; quit: stop, write nothing
+    done         finish this joint; skip: leave it unchanged
+    write        finish here and write what is done; quit: stop, write nothing
 
-``--import-lerobot CALIB.json`` instead reads a LeRobot SO-100/SO-101 calibration
-(``{motor: {id, drive_mode, homing_offset, range_min, range_max}}``).
+A goal past the file's range is only sent once you confirm it (to find a new range);
+nothing is sent past what the hardware takes. The new file is checked as
+``armjog check-config`` would before it is written, and not written if it has new
+problems; the previous versions are kept as FILE.bak, FILE.bak.1, ...
+
+``--import-lerobot CALIB`` instead reads a LeRobot SO-100/SO-101 calibration (the JSON
+file, or the robot id given to lerobot-calibrate).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import re
 import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
-from armjog.backends.calibration import DEFAULT_TICKS_PER_REV, DEFAULT_US_PER_DEG
-from armjog.config import load_config
-from armjog.errors import ArmjogError, BackendError, ConfigError, MissingExtraError
+import tomllib
+
+from armjog.cli.calibrate.console import Console
+from armjog.cli.calibrate.lerobot import import_lerobot
+from armjog.cli.calibrate.marks import JointMarks, unit_keys
+from armjog.cli.calibrate.motion import JointMotor, MoveResult
+from armjog.config import load_config, parse_config
+from armjog.errors import ArmjogError, BackendError, BackendIOError, ConfigError, MissingExtraError
 
 #: Step of +/- by default: 10 µs (about 1° on a hobby servo) or 10 ticks (0.9°).
 DEFAULT_STEP = 10.0
-#: LeRobot's half-turn homing puts the "middle" pose at this raw position.
-LEROBOT_HOMING_TICKS = 2047
-LEROBOT_KEYS = ("id", "drive_mode", "homing_offset", "range_min", "range_max")
-#: Default LeRobot SO-100/SO-101 motor for the planar joints.
-LEROBOT_DEFAULT_MAP = {"alpha": "shoulder_lift", "beta": "elbow_flex"}
+#: How far ``check`` turns the joint, deg of motor angle.
+CHECK_DEG = 3.0
+#: Backups kept: FILE.bak, FILE.bak.1, ... FILE.bak.(BACKUPS - 1).
+BACKUPS = 5
+#: How often a sweep reads the servo, s.
+SWEEP_PERIOD_S = 0.05
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -54,11 +70,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", metavar="KIND", help="override the config's [backend] kind")
     p.add_argument("--step", type=float, default=DEFAULT_STEP, help="step of + and -, µs or ticks")
     p.add_argument(
-        "--speed-dps", type=float, default=10.0, help="speed of 'g' moves, deg/s (default 10)"
+        "--speed-dps", type=float, default=10.0, help="speed of every move, deg/s (default 10)"
     )
     p.add_argument("--yes", action="store_true", help="write without asking")
     p.add_argument(
-        "--import-lerobot", metavar="CALIB_JSON", help="import a LeRobot calibration file instead"
+        "--import-lerobot",
+        metavar="CALIB",
+        help="import a LeRobot calibration instead: its JSON file, or the robot's id (looked "
+        "up in LeRobot's calibration/robots/so_follower/ and so101_follower/)",
     )
     p.add_argument(
         "--map",
@@ -73,21 +92,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="JOINT=DEG",
-        help="the joint's motor angle in the pose you held when lerobot-calibrate asked for "
-        "the middle of the range (that pose reads 2047 ticks)",
+        help="armjog's motor angle of the joint in the pose you held when lerobot-calibrate "
+        "asked for the middle of the range (that pose reads 2047 ticks); without it the "
+        "SO-101's published geometry gives alpha and beta",
     )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     path = Path(args.config)
+    console = Console.standard()
     updates: dict[str, dict[str, Any]] | None
-    if args.import_lerobot:
-        updates, notes = import_lerobot(
-            path, Path(args.import_lerobot), args.map, args.angle_at_homing
+    if not math.isfinite(args.speed_dps) or args.speed_dps <= 0:
+        raise ConfigError(
+            [("--speed-dps", f"must be above 0, got {args.speed_dps}")], "command line"
         )
+    if not math.isfinite(args.step) or args.step <= 0:
+        raise ConfigError([("--step", f"must be above 0, got {args.step}")], "command line")
+    if args.import_lerobot:
+        updates, notes = import_lerobot(path, args.import_lerobot, args.map, args.angle_at_homing)
+        kind = "feetech"
     else:
-        updates, notes = interactive(path, args, sys.stdin, sys.stdout)
+        kind = args.backend or load_config(path).backend.get("kind", "sim")
+        updates, notes = interactive(path, args, console)
     if updates is None:
         print("nothing written")
         return 1
@@ -97,11 +124,25 @@ def run(args: argparse.Namespace) -> int:
     print(summary(updates))
     for note in notes:
         print(note)
-    if not args.yes and not ask(f"write these to {path}? [y/N] ", sys.stdin, sys.stdout):
+    text = render_updates(path, updates)
+    blocking, warnings = new_problems(path, text, kind)
+    if blocking:
+        print(f"not written: with these values {path} would have new problems:")
+        for key, message in blocking:
+            print(f"  {key}: {message}")
+        return 1
+    if not args.yes and not console.ask(f"write these to {path}? [y/N] "):
         print("nothing written")
         return 1
-    write_updates(path, updates)
-    print(f"wrote {path} (the previous version is in {path.name}.bak)")
+    write_text(path, text)
+    print(f"wrote {path} (the previous version is in {path.name}.bak, older ones in .bak.1 ...)")
+    if warnings:
+        print(
+            f"warning: {path} still has problems; armjog run, drive and serve refuse it "
+            "until they are fixed (armjog check-config lists them):"
+        )
+        for key, message in warnings:
+            print(f"  {key}: {message}")
     return 0
 
 
@@ -114,11 +155,10 @@ def _tomlkit() -> Any:
     return tomlkit
 
 
-def write_updates(path: Path, updates: dict[str, dict[str, Any]]) -> None:
-    """Set ``[joints.NAME]`` keys in the file, keeping everything else as it was."""
+def render_updates(path: Path, updates: dict[str, dict[str, Any]]) -> str:
+    """The file's text with ``[joints.NAME]`` keys set, everything else as it was."""
     tomlkit = _tomlkit()
-    text = path.read_text(encoding="utf-8")
-    doc = tomlkit.parse(text)
+    doc = tomlkit.parse(path.read_text(encoding="utf-8"))
     joints = doc.setdefault("joints", tomlkit.table(is_super_table=True))
     for name, keys in updates.items():
         if name not in joints:
@@ -132,9 +172,57 @@ def write_updates(path: Path, updates: dict[str, dict[str, Any]]) -> None:
                     table[key].comment(comment.lstrip("# ").rstrip())
             else:
                 table[key] = value
-    shutil.copyfile(path, path.with_name(path.name + ".bak"))
+    return str(tomlkit.dumps(doc))
+
+
+def _problems_of(text: str, source: str, kind: str) -> tuple[list[tuple[str, str]], set[str]]:
+    """check-config's problems of an arm file's text for backend ``kind``, and which of
+    them are jog limits reaching past a calibrated range."""
+    from armjog.backends import registry
+    from armjog.backends.calibration import limit_problems, read_joint_calibrations
+
+    try:
+        config = parse_config(tomllib.loads(text), source)
+    except ConfigError as exc:
+        return list(exc.problems), set()
+    except tomllib.TOMLDecodeError as exc:
+        return [("toml", str(exc))], set()
+    found = registry.validate_backend(config, kind)
+    if kind not in registry.UNITS:
+        return found, set()
+    units = registry.UNITS[kind]
+    maps, _ = read_joint_calibrations(config.joints, units, config.elbow)  # type: ignore[arg-type]
+    limits = limit_problems(maps, config.joints, units)  # type: ignore[arg-type]
+    limits += registry._coupled_problems(maps, config, kind)
+    return found, {key for key, _ in limits}
+
+
+def new_problems(
+    path: Path, text: str, kind: str
+) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+    """What stops ``text`` from replacing the file (problems it does not have now, other
+    than jog limits reaching past a new range), and what to warn of once written (jog
+    limits past the range, problems the file had already)."""
+    before, _ = _problems_of(path.read_text(encoding="utf-8"), str(path), kind)
+    after, limits = _problems_of(text, str(path), kind)
+    blocking = [p for p in after if p not in before and p[0] not in limits]
+    warnings = [p for p in after if p not in blocking]
+    return blocking, warnings
+
+
+def write_text(path: Path, text: str) -> None:
+    """Replace the file (atomically), keeping the previous versions as FILE.bak (newest),
+    FILE.bak.1, ... FILE.bak.(BACKUPS - 1)."""
+    bak = path.with_name(path.name + ".bak")
+    for i in range(BACKUPS - 2, 0, -1):
+        older = path.with_name(f"{path.name}.bak.{i}")
+        if older.exists():
+            older.replace(path.with_name(f"{path.name}.bak.{i + 1}"))
+    if bak.exists():
+        bak.replace(path.with_name(f"{path.name}.bak.1"))
+    shutil.copyfile(path, bak)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(tomlkit.dumps(doc), encoding="utf-8")
+    tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
 
 
@@ -145,172 +233,9 @@ def summary(updates: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def ask(prompt: str, stdin: TextIO, stdout: TextIO) -> bool:
-    stdout.write(prompt)
-    stdout.flush()
-    return stdin.readline().strip().lower() in ("y", "yes")
-
-
-# -- LeRobot import -------------------------------------------------------------------------
-def _pairs(items: list[str], what: str) -> dict[str, str]:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key or not value:
-            raise ConfigError([(what, f"expected NAME=VALUE, got {item!r}")], "command line")
-        out[key.strip()] = value.strip()
-    return out
-
-
-def import_lerobot(
-    path: Path, calib_path: Path, maps: list[str], angles: list[str]
-) -> tuple[dict[str, dict[str, Any]], list[str]]:
-    """Calibration keys from a LeRobot SO-100/SO-101 calibration JSON.
-
-    LeRobot's half-turn homing writes ``homing_offset`` into each servo so that the pose
-    held during calibration reads 2047; ``range_min``/``range_max`` are the recorded
-    travel in those ticks. The model angle of that pose is not in the file: give it with
-    ``--angle-at-homing``, or check the guessed zero with ``armjog calibrate``.
-    """
-    config = load_config(path)
-    try:
-        data = json.loads(calib_path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ConfigError([("file", f"cannot read {calib_path}: {exc}")], str(calib_path)) from None
-    problems = []
-    if not isinstance(data, dict):
-        problems.append(("file", "expected an object {motor: {id, drive_mode, ...}}"))
-        data = {}
-    for motor, entry in data.items():
-        if not isinstance(entry, dict):
-            problems.append((motor, "expected an object with " + ", ".join(LEROBOT_KEYS)))
-            continue
-        for key in LEROBOT_KEYS:
-            if not isinstance(entry.get(key), int) or isinstance(entry.get(key), bool):
-                problems.append(
-                    (f"{motor}.{key}", f"missing or not a whole number: {entry.get(key)!r}")
-                )
-    if problems:
-        raise ConfigError(problems, str(calib_path))
-    mapping = {j: m for j, m in LEROBOT_DEFAULT_MAP.items() if j in config.joints and m in data}
-    mapping.update({j: j for j in config.joints if j in data})
-    mapping.update(_pairs(maps, "--map"))
-    bad = [
-        (f"--map {j}", f"no joint {j!r} in the config") for j in mapping if j not in config.joints
-    ]
-    bad += [
-        (f"--map {j}", f"no motor {m!r} in {calib_path.name}; it has {', '.join(data)}")
-        for j, m in mapping.items()
-        if m not in data
-    ]
-    given = {k: float(v) for k, v in _pairs(angles, "--angle-at-homing").items()}
-    bad += [(f"--angle-at-homing {j}", "not a mapped joint") for j in given if j not in mapping]
-    if bad:
-        raise ConfigError(bad, "command line")
-    k_deg = DEFAULT_TICKS_PER_REV / 360.0
-    updates: dict[str, dict[str, Any]] = {}
-    notes = []
-    for joint, motor in mapping.items():
-        entry = data[motor]
-        direction = -1 if entry["drive_mode"] else 1
-        if joint in given:
-            zero = LEROBOT_HOMING_TICKS - direction * k_deg * given[joint]
-        else:
-            jc = config.joints[joint]
-            angle = 0.5 * (math.degrees(jc.min_rad) + math.degrees(jc.max_rad))
-            middle = 0.5 * (entry["range_min"] + entry["range_max"])
-            zero = middle - direction * k_deg * angle
-            notes.append(
-                f"CHECK {joint}: the zero is a guess (the middle of its jog limits, {angle:g} deg, "
-                f"at the middle of the recorded range, {middle:g} ticks) and so is the "
-                f"direction {direction:+d}; give --angle-at-homing, or run 'armjog calibrate "
-                f"--config {path} --joint {joint}', 'free', and mark two angles with 'at DEG'"
-            )
-        keys: dict[str, Any] = {
-            "id": entry["id"],
-            "raw_min": entry["range_min"],
-            "raw_max": entry["range_max"],
-            "raw_zero": round(zero, 1),
-            "direction": direction,
-            "homing_offset_raw": entry["homing_offset"],
-        }
-        if joint == "beta" and motor == "elbow_flex":
-            keys["motor_angle"] = "relative"  # the SO-10x elbow servo sits at the elbow
-        updates[joint] = keys
-    if config.backend.get("kind") != "feetech":
-        notes.append('note: set [backend] kind = "feetech" and port = "..." to drive this arm')
-    return updates, notes
-
-
 # -- interactive ------------------------------------------------------------------------------
-class JointSession:
-    """Marks for one joint, and what they make of its calibration keys."""
-
-    def __init__(self, name: str, units: str, hardware: dict[str, Any]) -> None:
-        self.name = name
-        self.units = units
-        self.hardware = hardware
-        self.low: float | None = None
-        self.high: float | None = None
-        self.angles: list[tuple[float, float]] = []  # (units, deg)
-
-    @property
-    def units_per_deg(self) -> float:
-        if self.units == "us":
-            return float(self.hardware.get("us_per_deg", DEFAULT_US_PER_DEG))
-        return float(self.hardware.get("ticks_per_rev", DEFAULT_TICKS_PER_REV)) / 360.0
-
-    def keys(self) -> tuple[dict[str, Any], list[str]]:
-        """The new keys and notes; raises ValueError if the marks do not make sense."""
-        pwm = self.units == "us"
-        lo_key, hi_key, zero_key = (
-            ("pulse_min_us", "pulse_max_us", "pulse_zero_us")
-            if pwm
-            else ("raw_min", "raw_max", "raw_zero")
-        )
-        out: dict[str, Any] = {}
-        notes: list[str] = []
-        fmt = (lambda v: round(v, 1)) if pwm else (lambda v: round(v))
-        if (self.low is None) != (self.high is None):
-            raise ValueError("mark both limits ('low' and 'high'), or neither")
-        if self.low is not None and self.high is not None:
-            lo, hi = sorted((self.low, self.high))
-            if hi - lo < 1:
-                raise ValueError(f"the limits are the same ({lo:g}); move between marks")
-            out[lo_key], out[hi_key] = fmt(lo), fmt(hi)
-        direction = int(self.hardware.get("direction", 1))
-        k = self.units_per_deg
-        if len(self.angles) >= 2:
-            us = [u for u, _ in self.angles]
-            ds = [d for _, d in self.angles]
-            mu, md = sum(us) / len(us), sum(ds) / len(ds)
-            var = sum((d - md) ** 2 for d in ds)
-            if var < 1e-6:
-                raise ValueError("mark two different angles")
-            slope = sum((u - mu) * (d - md) for u, d in self.angles) / var
-            direction = 1 if slope > 0 else -1
-            if pwm:
-                k = abs(slope)
-                out["us_per_deg"] = round(k, 4)
-            elif not 0.9 < abs(slope) / k < 1.1:
-                notes.append(
-                    f"CHECK {self.name}: the marks give {abs(slope):.3f} ticks/deg, the servo has "
-                    f"{k:.3f}; were the angles measured right?"
-                )
-            out["direction"] = direction
-        if self.angles:
-            zero = sum(u - direction * k * d for u, d in self.angles) / len(self.angles)
-            out[zero_key] = fmt(zero)
-        return out, notes
-
-
-def _say(stdout: TextIO, text: str) -> None:
-    stdout.write(text + "\n")
-    stdout.flush()
-
-
 def interactive(
-    path: Path, args: argparse.Namespace, stdin: TextIO, stdout: TextIO
+    path: Path, args: argparse.Namespace, console: Console
 ) -> tuple[dict[str, dict[str, Any]] | None, list[str]]:
     """Run the line-command flow; None if the user quit."""
     from armjog.backends import registry
@@ -330,128 +255,445 @@ def interactive(
             "command line",
         )
     backend: Any = registry.make_backend(config, time.monotonic, kind, provisional=True)
+    if backend.units == "ticks":
+        backend.require_position_limits = False  # calibrating is how the range gets fixed
     backend.connect()
     updates: dict[str, dict[str, Any]] = {}
     notes: list[str] = []
     try:
-        _say(stdout, f"armjog calibrate: {kind}, joints {', '.join(names)}; 'help' lists commands")
+        console.say(
+            f"armjog calibrate: {kind}, joints {', '.join(names)}; 'help' lists commands; "
+            "a key stops a move"
+        )
         for name in names:
-            session = JointSession(name, backend.units, dict(config.joints[name].hardware))
-            result = _joint_loop(backend, session, args, stdin, stdout)
+            session = JointSession(backend, name, dict(config.joints[name].hardware), args, console)
+            result = session.run(finished=list(updates))
             if result == "quit":
                 return None, []
-            if result == "done":
-                keys, more = session.keys()
+            if result in ("done", "write"):
+                keys, more = session.marks.keys()
                 if keys:
                     updates[name] = keys
                 notes += more
+            if result == "write":
+                break
     finally:
         try:
-            backend.stop()
+            if backend.connected:
+                backend.stop()
         except BackendError as exc:
-            _say(stdout, f"warning: stop failed: {exc}")
+            console.say(f"warning: stop failed: {exc}")
         backend.close()
     return updates, notes
 
 
-HELP = __doc__.split("::", 1)[1].split("``--import", 1)[0].rstrip() if __doc__ else ""
+HELP = __doc__.split("::", 1)[1].split("A goal past", 1)[0].rstrip() if __doc__ else ""
+
+_AMOUNT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\d\s].*)?$")
+_UNIT_WORDS = {
+    "ticks": "ticks",
+    "tick": "ticks",
+    "t": "ticks",
+    "us": "us",
+    "µs": "us",
+    "deg": "deg",
+    "degrees": "deg",
+    "°": "deg",
+    "d": "deg",
+}
 
 
-def _joint_loop(
-    backend: Any, s: JointSession, args: argparse.Namespace, stdin: TextIO, stdout: TextIO
-) -> str:
-    bus = backend.units == "ticks"
-    word = "µs" if not bus else "ticks"
-    lo, hi = backend.pulse_bounds_us if not bus else backend.spec.raw_bounds
-    step = float(args.step)
+class RefusedError(ValueError):
+    """A command that cannot be carried out as typed; the message says why."""
 
-    def where() -> float | None:
-        if bus:
-            return float(backend.read_units()[s.name])
-        return backend.sent_units().get(s.name)
 
-    _say(stdout, f"joint {s.name}:")
-    pos = where()
-    if pos is None:
-        j = backend.calibration.joints[s.name]
-        start = 0.5 * (j.lower + j.upper)
-        _say(
-            stdout,
-            f"  the servo's position is unknown: Enter sends {start:g} {word} "
-            "(it moves there at its own speed; nothing can slow a hobby servo's first pulse)",
+class JointSession:
+    """The commands for one joint."""
+
+    def __init__(
+        self,
+        backend: Any,
+        name: str,
+        hardware: dict[str, Any],
+        args: argparse.Namespace,
+        console: Console,
+    ) -> None:
+        self.backend = backend
+        self.name = name
+        self.hardware = hardware
+        self.console = console
+        self.speed_dps = float(args.speed_dps)
+        self.step = float(args.step)
+        self.bus = backend.units == "ticks"
+        self.word = "ticks" if self.bus else "µs"
+        self.unit = "ticks" if self.bus else "us"
+        self.marks = JointMarks(name, backend.units, hardware)
+        self.cal = backend.calibration.joints[name]
+        lo_key, hi_key, zero_key = unit_keys(backend.units)
+        self.has_range = lo_key in hardware and hi_key in hardware
+        self.has_zero = zero_key in hardware
+        self.hw_bounds = tuple(backend.spec.raw_bounds if self.bus else backend.pulse_bounds_us)
+        self.window = (self.cal.lower, self.cal.upper)  # goals allowed without asking
+        self.motor = JointMotor(backend, name, self.marks.units_per_deg, self.deg)
+
+    # -- units --------------------------------------------------------------------------
+    def deg(self, units: float) -> float:
+        """Motor angle (deg) of a position, by the file's calibration."""
+        return math.degrees(self.cal.motor_angle_from_units(units))
+
+    def units_of(self, deg: float) -> float:
+        return self.cal.units_from_motor_angle(math.radians(deg))
+
+    def label(self, units: float) -> str:
+        return f"{units:.6g} {self.word} ({self.deg(units):.1f}°)"
+
+    def amount(self, text: str, what: str, bare: str | None) -> tuple[float, str]:
+        """A number with its unit: ``("units" | "deg")``; ``bare`` is what a number alone
+        means (None: it needs a unit)."""
+        example = f"'{what} 2048 ticks'" if self.bus else f"'{what} 1500 us'"
+        m = _AMOUNT.match(text)
+        if not m:
+            raise RefusedError(
+                f"'{what}' needs a number and its unit, e.g. {example} or '{what} 90 deg' "
+                f"(motor angle); got {text.strip()!r}"
+            )
+        value = float(m.group(1))
+        word = (m.group(2) or "").strip().lower()
+        if not math.isfinite(value):
+            raise RefusedError(f"{text.strip()!r} is not a finite number")
+        if not word:
+            if bare is None:
+                raise RefusedError(
+                    f"{value:g} what? Give the unit: '{what} {value:g} {self.word}', or "
+                    f"'{what} {value:g} deg' (motor angle by the file's calibration)"
+                )
+            return value, bare
+        unit = _UNIT_WORDS.get(word)
+        if unit is None:
+            raise RefusedError(f"unknown unit {word!r}; use {self.word} or deg")
+        if unit in ("ticks", "us"):
+            if unit != self.unit:
+                raise RefusedError(f"this joint's servo counts in {self.word}, not {word}")
+            return value, "units"
+        return value, "deg"
+
+    # -- the hardware ---------------------------------------------------------------------
+    def connected(self) -> bool:
+        """Connect again after a fault (connect never moves a servo); False if it fails."""
+        if self.backend.connected:
+            return True
+        try:
+            self.backend.connect()
+        except ArmjogError as exc:
+            self.console.say(f"  not connected: {exc}. Fix it and try again; your marks are kept")
+            return False
+        self.motor.free = False
+        self.console.say("  connected again (every servo holds where it is)")
+        return True
+
+    def position(self) -> float | None:
+        try:
+            return self.motor.position()
+        except BackendIOError as exc:
+            self.console.say(f"  {exc}. Your marks are kept")
+            return None
+
+    def checked_target(self, target: float) -> float | None:
+        """``target`` if it may be sent: within what the hardware takes, and within the
+        file's range or confirmed to go past it; else None (said why)."""
+        lo, hi = self.hw_bounds
+        if not lo <= target <= hi:
+            self.console.say(
+                f"  not moved: {target:.6g} {self.word} is outside what the "
+                f"{self.backend.kind} servo takes, [{lo:g}, {hi:g}] {self.word}"
+            )
+            return None
+        wlo, whi = self.window
+        if wlo <= target <= whi:
+            return target
+        past = wlo - target if target < wlo else target - whi
+        where = "the file's range" if self.has_range else "the servo's whole travel"
+        question = (
+            f"  {target:.6g} {self.word} ({self.deg(target):.1f}°) is past {where} "
+            f"[{self.cal.lower:g}, {self.cal.upper:g}] by {past:.6g} {self.word} "
+            f"({past / self.marks.units_per_deg:.1f}°): go there, to find a new range? [y/N] "
         )
-        if not stdin.readline():
-            return "quit"
-        backend.write_units({s.name: start})
-        pos = start
-    _say(stdout, f"  at {pos:g} {word}")
-
-    def now(last: float) -> float:
-        current = where()
-        return last if current is None else current
-
-    def go(target: float) -> float:
-        target = min(max(target, lo), hi)
-        current = where()
-        if current is None:
-            current = target
-        rate = float(args.speed_dps) * s.units_per_deg  # units/s
-        period = 0.02
-        while abs(target - current) > 1e-9:
-            current += max(-rate * period, min(rate * period, target - current))
-            backend.write_units({s.name: current})
-            time.sleep(period)
+        if not self.console.ask(question):
+            self.console.say("  not moved")
+            return None
+        self.window = (min(wlo, target), max(whi, target))
         return target
 
-    while True:
-        stdout.write(f"{s.name} [{pos:g} {word}]> ")
-        stdout.flush()
-        line = stdin.readline()
-        if not line:
-            _say(stdout, "")
+    def move(self, target: float) -> None:
+        if not self.connected():
+            return
+        checked = self.checked_target(target)
+        if checked is None:
+            return
+        with self.console.keys():
+            result = self.motor.move_to(
+                checked,
+                self.speed_dps,
+                stop=self.console.key_pressed,
+                show=lambda pos, goal: self.console.status(
+                    f"  → {goal:.0f} {self.word}: at {self.label(pos)}   (a key stops)"
+                ),
+            )
+        self.report(result)
+
+    def report(self, result: MoveResult) -> None:
+        self.console.say(f"  {result.message}")
+
+    # -- the loop ---------------------------------------------------------------------------
+    def banner(self) -> None:
+        c = self.cal
+        where = f"servo id {self.hardware['id']}" if "id" in self.hardware else ""
+        for key in ("pin", "channel"):
+            if key in self.hardware:
+                where = f"{key} {self.hardware[key]}"
+        lo_deg, hi_deg = sorted((self.deg(c.lower), self.deg(c.upper)))
+        rng = (
+            f"range [{c.lower:g}, {c.upper:g}] {self.word} = [{lo_deg:.1f}, {hi_deg:.1f}]°"
+            if self.has_range
+            else f"no range in the file yet (the servo's whole travel, [{c.lower:g}, {c.upper:g}])"
+        )
+        zero = (
+            f"zero {c.zero:g} {self.word}, direction {c.direction:+d}"
+            if self.has_zero
+            else "no zero in the file yet (degrees count from the middle of its travel)"
+        )
+        self.console.say(f"joint {self.name}{f' ({where})' if where else ''}: {rng}; {zero}")
+        limits = getattr(self.backend, "position_limits", {}).get(self.name)
+        if limits is not None and (limits[0] > c.lower or limits[1] < c.upper):
+            self.console.say(
+                f"  note: the servo itself takes goals in [{limits[0]}, {limits[1]}] ticks only "
+                "(its Min/Max Position Limit): it will not go past them; widen them to "
+                "calibrate further, or armjog will refuse the range until they hold it"
+            )
+
+    def prompt(self) -> str:
+        pos = self.position() if self.bus and self.backend.connected else None
+        if not self.bus:
+            pos = self.backend.sent_units().get(self.name) if self.backend.connected else None
+        state = "?" if pos is None else f"{pos:.6g} {self.word} = {self.deg(pos):.1f}°"
+        free = ", free" if self.motor.free else ""
+        return f"{self.name} [{state}{free}]> "
+
+    def run(self, finished: list[str]) -> str:
+        """Commands until ``done``, ``skip``, ``write`` or ``quit`` (returned)."""
+        self.banner()
+        if not self.bus and self.backend.sent_units().get(self.name) is None:
+            start = 0.5 * (self.cal.lower + self.cal.upper)
+            self.console.say(
+                f"  the servo's position is unknown: Enter sends {start:g} µs (it moves there at "
+                "its own speed; nothing can slow a hobby servo's first pulse)"
+            )
+            if self.console.readline() is None:
+                return "quit"
+            self.backend.write_units({self.name: start})
+        while True:
+            try:
+                line = self.console.readline(self.prompt())
+            except KeyboardInterrupt:
+                self.console.say("")
+                line = "quit"
+            if line is None:
+                lost = self._unwritten(finished)
+                self.console.say(
+                    "\ninput ended" + (f": the marks of {lost} are not written" if lost else "")
+                )
+                self._take_back()
+                return "quit"
+            cmd = line.strip()
+            try:
+                outcome = self.command(cmd, finished)
+            except RefusedError as exc:
+                self.console.say(f"  {exc}")
+                continue
+            except ValueError as exc:
+                self.console.say(f"  {exc}")
+                continue
+            except BackendIOError as exc:
+                self.console.say(f"  {exc}. Your marks are kept")
+                continue
+            if outcome is not None:
+                self._take_back()
+                return outcome
+
+    def _unwritten(self, finished: list[str]) -> str:
+        names = list(finished) + ([self.name] if self.marks.any else [])
+        return ", ".join(names)
+
+    def _take_back(self) -> None:
+        """A joint left free is taken back where it is (no jump), and said so."""
+        if self.motor.free and self.backend.connected:
+            try:
+                self.motor.set_free(False)
+                self.console.say(f"  joint {self.name} holds again where it is (torque on)")
+            except BackendIOError as exc:
+                self.console.say(f"  joint {self.name} could not be taken back: {exc}")
+
+    def command(self, cmd: str, finished: list[str]) -> str | None:
+        if cmd == "":
+            pos = self.position()
+            if pos is not None:
+                self.console.say(f"  at {self.label(pos)}")
+        elif set(cmd) == {"+"} or set(cmd) == {"-"}:
+            if not self.connected():
+                return None
+            pos = self.position()
+            if pos is None:
+                return None
+            sign = 1 if cmd[0] == "+" else -1
+            self.move(pos + sign * self.step * len(cmd))  # from where it is: moved by hand?
+        elif cmd == "g" or cmd.startswith("g "):
+            value, unit = self.amount(cmd[1:], "g", None)
+            self.move(value if unit == "units" else self.units_of(value))
+        elif cmd == "step" or cmd.startswith("step "):
+            value, unit = self.amount(cmd[4:], "step", "units")
+            step = abs(value) * (self.marks.units_per_deg if unit == "deg" else 1.0)
+            if step <= 0:
+                raise RefusedError("the step must be above 0")
+            self.step = step
+            per_deg = self.marks.units_per_deg
+            self.console.say(f"  step = {step:.6g} {self.word} ({step / per_deg:.2f}°)")
+        elif cmd in ("free", "hold"):
+            if not self.bus:
+                raise RefusedError("hobby servos cannot report a position moved by hand; use + - g")
+            if self.connected():
+                self.motor.set_free(cmd == "free")
+                if cmd == "free":
+                    self.console.say(
+                        f"  torque off on joint {self.name} only: move it by hand (the other "
+                        "joints hold)"
+                    )
+                else:
+                    self.console.say("  torque on: it holds where it is")
+        elif cmd == "sweep":
+            self.sweep()
+        elif cmd == "check":
+            self.check_direction()
+        elif cmd in ("low", "high"):
+            pos = self.position()
+            if pos is not None:
+                setattr(self.marks, cmd, pos)
+                self.console.say(f"  {cmd} limit = {self.label(pos)}")
+        elif cmd == "at" or cmd.startswith("at "):
+            try:
+                deg = float(cmd[2:])
+            except ValueError:
+                raise RefusedError(
+                    f"'at' needs the angle in degrees, e.g. 'at 90'; got {cmd[2:].strip()!r}"
+                ) from None
+            if not math.isfinite(deg):
+                raise RefusedError("the angle must be a finite number of degrees")
+            pos = self.position()
+            if pos is not None:
+                self.console.say("  " + self.marks.mark_angle(pos, deg))
+        elif cmd == "done":
+            self.marks.keys()  # raises if the marks make no sense
+            return "done"
+        elif cmd == "skip":
+            return "skip"
+        elif cmd == "write":
+            if self.marks.any:
+                self.marks.keys()
+            return "write"
+        elif cmd == "quit":
+            lost = self._unwritten(finished)
+            if lost and not self.console.ask(
+                f"  quit without writing the marks of {lost}? ('write' writes them) [y/N] "
+            ):
+                return None
             return "quit"
-        cmd = line.strip()
+        elif cmd in ("help", "?"):
+            self.console.say(HELP)
+        else:
+            raise RefusedError(f"unknown command {cmd!r}; 'help' lists them")
+        return None
+
+    def sweep(self) -> None:
+        """Free the joint; record the lowest and highest positions it is moved to by hand
+        until a key; take it back; offer them as the limits."""
+        if not self.bus:
+            raise RefusedError("hobby servos cannot report a position moved by hand")
+        if not self.connected():
+            return
+        self.motor.set_free(True)
+        self.console.say(
+            f"  sweep: torque off on joint {self.name} only; move it by hand to both ends of "
+            "its travel, then press a key (Enter)"
+        )
+        lo = hi = None
         try:
-            if cmd == "":
-                pos = now(pos)
-                _say(stdout, f"  at {pos:g} {word}")
-            elif set(cmd) == {"+"} or set(cmd) == {"-"}:
-                sign = 1 if cmd[0] == "+" else -1
-                # from where the joint is now: it may have been moved by hand
-                pos = min(max(now(pos) + sign * step * len(cmd), lo), hi)
-                backend.write_units({s.name: pos})
-            elif cmd.startswith("g "):
-                pos = go(float(cmd[2:]))
-            elif cmd.startswith("step "):
-                step = abs(float(cmd[5:]))
-                _say(stdout, f"  step = {step:g} {word}")
-            elif cmd in ("free", "hold"):
-                if not bus:
-                    _say(stdout, "  hobby servos cannot report a position moved by hand; use + - g")
-                    continue
-                backend.set_torque(cmd == "hold")
-                _say(stdout, "  torque " + ("on" if cmd == "hold" else "off: move it by hand"))
-            elif cmd in ("low", "high"):
-                pos = now(pos)
-                setattr(s, cmd, pos)
-                _say(stdout, f"  {cmd} limit = {pos:g} {word}")
-            elif cmd.startswith("at "):
-                deg = float(cmd[3:])
-                if not math.isfinite(deg):
-                    raise ValueError("the angle must be a finite number of degrees")
-                pos = now(pos)
-                s.angles.append((pos, deg))
-                _say(stdout, f"  marked {deg:g} deg at {pos:g} {word}")
-            elif cmd == "done":
-                s.keys()  # raises if the marks make no sense
-                return "done"
-            elif cmd in ("skip", "quit"):
-                return cmd
-            elif cmd in ("help", "?"):
-                _say(stdout, HELP)
-            else:
-                _say(stdout, f"  unknown command {cmd!r}; 'help' lists them")
-        except ValueError as exc:
-            _say(stdout, f"  {exc}")
-        except ArmjogError:
-            raise
+            with self.console.keys():
+                while True:
+                    pos = float(self.backend.read_units()[self.name])
+                    lo = pos if lo is None else min(lo, pos)
+                    hi = pos if hi is None else max(hi, pos)
+                    self.console.status(
+                        f"  sweep {self.name}: min {lo:.6g} | now {pos:.6g} | max {hi:.6g} "
+                        f"{self.word}   ({self.deg(pos):.1f}°)"
+                    )
+                    if self.console.key_pressed():
+                        break
+                    time.sleep(SWEEP_PERIOD_S)
+        except KeyboardInterrupt:
+            pass
+        except BackendIOError as exc:
+            self.console.say(f"  the sweep was stopped: {exc}. Your marks are kept")
+            return
+        self.console.end_status()
+        self._take_back()
+        if lo is None or hi is None or hi - lo < 1:
+            self.console.say("  it was not moved: no limits found")
+            return
+        self.console.say(f"  swept from {self.label(lo)} to {self.label(hi)}")
+        if self.console.ask("  mark these as the low and high limits? [Y/n] ", default=True):
+            self.marks.low, self.marks.high = lo, hi
+            self.console.say(f"  low limit = {lo:.6g}, high limit = {hi:.6g} {self.word}")
+
+    def check_direction(self) -> None:
+        """Turn the joint a little the way its angle grows (by the file), ask which way it
+        went, turn it back."""
+        if not self.connected():
+            return
+        start = self.position()
+        if start is None:
+            return
+        delta = self.cal.direction * self.marks.units_per_deg * CHECK_DEG
+        grows = True
+        lo, hi = self.window
+        if not lo <= start + delta <= hi:
+            delta, grows = -delta, False
+        if not lo <= start + delta <= hi:
+            raise RefusedError("no room to turn it 3° either way inside the range; move it first")
+        self.console.say(
+            f"  check: joint {self.name} turns {CHECK_DEG:g}° the way its angle "
+            f"{'grows' if grows else 'falls'} by the file (direction {self.cal.direction:+d}), "
+            "then back. Angles grow counterclockwise seen with the arm reaching to your "
+            "right: up, for a link pointing forward"
+        )
+        self.move(start + delta)
+        answer = self.console.readline(
+            f"  did it turn the way its angle {'grows' if grows else 'falls'}? "
+            "[y / n: the other way / Enter: not sure] "
+        )
+        self.move(start)
+        answer = (answer or "").strip().lower()
+        if answer in ("y", "yes"):
+            self.console.say(f"  direction {self.cal.direction:+d} confirmed")
+        elif answer in ("n", "no"):
+            self.marks.direction = -self.cal.direction
+            self.console.say(
+                f"  the file's direction is wrong: it will be written as "
+                f"{self.marks.direction:+d}; mark the zero again ('at DEG' at an angle you know)"
+            )
+        else:
+            self.console.say("  nothing changed; 'check' again, or mark two angles with 'at DEG'")
+
+
+def main() -> None:  # pragma: no cover - for python -m
+    from armjog.cli.main import main as cli_main
+
+    sys.exit(cli_main(["calibrate", *sys.argv[1:]]))

@@ -1,0 +1,1 @@
+"""The parts of ``armjog calibrate``: the LeRobot import, the marks, safe moves, the terminal."""
