@@ -5,6 +5,7 @@ terminal (a key stops a move without Enter; the live status line is drawn)."""
 
 from __future__ import annotations
 
+import codecs
 import contextlib
 import os
 import re
@@ -34,27 +35,41 @@ class PtyCli:
             close_fds=True,
         )
         os.close(slave)
-        self.raw = ""
+        self._clean = ""
         self._seen = 0
         self._lock = threading.Lock()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
     def _read(self) -> None:
+        carry = ""
+        decoder = codecs.getincrementaldecoder("utf-8")(errors="replace")
         while True:
             try:
                 chunk = os.read(self.master, 4096)
             except OSError:  # the child closed its end
-                return
+                chunk = b""
             if not chunk:
+                with self._lock:
+                    self._clean += carry
                 return
+            text = carry + decoder.decode(chunk)
+            cut = len(text)  # keep an escape or a CR the next chunk may complete
+            esc = text.rfind("\x1b")
+            if esc >= 0 and not _ANSI.match(text, esc):
+                cut = esc
+            if text[:cut].endswith("\r"):
+                cut -= 1
+            carry = text[cut:]
+            clean = _ANSI.sub("", text[:cut]).replace("\r\n", "\n")
             with self._lock:
-                self.raw += chunk.decode("utf-8", "replace")
+                self._clean += clean
 
     @property
     def out(self) -> str:
+        """Everything printed so far, terminal escapes removed, lines ended by \\n."""
         with self._lock:
-            return _ANSI.sub("", self.raw).replace("\r\n", "\n")
+            return self._clean
 
     def expect(self, text: str, timeout: float = 20.0) -> str:
         """Wait for ``text`` after what earlier calls matched; return what came before."""

@@ -287,7 +287,7 @@ def interactive(
     return updates, notes
 
 
-HELP = __doc__.split("::", 1)[1].split("A goal past", 1)[0].rstrip() if __doc__ else ""
+HELP = __doc__.split("::", 1)[1].split("A goal past", 1)[0].strip("\n") if __doc__ else ""
 
 _AMOUNT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\d\s].*)?$")
 _UNIT_WORDS = {

@@ -14,8 +14,12 @@ import contextlib
 import os
 import select
 import sys
+import time
 from collections.abc import Iterator
 from typing import TextIO
+
+#: The status line is rewritten at most this often, s.
+STATUS_PERIOD_S = 0.1
 
 
 class Console:
@@ -32,6 +36,7 @@ class Console:
         self.tty = os.isatty(fd)
         self._buf = b""
         self._status = False
+        self._status_t = float("-inf")
         self.eof = False
 
     @classmethod
@@ -45,9 +50,12 @@ class Console:
         self.out.flush()
 
     def status(self, text: str) -> None:
-        """A line rewritten in place (terminals only)."""
-        if not self.tty:
+        """A line rewritten in place (terminals only), at most every
+        :data:`STATUS_PERIOD_S`."""
+        now = time.monotonic()
+        if not self.tty or now - self._status_t < STATUS_PERIOD_S:
             return
+        self._status_t = now
         self.out.write("\r" + text + "\x1b[K")
         self.out.flush()
         self._status = True
