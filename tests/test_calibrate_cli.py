@@ -7,6 +7,8 @@ board (moved only by the commands). The arm file is rewritten with its comments 
 from __future__ import annotations
 
 import itertools
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -16,7 +18,7 @@ import tomllib
 from armjog.backends import registry
 from armjog.cli.calibrate_cmd import write_text
 from armjog.config import load_config
-from calibrate_support import PtyCli
+from calibrate_support import PATIENT_CLI, PtyCli
 from peers.bus_servos import DynamixelPeer, FeetechPeer
 from peers.firmata import FirmataPeer
 
@@ -582,3 +584,24 @@ def test_backups_keep_several_versions(tmp_path):
         "v2\n",
     ]
     assert not (tmp_path / "arm.toml.bak.5").exists()
+
+
+def test_a_script_on_a_pipe_runs_every_command_in_turn(tmp_path):
+    """On a pipe the lines are commands, all sent at once: none is taken for the key
+    that stops a move."""
+    with FirmataPeer() as peer:
+        path = tmp_path / "desk.toml"
+        path.write_text(FIRMATA_FILE.format(port=peer.path), encoding="utf-8")
+        script = "\ng 1000 us\nlow\ng 2000 us\nhigh\ndone\n"
+        args = ["--config", str(path), "--joint", "alpha", "--speed-dps", "400", "--yes"]
+        result = subprocess.run(
+            [sys.executable, PATIENT_CLI, "calibrate", *args],
+            input=script,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "stopped" not in result.stdout
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert (alpha["pulse_min_us"], alpha["pulse_max_us"]) == (1000.0, 2000.0)

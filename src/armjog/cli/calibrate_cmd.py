@@ -278,6 +278,8 @@ def interactive(
             if result == "write":
                 break
     finally:
+        if backend.connected and getattr(backend, "on_stop", "hold") == "torque_off":
+            console.say('releasing every servo now (on_stop = "torque_off"): hold the arm')
         try:
             if backend.connected:
                 backend.stop()
@@ -635,7 +637,7 @@ class JointSession:
                         f"  sweep {self.name}: min {lo:.6g} | now {pos:.6g} | max {hi:.6g} "
                         f"{self.word}   ({self.deg(pos):.1f}°)"
                     )
-                    if self.console.key_pressed():
+                    if self.console.key_pressed(line_on_pipe=True):
                         break
                     time.sleep(SWEEP_PERIOD_S)
         except KeyboardInterrupt:

@@ -5,7 +5,8 @@ Input is read from the file descriptor itself (not through Python's buffered
 ``sys.stdin``), so that a key pressed during a move can be seen at once (``select``)
 without losing what was typed before. On a terminal, moves and sweeps put it in cbreak
 mode (a key counts without Enter, Ctrl-C still interrupts) and draw a status line that
-is rewritten in place; on a pipe a line stops a move, and only the result is printed.
+is rewritten in place. On a pipe (a script) the lines are commands, run one after the
+other: only Ctrl-C stops a move, and only the result of each is printed.
 """
 
 from __future__ import annotations
@@ -95,8 +96,12 @@ class Console:
             return default
         return answer in ("y", "yes")
 
-    def key_pressed(self) -> bool:
-        """Whether a key (a line, on a pipe) came in; what came is discarded."""
+    def key_pressed(self, *, line_on_pipe: bool = False) -> bool:
+        """Whether a key came in on a terminal (what came is discarded). On a pipe the
+        lines are the next commands, so none is taken for a key (Ctrl-C still stops),
+        unless ``line_on_pipe``: then the next line is (and is used up)."""
+        if not self.tty:
+            return line_on_pipe and self._line_waiting()
         if self._buf:
             self._buf = b""
             return True
@@ -110,6 +115,19 @@ class Console:
             self.eof = True
             return False
         return True
+
+    def _line_waiting(self) -> bool:
+        """A whole line (or the end of the input) came in: used up, True."""
+        if not self.eof and b"\n" not in self._buf:
+            ready, _, _ = select.select([self.fd], [], [], 0)
+            if ready:
+                chunk = os.read(self.fd, 1024)
+                self._buf += chunk
+                self.eof = not chunk
+        if b"\n" in self._buf:
+            self._buf = self._buf.partition(b"\n")[2]
+            return True
+        return self.eof
 
     @contextlib.contextmanager
     def keys(self) -> Iterator[None]:
