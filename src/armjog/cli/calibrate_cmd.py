@@ -465,6 +465,10 @@ class JointSession:
             else "no zero in the file yet (degrees count from the middle of its travel)"
         )
         self.console.say(f"joint {self.name}{f' ({where})' if where else ''}: {rng}; {zero}")
+        if self.has_zero:
+            self.console.say(
+                "  before you trust these: 'check' turns it 3° and asks which way it went"
+            )
         limits = getattr(self.backend, "position_limits", {}).get(self.name)
         if limits is not None and (limits[0] > c.lower or limits[1] < c.upper):
             self.console.say(
