@@ -321,7 +321,7 @@ def test_a_key_stops_a_move_and_keeps_the_marks(tmp_path):
             cli.expect("]> ")
             cli.send("g 3000 ticks")  # 84 deg at 5 deg/s: 17 s
             cli.expect("(a key stops)")
-            assert peer.wait_for(lambda: len(peer.goal_history[2]) > 20)
+            assert peer.wait_for(lambda: len(peer.goal_history[2]) > 40)  # 45 ticks
             cli.key("x")
             cli.expect("stopped at")
             cli.expect("]> ")
@@ -331,7 +331,7 @@ def test_a_key_stops_a_move_and_keeps_the_marks(tmp_path):
             time.sleep(0.3)
             with peer.lock:
                 assert len(peer.goal_history[2]) == count  # nothing more sent
-            assert 2048 + 20 < where < 2500
+            assert 2048 + 30 < where < 2500
             cli.send("high")
             cli.expect(f"high limit = {where} ticks")
             cli.expect("]> ")
