@@ -36,6 +36,7 @@ from armjog.control.loop import JogLoop
 from armjog.errors import CommandError
 from armjog.server import schema
 from armjog.server.auth import AccessPolicy, cookie_name
+from armjog.server.joints import JointJogs, gripper_angle
 from armjog.server.moves import MAX_PROGRAM_STEPS, MoveRequestError, Moves
 from armjog.server.region import workspace_picture
 from armjog.server.session import (
@@ -61,6 +62,10 @@ ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 
 _SAFE_HOST = re.compile(r"[A-Za-z0-9.\-:\[\]]{1,255}")
 
+#: A page's name for its tab (``/ws?tab=…``), added to its label: two tabs on one
+#: machine are otherwise both "127.0.0.1 · Chrome on Linux".
+_TAB_NAME = re.compile(r"[A-Za-z0-9]{1,8}")
+
 
 class ArmServer:
     """The state behind the app: the loop, the session and the workspace picture.
@@ -80,6 +85,9 @@ class ArmServer:
         self.picture: dict[str, Any] | None = None
         self.refused_sockets = 0
         self.moves = Moves(loop)
+        #: How long a socket's jog holds, s (see schema.JOG_TIMEOUT_S).
+        self.jog_timeout_s = max(loop.config.command_timeout, schema.JOG_TIMEOUT_S)
+        self.joint_jogs = JointJogs(loop, self.jog_timeout_s)
         self._broadcaster: asyncio.Task[None] | None = None
 
     # ------------------------------------------------------------------ lifecycle
@@ -116,6 +124,7 @@ class ArmServer:
                 "max_wait_s": schema.MAX_WAIT_S,
                 "max_name_chars": schema.MAX_NAME_CHARS,
                 "move_link_timeout_s": schema.MOVE_LINK_TIMEOUT_S,
+                "jog_timeout_s": self.jog_timeout_s,
                 "client_key_header": schema.CLIENT_KEY_HEADER,
                 "backend": self.loop.backend.kind,
                 "loop_scheduling": self.loop.realtime,
@@ -180,6 +189,9 @@ class ArmServer:
     async def serve_socket(self, websocket: WebSocket) -> None:
         address = websocket.client.host if websocket.client else "?"
         label = client_label(address, websocket.headers.get("user-agent", ""))
+        tab = websocket.query_params.get("tab", "")
+        if _TAB_NAME.fullmatch(tab):
+            label = f"{label} · tab {tab}"
         await websocket.accept()
         client = self.session.join(label)  # nothing awaits between here and the try
         if client is None:
@@ -251,6 +263,10 @@ class ArmServer:
             return
         if isinstance(message, schema.JogMessage):
             self._jog(client, message)
+        elif isinstance(message, schema.JointJogMessage):
+            self._joint_jog(client, message)
+        elif isinstance(message, schema.GripperMessage):
+            self._gripper(client, message)
         elif isinstance(message, schema.TakeOverMessage):
             self.session.take_over(client)
             self._command(f"{client.label} took over")
@@ -313,9 +329,34 @@ class ArmServer:
             return
         try:
             self._command("a jog")
-            self.loop.jog(message.vx, message.vy, source=client.source)
+            self.joint_jogs.end()
+            self.loop.jog(message.vx, message.vy, source=client.source, at=self._jog_at())
         except CommandError as exc:  # pragma: no cover - the schema checked the numbers
             client.outbox.put_notice(schema.error("invalid", str(exc), stopped=True))
+
+    def _jog_at(self) -> float:
+        """The received time to give the loop for a socket's jog: later than now by
+        what makes it hold for ``jog_timeout_s`` under the arm's ``command_timeout_s``."""
+        extra = self.jog_timeout_s - self.loop.config.command_timeout
+        return self.loop.clock.now() + max(0.0, extra)
+
+    def _joint_jog(self, client: Client, message: schema.JointJogMessage) -> None:
+        if self._not_driver(client):
+            return
+        self._command("a joint jog")
+        try:
+            self.joint_jogs.jog(message.joint, message.rate, client.source, self._jog_at())
+        except CommandError as exc:
+            self._invalid(client, str(exc))
+
+    def _gripper(self, client: Client, message: schema.GripperMessage) -> None:
+        if self._not_driver(client):
+            return
+        try:
+            joint, angle = gripper_angle(self.loop.config, message.action)
+            self.loop.set_joint(joint, angle)
+        except CommandError as exc:
+            self._invalid(client, str(exc))
 
     def _stop(self, client: Client) -> None:
         """Anyone may stop the arm; a viewer's stop also takes the seat from the driver,
@@ -323,6 +364,7 @@ class ArmServer:
         when it has just lost the seat and lets go of what it held: that one stops the
         arm (which the take-over did already) but must not unseat the new driver."""
         self._command(f"STOP from {client.label}")
+        self.joint_jogs.end()
         self.loop.stop(source=client.source)
         driver = self.session.driver
         if driver is not None and driver is not client and not client.just_lost_the_seat():
@@ -581,6 +623,14 @@ def create_app(
         body = await parsed(request, schema.TargetRequest)
         return server.started(client, await server.moves.go_to(client, body))
 
+    async def home_preview(request: Request) -> dict[str, Any]:
+        return await server.moves.preview_home(await parsed(request, schema.HomeRequest))
+
+    async def home_go(request: Request) -> dict[str, Any]:
+        client = server.driver_of(request)
+        body = await parsed(request, schema.HomeRequest)
+        return server.started(client, await server.moves.go_home(client, body))
+
     async def program_preview(request: Request) -> dict[str, Any]:
         return await server.moves.preview_program(await parsed(request, schema.ProgramRequest))
 
@@ -595,6 +645,8 @@ def create_app(
     for path, handler in (
         ("/api/target/preview", target_preview),
         ("/api/target/go", target_go),
+        ("/api/home/preview", home_preview),
+        ("/api/home/go", home_go),
         ("/api/program/preview", program_preview),
         ("/api/program/start", program_start),
         ("/api/program/from_keyframes", from_keyframes),

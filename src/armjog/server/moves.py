@@ -34,7 +34,9 @@ import numpy as np
 from armjog.config import ArmConfig
 from armjog.control.loop import JogLoop
 from armjog.errors import ArmjogError, InputError, PathError
+from armjog.moves.limits import PoseLimits
 from armjog.moves.paths import Arc, Line, Point, Segment, waypoint_path
+from armjog.moves.planner import Planner
 from armjog.moves.program import Program, ProgramError, parse_program
 from armjog.moves.service import (
     go_to,
@@ -46,6 +48,7 @@ from armjog.moves.service import (
 )
 from armjog.moves.trajectory import Timeline
 from armjog.server import schema
+from armjog.server.refusal import refusal
 from armjog.server.region import region_bounds
 
 T = TypeVar("T")
@@ -79,18 +82,26 @@ class MoveRequestError(ArmjogError):
     message for people and, for programs, the problems with their lines."""
 
     def __init__(
-        self, status: int, code: str, message: str, problems: list[dict[str, Any]] | None = None
+        self,
+        status: int,
+        code: str,
+        message: str,
+        problems: list[dict[str, Any]] | None = None,
+        refused: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(message)
         self.status = status
         self.code = code
         self.message = message
         self.problems = problems
+        self.refused = refused
 
     def body(self) -> dict[str, Any]:
         out: dict[str, Any] = {"ok": False, "code": self.code, "error": self.message}
         if self.problems is not None:
             out["problems"] = self.problems
+        if self.refused is not None:
+            out["refusal"] = self.refused
         return out
 
 
@@ -385,16 +396,77 @@ class Moves:
         """The move to the target from where the arm is: ``preview_target``'s answer,
         with ``start`` (the tip now, m)."""
         start = [round(v, 4) for v in self._tip()]
-        why = outside(self.config, (request.x, request.y))
+        x, y = request.x, request.y
+        why = outside(self.config, (x, y))
         if why is not None:
-            return {"ok": False, "error": why, "where": "target", "start": start}
+            refused = refusal(self.config, x, y, why)
+            out = {"ok": False, "error": why, "where": "target", "refusal": refused}
+            return {**out, "start": start}
         pose = self._pose()
         out = await self._in_thread(
-            lambda: preview_target(
-                self.config, pose, request.x, request.y, speed_mps=request.speed_mps
-            )
+            lambda: preview_target(self.config, pose, x, y, speed_mps=request.speed_mps)
         )
+        if not out["ok"]:
+            out["refusal"] = refusal(self.config, x, y, out["error"])
         return {**out, "start": start}
+
+    # ------------------------------------------------------------------ home
+    def _home_plan(self, pose: dict[str, float], speed_mps: float | None) -> Any:
+        """The move from ``pose`` to the arm file's start pose: the straight line to its
+        tip, ending with the start's elbow (where the start pose is not singular)."""
+        start = self.config.start
+        q0, home = (pose["alpha"], pose["beta"]), (start["alpha"], start["beta"])
+        here, there = self.config.arm.tip(*q0), self.config.arm.tip(*home)
+        elbow = PoseLimits(self.config).elbow_side(*home)
+        return Planner(self.config).plan(
+            [Line(here, there)], q0, speed_mps=speed_mps, route="joint", elbow=elbow
+        )
+
+    async def preview_home(self, request: schema.HomeRequest) -> dict[str, Any]:
+        """The move to the start pose from where the arm is, as :meth:`preview_target`."""
+        start = [round(v, 4) for v in self._tip()]
+        pose = self._pose()
+        home = self.config.arm.tip(self.config.start["alpha"], self.config.start["beta"])
+        try:
+            plan = await self._in_thread(lambda: self._home_plan(pose, request.speed_mps))
+        except PathError as exc:
+            refused = refusal(self.config, *home, str(exc))
+            return {"ok": False, "error": str(exc), "start": start, "refusal": refused}
+        return {
+            "ok": True,
+            "duration_s": plan.duration_s,
+            "routed": plan.routed,
+            "path": polyline(plan.polyline()),
+            "start": start,
+            "target": [round(v, 4) for v in home],
+        }
+
+    async def go_home(self, owner: Any, request: schema.HomeRequest) -> ActiveMove:
+        """Start the move to the start pose (and the joints outside the pair to theirs).
+
+        Raises:
+            MoveRequestError: as :meth:`go_to`.
+        """
+
+        def begin() -> Timeline:
+            if not self.loop.at_rest():
+                raise PathError("the arm is moving; stop it first (a move starts from rest)")
+            pose = dict(self.loop.targets)
+            if self.loop.controller is not None:
+                pose["alpha"], pose["beta"] = self.loop.controller.alpha, self.loop.controller.beta
+            timeline = self._home_plan(pose, request.speed_mps).trajectory()
+            self.loop.follow(timeline, source="home")
+            for name, angle in self.config.start.items():
+                if name not in ("alpha", "beta"):
+                    self.loop.set_joint(name, angle)
+            return timeline
+
+        try:
+            move = await self._start(owner, "go_to", "home (the start pose)", begin, 1)
+        except PathError as exc:
+            raise MoveRequestError(422, "unreachable", str(exc)) from None
+        move.target = [*self.config.arm.tip(self.config.start["alpha"], self.config.start["beta"])]
+        return move
 
     async def preview_program(self, request: schema.ProgramRequest) -> dict[str, Any]:
         """``preview_program``'s answer for the program from where the arm is."""
@@ -460,10 +532,10 @@ class Moves:
             MoveRequestError: a move is in progress, the arm does not come to rest, a command
                 came while planning, or the target cannot be reached (422, saying why).
         """
-        why = outside(self.config, (request.x, request.y))
-        if why is not None:
-            raise MoveRequestError(422, "unreachable", why)
         x, y = request.x, request.y
+        why = outside(self.config, (x, y))
+        if why is not None:
+            raise MoveRequestError(422, "unreachable", why, refused=refusal(self.config, x, y, why))
         try:
             move = await self._start(
                 owner,
@@ -473,7 +545,8 @@ class Moves:
                 1,
             )
         except PathError as exc:
-            raise MoveRequestError(422, "unreachable", str(exc)) from None
+            refused = refusal(self.config, x, y, str(exc))
+            raise MoveRequestError(422, "unreachable", str(exc), refused=refused) from None
         move.target = [x, y]
         return move
 

@@ -2,9 +2,15 @@
 
 Client → server (one JSON object per text frame, at most :data:`MAX_MESSAGE_BYTES`):
 
-- ``{"type": "jog", "vx": 0.05, "vy": 0.0}``: tip velocity in m/s. A jog goes stale
-  after the arm's ``command_timeout_s`` (0.1 s by default), so a client resends it at
+- ``{"type": "jog", "vx": 0.05, "vy": 0.0}``: tip velocity in m/s. A jog from a socket
+  goes stale after ``jog_timeout_s`` (``GET /api/state``'s ``server`` block: the arm's
+  ``command_timeout_s``, at least :data:`JOG_TIMEOUT_S`), so a client resends it at
   20 Hz or more while an input is held;
+- ``{"type": "joint_jog", "joint": "alpha", "rate": 0.5}``: turn one joint at ``rate``
+  rad/s (capped at its ``max_rate_dps``), through the same loop and limits as a tip jog
+  (:mod:`armjog.server.joints`); it goes stale like a jog. Driver only;
+- ``{"type": "gripper", "action": "open"}`` (or ``"close"``): move the arm's
+  ``gripper`` joint to its maximum (open) or minimum (closed) angle. Driver only;
 - ``{"type": "stop"}``: decelerate to rest. Never refused, not even when rate-limited;
 - ``{"type": "take_over"}``: become the driver (the arm stops at the hand-over);
 - ``{"type": "release"}``: stop driving (the arm stops);
@@ -28,6 +34,8 @@ the models at the end of this module, at most :data:`MAX_BODY_BYTES`):
 - ``POST /api/target/preview`` :class:`TargetRequest` → the path to (x, y), its
   duration, or why it cannot be reached; anyone may ask;
 - ``POST /api/target/go`` :class:`TargetRequest` → the move starts. Driver only;
+- ``POST /api/home/preview``, ``POST /api/home/go`` :class:`HomeRequest`: the same for
+  the arm file's start pose (``[start]``), ending in that pose;
 - ``POST /api/program/preview`` :class:`ProgramRequest` → the steps and the path, or
   the problems with their lines and keys; anyone may ask;
 - ``POST /api/program/start`` :class:`ProgramRequest` → the program starts. Driver only;
@@ -79,6 +87,13 @@ MAX_WAIT_S = program.MAX_WAIT_S
 #: A move stops when its driver has sent nothing for this long, s.
 MOVE_LINK_TIMEOUT_S = 2.0
 
+#: A socket's jog holds for the arm's ``command_timeout_s``, but at least this long, s.
+#: On a loaded two-core machine a browser's 40 Hz resend was seen to pause for up to
+#: 160 ms; 0.25 s keeps a held key ten resends inside it. Closing the page stops the
+#: arm at once (the socket closes); a page that hangs with its socket open stops it
+#: within this.
+JOG_TIMEOUT_S = 0.25
+
 
 BodyT = TypeVar("BodyT", bound=BaseModel)
 
@@ -93,6 +108,21 @@ class JogMessage(_Message):
     type: Literal["jog"]
     vx: float = Field(allow_inf_nan=False, description="tip velocity along x, m/s")
     vy: float = Field(allow_inf_nan=False, description="tip velocity along y, m/s")
+
+
+class JointJogMessage(_Message):
+    """Turn one joint at ``rate`` rad/s; the loop limits it as a tip jog."""
+
+    type: Literal["joint_jog"]
+    joint: str = Field(min_length=1, max_length=64, description="joint name")
+    rate: float = Field(allow_inf_nan=False, description="joint rate, rad/s")
+
+
+class GripperMessage(_Message):
+    """Open or close the gripper joint."""
+
+    type: Literal["gripper"]
+    action: Literal["open", "close"]
 
 
 class StopMessage(_Message):
@@ -139,6 +169,8 @@ class AliveMessage(_Message):
 
 ParsedMessage = (
     JogMessage
+    | JointJogMessage
+    | GripperMessage
     | StopMessage
     | TakeOverMessage
     | ReleaseMessage
@@ -162,6 +194,8 @@ MESSAGE_TYPES = (
     "program_resume",
     "program_stop",
     "alive",
+    "joint_jog",
+    "gripper",
 )
 
 #: The move controls, by message class: the name of the call on the timeline.
@@ -206,7 +240,8 @@ def _explain(exc: ValidationError, text: str) -> str:
     if kind == "missing":
         return f"{where}: missing {field!r}; {_keys_of(where)}"
     if kind in ("float_type", "finite_number", "float_parsing"):
-        return f"{where}: {field} must be a finite number in m/s, got {error['input']!r}"
+        unit = "rad/s" if where == "joint_jog" else "m/s"
+        return f"{where}: {field} must be a finite number in {unit}, got {error['input']!r}"
     return f"{where}: {field}: {error['msg']}"
 
 
@@ -223,7 +258,9 @@ def _keys_of(message_type: str) -> str:
         "stop": '{"type": "stop"}',
         "take_over": '{"type": "take_over"}',
         "release": '{"type": "release"}',
-        **{t: f'{{"type": "{t}"}}' for t in MESSAGE_TYPES[4:]},
+        **{t: f'{{"type": "{t}"}}' for t in MESSAGE_TYPES[4:8]},
+        "joint_jog": '{"type": "joint_jog", "joint": <name>, "rate": <rad/s>}',
+        "gripper": '{"type": "gripper", "action": "open" | "close"}',
     }
     return f"expected {fields.get(message_type, _EXAMPLE)}"
 
@@ -276,6 +313,14 @@ class TargetRequest(_Body):
 
     x: float = Field(allow_inf_nan=False, description="target x, m")
     y: float = Field(allow_inf_nan=False, description="target y, m")
+    speed_mps: float | None = Field(
+        default=None, gt=0.0, allow_inf_nan=False, description="cruise speed, m/s"
+    )
+
+
+class HomeRequest(_Body):
+    """The move to the arm file's start pose; the cruise speed as for a target."""
+
     speed_mps: float | None = Field(
         default=None, gt=0.0, allow_inf_nan=False, description="cruise speed, m/s"
     )
