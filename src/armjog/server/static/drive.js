@@ -1,19 +1,25 @@
 // Turns the inputs into jog messages, with dead-man behaviour.
 //
 // Each input has `demand()`: null when it is not held, else a vector {x, y} of length
-// at most 1 (a fraction of the speed), and `reset()` to forget what is held. While any
-// input is held, this sends {"type": "jog"} SEND_HZ times a second (the server stops
-// the arm when jogs go stale); when the last one is released it sends {"type": "stop"}.
-// STOP latches: inputs are ignored until every one of them has been released, so a
-// held key or a deflected stick does not restart the arm.
+// at most 1 (a fraction of the speed), and `reset()` to forget what is held. An input
+// may instead have `jointDemand()`: null, or {joint, rate} (rad/s) for one joint (the
+// joint-jog panel); while one is held, tip inputs are ignored. While any input is held,
+// this sends {"type": "jog"} (or "joint_jog") at least SEND_HZ times a second and at
+// least ten times per jog_timeout_s (the server stops the arm when jogs go stale); when
+// the last one is released it sends {"type": "stop"}. STOP latches: inputs are ignored
+// until every one of them has been released, so a held key or a deflected stick does
+// not restart the arm.
 
 export const SEND_HZ = 40;
+
+/** Resends per jog timeout, at least: a held input never comes near it. */
+export const RESENDS_PER_TIMEOUT = 10;
 
 /** Fraction of the speed for fine moves (Shift, or the Fine button). */
 export const FINE = 0.2;
 
 export class Drive {
-  constructor(connection, { maxSpeed }) {
+  constructor(connection, { maxSpeed, jogTimeoutS = 0.1 }) {
     this.connection = connection;
     this.maxSpeed = maxSpeed;
     this.speed = Math.min(0.1, maxSpeed);
@@ -25,7 +31,9 @@ export class Drive {
     this.moving = false; // the last message sent was a jog
     this.command = { vx: 0, vy: 0 };
     this.listeners = new Set();
-    setInterval(() => this.update(), 1000 / SEND_HZ);
+    /** Between resends while an input is held, ms. */
+    this.periodMs = Math.min(1000 / SEND_HZ, (1000 * jogTimeoutS) / RESENDS_PER_TIMEOUT);
+    setInterval(() => this.update(), this.periodMs);
   }
 
   add(input) {
@@ -64,11 +72,24 @@ export class Drive {
     return this.speed * (this.fine ? FINE : 1);
   }
 
-  /** Send what the inputs want now; called SEND_HZ times a second and on every change. */
+  /** The joint jog an input asks for, {joint, rate}, or null. */
+  jointWanted() {
+    for (const input of this.inputs) {
+      const d = input.jointDemand ? input.jointDemand() : null;
+      if (d !== null) return d;
+    }
+    return null;
+  }
+
+  /** Send what the inputs want now; called every periodMs and on every change. */
   update() {
-    const wanted = this.enabled ? this.wanted() : null;
-    if (this.latched && wanted === null) this.latched = false;
-    if (wanted !== null && !this.latched) {
+    const joint = this.enabled ? this.jointWanted() : null;
+    const wanted = this.enabled && joint === null ? this.wanted() : null;
+    if (this.latched && wanted === null && joint === null) this.latched = false;
+    if (joint !== null && !this.latched) {
+      this.command = { vx: 0, vy: 0 };
+      this.moving = this.connection.send({ type: "joint_jog", joint: joint.joint, rate: joint.rate });
+    } else if (wanted !== null && !this.latched) {
       this.command = wanted;
       this.moving = this.connection.send({ type: "jog", vx: wanted.vx, vy: wanted.vy });
     } else if (this.moving) {

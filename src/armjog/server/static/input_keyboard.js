@@ -1,6 +1,8 @@
-// Arrow keys and WASD move the tip; Shift for fine moves; Space or Escape = STOP;
-// [ and ] change the speed; M marks a keyframe, G switches the workspace between
-// "Hold to jog" and "Click to go", Enter goes to the previewed target. Keys are read by
+// Arrow keys and WASD move the tip (while held, or one step a press when a step size is
+// chosen); Shift for fine moves; Space or Escape = STOP; [ and ] change the speed; M
+// marks a keyframe, G switches the workspace between "Hold to jog" and "Click to go",
+// Enter goes to the previewed target, H previews the move Home, O and C open and close
+// the gripper. Keys are read by
 // position (event.code), so WASD works on any layout. Focus loss forgets held keys:
 // their keyup may never come. While typing in a text field (the program editor) only
 // Escape is taken: it still stops the arm.
@@ -27,7 +29,13 @@ export function isEditable(el) {
 }
 
 export class Keyboard {
-  constructor(drive, { onStop, onSpeedStep, onMark = () => {}, onToggleMode = () => {}, onGo = () => {} }) {
+  constructor(drive, options) {
+    const { onStop, onSpeedStep, onMark = () => {}, onToggleMode = () => {}, onGo = () => {} } = options;
+    const { stepping = () => false, onStep = () => {}, onHome = () => {}, onGripper = () => {} } = options;
+    this.stepping = stepping; // () => true when a press is one step
+    this.onStep = onStep; // (dx, dy)
+    this.onHome = onHome;
+    this.onGripper = onGripper; // ("open" | "close")
     this.drive = drive;
     this.held = new Set();
     window.addEventListener("keydown", (event) => this.keydown(event), { capture: true });
@@ -48,6 +56,13 @@ export class Keyboard {
     if (event.ctrlKey || event.metaKey || event.altKey) return;
     const code = event.code;
     if (isEditable(event.target) && code !== "Escape") return;
+    if (code === "KeyH" || code === "KeyO" || code === "KeyC") {
+      event.preventDefault();
+      if (event.repeat) return;
+      if (code === "KeyH") this.onHome();
+      else this.onGripper(code === "KeyO" ? "open" : "close");
+      return;
+    }
     if (code === "KeyM" || code === "KeyG" || code === "Enter" || code === "NumpadEnter") {
       if (code !== "KeyM" && code !== "KeyG" && event.target instanceof HTMLButtonElement) return;
       event.preventDefault();
@@ -74,6 +89,10 @@ export class Keyboard {
     if (code in DIRECTIONS) {
       event.preventDefault(); // no scrolling, and the slider does not take the arrows
       this.drive.fineKey = event.shiftKey;
+      if (this.stepping()) {
+        if (!event.repeat) this.onStep(...DIRECTIONS[code]);
+        return;
+      }
       if (!this.held.has(code)) {
         this.held.add(code);
         this.drive.update();

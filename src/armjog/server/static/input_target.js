@@ -4,6 +4,10 @@
 // Enter) starts it (POST /api/target/go, driver only); the arm then follows the path
 // by itself until it arrives, and a jog, STOP or Pause interrupts it as any move.
 // Dragging moves the target; the path is asked for when the pointer is let go.
+// A target can also be typed (`typed`), and Home (`home`) is the same for the arm
+// file's start pose (POST /api/home/preview, /api/home/go). A refusal is said in a
+// user's words (`words`, from the server's `refusal`), the planner's own message
+// behind a "details" toggle.
 
 /** The tip must have moved this far from a preview's start for it to be redone, m. */
 export const REPLAN_M = 0.002;
@@ -11,10 +15,12 @@ export const REPLAN_M = 0.002;
 const mm = (v) => Math.round(v * 1000);
 
 export class TargetTool {
-  constructor(view, api, els, { enabled, speed, onChange }) {
+  constructor(view, api, els, { enabled, speed, onChange, words = () => null }) {
     this.view = view;
     this.api = api;
-    this.els = els; // {card, text, go, clear}
+    this.els = els; // {card, text, detail, detailText, go, clear}
+    this.words = words; // (answer) => the refusal in a user's words, or null
+    this.kind = "target"; // or "home"
     this.enabled = enabled; // () => true in "Click to go" mode
     this.speed = speed; // () => cruise speed, m/s
     this.onChange = onChange; // called when the preview changes
@@ -27,6 +33,15 @@ export class TargetTool {
     this.goingTarget = null; // the target it went to
     view.onPointer((type, event, world) => this.onViewPointer(type, event, world));
     els.go.addEventListener("click", () => this.go());
+    if (els.detail) {
+      els.detail.addEventListener("click", () => {
+        const open = els.detailText.hidden;
+        els.detailText.hidden = !open;
+        els.detail.setAttribute("aria-expanded", String(open));
+        els.detail.textContent = open ? "hide details" : "details";
+        this.onChange();
+      });
+    }
     els.clear.addEventListener("click", () => this.clear());
   }
 
@@ -48,6 +63,7 @@ export class TargetTool {
   }
 
   setTarget(world) {
+    this.kind = "target";
     this.target = { x: world.x, y: world.y };
     this.preview = null;
     this.seq += 1; // any answer on its way is for an older target
@@ -56,26 +72,57 @@ export class TargetTool {
     this.show(`Target (${mm(world.x)}, ${mm(world.y)}) mm`, "");
   }
 
+  /** A typed target (m): previewed at once. */
+  typed(x, y) {
+    this.setTarget({ x, y });
+    return this.requestPreview();
+  }
+
+  /** Home: preview the move to the arm file's start pose. */
+  home() {
+    this.setTarget(this.target || { x: 0, y: 0 });
+    this.kind = "home";
+    this.view.setTarget(null);
+    this.show("Home (the start pose) · planning…", "");
+    return this.requestPreview();
+  }
+
+  /** What the card calls the target. */
+  name() {
+    if (this.kind === "home") return "Home (the start pose)";
+    return `Target (${mm(this.target.x)}, ${mm(this.target.y)}) mm`;
+  }
+
   /** Ask for the path to the target from where the arm is now. */
   async requestPreview() {
     if (this.target === null) return;
     const seq = ++this.seq;
-    const { x, y } = this.target;
     this.preview = null;
-    this.show(`Target (${mm(x)}, ${mm(y)}) mm · planning…`, "");
-    const answer = await this.api.post("/api/target/preview", { x, y, speed_mps: this.speed() });
+    this.show(`${this.name()} · planning…`, "");
+    const speed = { speed_mps: this.speed() };
+    const answer =
+      this.kind === "home"
+        ? await this.api.post("/api/home/preview", speed)
+        : await this.api.post("/api/target/preview", { ...this.target, ...speed });
     if (seq !== this.seq) return; // a newer target or a clear came meanwhile
     this.preview = answer;
+    if (answer.ok && answer.target) this.target = { x: answer.target[0], y: answer.target[1] };
     if (answer.ok) {
       this.view.setTarget(this.target, "goal");
       this.view.setOverlay("target", { points: answer.path });
       const how = answer.routed ? "partly through joint space" : "a straight line";
-      this.show(`Target (${mm(x)}, ${mm(y)}) mm · ${answer.duration_s.toFixed(1)} s · ${how}`, "ok");
+      this.show(`${this.name()} · ${answer.duration_s.toFixed(1)} s · ${how}`, "ok");
     } else {
-      this.view.setTarget(this.target, "refused");
+      this.view.setTarget(this.kind === "home" ? null : this.target, "refused");
       this.view.setOverlay("target", null);
-      this.show(`Cannot go to (${mm(x)}, ${mm(y)}) mm: ${answer.error}`, "refused");
+      this.refused(this.kind === "home" ? "Cannot go home" : `Cannot go to (${mm(this.target.x)}, ${mm(this.target.y)}) mm`, answer);
     }
+  }
+
+  /** Show a refusal: the user's words first, the planner's message as the detail. */
+  refused(head, answer) {
+    const words = this.words(answer);
+    this.show(`${head}: ${words || answer.error}`, "refused", words ? answer.error : "");
   }
 
   /** A preview that can be gone to. */
@@ -86,21 +133,22 @@ export class TargetTool {
   async go() {
     if (!this.ready) return null;
     const { x, y } = this.target;
+    const home = this.kind === "home";
     this.going = true;
     this.onChange();
-    const answer = await this.api.post(
-      "/api/target/go",
-      { x, y, speed_mps: this.speed() },
-      { driver: true },
-    );
+    const speed = { speed_mps: this.speed() };
+    const answer = home
+      ? await this.api.post("/api/home/go", speed, { driver: true })
+      : await this.api.post("/api/target/go", { x, y, ...speed }, { driver: true });
     this.going = false;
     if (answer.ok) {
       this.goingId = answer.move.id;
       this.goingTarget = this.target;
       this.view.setOverlay("target", null); // the move's own path is drawn now
-      this.show(`Going to (${mm(x)}, ${mm(y)}) mm · ${answer.duration_s.toFixed(1)} s`, "ok");
+      const where = home ? "home" : `to (${mm(x)}, ${mm(y)}) mm`;
+      this.show(`Going ${where} · ${answer.duration_s.toFixed(1)} s`, "ok");
     } else {
-      this.show(`Not started: ${answer.error}`, "refused");
+      this.refused("Not started", answer);
     }
     this.onChange();
     return answer;
@@ -124,6 +172,7 @@ export class TargetTool {
 
   clear() {
     this.seq += 1;
+    this.kind = "target";
     this.target = null;
     this.preview = null;
     this.pointer = null;
@@ -133,10 +182,18 @@ export class TargetTool {
     this.onChange();
   }
 
-  show(text, kind) {
-    this.els.card.hidden = false;
-    this.els.card.dataset.kind = kind;
-    this.els.text.textContent = text;
+  show(text, kind, detail = "") {
+    const { card, text: line, detail: box, detailText } = this.els;
+    card.hidden = false;
+    card.dataset.kind = kind;
+    line.textContent = text;
+    if (box) {
+      box.hidden = !detail;
+      box.textContent = "details";
+      box.setAttribute("aria-expanded", "false");
+      detailText.hidden = true;
+      detailText.textContent = detail;
+    }
     this.onChange();
   }
 }

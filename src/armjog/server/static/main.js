@@ -9,12 +9,15 @@ import { HoldToGo } from "./input_hold.js";
 import { Joystick } from "./input_joystick.js";
 import { Keyboard } from "./input_keyboard.js";
 import { TargetTool } from "./input_target.js";
-import { MoveBar } from "./moves.js";
+import { JointPanel } from "./joints.js";
+import { FINAL, MoveBar } from "./moves.js";
 import { Panel } from "./panel.js";
 import { ProgramEditor } from "./program.js";
+import { StepJog } from "./steps.js";
 import { openSaved } from "./storage.js";
 import { Teach } from "./teach.js";
 import { WorkspaceView } from "./view.js";
+import { errorText, refusalText } from "./words.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -54,12 +57,40 @@ $("arm-name").textContent =
   `${info.server.arm_name} · ${info.server.backend} backend · ` +
   `ℓ1 ${Math.round(arm.l1 * 1000)} mm, ℓ2 ${Math.round(arm.l2 * 1000)} mm`;
 
+/** This tab's short name, kept across reloads of the tab (sessionStorage): the server
+ * adds it to the tab's label, so two tabs on one machine are told apart. */
+function tabName() {
+  const letters = "ABCDEFGHJKLMNPQRSTUVWXYZ23456789";
+  let name = "";
+  try {
+    name = sessionStorage.getItem("armjog:tab") || "";
+  } catch {
+    // no storage: a new name for each load
+  }
+  if (!/^[A-Z0-9]{2}$/.test(name)) {
+    const bytes = crypto.getRandomValues(new Uint8Array(2));
+    name = Array.from(bytes, (b) => letters[b % letters.length]).join("");
+    try {
+      sessionStorage.setItem("armjog:tab", name);
+    } catch {
+      // as above
+    }
+  }
+  return name;
+}
+const tab = tabName();
+
 const scheme = location.protocol === "https:" ? "wss:" : "ws:";
-const connection = new Connection(`${scheme}//${location.host}/ws`);
+const connection = new Connection(`${scheme}//${location.host}/ws?tab=${tab}`);
 const api = new Api();
 const view = new WorkspaceView($("workspace"), info);
-const panel = new Panel(arm);
-const drive = new Drive(connection, { maxSpeed: arm.max_tip_speed_mps });
+const panel = new Panel(arm, { tabName: tab });
+const drive = new Drive(connection, {
+  maxSpeed: arm.max_tip_speed_mps,
+  jogTimeoutS: info.server.jog_timeout_s || arm.command_timeout_s,
+});
+/** A refused move's reason in a user's words, or null (then the planner's message). */
+const refusalWords = (answer) => refusalText(answer.refusal, arm);
 
 let role = "none";
 let session = info.session;
@@ -77,6 +108,7 @@ function refreshEnabled() {
 
 function stopAll() {
   drive.stop();
+  steps.reset();
   const button = $("stop");
   button.classList.add("pressed");
   setTimeout(() => button.classList.remove("pressed"), 160);
@@ -120,6 +152,79 @@ function setMode(next) {
 $("mode-jog").addEventListener("click", () => setMode("jog"));
 $("mode-go").addEventListener("click", () => setMode("go"));
 
+// ------------------------------------------------------------------ step jog
+const steps = new StepJog(api, {
+  tip: () => tip,
+  speed: () => drive.speed,
+  canStart: () => {
+    if (role !== "driver" || !connection.open) return "only the driver moves the arm";
+    if (moveBar.active && moveBar.move.id !== steps.moveId) return "a move is in progress: stop it first";
+    return "";
+  },
+  toast: (text, kind) => toast(text, kind),
+  describe: (answer) => refusalWords(answer) || answer.error,
+});
+function setStep(size) {
+  steps.size = size;
+  for (const b of document.querySelectorAll(".steps-seg .seg")) {
+    b.setAttribute("aria-pressed", String(Number(b.dataset.step) === size));
+  }
+  document.body.dataset.step = size > 0 ? "on" : "off";
+  drive.releaseAll();
+}
+for (const b of document.querySelectorAll(".steps-seg .seg")) {
+  b.addEventListener("click", () => setStep(Number(b.dataset.step)));
+}
+setStep(0);
+
+/** The step pad: one step a press with a step size chosen, else a jog while pressed. */
+class StepPad {
+  constructor() {
+    this.held = null;
+    for (const b of document.querySelectorAll(".btn-step")) {
+      const dir = [Number(b.dataset.dx), Number(b.dataset.dy)];
+      b.addEventListener("pointerdown", (event) => {
+        if (event.button > 0) return;
+        event.preventDefault();
+        if (steps.active) steps.press(...dir);
+        else {
+          this.held = dir;
+          drive.update();
+        }
+      });
+      b.addEventListener("contextmenu", (event) => event.preventDefault());
+    }
+    for (const type of ["pointerup", "pointercancel"]) {
+      window.addEventListener(type, () => {
+        if (this.held === null) return;
+        this.held = null;
+        drive.update();
+      });
+    }
+  }
+
+  demand() {
+    return this.held === null ? null : { x: this.held[0], y: this.held[1] };
+  }
+
+  reset() {
+    this.held = null;
+  }
+}
+
+// ------------------------------------------------------------------ gripper, trail
+const hasGripper = "gripper" in arm.joints;
+$("grip-open").hidden = $("grip-close").hidden = !hasGripper;
+function gripper(action) {
+  if (!hasGripper) return;
+  if (role !== "driver") toast(errorText({ code: "not_driver" }, driveButtonText()), "error");
+  else connection.send({ type: "gripper", action });
+}
+$("grip-open").addEventListener("click", () => gripper("open"));
+$("grip-close").addEventListener("click", () => gripper("close"));
+$("clear-trail").addEventListener("click", () => view.clearTrail());
+$("home").addEventListener("click", () => target.home());
+
 // ------------------------------------------------------------------ inputs
 drive.add(
   new Keyboard(drive, {
@@ -128,8 +233,14 @@ drive.add(
     onMark: () => teach.mark(),
     onToggleMode: () => setMode(mode === "jog" ? "go" : "jog"),
     onGo: () => goToTarget(),
+    stepping: () => steps.active,
+    onStep: (dx, dy) => steps.press(dx, dy),
+    onHome: () => target.home(),
+    onGripper: gripper,
   }),
 );
+drive.add(new StepPad());
+const joints = drive.add(new JointPanel($("joint-jog"), arm, drive));
 drive.add(new Joystick($("joystick"), $("joystick-knob"), drive));
 drive.add(
   new Gamepads(drive, {
@@ -171,6 +282,8 @@ const moveBar = new MoveBar(
   {
     onEnd: (move) => {
       target.moveEnded(move);
+      steps.moveEnded(move);
+      if (move.kind === "program") editor.ran();
       if (move.state === "cancelled" && move.reason) toast(`${move.name}: cancelled by ${move.reason}`);
       refreshButtons();
     },
@@ -183,9 +296,30 @@ const saved = openSaved(info, {
 const target = new TargetTool(
   view,
   api,
-  { card: $("target-card"), text: $("target-text"), go: $("target-go"), clear: $("target-clear") },
-  { enabled: () => mode === "go", speed: () => drive.speed, onChange: () => refreshButtons() },
+  {
+    card: $("target-card"),
+    text: $("target-text"),
+    detail: $("target-detail"),
+    detailText: $("target-detail-text"),
+    go: $("target-go"),
+    clear: $("target-clear"),
+  },
+  {
+    enabled: () => mode === "go",
+    speed: () => drive.speed,
+    onChange: () => {
+      refreshButtons();
+      keepClearOfStop($("target-card"));
+    },
+    words: refusalWords,
+  },
 );
+$("typed-target").addEventListener("submit", (event) => {
+  event.preventDefault();
+  const x = Number($("typed-x").value) / 1000;
+  const y = Number($("typed-y").value) / 1000;
+  if (Number.isFinite(x) && Number.isFinite(y)) target.typed(x, y);
+});
 const editor = new ProgramEditor(
   api,
   view,
@@ -248,6 +382,14 @@ function goToTarget() {
   if (role === "driver" && !moveBar.active) target.go();
 }
 
+/** On a phone STOP is pinned over the bottom of the screen: scroll the target card out
+ * from under it when it shows or grows. */
+function keepClearOfStop(el) {
+  if (el.hidden || getComputedStyle($("stop")).position !== "fixed") return;
+  const below = el.getBoundingClientRect().bottom - $("stop").getBoundingClientRect().top + 8;
+  if (below > 0) window.scrollBy(0, below);
+}
+
 /** Enable what this page may do now: only the driver starts moves, one at a time. */
 function refreshButtons() {
   const driving = role === "driver" && connection.open;
@@ -295,7 +437,7 @@ move_to = ${p(centre.x, centre.y)}
 }
 
 // ------------------------------------------------------------------ tabs
-const TABS = ["readouts", "program", "teach"];
+const TABS = ["readouts", "jog", "program", "teach"];
 function selectTab(name) {
   for (const t of TABS) {
     $(`tab-${t}`).setAttribute("aria-selected", String(t === name));
@@ -304,7 +446,9 @@ function selectTab(name) {
 }
 for (const t of TABS) $(`tab-${t}`).addEventListener("click", () => selectTab(t));
 
-if (info.move) {
+if (info.move && FINAL.includes(info.move.state)) {
+  moveBar.over(info.move); // over before this page loaded: not shown, its path not drawn
+} else if (info.move) {
   moveBar.started(info.move, info.move.path || []);
 }
 editor.restore();
@@ -345,6 +489,7 @@ connection.addEventListener("state", ({ detail }) => {
   session = detail.session;
   view.update(t);
   panel.update(t);
+  joints.update(t.joints);
   panel.session(role, session);
   const wasActive = moveBar.active;
   moveBar.update(detail.move);
@@ -361,8 +506,14 @@ connection.addEventListener("error", ({ detail }) => {
   const now = performance.now();
   if (now - (recentErrors.get(detail.code) || -1e9) < 2000) return;
   recentErrors.set(detail.code, now);
-  toast(detail.stopped ? `${detail.message} (the arm was stopped)` : detail.message, "error");
+  const text = errorText(detail, driveButtonText());
+  toast(detail.stopped ? `${text} (the arm was stopped)` : text, "error");
 });
+
+/** What the button to drive says now ("Take over" while someone drives, else "Drive"). */
+function driveButtonText() {
+  return session && session.driver ? "Take over" : "Drive";
+}
 
 panel.connection("connecting");
 panel.session(role, session);
@@ -370,4 +521,6 @@ refreshButtons();
 connection.connect();
 
 // For the browser tests and for poking around in the console.
-window.armjog = { connection, drive, view, panel, api, target, editor, teach, moveBar, setMode, selectTab, saved };
+window.armjog = {
+  connection, drive, view, panel, api, target, editor, teach, moveBar, setMode, selectTab, saved, steps, joints, tab,
+};

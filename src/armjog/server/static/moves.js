@@ -62,6 +62,13 @@ export class MoveBar {
     this.send(this.paused ? "program_resume" : "program_pause");
   }
 
+  /** A move that was over before this page loaded: not shown, not drawn. */
+  over(move) {
+    this.endedId = move.id;
+    this.move = move;
+    this.render();
+  }
+
   /** A move started (the "move" message, or GET /api/state's move with its path). */
   started(move, path) {
     this.pathId = move.id;

@@ -1,5 +1,9 @@
 // The readouts, the status and limit chips, the fault banner and the session pills.
 
+import { limitsText } from "./words.js";
+
+export { limitText } from "./words.js";
+
 const DEG = 180 / Math.PI;
 
 export const STATUS_TEXT = {
@@ -13,40 +17,6 @@ export const STATUS_TEXT = {
   fault: "backend fault: stopped",
 };
 
-/** A limit's name from the telemetry, in words (with its value from the arm's config). */
-export function limitText(name, arm) {
-  if (!name) return "";
-  const joint = /^joints\.(\w+)\.(min|max)_deg$/.exec(name);
-  if (joint) {
-    const [, j, side] = joint;
-    const value = arm.joints[j] ? arm.joints[j][`${side}_deg`] : null;
-    const where = side === "min" ? "minimum" : "maximum";
-    return `${greek(j)} at its ${where}${value === null ? "" : ` (${fmt(value, 0)}°)`}`;
-  }
-  switch (name) {
-    case "reach":
-      return "reach: the arm is fully stretched or folded";
-    case "workspace.floor_m":
-      return `floor (y ≥ ${fmt(arm.floor_m * 1000, 0)} mm)`;
-    case "workspace.box":
-      return "edge of the allowed box";
-    case "workspace.max_tip_speed_mps":
-      return `tip speed limit (${fmt(arm.max_tip_speed_mps * 1000, 0)} mm/s)`;
-    case "joint_rate":
-      return "joint speed limit";
-    case "arm.link_angle_min_deg":
-      return `link angle at its minimum (${fmt(arm.link_angle_min_deg, 0)}°)`;
-    case "arm.link_angle_max_deg":
-      return `link angle at its maximum (${fmt(arm.link_angle_max_deg, 0)}°)`;
-    default:
-      return name;
-  }
-}
-
-function greek(joint) {
-  return { alpha: "α", beta: "β" }[joint] || joint;
-}
-
 /** Set an element's text only when it changes (no needless layout and paint). */
 function setText(el, text) {
   if (el.textContent !== text) el.textContent = text;
@@ -59,8 +29,9 @@ function fmt(value, digits = 1) {
 }
 
 export class Panel {
-  constructor(arm) {
+  constructor(arm, { tabName = "" } = {}) {
     this.arm = arm;
+    this.tabName = tabName; // this tab's name, as the others see it in its label
     this.el = Object.fromEntries(
       [
         "alpha", "beta", "alpha-rate", "beta-rate", "tip-x", "tip-y", "tip-speed", "scale",
@@ -93,7 +64,7 @@ export class Panel {
       document.body.dataset.status = t.status;
     }
     setText(e["status-text"], STATUS_TEXT[t.status] || t.status);
-    const limit = limitText(t.limit, this.arm);
+    const limit = limitsText(t, this.arm);
     if (e.limit.hidden !== !limit) e.limit.hidden = !limit;
     setText(e.limit, limit ? `limit: ${limit}` : "");
 
@@ -143,6 +114,12 @@ export class Panel {
   connection(state) {
     const e = this.el;
     document.body.dataset.conn = state;
+    if (state === "closed") {
+      // The readouts are greyed out (style.css); the status must not claim motion.
+      e.status.dataset.status = "none";
+      setText(e["status-text"], "not connected: the readouts are the last known");
+      e.limit.hidden = true;
+    }
     e.conn.className = `pill ${state === "open" ? "ok" : state === "connecting" ? "warn" : "bad"}`;
     e.conn.textContent = { open: "connected", connecting: "connecting…", closed: "disconnected" }[state];
     e.offline.hidden = state !== "closed";
@@ -160,10 +137,11 @@ export class Panel {
     const watching = others ? ` · ${others} watching` : "";
     if (role === "driver") {
       e.role.className = "pill info";
-      e.role.textContent = `you drive${watching}`;
+      e.role.textContent = `you drive${this.tabName ? ` · tab ${this.tabName}` : ""}${watching}`;
     } else {
       e.role.className = "pill";
-      e.role.textContent = driver ? `viewing: ${driver.label} drives` : "viewing: nobody drives";
+      const me = this.tabName ? ` (this is tab ${this.tabName})` : "";
+      e.role.textContent = driver ? `viewing: ${driver.label} drives${me}` : `viewing: nobody drives${me}`;
     }
     const viewer = role !== "driver" && role !== "none";
     e["take-over"].hidden = !viewer;

@@ -38,7 +38,9 @@ export class ProgramEditor {
     this.timer = null;
     this.starting = false;
     this.saved = saved; // {load, save, clear} or null
+    this.pathHidden = false; // a program ran: its planned path is not drawn again by itself
     els.text.addEventListener("input", () => {
+      this.pathHidden = false;
       this.persist();
       this.schedulePreview();
     });
@@ -55,6 +57,7 @@ export class ProgramEditor {
 
   /** Put a program in the editor (from a file, or from the keyframes) and check it. */
   setText(text, source = "program") {
+    this.pathHidden = false;
     this.els.text.value = text;
     this.source = source;
     this.persist();
@@ -162,7 +165,7 @@ export class ProgramEditor {
       }
       for (const note of answer.notes || []) problems.append(item(0, "note", note, "note"));
       const dots = answer.steps.map((s) => s.end || s.at).filter(Boolean);
-      this.view.setOverlay("program", { points: answer.path, dots });
+      this.view.setOverlay("program", this.pathHidden ? null : { points: answer.path, dots });
     } else {
       const list = answer.problems && answer.problems.length ? answer.problems : [{ line: 0, key: "", message: answer.error }];
       summary.textContent = list.length === 1 ? "1 problem:" : `${list.length} problems:`;
@@ -171,6 +174,12 @@ export class ProgramEditor {
       this.view.setOverlay("program", null);
     }
     this.onChange();
+  }
+
+  /** A program's move ended: its path is old now; drawn again once the text changes. */
+  ran() {
+    this.pathHidden = true;
+    this.view.setOverlay("program", null);
   }
 
   get ready() {

@@ -112,6 +112,9 @@ export class Teach {
       keyframe.wait_s = wait;
     }
     this.keyframes.push(keyframe);
+    // The gripper action and the wait belong to this mark only.
+    this.els.wait.value = "";
+    this.els.gripper.value = "";
     this.render();
     const list = this.els.list;
     list.scrollTop = list.scrollHeight;

@@ -335,6 +335,12 @@ export class WorkspaceView {
     if (!before || VISIBLE_KEYS.some((k) => before[k] !== telemetry[k])) this.dirty = true;
   }
 
+  /** Forget the tip's trail (the Clear trail button). */
+  clearTrail() {
+    this.trail = [];
+    this.dirty = true;
+  }
+
   /** The target marker: "hold" (hold-to-go), "goal" (a go-to target) or "refused". */
   setTarget(world, style = "hold") {
     this.target = world;
