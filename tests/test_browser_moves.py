@@ -83,7 +83,8 @@ def test_an_unreachable_target_is_refused_with_the_reason_and_hold_to_jog_stays(
     p.click("#mode-go")
     p.mouse.click(*screen_point(p, 0.2, -0.02))  # below the floor
     p.wait_for_selector("#target-card[data-kind=refused]")
-    assert "workspace.floor_m" in (p.text_content("#target-text") or "")
+    assert "below the floor" in (p.text_content("#target-text") or "")
+    assert "workspace.floor_m" in (p.text_content("#target-detail-text") or "")  # the detail
     assert p.is_disabled("#target-go")
     assert_stays_still(server)
     # In "Click to go" a press and hold does not jog...

@@ -2,7 +2,7 @@
 with touch, nothing is wider than the screen in any state: idle, watching, the Program
 tab (with a program, and with a refused one), the Teach tab with keyframes, a refused
 target, a program with a long name running and paused, the reason it ended, and a page
-loaded while the server still shows that finished move. STOP and, while the move bar is
+loaded while the server still shows that finished move (which it does not show). STOP and, while the move bar is
 shown, its Pause and Stop are wholly on the screen, and a tap there reaches them (not
 a toast above them).
 
@@ -184,8 +184,11 @@ def test_idle_tabs_and_a_refused_target_fit_the_phone(
     p.wait_for_selector("body[data-mode=go]")
     p.mouse.click(*screen_point(p, 0.2, -0.02))  # below the floor
     p.wait_for_selector("#target-card[data-kind=refused]")
-    assert "workspace.floor_m" in (p.text_content("#target-text") or "")
+    assert "below the floor" in (p.text_content("#target-text") or "")
     assert_fits(p, size, "a refused target", "#target-go", "#target-clear")
+    p.click("#target-detail")  # the planner's long message, behind the toggle
+    assert "workspace.floor_m" in (p.text_content("#target-detail-text") or "")
+    assert_fits(p, size, "a refused target's details", "#target-go", "#target-clear")
     p.click("#target-clear")
 
     watcher = phone_page(browser, pages, size).open(server.url, role="viewer")
@@ -224,14 +227,14 @@ def test_a_page_loaded_after_a_move_ended_fits_the_phone(
     first.locator("#stop").tap()
     first.wait_for_selector("body[data-move=cancelled]")
 
-    # The server still describes the finished move: a page loaded now shows it for a while.
+    # The server still describes the finished move: a page loaded now does not show it.
     p = phone_page(browser, pages, size).open(server.url, role="viewer")
     p.wait_for_selector("body[data-move=cancelled]")
-    p.wait_for_selector("#move-bar:not([hidden])")
-    assert "STOP from" in (p.text_content("#move-detail") or "")
+    assert p.is_hidden("#move-bar")
     assert_fits(p, size, "a page loaded after the move ended")
 
     first.reload()
     first.wait_for_selector("body[data-conn=open]")
-    first.wait_for_selector("#move-bar:not([hidden])")
+    first.wait_for_selector("body[data-move=cancelled]")
+    assert first.is_hidden("#move-bar")
     assert_fits(first, size, "the driver's page reloaded after the move ended")

@@ -104,7 +104,10 @@ def test_stop_is_pinned_with_a_long_refused_target(
     p.mouse.click(*screen_point(p, 0.2, -0.02))  # below the floor
     p.wait_for_selector("#target-card[data-kind=refused]")
     text = p.text_content("#target-text") or ""
-    assert "workspace.floor_m" in text and len(text) > 60, text
+    assert "below the floor" in text, text
+    p.click("#target-detail")  # the planner's message, long, behind the toggle
+    detail = p.text_content("#target-detail-text") or ""
+    assert "workspace.floor_m" in detail and len(detail) > 60, detail
     assert_stop_pinned(p, "a refused target")
 
 
