@@ -2,9 +2,9 @@
 with touch, nothing is wider than the screen in any state: idle, watching, the Program
 tab (with a program, and with a refused one), the Teach tab with keyframes, a refused
 target, a program with a long name running and paused, the reason it ended, and a page
-loaded while the server still shows that finished move (which it does not show). STOP and, while the move bar is
-shown, its Pause and Stop are wholly on the screen, and a tap there reaches them (not
-a toast above them).
+loaded while the server still shows that finished move (which it does not show). STOP
+and, while the move bar is shown, its Pause and Stop are wholly on the screen, and a tap
+there reaches them (not a toast above them).
 
 A mobile browser does not scroll sideways a page wider than the screen: it zooms out, and
 ``window.innerWidth`` grows with the page (a 506 px page on a 390 px phone reports

@@ -68,7 +68,7 @@ def secure_features(p: Any) -> dict[str, Any]:
         """() => ({
             secure: window.isSecureContext,
             gamepads: typeof navigator.getGamepads === 'function',
-            socket: window.armjog.connection.url.replace(/\?tab=[A-Z0-9]+$/, ""),
+            socket: window.armjog.connection.url.replace(/\\?tab=[A-Z0-9]+$/, ""),
             protocol: location.protocol,
         })"""
     )

@@ -96,13 +96,16 @@ export function refusalText(refusal, arm) {
 
 /**
  * A socket error, in the page's words: the server's messages speak the protocol ("send
- * take_over to drive"); the page's buttons say "Drive" and "Take over". `driveButton`
- * is the text the button to drive has now.
+ * take_over to drive"); the page's buttons say "Drive" (nobody drives) and "Take over".
+ * `driveButton` is the button's text when the message does not say who drives.
  */
 export function errorText(detail, driveButton) {
   switch (detail.code) {
-    case "not_driver":
-      return `You are watching: press ${driveButton} to drive.`;
+    case "not_driver": {
+      const message = detail.message || "";
+      const button = /\(nobody drives\)/.test(message) ? "Drive" : / drives\)/.test(message) ? "Take over" : driveButton;
+      return `You are watching: press ${button} to drive.`;
+    }
     case "rate_limited":
       return "This page sent too many messages at once; some were dropped.";
     case "move_stopped":
