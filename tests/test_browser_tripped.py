@@ -69,7 +69,8 @@ def test_a_key_held_10_s_with_both_cores_busy_never_times_out(
 def test_a_page_that_pauses_keeps_its_jog_and_a_hung_or_closed_one_stops_the_arm(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    lease = api_state(server)["server"]["jog_timeout_s"]
+    info = api_state(server)
+    lease = info["server"].get("jog_timeout_s") or info["arm"]["command_timeout_s"]
     page = new_page(browser, pages)
     p = page.open(server.url)
     p.fill("#speed", "0.02")
