@@ -407,7 +407,7 @@ class Moves:
             lambda: preview_target(self.config, pose, x, y, speed_mps=request.speed_mps)
         )
         if not out["ok"]:
-            out["refusal"] = refusal(self.config, x, y, out["error"])
+            out["refusal"] = refusal(self.config, x, y, str(out["error"]))
         return {**out, "start": start}
 
     # ------------------------------------------------------------------ home
