@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 
+import pytest
 from hypothesis import settings
 
 settings.register_profile("armjog", derandomize=True, deadline=None, print_blob=True)
@@ -16,3 +17,11 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "armjog"))
 
 #: The browser and server tests' fixtures (browser, server, pages).
 pytest_plugins = ["browser_fixtures"]
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Tests that use headless Chromium (the ``browser`` fixture) are marked ``browser``,
+    so ``-m "not browser"`` runs the rest."""
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)

@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 import pytest
-import tomllib
 
 from armjog.backends import registry
 from armjog.cli.calibrate_cmd import write_text
@@ -21,6 +20,11 @@ from armjog.config import load_config
 from calibrate_support import PATIENT_CLI, PtyCli
 from peers.bus_servos import DynamixelPeer, FeetechPeer
 from peers.firmata import FirmataPeer
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # the package's own fallback (pyproject: tomli before 3.11)
+    import tomli as tomllib
 
 FEETECH_FILE = """\
 # my SO-101, calibrated by hand
