@@ -49,6 +49,7 @@ nav:
       - Feetech: hardware/feetech.md
       - Dynamixel: hardware/dynamixel.md
   - The web page: web-page.md
+  - A gamepad: gamepad.md
   - Moves, programs and plots: moves.md
   - The command line: cli.md
   - The Python API: api.md

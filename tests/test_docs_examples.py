@@ -27,10 +27,12 @@ from pathlib import Path
 import pytest
 
 from armjog.cli.main import build_parser
+from armjog.config import DEFAULT_CONFIG_TOML
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = sorted(p for p in (ROOT / "docs").rglob("*.md") if "hooks" not in p.parts)
 SCRIPTS = Path(sysconfig.get_path("scripts"))
+DESK_ARM = DEFAULT_CONFIG_TOML.read_text(encoding="utf-8")
 FENCE = re.compile(
     r"^(?:<!-- (command|example): ([a-z0-9-]+) -->\n)?```(\w*)\n(.*?)^```", re.M | re.S
 )
@@ -121,9 +123,12 @@ def run_session(block: Block, cwd: Path) -> None:
 
 
 def run_toml(block: Block, cwd: Path) -> None:
+    """A program is planned; an arm file checked, and a part of one (no ``[arm]``) checked
+    added to the built-in desk arm."""
     path = cwd / "example.toml"
-    path.write_text(block.code, encoding="utf-8")
     is_program = re.search(r"^\[\[step\]\]|^\[program\]", block.code, re.M)
+    whole = is_program or re.search(r"^\[arm\]", block.code, re.M)
+    path.write_text(block.code if whole else DESK_ARM + "\n" + block.code, encoding="utf-8")
     args = ["run", str(path), "--check"] if is_program else ["check-config", str(path)]
     done = subprocess.run(
         [str(SCRIPTS / "armjog"), *args], cwd=cwd, capture_output=True, text=True, timeout=60

@@ -206,8 +206,24 @@ def backend_keys(kind: str, depth: int = 2) -> str:
     )
 
 
+def gamepad_keys() -> str:
+    """The ``[gamepad]`` table's keys, from ``armjog.input.gamepad.KEYS``."""
+    from armjog.input.gamepad import KEYS
+
+    def default(value: object) -> str:
+        if value is None:
+            return "see the meaning"
+        if isinstance(value, bool):
+            return f"`{str(value).lower()}`"
+        return f'`"{value}"`' if isinstance(value, str) else f"`{value}`"
+
+    rows = [f"| `{k}` | {_cell(meaning)} | {default(d)} |" for k, (meaning, d) in KEYS.items()]
+    return "\n".join(["| key | meaning, unit | default |", "| --- | --- | --- |", *rows, ""])
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
     "command-line": command_line,
+    "gamepad-keys": gamepad_keys,
     "arm-file-keys": arm_file_keys,
     **{
         f"backend-keys-{kind}": (lambda kind=kind: backend_keys(kind)) for kind in _hardware_kinds()

@@ -57,7 +57,7 @@ CONTROL_KEYS = {
     "realtime_priority": "SCHED_FIFO priority 1..99 for the loop thread (Linux; optional)",
 }
 START_KEYS = {"alpha_deg": "start angle, deg", "beta_deg": "start angle, deg"}
-TABLES = ("arm", "joints", "workspace", "control", "start", "backend")
+TABLES = ("arm", "joints", "workspace", "control", "start", "backend", "gamepad")
 
 #: ISO 10218-1 reduced speed for teaching/jogging: 250 mm/s.
 ISO_REDUCED_SPEED_MPS = 0.25
@@ -130,6 +130,9 @@ class ArmConfig:
     source: str = "<built-in>"
     #: SCHED_FIFO priority for the loop's thread (Linux), or None for the normal one.
     realtime_priority: int | None = None
+    #: The ``[gamepad]`` table as written, for ``armjog drive --gamepad``
+    #: (:mod:`armjog.input.gamepad` reads and checks it).
+    gamepad: dict[str, Any] = field(default_factory=dict)
 
     @property
     def arm(self) -> TwoLinkArm:
@@ -424,6 +427,7 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ArmConfig:
         realtime_priority=priority,
         start=start,
         backend=backend,
+        gamepad=dict(r.table(data, "gamepad")),
         source=source,
     )
     if all(n in joints for n in ARM_JOINTS):

@@ -17,6 +17,7 @@ from typing import Any
 
 from armjog.config import JOINT_KEYS, parse_config, read_arm_file
 from armjog.errors import ConfigError
+from armjog.input.gamepad import check_table
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -112,6 +113,8 @@ def run(args: argparse.Namespace) -> int:
         waiting = registry.checks_waiting_for(config)
         problems = [(k, f"{m}; {waiting[k]}" if k in waiting else m) for k, m in problems]
         problems += registry.validate_backend(config)
+    if config is not None:
+        problems += check_table(data.get("gamepad"), config.joints)
     if not problems:
         print(f"{args.file}: ok")
         return 0

@@ -10,6 +10,7 @@ import threading
 from collections.abc import Iterator
 from typing import IO, Any
 
+from armjog.cli import gamepad_cmd
 from armjog.cli.common import (
     add_config_arguments,
     load,
@@ -46,6 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="real",
         help="real: run in real time; sim: as fast as possible (default: real)",
     )
+    gamepad_cmd.add_drive_argument(p)
     p.set_defaults(func=run)
 
 
@@ -87,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
     out: IO[str]
     with contextlib.ExitStack() as stack:
         out = stack.enter_context(open_log(args.log)) if args.log else sys.stdout
+        if args.gamepad is not None:
+            return gamepad_cmd.drive(config, args, _Writer(out, config))
         try:
             lines = _lines(args.commands)
             if args.clock == "sim":

@@ -19,6 +19,7 @@ SUBCOMMANDS = (
     "armjog.cli.map_cmd",
     "armjog.cli.config_cmd",
     "armjog.cli.drive_cmd",
+    "armjog.cli.gamepad_cmd",
     "armjog.cli.sim_cmd",
     "armjog.cli.run_cmd",
     "armjog.cli.plot_cmd",
