@@ -6,16 +6,18 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
 from websockets.sync.client import connect
 
-from armjog.config import default_config
+from armjog.config import default_config, load_config
 from armjog.server.refusal import refusal
 from armjog.server.runner import BackgroundServer
 from browser_support import TIMEOUT_S, recv_until, running_server, wait_at_rest, ws_url
@@ -152,3 +154,20 @@ def test_a_tabs_name_is_in_its_label() -> None:
         labels = [c.label for c in server.arm_server.session.clients]
         assert labels[0].endswith(" · tab K7")
         assert "tab" not in labels[1]  # not a name: left out
+
+
+def test_every_example_arm_gets_a_refusal_for_any_point_without_raising() -> None:
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    known = re.compile(
+        r"reach|workspace\.floor_m|workspace\.box|joints\.\w+\.(min|max)_deg"
+        r"|arm\.link_angle_(min|max)_deg"
+    )
+    for path in sorted(examples.glob("*.toml")):
+        if path.name.endswith(".program.toml"):
+            continue
+        config = load_config(path)
+        for x in (-0.5, -0.2, -0.05, 0.0, 0.03, 0.15, 0.3, 0.5):
+            for y in (-0.2, -0.01, 0.0, 0.05, 0.2, 0.4):
+                out = refusal(config, x, y, "")
+                assert out["limit"] is None or known.fullmatch(out["limit"]), (path.name, out)
+                assert out.get("on_the_way") or out["limit"], (path.name, x, y, out)

@@ -88,8 +88,10 @@ export function refusalText(refusal, arm) {
     const range = arm.joints[j] ? ` (it turns ${deg(arm.joints[j].min_deg)} to ${deg(arm.joints[j].max_deg)})` : "";
     return `out of the joints' range: ${jointName(j)} would have to be ${deg(refusal.would_deg)}, ${side === "min" ? "below" : "above"} its ${side === "min" ? "minimum" : "maximum"}${range}`;
   }
-  if (/^arm\.link_angle_/.test(limit || "")) {
-    return `the links would have to bend to ${deg(refusal.would_deg)} between them; the arm allows ${deg(refusal.bound_deg)} at most that way`;
+  const link = /^arm\.link_angle_(min|max)_deg$/.exec(limit || "");
+  if (link) {
+    const most = link[1] === "min" ? "at least" : "at most";
+    return `the links would have to be at ${deg(refusal.would_deg)} to each other; the arm allows ${most} ${deg(refusal.bound_deg)}`;
   }
   return limit ? limitText(limit, arm) : null;
 }
