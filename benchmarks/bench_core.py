@@ -12,7 +12,14 @@ Prints, with the ratios the issue sets as targets:
     outputs — target ≤ 3×;
 
 and peers for scale: numpy's ``linalg.solve`` per state and batched, the numpy fallback
-path of armjog, and roboticstoolbox / pinocchio when they are installed.
+path of armjog, and roboticstoolbox / pinocchio when they are installed. Then the same for
+the spatial model (:class:`armjog.core.spatial.CylindricalArm` on the SO-101's geometry,
+wrist tool, x, y, z and pitch):
+
+(d) one scalar ``joint_rates`` call against the bare closed form of the same maths in pure
+    Python — target ≤ 3× — with pinocchio (frame Jacobian + solve) and placo (one IK
+    solve) as peers where installed (``pip install pin placo``);
+(e) a batch of ``--n`` spatial states against the plain numpy closed form — target ≥ 2.5×.
 
 The machine is shared, so every candidate is timed in interleaved rounds (a, b, a, b, …)
 and the report gives the best and the median round of each; ratios use the best rounds,
@@ -37,8 +44,12 @@ import numpy as np
 import armjog
 from armjog import TwoLinkArm
 from armjog.core import _batch
+from armjog.core.spatial import CylindricalArm
 
 L1, L2 = 0.2, 0.15
+
+#: The SO-101 (examples/so101_feetech.toml): the pair, the shoulder's and the tool's offsets.
+SO101 = dict(l1=0.116, l2=0.135, radial=0.0304, height=0.119, tool=0.1592, lateral=-0.0002)
 
 
 # ---------------------------------------------------------------------------- baselines
@@ -124,6 +135,137 @@ def peer_pinocchio() -> Callable[[float, float, float, float], Any] | str:
         jac = pin.computeFrameJacobian(model, data, q, tip, frame)[:2, :]
         return np.linalg.solve(jac, np.array([vx, vy]))
 
+    return call
+
+
+def spatial_closed_form(
+    psi: float, alpha: float, beta: float, theta: float, vx: float, vy: float, vz: float, pr: float
+) -> tuple[float, float, float, float]:
+    """The bare exact inverse of the SO-101's map in pure Python: the yaw from the
+    tangential velocity, the pair's 2×2 on the radial and vertical velocity less the tool's
+    share, the wrist from the pitch rate. Relative elbow; no bands, no checks."""
+    g = SO101
+    b = alpha + beta
+    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(b), math.cos(b)
+    sp, cp = math.sin(psi), math.cos(psi)
+    phi = b + theta
+    sf, cf = g["tool"] * math.sin(phi), g["tool"] * math.cos(phi)
+    u = g["radial"] + g["l1"] * ca + g["l2"] * cb + cf
+    yr = (cp * vy - sp * vx) / u
+    vr = cp * vx + sp * vy + sf * pr + g["lateral"] * yr
+    vzw = vz - cf * pr
+    sd = sb * ca - cb * sa
+    ar = (cb * vr + sb * vzw) / (g["l1"] * sd)
+    br = -(ca * vr + sa * vzw) / (g["l2"] * sd)
+    return yr, ar, br - ar, pr - br
+
+
+def spatial_closed_form_numpy(psi, a, b, th, vx, vy, vz, pr):  # type: ignore[no-untyped-def]
+    """The same on whole arrays with numpy."""
+    g = SO101
+    b = a + b
+    sa, ca, sb, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)
+    sp, cp = np.sin(psi), np.cos(psi)
+    phi = b + th
+    sf, cf = g["tool"] * np.sin(phi), g["tool"] * np.cos(phi)
+    u = g["radial"] + g["l1"] * ca + g["l2"] * cb + cf
+    yr = (cp * vy - sp * vx) / u
+    vr = cp * vx + sp * vy + sf * pr + g["lateral"] * yr
+    vzw = vz - cf * pr
+    sd = sb * ca - cb * sa
+    ar = (cb * vr + sb * vzw) / (g["l1"] * sd)
+    br = -(ca * vr + sa * vzw) / (g["l2"] * sd)
+    return yr, ar, br - ar, pr - br
+
+
+def spatial_peer_pinocchio() -> Callable[..., Any] | str:
+    """pinocchio: the SO-101 as a yaw (RZ) and three RY joints with the shoulder's and the
+    tool's offsets; the tool frame's Jacobian (LOCAL_WORLD_ALIGNED), its linear rows and
+    the pitch row (−left · ω), then a 4×4 solve. Its RY angles are armjog's negated (a
+    turn about +y lowers the arm)."""
+    try:
+        import pinocchio as pin
+    except ImportError:
+        return "not installed (pip install pin)"
+    g = SO101
+    model = pin.Model()
+    inertia = pin.Inertia.Random()
+    joint = 0
+    placements = [(0.0, 0.0, 0.0), (g["radial"], 0.0, g["height"]), (g["l1"], 0.0, 0.0)]
+    placements.append((g["l2"], 0.0, 0.0))
+    for k, xyz in enumerate(placements):
+        kind = pin.JointModelRZ() if k == 0 else pin.JointModelRY()
+        joint = model.addJoint(joint, kind, pin.SE3(np.eye(3), np.array(xyz)), f"j{k}")
+        model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
+    place = pin.SE3(np.eye(3), np.array([g["tool"], g["lateral"], 0.0]))
+    tool = model.addFrame(pin.Frame("tool", joint, 0, place, pin.FrameType.OP_FRAME))
+    data = model.createData()
+    frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    def call(psi, alpha, beta, theta, vx, vy, vz, pr):  # type: ignore[no-untyped-def]
+        q = np.array([psi, -alpha, -beta, -theta])
+        jac = pin.computeFrameJacobian(model, data, q, tool, frame)
+        left = np.array([-math.sin(psi), math.cos(psi), 0.0])
+        a = np.vstack([jac[:3], -left @ jac[3:]])
+        x = np.linalg.solve(a, np.array([vx, vy, vz, pr]))
+        return x[0], -x[1], -x[2], -x[3]
+
+    return call
+
+
+SO101_URDF = """<?xml version="1.0"?>
+<robot name="so101_model">
+  <link name="base"/><link name="l0"/><link name="l1"/><link name="l2"/><link name="l3"/>
+  <link name="tool"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="l0"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="10"/></joint>
+  <joint name="alpha" type="revolute"><parent link="l0"/><child link="l1"/>
+    <origin xyz="{radial} 0 {height}"/><axis xyz="0 -1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="10"/></joint>
+  <joint name="beta" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="{l1} 0 0"/><axis xyz="0 -1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="10"/></joint>
+  <joint name="wrist" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="{l2} 0 0"/><axis xyz="0 -1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="10"/></joint>
+  <joint name="tool_frame" type="fixed"><parent link="l3"/><child link="tool"/>
+    <origin xyz="{tool} {lateral} 0"/></joint>
+</robot>
+"""
+
+
+def spatial_peer_placo() -> Callable[..., Any] | str:
+    """placo: the SO-101 from a URDF (armjog's angles: axes about −y), one IK solve of a
+    position task on the tool frame plus a pitch (orientation) task, from the current pose."""
+    try:
+        import placo
+    except ImportError:
+        return "not installed (pip install placo)"
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
+        f.write(SO101_URDF.format(**SO101))
+    robot = placo.RobotWrapper(f.name, placo.Flags.ignore_collisions)
+    os.unlink(f.name)
+    solver = placo.KinematicsSolver(robot)
+    solver.mask_fbase(True)
+    solver.dt = 0.01
+    target = robot.get_T_world_frame("tool")
+    task = solver.add_position_task("tool", target[:3, 3])
+    orient = solver.add_orientation_task("tool", target[:3, :3])
+    orient.configure("pitch", "soft", 1e-3)
+
+    def call(psi, alpha, beta, theta, vx, vy, vz, pr):  # type: ignore[no-untyped-def]
+        task.target_world = task.target_world + 0.01 * np.array([vx, vy, vz])
+        solver.solve(True)
+        robot.update_kinematics()
+
+    for name, q in zip(("yaw", "alpha", "beta", "wrist"), (0.3, 0.9, -1.6, 0.7), strict=True):
+        robot.set_joint(name, q)
+    robot.update_kinematics()
+    task.target_world = robot.get_T_world_frame("tool")[:3, 3]
+    orient.R_world_frame = robot.get_T_world_frame("tool")[:3, :3]
     return call
 
 
@@ -331,6 +473,8 @@ def main() -> None:
             f"{(io_bytes + peak) / 1e6:4.0f} MB = ×{peaks[name]:.2f} of inputs + outputs"
         )
 
+    ratio_d, ratio_e, median_e = spatial(args)
+
     print(f"\nload average at end: {load()}")
     print("summary (target in brackets)")
     print(f"  (a) scalar call / bare closed form:     ×{ratio_a:.2f}   [≤ 3]")
@@ -339,6 +483,84 @@ def main() -> None:
         f" (median ×{median_b:.2f})"
     )
     print(f"  (c) batch peak / (inputs + outputs):    ×{peaks['armjog joint_rates']:.2f}   [≤ 3]")
+    print(f"  (d) spatial call / bare closed form:    ×{ratio_d:.2f}   [≤ 3]")
+    print(
+        f"  (e) spatial batch / plain numpy:        ×{ratio_e:.2f}   [≥ 2.5]"
+        f" (median ×{median_e:.2f})"
+    )
+
+
+def spatial(args: argparse.Namespace) -> tuple[float, float, float]:
+    """(d) and (e): the spatial model on the SO-101's geometry."""
+    g = SO101
+    arm = CylindricalArm(
+        g["l1"], g["l2"], "relative", shoulder_radial=g["radial"], shoulder_height=g["height"],
+        tool="wrist", tool_length=g["tool"], tool_lateral=g["lateral"],
+    )  # fmt: skip
+    jr = arm.joint_rates
+    q0 = (0.3, 0.9, -1.6, 0.7)
+    v0 = (0.03, -0.02, 0.04, 0.1)
+    max_rate = math.radians(90)
+    r = jr(*q0[:3], *v0[:3], wrist=q0[3], pitch_rate=v0[3], max_rate=max_rate)
+    want = spatial_closed_form(*q0, *v0)
+    assert np.allclose(r[:4], want, rtol=1e-12, atol=0.0), (r, want)
+
+    candidates: dict[str, Callable[[], Any]] = {
+        "closed form, pure Python + math": lambda: spatial_closed_form(*q0, *v0),
+        "armjog joint_rates(…, max_rate=float)": lambda: jr(
+            q0[0], q0[1], q0[2], v0[0], v0[1], v0[2], wrist=q0[3], pitch_rate=v0[3],
+            max_rate=max_rate,
+        ),
+        "armjog joint_rates(…) (no limit)": lambda: jr(
+            q0[0], q0[1], q0[2], v0[0], v0[1], v0[2], wrist=q0[3], pitch_rate=v0[3]
+        ),
+        "numpy linalg.solve on armjog's 4×4 Jacobian": lambda: np.linalg.solve(
+            arm.jacobian(q0), np.array(v0)
+        ),
+    }  # fmt: skip
+    skipped = []
+    for name, make, what in (
+        ("pinocchio", spatial_peer_pinocchio, "frame Jacobian + solve"),
+        ("placo", spatial_peer_placo, "one IK solve"),
+    ):
+        peer = make()
+        if isinstance(peer, str):
+            skipped.append(f"{name}: {peer}")
+            continue
+        got = peer(*q0, *v0)
+        if got is not None:  # pinocchio answers the same rates
+            assert np.allclose(got, want, rtol=1e-9), (name, got, want)
+        candidates[f"{name}: {what}"] = lambda peer=peer: peer(*q0, *v0)
+    scalar = interleaved(candidates, args.rounds, per_round=10_000)
+    report(
+        "(d) spatial (SO-101: yaw, pair, wrist pitch): one scalar call, floats in",
+        scalar,
+        "closed form, pure Python + math",
+    )
+    for line in skipped:
+        print(f"  (skipped {line})")
+    ratio_d = min(scalar["armjog joint_rates(…, max_rate=float)"]) / min(
+        scalar["closed form, pure Python + math"]
+    )
+
+    n = args.n
+    rng = np.random.default_rng(2026)
+    qs = [rng.uniform(-math.pi, math.pi, n) for _ in range(4)]
+    vs = [rng.normal(0.0, 0.05, n) for _ in range(4)]
+    first = jr(*qs[:3], *vs[:3], wrist=qs[3], pitch_rate=vs[3], max_rate=max_rate)
+    banded = np.count_nonzero(first.status_code) + np.count_nonzero(first.axis_code)
+    print(f"\n(e) spatial batch of {n:,} uniformly random states ({banded / n:.1%} in a band)")
+    del first
+    batch: dict[str, Callable[[], Any]] = {
+        "plain numpy closed form": lambda: spatial_closed_form_numpy(*qs, *vs),
+        "armjog joint_rates(arrays, max_rate=float)": lambda: jr(
+            *qs[:3], *vs[:3], wrist=qs[3], pitch_rate=vs[3], max_rate=max_rate
+        ),
+    }
+    times = interleaved(batch, max(3, args.rounds // 3), per_round=1)
+    report(f"    time per batch of {n:,}", times, "plain numpy closed form", per=n)
+    a_, b_ = times["plain numpy closed form"], times["armjog joint_rates(arrays, max_rate=float)"]
+    return ratio_d, min(a_) / min(b_), statistics.median(a_) / statistics.median(b_)
 
 
 if __name__ == "__main__":

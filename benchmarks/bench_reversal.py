@@ -41,7 +41,7 @@ def arms(no_floor: bool) -> dict[str, ArmConfig]:
         "desk": config_from(DESK),
         "relative": RELATIVE,
         "boxed": BOXED,
-        "so101": load_config(ROOT / "examples" / "so101_feetech.toml"),
+        "so101": load_config(ROOT / "examples" / "so101_planar_feetech.toml"),
         "dynamixel": load_config(ROOT / "examples" / "dynamixel_arm.toml"),
     }
     if no_floor:

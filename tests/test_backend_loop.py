@@ -118,7 +118,7 @@ def check_rate(loop: JogLoop, recorder: TickRecorder) -> None:
 def test_bus_servos_rate_and_start_from_the_measured_pose(kind, tmp_path):
     if kind == "feetech":
         present = SO101_PRESENT
-        peer, name = FeetechPeer(list(present), present), "so101_feetech.toml"
+        peer, name = FeetechPeer(list(present), present), "so101_planar_feetech.toml"
     else:
         present = {1: ticks_of(70, 1024), 2: ticks_of(-60, 2048)}
         peer, name = DynamixelPeer(list(present), present), "dynamixel_arm.toml"
@@ -144,7 +144,7 @@ def test_bus_fault_is_reported_and_the_loop_reconnects(tmp_path, monkeypatch):
 
     monkeypatch.setattr(loop_module, "RECONNECT_INTERVAL_S", 0.1)
     with FeetechPeer(list(SO101_PRESENT), SO101_PRESENT) as peer:
-        loop = example_loop(tmp_path, "so101_feetech.toml", peer.path)
+        loop = example_loop(tmp_path, "so101_planar_feetech.toml", peer.path)
         recorder = run(loop, 0.2)
         assert recorder.seen[-1]["status"] != "fault"
         peer.silent = True
@@ -166,7 +166,7 @@ def test_torque_off_after_a_servo_fault_in_the_loop(tmp_path, monkeypatch):
 
     monkeypatch.setattr(loop_module, "RECONNECT_INTERVAL_S", 0.1)
     with FeetechPeer(list(SO101_PRESENT), SO101_PRESENT) as peer:
-        path = example(tmp_path, "so101_feetech.toml", peer.path)
+        path = example(tmp_path, "so101_planar_feetech.toml", peer.path)
         text = path.read_text(encoding="utf-8").replace(
             'on_stop = "hold"', 'on_stop = "torque_off"'
         )
@@ -190,7 +190,7 @@ def test_torque_off_after_a_servo_fault_in_the_loop(tmp_path, monkeypatch):
 
 def torque_off_loop(tmp_path: Path, peer: FeetechPeer) -> JogLoop:
     """The SO-101 example on ``peer`` with on_stop = "torque_off"."""
-    path = example(tmp_path, "so101_feetech.toml", peer.path)
+    path = example(tmp_path, "so101_planar_feetech.toml", peer.path)
     text = path.read_text(encoding="utf-8").replace('on_stop = "hold"', 'on_stop = "torque_off"')
     path.write_text(text, encoding="utf-8")
     cfg = load_config(path)

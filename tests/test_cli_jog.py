@@ -120,7 +120,7 @@ def test_drive_moves_extra_joints_and_logs_every_joint() -> None:
             '{"t": 1.4, "joint": "gripper", "deg": 20}',
         ]
     )
-    config = str(EXAMPLES / "so101_feetech.toml")
+    config = str(EXAMPLES / "so101_planar_feetech.toml")
     r = armjog(
         "drive", "--config", config, "--backend", "sim", "--clock", "sim", "--commands", "-",
         stdin=script,
@@ -154,7 +154,7 @@ def test_the_simulated_clock_never_drives_a_real_arm() -> None:
     a whole script to the servos in a fraction of its time. Refused before any port opens
     (the example's port does not exist here, so an attempt would fail differently).
     ``armjog run`` shares the check (tests/test_program_cli.py)."""
-    config = str(EXAMPLES / "so101_feetech.toml")
+    config = str(EXAMPLES / "so101_planar_feetech.toml")
     r = armjog(
         "drive", "--config", config, "--clock", "sim", "--commands", "-",
         stdin='{"t": 0, "vx": 0.05, "vy": 0}\n',

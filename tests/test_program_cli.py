@@ -80,7 +80,7 @@ def test_run_on_the_simulated_arm_with_progress_and_log(tmp_path: Path) -> None:
         "run",
         str(EXAMPLES / "pick_and_place.program.toml"),
         "--config",
-        str(EXAMPLES / "so101_feetech.toml"),
+        str(EXAMPLES / "so101_planar_feetech.toml"),
         "--backend",
         "sim",
         "--clock",
@@ -103,7 +103,7 @@ def test_sim_clock_needs_the_sim_backend() -> None:
         "run",
         str(EXAMPLES / "pick_and_place.program.toml"),
         "--config",
-        str(EXAMPLES / "so101_feetech.toml"),
+        str(EXAMPLES / "so101_planar_feetech.toml"),
         "--clock",
         "sim",
     )

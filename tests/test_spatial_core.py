@@ -436,3 +436,44 @@ def test_docstring_example() -> None:
 
     result = doctest.testmod(armjog.core.spatial)
     assert result.attempted >= 3 and result.failed == 0
+
+
+def test_compiled_batch_equals_the_numpy_path() -> None:
+    """Large batches go through the numba kernel; it gives the numpy path's results (to
+    rounding: its sin/cos is a polynomial, within 2 ulp), status codes included."""
+    from armjog.core import _spatial_batch
+
+    rng = np.random.default_rng(18)
+    for geometry, elbow in CASES:
+        arm = make(geometry, elbow)
+        n = 4096
+        qs, vs = random_states(arm, rng, n)
+        qs[:300, 2] = qs[:300, 1] if elbow == "absolute" else 0.0  # the pair's band
+        for i in range(300, 600):  # the axis band
+            qs[i] = on_axis_pose(arm, float(rng.uniform(-1, 1)) * arm.axis_band, 0.3, 1.0)
+        m = len(arm.joint_names)
+        limit = [2.0, 1.5, 1.0, 3.0][:m]
+        arrays = [*qs[:, :3].T, *vs[:, :3].T] + ([qs[:, 3], vs[:, 3]] if arm.has_wrist else [])
+        kw: dict[str, Any] = {"wrist": qs[:, 3], "pitch_rate": vs[:, 3]} if arm.has_wrist else {}
+        compiled = arm.joint_rates(*qs[:, :3].T, *vs[:, :3].T, **kw, max_rate=limit)
+        assert _spatial_batch._dispatcher is not None and not _spatial_batch._failed
+        plain = arm._batch_numpy([np.ascontiguousarray(a) for a in arrays], arm._max_rate(limit))
+        for field in FIELDS:
+            got, want = getattr(compiled, field), getattr(plain, field)
+            assert got == pytest.approx(want, rel=1e-11, abs=1e-13), field
+        assert (compiled.status_code == plain.status_code).all()
+        assert (compiled.axis_code == plain.axis_code).all()
+        assert compiled.status_code.max() >= 1 and compiled.axis_code.max() >= 1
+
+
+FIELDS = (
+    "yaw_rate",
+    "alpha_rate",
+    "beta_rate",
+    "wrist_rate",
+    "scale",
+    "achieved_vx",
+    "achieved_vy",
+    "achieved_vz",
+    "achieved_pitch_rate",
+)

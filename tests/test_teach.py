@@ -99,7 +99,7 @@ PICK = [
 
 
 def test_a_recorded_pick_replays_with_its_gripper_actions(tmp_path: Path) -> None:
-    so101 = str(Path(__file__).parents[1] / "examples" / "so101_feetech.toml")
+    so101 = str(Path(__file__).parents[1] / "examples" / "so101_planar_feetech.toml")
     arm = ("--config", so101, "--backend", "sim", "--clock", "sim")
     commands = tmp_path / "pick.jsonl"
     commands.write_text("".join(json.dumps(c) + "\n" for c in PICK))

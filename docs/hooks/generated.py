@@ -135,6 +135,7 @@ def arm_file_keys() -> str:
             ),
             _table("workspace", "workspace", config.WORKSPACE_KEYS),
             _table("workspace.box", "workspace.box", box, "All four, or no box.", "required"),
+            *spatial_keys(config),
             _table("control", "control", config.CONTROL_KEYS),
             _table(
                 "start",
@@ -148,6 +149,23 @@ def arm_file_keys() -> str:
             *(backend_keys(kind, depth=3) for kind in _hardware_kinds()),
         ]
     )
+
+
+def spatial_keys(config: Any) -> list[str]:
+    """The keys a cylindrical arm's file adds (``kind = "cylindrical"``)."""
+    arm = {k: v for k, v in config.SPATIAL_ARM_KEYS.items() if k not in ("roles", "urdf")}
+    z = {k: f"z {'lower' if 'min' in k else 'upper'} side of the box, m" for k in config.BOX_Z_KEYS}
+    note = 'With `kind = "cylindrical"` (see [the spatial arm](spatial.md)).'
+    return [
+        _table("arm", "arm", arm, note).replace(
+            "### `[arm]`", "### `[arm]` of a cylindrical arm", 1
+        ),
+        _table("arm.roles", "arm.roles", config.ROLE_KEYS, "Each names a `[joints.NAME]` table."),
+        _table("arm.urdf", "arm.urdf", config.URDF_KEYS, "Written by `armjog import-urdf`."),
+        _table("workspace", "workspace", {**config.SPATIAL_WORKSPACE_KEYS, **z}, note).replace(
+            "### `[workspace]`", "### `[workspace]` of a cylindrical arm", 1
+        ),
+    ]
 
 
 def _hardware_kinds() -> tuple[str, ...]:

@@ -62,7 +62,23 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace) -> ArmConfig:
-    return load_config(args.config)
+    return planar_only(load_config(args.config))
+
+
+def planar_only(config: ArmConfig) -> ArmConfig:
+    """``config``, if the jog loop can drive it: the loop runs planar arms only so far.
+
+    Raises:
+        UsageError: for a cylindrical arm, naming the file.
+    """
+    if config.kind != "planar":
+        raise UsageError(
+            f"{config.source} is a {config.kind} arm (arm.kind = {config.kind!r}): its model "
+            "is in armjog.core.spatial and check-config checks it, but the jog loop drives "
+            "planar arms only so far; use a planar arm file (e.g. "
+            "examples/so101_planar_feetech.toml)"
+        )
+    return config
 
 
 def open_backend(config: ArmConfig, clock: Clock, kind: str | None) -> Backend:

@@ -23,6 +23,7 @@ SUBCOMMANDS = (
     "armjog.cli.sim_cmd",
     "armjog.cli.run_cmd",
     "armjog.cli.plot_cmd",
+    "armjog.cli.urdf_cmd",
 )
 
 

@@ -27,6 +27,7 @@ from armjog.cli.common import (
     cannot_write_log,
     load,
     open_backend,
+    planar_only,
 )
 from armjog.config import ArmConfig, default_config, load_config
 
@@ -139,7 +140,7 @@ def _add_server_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    config = default_config() if args.config is None else load_config(args.config)
+    config = default_config() if args.config is None else planar_only(load_config(args.config))
     return _serve(args, config, "sim")
 
 

@@ -84,6 +84,9 @@ DEFAULT_AXIS_BAND_FRACTION = 0.05
 
 _TWO_PI = 2.0 * math.pi
 
+#: Below this many elements the numpy path is used even when numba is available.
+_NUMBA_MIN_SIZE = 2048
+
 
 class SpatialRates(NamedTuple):
     """Joint rates for one state of a :class:`CylindricalArm` (floats in, floats out).
@@ -652,15 +655,23 @@ class CylindricalArm:
             status = "singular" if -SINGULAR_EPS <= sd <= SINGULAR_EPS else "near_singular"
         scale = 1.0
         if mr is not None:
-            own_b = br - ar if relative else br
-            wr = (pr - br if relative else pr) if wrist else 0.0
-            if type(mr) is float:
-                m0 = m1 = m2 = m3 = mr
+            own_b = abs(br - ar if relative else br)
+            wr = abs(pr - br if relative else pr) if wrist else 0.0
+            if type(mr) is float:  # one limit for all: the largest rate decides
+                top = abs(yr)
+                a_ = abs(ar)
+                if a_ > top:
+                    top = a_
+                if own_b > top:
+                    top = own_b
+                if wr > top:
+                    top = wr
+                if top > mr:
+                    scale = mr / top
             else:
-                m0, m1, m2, m3 = mr
-            for rate, limit in ((yr, m0), (ar, m1), (own_b, m2), (wr, m3)):
-                if abs(rate) > limit and limit / abs(rate) < scale:
-                    scale = limit / abs(rate)
+                for rate, limit in zip((abs(yr), abs(ar), own_b, wr), mr, strict=True):
+                    if rate > limit and limit / rate < scale:
+                        scale = limit / rate
             if scale < 1.0:
                 yr *= scale
                 ar *= scale
@@ -766,7 +777,21 @@ class CylindricalArm:
     def _batch(
         self, arrays: list[NDArray[np.float64]], mr: tuple[float, float, float, float] | None
     ) -> SpatialRatesArray:
-        """The array path: the scalar path's equations, vectorised with numpy."""
+        """The array path: compiled (numba) for large batches where available, else the
+        scalar path's equations vectorised with numpy."""
+        if arrays[0].size >= _NUMBA_MIN_SIZE:
+            from armjog.core import _spatial_batch
+
+            if _spatial_batch.available():
+                compiled = _spatial_batch.joint_rates_numba(self, arrays, mr)
+                if compiled is not None:
+                    return compiled
+        return self._batch_numpy(arrays, mr)
+
+    def _batch_numpy(
+        self, arrays: list[NDArray[np.float64]], mr: tuple[float, float, float, float] | None
+    ) -> SpatialRatesArray:
+        """The scalar path's equations, vectorised with numpy."""
         pair, su, _sz, wrist, length, tr, _th, band, band_sq, on_axis, lat = self._fast
         l1, l2, pband, relative, damp = pair
         psi, a, b = (_reduced(x) for x in arrays[:3])

@@ -1,0 +1,212 @@
+r"""The per-element equations of the spatial velocity map, for the compiled batch path.
+
+Plain Python on floats, as :mod:`armjog.core._rates` (whose :func:`~armjog.core._rates.
+sincos_poly` and :func:`~armjog.core._rates.damped` it calls): :mod:`armjog.core.
+_spatial_batch` compiles :func:`kernel` and :func:`element` with numba, with compiled
+copies of those helpers in their globals. The equations are those of
+:meth:`armjog.core.spatial.CylindricalArm._scalar`, which the tests compare element by
+element.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from armjog.core._rates import POLY_MAX_ARG, SINGULAR_EPS, damped, sincos_poly
+
+prange = range  # numba.prange in the compiled copy
+
+
+def _sincos(x: float) -> tuple[float, float]:
+    if abs(x) <= POLY_MAX_ARG:
+        return sincos_poly(x)
+    return math.sin(x), math.cos(x)
+
+
+def element(
+    geo: Any,
+    damp: Any,
+    mr: Any,
+    psi: float,
+    al: float,
+    be: float,
+    th: float,
+    vx: float,
+    vy: float,
+    vz: float,
+    pr: float,
+) -> tuple[float, float, float, float, int, int, float, float, float, float, float]:
+    """One state: (dψ/dt, dα/dt, dβ/dt, dθ/dt, status code, axis code, scale, achieved
+    vx, vy, vz, dφ/dt). ``geo`` = (ℓ1, ℓ2, relative, pair band, shoulder radial, wrist,
+    tool length, tool radial, axis band, axis band², on-axis threshold, lateral);
+    ``mr`` the four rate limits (inf: none)."""
+    l1, l2, relative, pband, su, wrist, length, tr, band, band_sq, on_axis, lat = geo
+    b = be + al if relative else be
+    sa, ca = _sincos(al)
+    sb, cb = _sincos(b)
+    sp, cp = _sincos(psi)
+    if wrist:
+        sf, cf = _sincos(b + th if relative else th)
+        sf *= length
+        cf *= length
+    else:
+        sf = 0.0
+        cf = tr
+        pr = 0.0
+    u = su + l1 * ca + l2 * cb + cf
+    vr = cp * vx + sp * vy
+    vt = cp * vy - sp * vx
+    if u >= band or u <= -band:
+        axis = 0
+        yr = vt / u
+    else:
+        yr = vt * u / band_sq
+        axis = 2 if -on_axis <= u <= on_axis else 1
+    vrw = vr + sf * pr + lat * yr
+    vzw = vz - cf * pr if wrist else vz
+    sd = sb * ca - cb * sa
+    if sd >= pband or sd <= -pband:
+        code = 0
+        ar = (cb * vrw + sb * vzw) / (l1 * sd)
+        br = -(ca * vrw + sa * vzw) / (l2 * sd)
+    else:
+        code = 2 if -SINGULAR_EPS <= sd <= SINGULAR_EPS else 1
+        ar, br = damped(damp, sa, ca, sb, cb, sd, vrw, vzw)
+    own_b = br - ar if relative else br
+    wr = (pr - br if relative else pr) if wrist else 0.0
+    scale = 1.0
+    for rate, limit in ((yr, mr[0]), (ar, mr[1]), (own_b, mr[2]), (wr, mr[3])):
+        if abs(rate) > limit and limit / abs(rate) < scale:
+            scale = limit / abs(rate)
+    yr *= scale
+    ar *= scale
+    br *= scale
+    pr *= scale
+    avr = -l1 * sa * ar - l2 * sb * br - sf * pr - lat * yr
+    avz = l1 * ca * ar + l2 * cb * br + (cf * pr if wrist else 0.0)
+    wr = (pr - br if relative else pr) if wrist else 0.0
+    avt = u * yr
+    return (
+        yr,
+        ar,
+        br - ar if relative else br,
+        wr,
+        code,
+        axis,
+        scale,
+        cp * avr - sp * avt,
+        sp * avr + cp * avt,
+        avz,
+        pr,
+    )
+
+
+#: Elements per parallel block: its arrays' share stays in a core's L2 cache between the
+#: block's two passes.
+BLOCK = 2048
+
+#: Marks, in the first pass, an element that the second pass recomputes.
+REDO = 255
+
+
+def kernel(geo: Any, damp: Any, mr: Any, inputs: Any, floats_out: Any, codes_out: Any) -> None:
+    """All elements: ``inputs`` (8, n) = ψ, α, β, θ, vx, vy, vz, dφ/dt; ``floats_out``
+    (9, n) = the four rates, scale, achieved vx, vy, vz, dφ/dt; ``codes_out`` (2, n) =
+    status and axis codes.
+
+    Two passes per block, as the planar kernel: every element as if outside both bands,
+    branch-free with :func:`sincos_poly` (so the compiler vectorises it), marking those in
+    a band or with angles beyond :data:`POLY_MAX_ARG`; then :func:`element` on the marked
+    ones while the block is in cache.
+    """
+    l1, l2, relative, pband, su, wrist, length, tr, band, _, _, lat = geo
+    m0, m1, m2, m3 = mr
+    n = inputs.shape[1]
+    for block in prange((n + BLOCK - 1) // BLOCK):
+        lo = block * BLOCK
+        hi = min(lo + BLOCK, n)
+        for i in range(lo, hi):
+            psi = inputs[0, i]
+            al = inputs[1, i]
+            be = inputs[2, i] + al if relative else inputs[2, i]
+            vx = inputs[4, i]
+            vy = inputs[5, i]
+            vz = inputs[6, i]
+            sa, ca = sincos_poly(al)
+            sb, cb = sincos_poly(be)
+            sp, cp = sincos_poly(psi)
+            ph = be + inputs[3, i] if relative else inputs[3, i]
+            sf, cf = sincos_poly(ph)
+            if wrist:
+                sf = sf * length
+                cf = cf * length
+                pr = inputs[7, i]
+            else:
+                sf = 0.0
+                cf = tr
+                pr = 0.0
+            u = su + l1 * ca + l2 * cb + cf
+            vr = cp * vx + sp * vy
+            vt = cp * vy - sp * vx
+            yr = vt / u
+            vrw = vr + sf * pr + lat * yr
+            vzw = vz - cf * pr if wrist else vz
+            sd = sb * ca - cb * sa
+            ar = (cb * vrw + sb * vzw) / (l1 * sd)
+            br = -(ca * vrw + sa * vzw) / (l2 * sd)
+            own_b = br - ar if relative else br
+            wr = (pr - br if relative else pr) if wrist else 0.0
+            scale = min(1.0, m0 / abs(yr), m1 / abs(ar), m2 / abs(own_b), m3 / abs(wr))
+            yr *= scale
+            ar *= scale
+            br *= scale
+            pr *= scale
+            avr = -l1 * sa * ar - l2 * sb * br - sf * pr - lat * yr
+            avz = l1 * ca * ar + l2 * cb * br + cf * pr
+            avt = u * yr
+            floats_out[0, i] = yr
+            floats_out[1, i] = ar
+            floats_out[2, i] = br - ar if relative else br
+            floats_out[3, i] = (pr - br if relative else pr) if wrist else 0.0
+            floats_out[4, i] = scale
+            floats_out[5, i] = cp * avr - sp * avt
+            floats_out[6, i] = sp * avr + cp * avt
+            floats_out[7, i] = avz
+            floats_out[8, i] = pr
+            inside = (
+                abs(sd) < pband
+                or abs(u) < band
+                or abs(al) > POLY_MAX_ARG
+                or abs(be) > POLY_MAX_ARG
+                or abs(psi) > POLY_MAX_ARG
+                or abs(ph) > POLY_MAX_ARG
+            )
+            codes_out[0, i] = REDO if inside else 0
+            codes_out[1, i] = 0
+        for i in range(lo, hi):
+            if codes_out[0, i] == REDO:
+                r = element(
+                    geo,
+                    damp,
+                    mr,
+                    inputs[0, i],
+                    inputs[1, i],
+                    inputs[2, i],
+                    inputs[3, i],
+                    inputs[4, i],
+                    inputs[5, i],
+                    inputs[6, i],
+                    inputs[7, i],
+                )
+                floats_out[0, i] = r[0]
+                floats_out[1, i] = r[1]
+                floats_out[2, i] = r[2]
+                floats_out[3, i] = r[3]
+                codes_out[0, i] = r[4]
+                codes_out[1, i] = r[5]
+                floats_out[4, i] = r[6]
+                floats_out[5, i] = r[7]
+                floats_out[6, i] = r[8]
+                floats_out[7, i] = r[9]
+                floats_out[8, i] = r[10]
