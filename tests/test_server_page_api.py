@@ -166,6 +166,8 @@ def test_every_example_arm_gets_a_refusal_for_any_point_without_raising() -> Non
         if path.name.endswith(".program.toml"):
             continue
         config = load_config(path)
+        if config.kind != "planar":  # the page and its refusals drive planar arms so far
+            continue
         for x in (-0.5, -0.2, -0.05, 0.0, 0.03, 0.15, 0.3, 0.5):
             for y in (-0.2, -0.01, 0.0, 0.05, 0.2, 0.4):
                 out = refusal(config, x, y, "")
