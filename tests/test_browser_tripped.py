@@ -76,8 +76,13 @@ def test_a_page_that_pauses_keeps_its_jog_and_a_hung_or_closed_one_stops_the_arm
     p.fill("#speed", "0.02")
     hold_key(p, server)
     seen = statuses(server)
-    # The page's main thread busy for 160 ms, as a loaded machine was seen to make it.
-    p.evaluate("() => { const end = performance.now() + 160; while (performance.now() < end); }")
+    # The page's main thread busy for 130 ms (a loaded machine was seen to pause it up to
+    # 160 ms): longer than the arm's command_timeout_s of 0.1 s, well inside the lease.
+    pause_ms = 1000 * info["arm"]["command_timeout_s"] + 30
+    p.evaluate(
+        "(ms) => { const end = performance.now() + ms; while (performance.now() < end); }",
+        pause_ms,
+    )
     time.sleep(0.2)
     assert "timeout" not in [s for _, s in seen]
     # Hung for 1.5 s with its socket open: the arm stops within the timeout.
