@@ -10,6 +10,8 @@ goals)."""
 
 from __future__ import annotations
 
+import time
+
 from peers.pty_peer import PtyPeer
 
 PING, READ, WRITE, SYNC_READ, SYNC_WRITE = 0x01, 0x02, 0x03, 0x82, 0x83
@@ -83,6 +85,9 @@ class BusPeer(PtyPeer):
         self.bad_packets = 0
         self.log: list[tuple[int, int | None, bytes]] = []
         self.goal_history: dict[int, list[int]] = {i: [] for i in ids}
+        #: When each goal of :attr:`goal_history` arrived (``time.monotonic()``, which
+        #: every process of the machine shares).
+        self.goal_times: dict[int, list[float]] = {i: [] for i in ids}
         self._buf = bytearray()
         for sid, ticks in (present or {}).items():
             self.set_present(sid, ticks)
@@ -130,6 +135,7 @@ class BusPeer(PtyPeer):
         self.memory[sid][addr : addr + len(data)] = data
         if addr <= self.goal_addr < addr + len(data):
             self.goal_history[sid].append(self.goal(sid))
+            self.goal_times[sid].append(time.monotonic())
         if self.torque(sid):
             self.set_present(sid, self.goal(sid))
 

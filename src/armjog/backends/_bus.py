@@ -169,6 +169,9 @@ class BusServoBackend(HardwareBackend):
             )
 
     # -- SDK helpers -----------------------------------------------------------------------
+    def _motor_label(self, name: str) -> str:
+        return self._where(name)
+
     def _where(self, name: str) -> str:
         return f"{self.spec.vendor} servo id {self.ids[name]} (joint {name}) on {self.port}"
 
@@ -243,6 +246,7 @@ class BusServoBackend(HardwareBackend):
         except BackendError:  # a fault closed the port already; a servo set up wrong is no
             self._close_transport()  # fault of the bus (not counted), but closes it too
             raise
+        self._admit(present, "ticks")
         self._target_model = self.calibration.model_from_units(present)
         self.connected = True
 
@@ -302,6 +306,7 @@ class BusServoBackend(HardwareBackend):
         self._require_connected()
         if not self.torque_on:
             present = self._guard(self._read_present)
+            self._admit(present, "ticks")  # (a hand may have moved it past its range)
             self._target_model = self.calibration.model_from_units(present)
         merged = dict(self._target_model)
         for name, value in targets_rad.items():
@@ -345,6 +350,7 @@ class BusServoBackend(HardwareBackend):
             "present_ticks": dict(self.present_ticks),
             "models": dict(self.models),
             "servo_warnings": dict(self.servo_warnings),
+            "outside_range": dict(self.outside_notes),
             "clamped": list(self.clamped),
             "clamp_events": self.clamp_events,
             "faults": self.faults,

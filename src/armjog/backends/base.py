@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import logging
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
@@ -19,6 +20,13 @@ from typing import Any
 
 from armjog.backends.calibration import Calibration, MotorCommand, check_overshoot
 from armjog.errors import BackendError, BackendIOError, ConfigError, MissingExtraError
+
+log = logging.getLogger(__name__)
+
+#: Slack (relative to the units) around a motor's resting position when its range is
+#: widened to it: the units computed back from the controller's angles differ from the
+#: measured ones by rounding only, and that must not count as a clamp.
+ADMIT_SLACK = 1e-9
 
 
 def import_extra(module: str, kind: str) -> Any:
@@ -150,6 +158,12 @@ class HardwareBackend(Backend):
         self.clamped: tuple[str, ...] = ()
         #: Commands that clamped a joint, so far.
         self.clamp_events = 0
+        #: Motors that rested outside their calibrated range when last measured at rest
+        #: (:meth:`_admit`): ``{joint: (lower, upper)}``, the range widened to where it
+        #: rested, in units, tightened as the motor comes back inside (never outward).
+        self.admitted: dict[str, tuple[float, float]] = {}
+        #: Why each motor in :attr:`admitted` is there, in words.
+        self.outside_notes: dict[str, str] = {}
 
     def _motor_command(self, model: dict[str, float], unit: str) -> MotorCommand:
         """The motor units (``unit``: "µs", "ticks") for the model angles ``model``,
@@ -160,14 +174,68 @@ class HardwareBackend(Backend):
             BackendIOError: a motor clamped far beyond its range (see
                 :func:`~armjog.backends.calibration.check_overshoot`); nothing is sent.
         """
-        command = self.calibration.units_from_model(model)
+        command = self.calibration.units_from_model(model, self.admitted)
         if command.clamped:
             self.clamp_events += 1
         self.clamped = command.clamped
-        refused = check_overshoot(command, self.calibration, unit)
+        refused = check_overshoot(command, self.calibration, unit, self.admitted)
         if refused is not None:  # not sent; the link is fine, so no fault of the transport
             raise self._refused(refused)
+        self._tighten(command.units)
         return command
+
+    def _motor_label(self, name: str) -> str:
+        """How messages name joint ``name``'s motor (its servo id, pin or channel)."""
+        return f"joint {name}'s motor"
+
+    def _admit(self, units: Mapping[str, float], unit: str) -> None:
+        """The motors measured at ``units`` (at rest, before any command) that rest
+        outside their calibrated range: each one's range is widened to exactly where it
+        rests, so that holding it there is no clamp (a move nobody asked for) and no
+        fault. The jog controller admits the pose the same way and lets a jog only bring
+        it back inside; :meth:`_tighten` narrows the range as it comes. Each such motor
+        is named in :attr:`outside_notes` (and its message logged as a warning)."""
+        self.admitted = {}
+        self.outside_notes = {}
+        for name, value in units.items():
+            j = self.calibration.joints.get(name)
+            if j is None or j.lower <= value <= j.upper:
+                continue
+            slack = ADMIT_SLACK * max(1.0, abs(value))  # rounding of the way back from rad
+            self.admitted[name] = (min(j.lower, value - slack), max(j.upper, value + slack))
+            over = (j.lower - value if value < j.lower else value - j.upper) / j.units_per_rad
+            deg = math.degrees(j.motor_angle_from_units(value))
+            lo_deg, hi_deg = sorted(
+                math.degrees(j.motor_angle_from_units(u)) for u in (j.lower, j.upper)
+            )
+            note = (
+                f"{self._motor_label(name)} rests at {value:g} {unit} ({deg:.2f} deg), "
+                f"{math.degrees(over):.2f} deg {'below' if value < j.lower else 'above'} its "
+                f"calibrated range [{j.lower:g}, {j.upper:g}] {unit} "
+                f"([{lo_deg:.2f}, {hi_deg:.2f}] deg): "
+                "it is held where it is; only a jog that brings it back inside moves it "
+                "(one further out is held), and the range tightens as it comes in"
+            )
+            self.outside_notes[name] = note
+            log.warning("%s", note)
+
+    def _tighten(self, units: Mapping[str, float]) -> None:
+        """After a command of ``units``: narrow each widened range to it (never outward);
+        a motor back inside its calibrated range has that range again."""
+        for name, (lower, upper) in list(self.admitted.items()):
+            j = self.calibration.joints[name]
+            value = units.get(name)
+            if value is None:
+                continue
+            slack = ADMIT_SLACK * max(1.0, abs(value))
+            lower = min(j.lower, max(lower, value - slack))
+            upper = max(j.upper, min(upper, value + slack))
+            if lower >= j.lower and upper <= j.upper:
+                del self.admitted[name]
+                self.outside_notes.pop(name, None)
+                log.info("%s is back inside its calibrated range", self._motor_label(name))
+            else:
+                self.admitted[name] = (lower, upper)
 
     @abstractmethod
     def _close_transport(self) -> None:

@@ -211,11 +211,18 @@ class Calibration:
         m = self._motor_from_model @ q
         return {name: float(v) for name, v in zip(self.names, m, strict=True)}
 
-    def units_from_model(self, q_rad: Mapping[str, float]) -> MotorCommand:
+    def units_from_model(
+        self,
+        q_rad: Mapping[str, float],
+        bounds: Mapping[str, tuple[float, float]] | None = None,
+    ) -> MotorCommand:
         """Motor units for model angles, clamped to each motor's calibrated range.
 
         Args:
             q_rad: Model angle of every joint, rad.
+            bounds: Ranges (units) that replace the calibrated range of some motors: a
+                backend widens a motor's range to where it rests outside it
+                (:class:`~armjog.backends.base.HardwareBackend`).
 
         Returns:
             The units and the joints that were clamped, with what they were asked for.
@@ -225,9 +232,10 @@ class Calibration:
         clamps: list[Clamp] = []
         for name in self.names:
             j = self.joints[name]
+            lower, upper = (bounds or {}).get(name, (j.lower, j.upper))
             u = j.units_from_motor_angle(motor[name])
-            if u < j.lower or u > j.upper:
-                inside = min(max(u, j.lower), j.upper)
+            if u < lower or u > upper:
+                inside = min(max(u, lower), upper)
                 clamps.append(Clamp(name, u, abs(u - inside) / j.units_per_rad))
                 u = inside
             units[name] = u
@@ -709,16 +717,26 @@ def coupled_limit_problems(
     return problems
 
 
-def check_overshoot(command: MotorCommand, calibration: Calibration, word: str) -> str | None:
+def check_overshoot(
+    command: MotorCommand,
+    calibration: Calibration,
+    word: str,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+) -> str | None:
     """Why ``command`` must not be sent: a motor clamped by more than
-    :data:`MAX_CLAMP_RAD` of motor angle; None if every clamp is smaller."""
+    :data:`MAX_CLAMP_RAD` of motor angle; None if every clamp is smaller. ``bounds``:
+    as for :meth:`Calibration.units_from_model`."""
     for name, wanted, over in command.clamps:
         if over > MAX_CLAMP_RAD:
             j = calibration.joints[name]
+            lower, upper = (bounds or {}).get(name, (j.lower, j.upper))
+            widened = (
+                "" if (lower, upper) == (j.lower, j.upper) else " (widened to where it rested)"
+            )
             return (
                 f"joint {name}'s motor was asked for {wanted:.6g} {word}, "
-                f"{math.degrees(over):.3g} deg beyond its calibrated range "
-                f"[{j.lower:g}, {j.upper:g}] {word}: clamped there, the arm would no longer be "
+                f"{math.degrees(over):.3g} deg beyond its calibrated range{widened} "
+                f"[{lower:g}, {upper:g}] {word}: clamped there, the arm would no longer be "
                 "where the model puts it, so nothing was sent. The jog limits reach past the "
                 "motor's range: armjog check-config names the limits to set"
                 + (" (arm.link_angle_min_deg/max_deg for a coupled motor)" if j.coupling else "")
