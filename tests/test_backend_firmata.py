@@ -15,7 +15,7 @@ from armjog.backends.calibration import Calibration, JointCalibration
 from armjog.backends.firmata import FirmataBackend, pulse_message, servo_config_message
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
-from peers.configs import PWM_JOINTS, ManualClock, config, write_until_fault
+from peers.configs import PWM_JOINTS, ManualClock, config, reconnect, write_until_fault
 from peers.firmata import FirmataPeer
 
 K_US = 2000 / 180 * 180 / math.pi  # µs per rad
@@ -152,7 +152,7 @@ def test_a_board_that_stops_answering_is_a_fault_and_reconnect_works(peer):
     peer.silent = False
     with peer.lock:
         peer.events.clear()
-    backend.connect()
+    reconnect(backend)  # on the backend's own thread (the loop's goes on ticking)
     backend.write_targets(targets)  # servos are configured again, from the last pulses
     assert peer.wait_for(lambda: sum(e[0] == "servo_config" for e in peer.events) == 3)
     assert backend.status()["jumped"] == ["alpha", "beta", "wrist"]  # only the first start

@@ -6,17 +6,12 @@ and the messages name the servo, where it rests (ticks and degrees) and its rang
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
 from peers.bus_servos import DynamixelPeer, FeetechPeer
-
-PATIENT_CLI = str(Path(__file__).resolve().parent / "peers" / "patient_cli.py")
+from peers.cli import finish, start_drive
 
 #: raw_min of alpha is 0 deg, which is also its jog limit min_deg: a servo resting below
 #: raw_min is below the jog limit too, as every servo past its calibrated range is (the
@@ -75,24 +70,14 @@ def test_a_servo_resting_below_its_range(kind, below_deg, tmp_path):
     resting = 1000 - round(below_deg * TICKS_PER_DEG)  # 995 or 985 ticks
     beta = 2048 - 1024  # -90 deg
     arm = tmp_path / "arm.toml"
-    commands = tmp_path / "commands.jsonl"
     log = tmp_path / "log.jsonl"
-    commands.write_text("".join(json.dumps(c) + "\n" for c in COMMANDS), encoding="utf-8")
     with peer_cls([1, 2], {1: resting, 2: beta}) as peer:
         arm.write_text(ARM.format(kind=kind, port=peer.path, baud=baud), encoding="utf-8")
-        result = subprocess.run(
-            [sys.executable, PATIENT_CLI, "drive", "--config", str(arm)]
-            + ["--commands", str(commands), "--log", str(log)],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+        stderr, lines = finish(start_drive(arm, COMMANDS, log), log)
         with peer.lock:
             goals = list(peer.goal_history[1])
             times = list(peer.goal_times[1])
         assert peer.bad_packets == 0
-    assert result.returncode == 0, result.stderr
-    lines = [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines()]
     assert all(t["status"] != "fault" for t in lines), [t["fault"] for t in lines if t["fault"]]
 
     # nothing moves without a command: for the first second after connect (no command
@@ -109,8 +94,8 @@ def test_a_servo_resting_below_its_range(kind, below_deg, tmp_path):
     assert max(goals) > 1000 + 2 * TICKS_PER_DEG
     assert lines[-1]["status"] != "at_limit"
     # said once, naming the servo, where it rests and the range
-    said = [line for line in result.stderr.splitlines() if "rests at" in line]
-    assert len(said) == 1, result.stderr
+    said = [line for line in stderr.splitlines() if "rests at" in line]
+    assert len(said) == 1, stderr
     deg = (resting - 1000) / TICKS_PER_DEG
     assert "servo id 1 (joint alpha)" in said[0]
     assert f"rests at {resting} ticks ({deg:.2f} deg)" in said[0]

@@ -130,3 +130,20 @@ raw_max = 3000
 raw_zero = 2048
 motor_angle = "relative"
 """
+
+
+def reconnect(backend: Any, within_s: float = 10.0) -> None:
+    """Call ``connect()`` until it succeeds, as the jog loop does: a reconnect of the
+    Firmata backend runs on its own thread and says so (ConnectPendingError) until the
+    board has answered."""
+    from armjog.backends.base import ConnectPendingError
+
+    deadline = time.monotonic() + within_s
+    while True:
+        try:
+            backend.connect()
+            return
+        except ConnectPendingError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.01)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
-from armjog.backends.base import HardwareBackend, import_extra
+from armjog.backends.base import HardwareBackend, describe_io_error, import_extra
 from armjog.backends.calibration import Calibration
 from armjog.errors import BackendError, BackendIOError
 
@@ -243,12 +243,13 @@ class BusServoBackend(HardwareBackend):
         self.connected = False
         try:
             present = self._guard(self._bring_up)
-        except BackendError:  # a fault closed the port already; a servo set up wrong is no
-            self._close_transport()  # fault of the bus (not counted), but closes it too
+        except BackendError as exc:  # a fault closed the port already; a servo set up
+            self._close_transport()  # wrong is no fault of the bus (not counted), but
+            self._said_failed(exc)  # closes it too
             raise
         self._admit(present, "ticks")
         self._target_model = self.calibration.model_from_units(present)
-        self.connected = True
+        self._said_connected()
 
     def _bring_up(self) -> dict[str, int]:
         self._open_port()
@@ -395,7 +396,9 @@ class BusServoBackend(HardwareBackend):
         except BackendIOError as exc:  # the port works: a servo's error byte, or silence
             raise self._fault(exc, link_ok=True)  # noqa: B904 - the same error, or one naming it
         except IO_ERRORS as exc:  # pyserial's SerialException when the adapter vanishes
-            error = BackendIOError(f"the {self.spec.vendor} bus on {self.port} failed: {exc}")
+            error = BackendIOError(
+                f"the {self.spec.vendor} bus on {self.port} failed: {describe_io_error(exc)}"
+            )
             raise self._fault(error) from exc
 
     def _release_on_fault(self) -> str:

@@ -11,15 +11,18 @@ unknown gets its first target directly (it jumps; :meth:`status` lists it under
 
 from __future__ import annotations
 
+import logging
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
 
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
-from armjog.backends.base import DeviceFaultError, HardwareBackend
+from armjog.backends.base import ConnectPendingError, DeviceFaultError, HardwareBackend
 from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
+
+log = logging.getLogger(__name__)
 
 #: Longest time step the start ramp integrates at once, s: after a pause in the writes the
 #: ramp resumes slowly instead of catching up in one step.
@@ -122,11 +125,14 @@ class PwmServoBackend(HardwareBackend):
             self._open()
             known = {} if self._sent or self._state is None else self._state.load()
             known.update(self._pulses_on_device())
+        except ConnectPendingError:
+            raise  # still under way: no fault, and nothing of the last fault to change
         except BackendIOError as exc:
+            self._said_failed(exc)
             raise self._fault(exc)  # noqa: B904 - the same error
         for name, value in known.items():
             self._sent.setdefault(name, value)
-        self.connected = True
+        self._said_connected()
         released = self._released  # by on_stop = "torque_off": limp until commanded
         self._start_ramp()
         self._released = released
@@ -167,8 +173,16 @@ class PwmServoBackend(HardwareBackend):
                 step = self._ramp_rad_s * self.calibration.joints[name].units_per_rad * dt
                 last = self._sent[name]
                 out[name] = last + max(-step, min(step, goal - last))
-            if jumped:
-                self.jumped = tuple(sorted(set(self.jumped) | set(jumped)))
+            new = sorted(set(jumped) - set(self.jumped))
+            if new:
+                self.jumped = tuple(sorted(set(self.jumped) | set(new)))
+                log.warning(
+                    "%s had no known pulse (no state_file, or nothing in it for %s): the "
+                    "first pulse moved %s at the servo's own full speed, not the slow start",
+                    ", ".join(f"{n} ({self.addresses.get(n, '?')})" for n in new),
+                    "them" if len(new) > 1 else "it",
+                    "them" if len(new) > 1 else "it",
+                )
             if all(abs(out[n] - desired[n]) < 1e-9 for n in self.joint_names):
                 self._ramping = False
         else:

@@ -11,6 +11,7 @@ real hardware add: faults, and no talking to a device until it is connected agai
 from __future__ import annotations
 
 import contextlib
+import errno
 import importlib
 import logging
 import math
@@ -116,6 +117,26 @@ class DeviceFaultError(BackendIOError):
     ``on_stop = "torque_off"`` can still be sent before the link is closed."""
 
 
+class ConnectPendingError(BackendIOError):
+    """A connect attempt still under way on the backend's own thread (a reconnect that
+    must not hold up the loop's ticks): no fault of its own; try again later."""
+
+
+def describe_io_error(exc: BaseException) -> str:
+    """An I/O error in words, with its errno's name: ``Input/output error (EIO)``, not
+    the tuple ``(5, 'Input/output error')`` that a ``termios.error`` prints (pyserial's
+    flush raises one when the adapter vanishes)."""
+    code, text = getattr(exc, "errno", None), getattr(exc, "strerror", None)
+    if text is None and len(exc.args) == 2 and isinstance(exc.args[0], int):
+        code, text = exc.args
+    if not isinstance(text, str) or not text:
+        return str(exc) or type(exc).__name__
+    name = errno.errorcode.get(code, "") if isinstance(code, int) else ""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        text = f"{text}: {exc.filename}"
+    return f"{text} ({name})" if name else text
+
+
 class HardwareBackend(Backend):
     """A backend on a port or bus that can fail (the hobby-servo and bus-servo backends).
 
@@ -164,6 +185,26 @@ class HardwareBackend(Backend):
         self.admitted: dict[str, tuple[float, float]] = {}
         #: Why each motor in :attr:`admitted` is there, in words.
         self.outside_notes: dict[str, str] = {}
+        self._reconnecting = False  # a fault closed the link; connect() is a reconnect
+        self._failure_said = False
+
+    def _said_connected(self) -> None:
+        """Connected: after a fault, say it (as a warning, once per fault)."""
+        self.connected = True
+        if self._reconnecting:
+            self._reconnecting = False
+            log.warning("the %s backend reconnected after the fault", self.kind)
+
+    def _said_failed(self, exc: BaseException) -> None:
+        """A reconnect failed: say why once per fault (the loop tries again every second;
+        the telemetry's fault shows the latest reason)."""
+        if self._reconnecting and not self._failure_said:
+            self._failure_said = True
+            log.warning(
+                "the %s backend could not reconnect yet (%s); trying again every second",
+                self.kind,
+                exc,
+            )
 
     def _motor_command(self, model: dict[str, float], unit: str) -> MotorCommand:
         """The motor units (``unit``: "µs", "ticks") for the model angles ``model``,
@@ -261,6 +302,8 @@ class HardwareBackend(Backend):
             ``on_stop = "torque_off"``) one whose message adds what became of the joints.
         """
         self.faults += 1
+        if self.connected:  # what the reconnects say, once each (_said_connected, _said_failed)
+            self._reconnecting, self._failure_said = True, False
         note = None
         if self.connected and self.on_stop == "torque_off":
             if link_ok:

@@ -23,13 +23,19 @@ from __future__ import annotations
 
 import contextlib
 import math
+import threading
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
 from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
-from armjog.backends.base import DeviceFaultError, import_extra
+from armjog.backends.base import (
+    ConnectPendingError,
+    DeviceFaultError,
+    describe_io_error,
+    import_extra,
+)
 from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
@@ -62,6 +68,90 @@ BACKEND_KEYS = {
     "heartbeat_s": "how often to ask the board for its version, s",
 }
 JOINT_ADDRESS = ("pin", 2, 127, "the Arduino pin of the servo's signal wire, e.g. 9")
+
+
+#: A connect attempt whose backend has been closed this long (not reopened at once, as a
+#: reconnect does) gives up and closes its port, s.
+ABANDON_AFTER_S = 0.5
+
+
+def scan_messages(buf: bytearray) -> tuple[int, int] | None:
+    """Consume the whole Firmata messages at the start of ``buf`` (an incomplete one is
+    left for more bytes); the last version report among them, or None."""
+    found = None
+    i = 0
+    while i < len(buf):
+        byte = buf[i]
+        if byte == REPORT_VERSION:
+            if len(buf) - i < 3:
+                break
+            found = (buf[i + 1], buf[i + 2])
+            i += 3
+        elif byte == START_SYSEX:
+            end = buf.find(END_SYSEX, i)
+            if end < 0:
+                break
+            i = end + 1
+        elif 0x80 <= byte < 0xF0:
+            if len(buf) - i < 3:
+                break
+            i += 3  # digital / analog reports: 3 bytes; not used
+        else:
+            i += 1
+    del buf[:i]
+    return found
+
+
+class _Attempt:
+    """One connect attempt on its own thread: open the port, wait for the board's version.
+
+    Its result (:attr:`ser` and :attr:`version`, or :attr:`error`) is taken by the
+    backend's next :meth:`FirmataBackend.connect` (:attr:`claimed`); one nobody takes
+    because the backend was closed for good closes its port.
+    """
+
+    def __init__(self, backend: FirmataBackend) -> None:
+        self.backend = backend
+        self.started = time.monotonic()
+        self.done = threading.Event()
+        self.ser: Any = None
+        self.rx = bytearray()
+        self.version: tuple[int, int] | None = None
+        self.error: BackendIOError | None = None
+        self.claimed = False
+        self._thread = threading.Thread(
+            target=self._run, name="armjog-firmata-connect", daemon=True
+        )
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _run(self) -> None:
+        backend = self.backend
+        try:
+            backend._attempt_connect(self)
+        except BackendIOError as exc:
+            self.error = exc
+        except Exception as exc:  # an attempt's thread must end with a result, whatever it is
+            self.error = BackendIOError(f"connecting to {backend.port} failed: {exc!r}")
+        if self.error is not None and self.ser is not None:
+            with contextlib.suppress(Exception):
+                self.ser.close()
+            self.ser = None
+        self.done.set()
+        while self.ser is not None:  # until taken, or the backend was closed for good
+            with backend._attempt_lock:
+                if self.claimed:
+                    return
+                if backend._abandoned():
+                    if backend._attempt is self:
+                        backend._attempt = None
+                    ser, self.ser = self.ser, None
+                    self.claimed = True
+                    with contextlib.suppress(Exception):
+                        ser.close()
+                    return
+            time.sleep(0.05)
 
 
 def _lsb_msb(value: int) -> list[int]:
@@ -138,42 +228,111 @@ class FirmataBackend(PwmServoBackend):
         self._heartbeat_sent: float | None = None
         self._last_heartbeat = 0.0
         self.firmata_version: tuple[int, int] | None = None
+        self._attempt_lock = threading.RLock()
+        self._attempt: _Attempt | None = None
+        self._closed_since: float | None = None
+        self._answered_before = False
 
     # -- transport -------------------------------------------------------------------------
     def _open(self) -> None:
+        """Take the port from a connect attempt (:class:`_Attempt`, its own thread).
+
+        The first connect waits for it (up to ``connect_timeout_s``: an Uno resets when
+        the port opens). Once the board has answered before, a reconnect does not wait:
+        the jog loop calls :meth:`connect` from its ticking thread, which must go on
+        ticking and reporting while a board that opens but stays silent is waited for;
+        until the attempt ends, :class:`~armjog.backends.base.ConnectPendingError` says
+        so, and the next call takes its result (a failure starts the next attempt).
+        """
+        with self._attempt_lock:
+            self._closed_since = None
+            attempt = self._attempt
+            if attempt is None:
+                attempt = self._attempt = _Attempt(self)
+                attempt.start()
+        budget = 0.0 if self._answered_before else self.connect_timeout_s + 2.0
+        attempt.done.wait(budget)
+        with self._attempt_lock:
+            if not attempt.done.is_set():
+                raise ConnectPendingError(
+                    f"waiting for the Firmata board on {self.port} to answer "
+                    f"({time.monotonic() - attempt.started:.1f} of {self.connect_timeout_s:g} s)"
+                )
+            self._attempt = None
+            attempt.claimed = True
+        if attempt.error is not None:
+            if self._answered_before:  # the next call finds the next attempt under way
+                with self._attempt_lock:
+                    self._attempt = _Attempt(self)
+                    self._attempt.start()
+            raise attempt.error
+        self._ser = attempt.ser
+        self._rx = attempt.rx
+        self.firmata_version = attempt.version
+        self._answered_before = True
+        self._attached.clear()
+        self._on_board.clear()
+        self._heartbeat_sent = None
+        self._last_heartbeat = time.monotonic()
+
+    def _attempt_connect(self, attempt: _Attempt) -> None:
+        """Open the port and wait for the board's version report (on the attempt's thread;
+        touches nothing of the backend but the attempt)."""
         try:
-            self._ser = self._serial_mod.Serial(
+            ser = self._serial_mod.Serial(
                 self.port, self.baud_rate, timeout=0, write_timeout=self.io_timeout_s
             )
         except (OSError, ValueError, self._serial_mod.SerialException) as exc:
-            raise BackendIOError(f"cannot open the Arduino's port {self.port}: {exc}") from exc
-        self._rx.clear()
-        self._attached.clear()
-        self._on_board.clear()
+            raise BackendIOError(
+                f"cannot open the Arduino's port {self.port}: {describe_io_error(exc)}"
+            ) from exc
+        attempt.ser = ser
         deadline = time.monotonic() + self.connect_timeout_s
         next_query = time.monotonic()  # a stray byte only hurries a bootloader on
-        while True:
-            if self._read_versions():
-                break
-            now = time.monotonic()
-            if now >= deadline:
+        while not self._abandoned():
+            try:
+                waiting = ser.in_waiting
+                if waiting:
+                    attempt.rx += ser.read(waiting)
+                version = scan_messages(attempt.rx)
+                if version is not None:
+                    attempt.version = version
+                    return
+                now = time.monotonic()
+                if now >= deadline:
+                    break
+                if now >= next_query:
+                    ser.write(bytes([REPORT_VERSION]))
+                    next_query = now + 0.5
+            except (OSError, self._serial_mod.SerialException) as exc:
                 raise BackendIOError(
-                    f"no Firmata board answers on {self.port} within {self.connect_timeout_s:g} s; "
-                    "is StandardFirmata uploaded (Arduino IDE: File > Examples > Firmata) and "
-                    f"the baud rate {self.baud_rate}?"
-                )
-            if now >= next_query:
-                self._write(bytes([REPORT_VERSION]))
-                next_query = now + 0.5
+                    f"talking to the Arduino on {self.port} failed: {describe_io_error(exc)}"
+                ) from exc
             time.sleep(0.005)
-        self._heartbeat_sent = None
-        self._last_heartbeat = time.monotonic()
+        raise BackendIOError(
+            f"no Firmata board answers on {self.port} within {self.connect_timeout_s:g} s; "
+            "is StandardFirmata uploaded (Arduino IDE: File > Examples > Firmata) and "
+            f"the baud rate {self.baud_rate}?"
+        )
+
+    def _abandoned(self) -> bool:
+        """Closed for good: closed (not by a reconnect's close-then-connect) this long ago."""
+        with self._attempt_lock:
+            since = self._closed_since
+        return since is not None and time.monotonic() - since > ABANDON_AFTER_S
+
+    def close(self) -> None:
+        super().close()
+        with self._attempt_lock:
+            self._closed_since = time.monotonic()
 
     def _write(self, data: bytes) -> None:
         try:
             self._ser.write(data)
         except (OSError, self._serial_mod.SerialException) as exc:
-            raise BackendIOError(f"writing to the Arduino on {self.port} failed: {exc}") from exc
+            raise BackendIOError(
+                f"writing to the Arduino on {self.port} failed: {describe_io_error(exc)}"
+            ) from exc
 
     def _read_versions(self) -> bool:
         """Read what the board sent; True if it contained a version report."""
@@ -182,31 +341,13 @@ class FirmataBackend(PwmServoBackend):
             if waiting:
                 self._rx += self._ser.read(waiting)
         except (OSError, self._serial_mod.SerialException) as exc:
-            raise BackendIOError(f"reading from the Arduino on {self.port} failed: {exc}") from exc
-        found = False
-        buf = self._rx
-        i = 0
-        while i < len(buf):
-            byte = buf[i]
-            if byte == REPORT_VERSION:
-                if len(buf) - i < 3:
-                    break
-                self.firmata_version = (buf[i + 1], buf[i + 2])
-                found = True
-                i += 3
-            elif byte == START_SYSEX:
-                end = buf.find(END_SYSEX, i)
-                if end < 0:
-                    break
-                i = end + 1
-            elif 0x80 <= byte < 0xF0:
-                if len(buf) - i < 3:
-                    break
-                i += 3  # digital / analog reports: 3 bytes; not used
-            else:
-                i += 1
-        del buf[:i]
-        return found
+            raise BackendIOError(
+                f"reading from the Arduino on {self.port} failed: {describe_io_error(exc)}"
+            ) from exc
+        version = scan_messages(self._rx)
+        if version is not None:
+            self.firmata_version = version
+        return version is not None
 
     def _poll(self) -> None:
         now = time.monotonic()

@@ -1,0 +1,68 @@
+"""The Firmata backend through the real command line (``armjog drive`` in a subprocess)
+against the StandardFirmata peer: a board that goes silent while the port stays open
+(a hung sketch) is a fault, and the reconnect attempts, each waiting up to
+``connect_timeout_s`` for the board, run on the backend's own thread: the loop ticks and
+reports at its full rate throughout, and reconnects once the board answers again."""
+
+from __future__ import annotations
+
+import itertools
+import time
+
+from peers.cli import finish, start_drive
+from peers.configs import HEAD, PWM_JOINTS
+from peers.firmata import FirmataPeer
+
+RATE_HZ = 50
+BACKEND = """
+kind = "firmata"
+port = "{port}"
+connect_timeout_s = 3.0
+io_timeout_s = 0.3
+heartbeat_s = 0.05
+"""
+COMMANDS = [
+    {"t": 0.0, "stop": True},
+    {"t": 0.3, "vx": 0.01, "vy": 0.0},
+    {"t": 0.6, "stop": True},
+    {"t": 8.0, "stop": True},
+]
+
+
+def test_a_silent_board_does_not_stall_the_loop(tmp_path):
+    arm = tmp_path / "arm.toml"
+    log = tmp_path / "log.jsonl"
+    joints = PWM_JOINTS.format(alpha_addr="pin = 9", beta_addr="pin = 10")
+    with FirmataPeer() as peer:
+        text = HEAD + joints + f"\n[control]\nrate_hz = {RATE_HZ}\n"
+        arm.write_text(text + "\n[backend]\n" + BACKEND.format(port=peer.path), encoding="utf-8")
+        process = start_drive(arm, COMMANDS, log)
+        assert peer.wait_for(lambda: len(peer.pulses) == 2, timeout=20)
+        time.sleep(1.0)
+        peer.silent = True  # reads and drops everything; the port stays open
+        time.sleep(4.5)  # the heartbeat fault, then reconnect attempts of 3 s each
+        with peer.lock:
+            peer.events.clear()
+        peer.silent = False
+        stderr, lines = finish(process, log)
+        with peer.lock:
+            configs = [e for e in peer.events if e[0] == "servo_config"]
+
+    faulted = [i for i, t in enumerate(lines) if t["status"] == "fault"]
+    assert faulted, "the silent board was never a fault"
+    first, last = faulted[0], faulted[-1]
+    assert "stopped answering" in lines[first]["fault"]
+    # reconnected: the servos were configured again, and the run ended without a fault
+    assert last < len(lines) - 1 and lines[-1]["fault"] is None
+    assert len(configs) == 2
+    # the loop kept ticking and reporting through the fault and every reconnect attempt
+    t = [line["t"] for line in lines[first : last + 2]]
+    gaps = [b - a for a, b in itertools.pairwise(t)]
+    assert max(gaps) < 0.5, f"telemetry stalled {max(gaps):.2f} s during the reconnect"
+    span = t[-1] - t[0]
+    assert span > 3.0
+    assert len(t) >= 0.6 * span * RATE_HZ, f"{len(t)} ticks in {span:.2f} s"
+    assert any("waiting for the Firmata board" in (t["fault"] or "") for t in lines)
+    # said on stderr once each: the failed attempt (3 s of silence) and the reconnect
+    assert stderr.count("could not reconnect yet") == 1, stderr
+    assert stderr.count("reconnected after the fault") == 1, stderr
