@@ -18,12 +18,13 @@ own I²C bus object instead.
 from __future__ import annotations
 
 import contextlib
+import sys
 from collections.abc import Callable, Mapping
 from typing import Any
 
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
 from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
-from armjog.backends.base import DeviceFaultError, import_extra
+from armjog.backends.base import DeviceFaultError, describe_io_error, import_extra
 from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
@@ -45,11 +46,36 @@ BACKEND_KEYS = {
 JOINT_ADDRESS = ("channel", 0, 15, "the PCA9685 output 0..15 the servo is plugged into")
 
 
-def _default_i2c() -> Any:
-    """The Raspberry Pi's I²C bus through Blinka."""
+#: What to do on a board where Blinka has no I2C, for the error that says so.
+BLINKA_HINT = (
+    "on a Raspberry Pi (or another board Blinka supports), enable I2C (sudo raspi-config > "
+    "Interface Options > I2C); on a PC, plug in a USB-to-I2C adapter that Blinka supports "
+    "and set its variable before starting armjog (an MCP2221: BLINKA_MCP2221=1; an FT232H: "
+    "BLINKA_FT232H=1); where Blinka detects the board wrongly, BLINKA_FORCEBOARD and "
+    "BLINKA_FORCECHIP name it"
+)
+
+
+def _detected_board(board: Any) -> str:
+    """The board and chip Blinka detected, for messages."""
+    board_id = getattr(board, "board_id", None) or "unknown"
     try:
-        import board
-        import busio
+        from adafruit_platformdetect import Detector
+
+        with contextlib.redirect_stdout(sys.stderr):
+            chip_id = Detector().chip.id
+    except Exception:  # detection is only for the message
+        chip_id = "unknown"
+    return f"board {board_id}, chip {chip_id}"
+
+
+def _default_i2c() -> Any:
+    """The Raspberry Pi's I²C bus through Blinka. Blinka prints its warnings to stdout,
+    which may carry telemetry (``armjog drive``): they go to stderr instead."""
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            import board
+            import busio
     except (ImportError, NotImplementedError, RuntimeError) as exc:
         raise BackendError(
             f"cannot find this computer's I2C pins through Blinka ({exc}); the pca9685 backend "
@@ -57,9 +83,18 @@ def _default_i2c() -> Any:
             "(sudo raspi-config > Interface Options > I2C)"
         ) from exc
     try:
-        return busio.I2C(board.SCL, board.SDA)
+        with contextlib.redirect_stdout(sys.stderr):
+            return busio.I2C(board.SCL, board.SDA)
+    except (ImportError, AttributeError, NotImplementedError) as exc:
+        # Blinka knows the board, but not its I2C pins (a PC: "cannot import name
+        # 'i2cPorts'" from inside busio.I2C())
+        raise BackendError(
+            f"Blinka does not support I2C on this computer ({_detected_board(board)}: "
+            f"{type(exc).__name__}: {exc}), so the pca9685 backend cannot reach the board; "
+            + BLINKA_HINT
+        ) from exc
     except (OSError, ValueError, RuntimeError) as exc:
-        raise BackendIOError(f"cannot open the I2C bus: {exc}") from exc
+        raise BackendIOError(f"cannot open the I2C bus: {describe_io_error(exc)}") from exc
 
 
 class PCA9685Backend(PwmServoBackend):
