@@ -12,11 +12,17 @@ import pytest
 
 from armjog.backends import registry
 from armjog.backends.calibration import Calibration, JointCalibration
-from armjog.backends.firmata import FirmataBackend, pulse_message, servo_config_message
+from armjog.backends.firmata import (
+    FirmataBackend,
+    board_limit_us,
+    config_limit_us,
+    pulse_message,
+    servo_config_message,
+)
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
 from peers.configs import PWM_JOINTS, ManualClock, config, reconnect, write_until_fault
-from peers.firmata import FirmataPeer
+from peers.firmata import FirmataPeer, servo_limit
 
 K_US = 2000 / 180 * 180 / math.pi  # µs per rad
 
@@ -214,3 +220,47 @@ def test_built_from_a_config(peer, tmp_path):
     assert peer.pulses[9] == round(500 + 60 * 11.1111)
     backend.close()
     assert (tmp_path / "arm.state.json").exists()
+
+
+def test_servo_config_on_the_4_us_grid_keeps_the_calibrated_ends(peer):
+    """StandardFirmata's Servo library keeps SERVO_CONFIG limits in 4 µs steps (2450
+    becomes 2448, 550 becomes 548) and clamps every pulse into them: the limits sent are
+    on that grid just outside the calibrated range, so both calibrated ends are reached
+    (the peer clamps as the library does)."""
+    cal = Calibration({"alpha": JointCalibration("alpha", 500, K_US, 1, 550, 2450)})
+    backend = FirmataBackend(peer.path, {"alpha": 9}, cal, time.monotonic, connect_timeout_s=2)
+    backend.connect()
+    backend.write_targets({"alpha": (2450 - 500) / K_US})
+    assert peer.wait_for(lambda: peer.pulses.get(9) is not None)
+    with peer.lock:
+        configs = [e[1:] for e in peer.events if e[0] == "servo_config"]
+        assert peer.limits[9] == (548, 2452)  # as the board keeps them
+    assert configs == [(9, 548, 2452)]
+    assert peer.pulses[9] == 2450  # not 2448
+    backend.write_targets({"alpha": (550 - 500) / K_US})
+    assert peer.wait_for(lambda: peer.pulses.get(9) == 550)
+    backend.close()
+
+
+def test_the_servo_librarys_4_us_steps():
+    """What the Servo library keeps of a limit (C's truncating division), and the limit
+    armjog sends for a calibrated end: on the grid, never cutting the range."""
+    assert [board_limit_us(v, "max") for v in (2450, 2448, 2452, 2401, 2399)] == [
+        2448,
+        2448,
+        2452,
+        2400,
+        2400,
+    ]
+    assert [board_limit_us(v, "min") for v in (550, 548, 541, 540)] == [548, 548, 544, 540]
+    assert [servo_limit(v, 2400) for v in (2450, 2401, 2399)] == [2448, 2400, 2400]  # the peer's
+    assert [config_limit_us(v, "max") for v in (2450, 2448, 2448.5, 3000)] == [
+        2452,
+        2448,
+        2452,
+        2908,
+    ]
+    assert [config_limit_us(v, "min") for v in (550, 548, 547.5, 544)] == [548, 548, 544, 544]
+    for value in range(1900, 2900):
+        sent = config_limit_us(value, "max")
+        assert board_limit_us(sent, "max") == sent >= value

@@ -7,9 +7,11 @@ reports at its full rate throughout, and reconnects once the board answers again
 from __future__ import annotations
 
 import itertools
+import subprocess
+import sys
 import time
 
-from peers.cli import finish, start_drive
+from peers.cli import PATIENT_CLI, finish, start_drive
 from peers.configs import HEAD, PWM_JOINTS
 from peers.firmata import FirmataPeer
 
@@ -66,3 +68,26 @@ def test_a_silent_board_does_not_stall_the_loop(tmp_path):
     # said on stderr once each: the failed attempt (3 s of silence) and the reconnect
     assert stderr.count("could not reconnect yet") == 1, stderr
     assert stderr.count("reconnected after the fault") == 1, stderr
+
+
+def test_check_config_says_which_pulse_ends_are_off_the_4_us_grid(tmp_path):
+    """``armjog check-config``: the file is fine (exit 0), and a note names each end off
+    the Servo library's 4 µs grid, what the board would keep and the values to set."""
+    joints = PWM_JOINTS.format(alpha_addr="pin = 9", beta_addr="pin = 10")  # 550..2450, 700..2300
+    arm = tmp_path / "arm.toml"
+    arm.write_text(HEAD + joints + '\n[backend]\nkind = "firmata"\nport = "/dev/ttyACM0"\n')
+    result = subprocess.run(
+        [sys.executable, PATIENT_CLI, "check-config", str(arm)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"{arm}: ok"
+    notes = [line for line in lines if line.startswith("  note: ")]
+    assert len(notes) == 2, result.stdout  # beta's 700 and 2300 are on the grid
+    assert "joints.alpha.pulse_max_us: 2450 µs is off StandardFirmata's 4 µs grid" in notes[1]
+    assert "(2450 would become 2448)" in notes[1]
+    assert "set pulse_max_us = 2448 or 2452" in notes[1]
+    assert "set pulse_min_us = 548 or 552" in notes[0]

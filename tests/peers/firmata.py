@@ -1,12 +1,22 @@
 """A StandardFirmata board, as far as servos go: decodes SERVO_CONFIG, analog and
 extended-analog messages, pin modes and version queries, following the Firmata protocol
-(MIDI-style 7-bit data bytes) rather than any client library."""
+(MIDI-style 7-bit data bytes) rather than any client library, and clamps each pulse into
+the limits as the AVR Servo library keeps them (4 µs steps)."""
 
 from __future__ import annotations
 
 from peers.pty_peer import PtyPeer
 
 PIN_MODE_SERVO = 0x04
+
+
+def servo_limit(value_us: int, base_us: int) -> int:
+    """A SERVO_CONFIG limit as the AVR Servo library keeps it: ``attach()`` stores
+    ``(base - value) / 4`` in an int8 (C division: toward zero), and the limit is
+    ``base - 4 * that`` (base 544 for min, 2400 for max)."""
+    diff = base_us - value_us
+    quarter = abs(diff) // 4 * (1 if diff >= 0 else -1)
+    return base_us - 4 * quarter
 
 
 class FirmataPeer(PtyPeer):
@@ -28,6 +38,8 @@ class FirmataPeer(PtyPeer):
         self.events: list[tuple[object, ...]] = []
         self.pulses: dict[int, int] = {}
         self.modes: dict[int, int] = {}
+        #: Each attached pin's limits as the Servo library keeps them, µs.
+        self.limits: dict[int, tuple[int, int]] = {}
         self._buf = bytearray()
         super().__init__()
 
@@ -75,6 +87,7 @@ class FirmataPeer(PtyPeer):
             lo, hi = body[2] | (body[3] << 7), body[4] | (body[5] << 7)
             self.events.append(("servo_config", pin, lo, hi))
             self.modes[pin] = PIN_MODE_SERVO
+            self.limits[pin] = (servo_limit(lo, 544), servo_limit(hi, 2400))
         elif body[0] == 0x6F:
             pin = body[1]
             value = sum(b << (7 * i) for i, b in enumerate(body[2:]))
@@ -85,4 +98,7 @@ class FirmataPeer(PtyPeer):
     def _pulse(self, pin: int, value: int) -> None:
         self.events.append(("pulse", pin, value))
         if self.modes.get(pin) == PIN_MODE_SERVO:
-            self.pulses[pin] = value
+            lo, hi = self.limits.get(pin, (544, 2400))
+            # Servo.write(): below 544 a value is degrees (not used by armjog); then
+            # writeMicroseconds() clamps into the attached limits
+            self.pulses[pin] = min(max(value, lo), hi) if value >= 544 else value

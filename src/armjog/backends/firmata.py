@@ -58,6 +58,64 @@ MAX_PULSE_US = 2908.0
 #: 544 and 2400: min in 36..1052, max in 1892..2908.
 CONFIG_MIN_RANGE_US = (36, 1052)
 CONFIG_MAX_RANGE_US = (1892, 2908)
+#: The AVR Servo library keeps its limits as int8 offsets in 4 µs steps:
+#: ``min = 544 - 4·((544 - min_us) / 4)`` and ``max = 2400 - 4·((2400 - max_us) / 4)``,
+#: C's division truncating toward zero, so ``SERVO_CONFIG`` max 2450 becomes 2448 on the
+#: board, and the board clamps every pulse into those limits.
+SERVO_STEP_US = 4
+
+
+def board_limit_us(value_us: int, end: str) -> int:
+    """What the AVR Servo library keeps of a ``SERVO_CONFIG`` ``end`` ("min" or "max")
+    limit of ``value_us``: the limit the board really enforces."""
+    base = int(MIN_PULSE_US) if end == "min" else 2400
+    offset = abs(base - value_us) // SERVO_STEP_US  # truncated toward zero, as in C
+    return base - SERVO_STEP_US * offset if value_us < base else base + SERVO_STEP_US * offset
+
+
+def config_limit_us(calibrated_us: float, end: str) -> int:
+    """The ``SERVO_CONFIG`` limit to send for a calibrated range ending at
+    ``calibrated_us``: the nearest value on the Servo library's 4 µs grid that does not
+    cut the range (at or below a min, at or above a max), which the board keeps as it is;
+    within what the library can hold. armjog itself keeps the pulses within the range."""
+    base = int(MIN_PULSE_US) if end == "min" else 2400
+    steps = (calibrated_us - base) / SERVO_STEP_US
+    value = base + SERVO_STEP_US * (
+        math.floor(steps + 1e-9) if end == "min" else math.ceil(steps - 1e-9)
+    )
+    lo, hi = CONFIG_MIN_RANGE_US if end == "min" else CONFIG_MAX_RANGE_US
+    return min(max(value, lo), hi)
+
+
+def grid_notes(joints: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """Calibrated pulse ends off the Servo library's 4 µs grid, one note each: the board
+    then enforces a limit just outside the end (armjog keeps the pulses within it), and
+    for the board itself to stop there the end must be on the grid."""
+    notes = []
+    for name, joint in joints.items():
+        hw = joint.hardware
+        for key, end in (("pulse_min_us", "min"), ("pulse_max_us", "max")):
+            value = hw.get(key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                continue
+            if not math.isfinite(value) or float(value) == board_limit_us(round(value), end):
+                continue
+            base = int(MIN_PULSE_US) if end == "min" else 2400
+            below = base + SERVO_STEP_US * math.floor((value - base) / SERVO_STEP_US)
+            kept = board_limit_us(round(value), end)
+            notes.append(
+                (
+                    f"joints.{name}.{key}",
+                    f"{value:g} µs is off StandardFirmata's 4 µs grid: its Servo library keeps "
+                    f"SERVO_CONFIG limits in 4 µs steps from {base} µs ({round(value)} would "
+                    f"become {kept}). armjog sends {config_limit_us(float(value), end)} µs, just "
+                    f"outside the calibrated end, and keeps the pulses within {value:g} itself; "
+                    f"for the board to enforce the end too, set {key} = {below} or "
+                    f"{below + SERVO_STEP_US}",
+                )
+            )
+    return notes
+
 
 BACKEND_KEYS = {
     **PWM_BACKEND_KEYS,
@@ -370,8 +428,8 @@ class FirmataBackend(PwmServoBackend):
             us = round(value)
             if name not in self._attached:
                 j = self.calibration.joints[name]
-                lo = min(max(math.floor(j.lower), CONFIG_MIN_RANGE_US[0]), CONFIG_MIN_RANGE_US[1])
-                hi = min(max(math.ceil(j.upper), CONFIG_MAX_RANGE_US[0]), CONFIG_MAX_RANGE_US[1])
+                # on the Servo library's 4 µs grid (kept as sent), not cutting the range
+                lo, hi = config_limit_us(j.lower, "min"), config_limit_us(j.upper, "max")
                 # config and first pulse in one write: the Servo library's 1500 µs default
                 # lasts as short as possible
                 out += servo_config_message(pin, lo, hi)

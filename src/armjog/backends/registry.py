@@ -132,6 +132,16 @@ def _coupled_needs(joint: JointCalibration, config: Any) -> set[str]:
     return keys
 
 
+def notes(config: Any, kind: str | None = None) -> list[tuple[str, str]]:
+    """What ``armjog check-config`` says of a file that works but may not do what its
+    author meant, as ``(dotted key, message)`` pairs: a Firmata pulse range end off the
+    Servo library's 4 µs grid."""
+    kind = kind or config.backend.get("kind", "sim")
+    if kind == "firmata":
+        return list(_module("firmata").grid_notes(config.joints))
+    return []
+
+
 def checks_waiting_for(config: Any, kind: str | None = None) -> dict[str, str]:
     """The backend checks :func:`validate_backend` had to leave out, by the arm key whose
     value they need (a joint's limits with a problem: ``min_rad``/``max_rad`` None; for a

@@ -97,6 +97,7 @@ def arm_view(data: dict[str, Any], path: str, problems: list[tuple[str, str]]) -
 def run(args: argparse.Namespace) -> int:
     config: Any = None
     problems: list[tuple[str, str]] = []
+    notes: list[tuple[str, str]] = []
     try:
         data = read_arm_file(args.file)
     except ConfigError as exc:  # not readable, or not TOML: nothing to check further
@@ -113,12 +114,15 @@ def run(args: argparse.Namespace) -> int:
         waiting = registry.checks_waiting_for(config)
         problems = [(k, f"{m}; {waiting[k]}" if k in waiting else m) for k, m in problems]
         problems += registry.validate_backend(config)
+        notes = registry.notes(config)
     if config is not None:
         problems += check_table(data.get("gamepad"), config.joints)
     if not problems:
         print(f"{args.file}: ok")
-        return 0
-    print(f"{args.file}: {len(problems)} problem(s)")
+    else:
+        print(f"{args.file}: {len(problems)} problem(s)")
     for key, message in problems:
         print(f"  {key}: {message}")
-    return 1
+    for key, message in notes:  # the file works; these say what it may not do as meant
+        print(f"  note: {key}: {message}")
+    return 1 if problems else 0
