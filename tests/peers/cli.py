@@ -5,6 +5,7 @@ in-process tests), its commands scripted, its telemetry log read back."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterable, Mapping
@@ -15,9 +16,13 @@ PATIENT_CLI = str(Path(__file__).resolve().parent / "patient_cli.py")
 
 
 def start_drive(
-    arm: Path, commands: Iterable[Mapping[str, Any]], log: Path
+    arm: Path,
+    commands: Iterable[Mapping[str, Any]],
+    log: Path,
+    env: Mapping[str, str] | None = None,
 ) -> subprocess.Popen[str]:
-    """Start ``armjog drive --config ARM --commands FILE --log LOG`` (stderr piped)."""
+    """Start ``armjog drive --config ARM --commands FILE --log LOG`` (stderr piped), with
+    ``env`` added to the environment."""
     script = arm.with_name("commands.jsonl")
     script.write_text("".join(json.dumps(c) + "\n" for c in commands), encoding="utf-8")
     args = ["drive", "--config", str(arm), "--commands", str(script), "--log", str(log)]
@@ -26,6 +31,7 @@ def start_drive(
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        env={**os.environ, **(env or {})},
     )
 
 

@@ -29,6 +29,7 @@ from typing import Any
 from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import HardwareBackend, describe_io_error, import_extra
 from armjog.backends.calibration import Calibration
+from armjog.backends.ports import port_of
 from armjog.errors import BackendError, BackendIOError
 
 try:  # pyserial's flush() raises termios.error, not an OSError, when the adapter vanishes
@@ -43,13 +44,16 @@ except ImportError:  # pragma: no cover - Windows
 BUS_BACKEND_KEYS = {
     **COMMON_BACKEND_KEYS,
     "check_interval_s": "how often positions are read back while writing, s",
+    "serial_number": "the adapter's USB serial number (armjog ports lists it): found on "
+    "every connect, whatever its path",
 }
 
 
 def check_bus_keys(r: KeyReader, baud_range: tuple[int, int]) -> None:
     """Check a bus-servo ``[backend]`` table's ``port``, ``baud_rate`` (within the rates
     the vendor's servos can be set to), ``check_interval_s`` and ``on_stop``."""
-    r.string("port", required=True)
+    serial_number = r.string("serial_number")
+    r.string("port", required=serial_number is None and "serial_number" not in r.table)
     r.integer("baud_rate", None, lo=baud_range[0], hi=baud_range[1])
     r.number("check_interval_s", 0.1)
     r.choice("on_stop", ON_STOP, "hold")
@@ -89,6 +93,8 @@ class BusServoBackend(HardwareBackend):
         clock: Time in s (for the periodic check).
         on_stop: ``"hold"`` or ``"torque_off"``.
         check_interval_s: How often :meth:`write_targets` also reads positions, s.
+        serial_number: The adapter's USB serial number, looked up on every connect
+            (then ``port`` is only where it was last found).
     """
 
     spec: BusSpec
@@ -105,10 +111,15 @@ class BusServoBackend(HardwareBackend):
         *,
         on_stop: str = "hold",
         check_interval_s: float = 0.1,
+        serial_number: str | None = None,
     ) -> None:
         super().__init__(calibration)
         self.sdk = import_extra(self.sdk_module, self.kind)
         self.port = port
+        #: The adapter's USB serial number: where given, its port is looked up on every
+        #: connect (:func:`~armjog.backends.ports.port_of`), so a replug that changes the
+        #: path is found again.
+        self.serial_number = serial_number
         self.baud_rate = baud_rate
         self.ids = dict(ids)
         self._clock = clock
@@ -269,7 +280,7 @@ class BusServoBackend(HardwareBackend):
         return present
 
     def _open_port(self) -> None:
-        self._port = self.sdk.PortHandler(self.port)
+        self._port = self.sdk.PortHandler(port_of(self))
         try:
             opened = self._port.openPort()
         except Exception as exc:  # pyserial raises SerialException (an OSError) or ValueError

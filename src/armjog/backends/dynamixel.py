@@ -125,11 +125,12 @@ def from_config(
     b = config.backend
     ids, _ = read_addresses(config.joints, *JOINT_ADDRESS)
     return DynamixelBackend(
-        str(b["port"]),
+        str(b.get("port", "")),
         int(b.get("baud_rate", 57600)),
         ids,
         calibration,
         clock,
         on_stop=str(b.get("on_stop", "hold")),
         check_interval_s=float(b.get("check_interval_s", 0.1)),
+        serial_number=b.get("serial_number"),
     )

@@ -90,6 +90,7 @@ class FeetechBackend(BusServoBackend):
         on_stop: str = "hold",
         check_interval_s: float = 0.1,
         homing_offsets: dict[str, int] | None = None,
+        serial_number: str | None = None,
     ) -> None:
         super().__init__(
             port,
@@ -99,6 +100,7 @@ class FeetechBackend(BusServoBackend):
             clock,
             on_stop=on_stop,
             check_interval_s=check_interval_s,
+            serial_number=serial_number,
         )
         self.homing_offsets = dict(homing_offsets or {})
 
@@ -177,12 +179,13 @@ def from_config(
         if "homing_offset_raw" in jc.hardware
     }
     return FeetechBackend(
-        str(b["port"]),
+        str(b.get("port", "")),
         int(b.get("baud_rate", 1_000_000)),
         ids,
         calibration,
         clock,
         on_stop=str(b.get("on_stop", "hold")),
         check_interval_s=float(b.get("check_interval_s", 0.1)),
+        serial_number=b.get("serial_number"),
         homing_offsets=offsets,
     )

@@ -37,6 +37,7 @@ from armjog.backends.base import (
     import_extra,
 )
 from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
+from armjog.backends.ports import port_of
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
 
@@ -120,6 +121,8 @@ def grid_notes(joints: Mapping[str, Any]) -> list[tuple[str, str]]:
 BACKEND_KEYS = {
     **PWM_BACKEND_KEYS,
     "port": "the Arduino's serial port, e.g. /dev/ttyACM0 or COM3",
+    "serial_number": "the Arduino's USB serial number (armjog ports lists it): found on "
+    "every connect, whatever its path",
     "baud_rate": "StandardFirmata's baud rate (57600)",
     "connect_timeout_s": "how long to wait for the board after opening the port, s",
     "io_timeout_s": "silence after a heartbeat that counts as a fault, s",
@@ -244,6 +247,8 @@ class FirmataBackend(PwmServoBackend):
         io_timeout_s: A heartbeat unanswered this long is a fault.
         heartbeat_s: Interval between heartbeats, s.
         startup_speed_dps, on_stop, state: See :class:`PwmServoBackend`.
+        serial_number: The board's USB serial number, looked up on every connect (then
+            ``port`` is only where it was last found).
     """
 
     kind = "firmata"
@@ -262,6 +267,7 @@ class FirmataBackend(PwmServoBackend):
         startup_speed_dps: float = 20.0,
         on_stop: str = "hold",
         state: PoseStateFile | None = None,
+        serial_number: str | None = None,
     ) -> None:
         super().__init__(
             calibration,
@@ -274,6 +280,9 @@ class FirmataBackend(PwmServoBackend):
         )
         self._serial_mod = import_extra("serial", "firmata")
         self.port = port
+        #: The board's USB serial number: where given, its port is looked up on every
+        #: connect (:func:`~armjog.backends.ports.port_of`), so a replug is found again.
+        self.serial_number = serial_number
         self.pins = dict(pins)
         self.baud_rate = baud_rate
         self.connect_timeout_s = connect_timeout_s
@@ -336,9 +345,10 @@ class FirmataBackend(PwmServoBackend):
     def _attempt_connect(self, attempt: _Attempt) -> None:
         """Open the port and wait for the board's version report (on the attempt's thread;
         touches nothing of the backend but the attempt)."""
+        path = port_of(self)
         try:
             ser = self._serial_mod.Serial(
-                self.port, self.baud_rate, timeout=0, write_timeout=self.io_timeout_s
+                path, self.baud_rate, timeout=0, write_timeout=self.io_timeout_s
             )
         except (OSError, ValueError, self._serial_mod.SerialException) as exc:
             raise BackendIOError(
@@ -472,7 +482,8 @@ def problems(config: Any) -> list[tuple[str, str]]:
     """Problems of the ``[backend]`` table and the joints' keys for Firmata."""
     r = KeyReader(config.backend, "backend", BACKEND_KEYS)
     r.unknown()
-    r.string("port", required=True)
+    serial_number = r.string("serial_number")
+    r.string("port", required=serial_number is None and "serial_number" not in r.table)
     r.integer("baud_rate", 57600, lo=300, hi=4_000_000)
     for key in ("connect_timeout_s", "io_timeout_s", "heartbeat_s"):
         r.number(key, 1.0)
@@ -493,7 +504,7 @@ def from_config(
     b = config.backend
     pins, _ = read_addresses(config.joints, *JOINT_ADDRESS)
     return FirmataBackend(
-        str(b["port"]),
+        str(b.get("port", "")),
         pins,
         calibration,
         clock,
@@ -504,4 +515,5 @@ def from_config(
         startup_speed_dps=float(b.get("startup_speed_dps", 20.0)),
         on_stop=str(b.get("on_stop", "hold")),
         state=state,
+        serial_number=b.get("serial_number"),
     )

@@ -18,6 +18,7 @@ SUBCOMMANDS = (
     "armjog.cli.calibrate_cmd",
     "armjog.cli.map_cmd",
     "armjog.cli.config_cmd",
+    "armjog.cli.ports_cmd",
     "armjog.cli.drive_cmd",
     "armjog.cli.gamepad_cmd",
     "armjog.cli.sim_cmd",
