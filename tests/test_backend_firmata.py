@@ -5,6 +5,7 @@ faults: a board that stops answering, a pulled cable, a reconnect."""
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import time
 
@@ -264,3 +265,18 @@ def test_the_servo_librarys_4_us_steps():
     for value in range(1900, 2900):
         sent = config_limit_us(value, "max")
         assert board_limit_us(sent, "max") == sent >= value
+
+
+def test_the_state_file_keeps_the_whole_us_that_were_sent(peer, tmp_path):
+    path = tmp_path / "state.json"
+    state = PoseStateFile(path, {n: f"pin {p}" for n, p in PINS.items()})
+    backend = make(peer, state=state)
+    backend.connect()
+    backend.write_targets({"alpha": 0.6123, "beta": 1.2345, "wrist": 0.0107})  # fractional µs
+    assert peer.wait_for(lambda: len(peer.pulses) == 3)
+    backend.stop()
+    backend.close()
+    saved = json.loads(path.read_text(encoding="utf-8"))["joints"]
+    with peer.lock:
+        assert {n: saved[n]["units"] for n in PINS} == {n: peer.pulses[p] for n, p in PINS.items()}
+    assert all(isinstance(saved[n]["units"], int) for n in PINS)

@@ -4,7 +4,8 @@ Hobby servos cannot report where they are, so the first pulse after a start move
 at their own full speed from wherever they are. If armjog knows what it sent last, and
 nobody moved the arm since, it can start from there and ramp slowly instead. The file is
 written atomically (write, then rename) on stop, close, and at most once a second while
-moving; each entry names the pin or channel so a rewired arm is not trusted.
+moving; each entry names the pin or channel so a rewired arm is not trusted. Pulses are
+kept in whole µs, as they are sent.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ class PoseStateFile:
         data = {
             "about": "armjog: last pulses sent to hobby servos; delete to forget",
             "joints": {
-                name: {"address": self.addresses.get(name, ""), "units": round(value, 2)}
+                name: {"address": self.addresses.get(name, ""), "units": round(value)}
                 for name, value in snapshot.items()
             },
         }
