@@ -7,9 +7,13 @@ reports at its full rate throughout, and reconnects once the board answers again
 from __future__ import annotations
 
 import itertools
+import json
+import math
 import subprocess
 import sys
 import time
+
+import pytest
 
 from peers.cli import PATIENT_CLI, finish, start_drive
 from peers.configs import HEAD, PWM_JOINTS
@@ -91,3 +95,31 @@ def test_check_config_says_which_pulse_ends_are_off_the_4_us_grid(tmp_path):
     assert "(2450 would become 2448)" in notes[1]
     assert "set pulse_max_us = 2448 or 2452" in notes[1]
     assert "set pulse_min_us = 548 or 552" in notes[0]
+
+
+def test_the_slow_start_reports_where_the_servos_are_driven(tmp_path):
+    """A state file says alpha's servo was left at 1500 µs (90°); the start pose is 60°.
+    While the slow start ramps it there (20°/s), the telemetry follows the pulses, not
+    the start pose the targets already are."""
+    arm = tmp_path / "arm.toml"
+    log = tmp_path / "log.jsonl"
+    joints = PWM_JOINTS.format(alpha_addr="pin = 9", beta_addr="pin = 10")
+    state = {
+        "joints": {
+            "alpha": {"address": "pin 9", "units": 1500},
+            "beta": {"address": "pin 10", "units": 1167},
+        }
+    }
+    (tmp_path / "arm.state.json").write_text(json.dumps(state), encoding="utf-8")
+    with FirmataPeer() as peer:
+        backend = BACKEND.format(port=peer.path) + 'state_file = "arm.state.json"\n'
+        arm.write_text(HEAD + joints + "\n[control]\nrate_hz = 50\n[backend]\n" + backend)
+        _, lines = finish(
+            start_drive(arm, [{"t": 0.0, "stop": True}, {"t": 2.5, "stop": True}], log), log
+        )
+    starting = [math.degrees(t["alpha"]) for t in lines if t["status"] == "starting"]
+    assert len(starting) > 20, [t["status"] for t in lines[:5]]
+    assert starting[0] > 89.0  # where the servo was, not the start pose
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(starting))
+    assert 59.9 < starting[-1] < 62.0
+    assert math.degrees(lines[-1]["alpha"]) == pytest.approx(60.0)

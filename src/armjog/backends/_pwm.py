@@ -239,6 +239,12 @@ class PwmServoBackend(HardwareBackend):
     def released(self) -> bool:
         return self._released and self.on_stop == "torque_off"
 
+    def driven_positions(self) -> dict[str, float] | None:
+        """The angles of the pulses last sent, while the slow start ramps."""
+        if not self.settling or set(self._sent) != set(self.joint_names):
+            return None
+        return self.calibration.model_from_units(self._sent)
+
     def status(self) -> dict[str, object]:
         return {
             "kind": self.kind,

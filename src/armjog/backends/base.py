@@ -79,6 +79,11 @@ class Backend(ABC):
     def connect(self) -> None:
         """Open the port or bus and make the joints ready. Must not move them."""
 
+    def driven_positions(self) -> dict[str, float] | None:
+        """While :attr:`settling`: the model angles (rad) the joints are being driven to
+        now, on their way to the targets; None where not settling or unknown."""
+        return None
+
     def read_positions(self) -> dict[str, float] | None:
         """Present joint angles in rad, or None where the hardware cannot report them."""
         return None

@@ -459,8 +459,25 @@ class JogLoop:
         mode = "move" if trajectory is not None and point is not None else "jog"
         progress = trajectory.progress() if trajectory is not None else None
         telemetry = self._telemetry(now, t, status, cmd, vx, vy, None, mode, progress)
+        if status_override == "starting":
+            telemetry.update(self._driven_now())
         self._publish(telemetry)
         return telemetry
+
+    def _driven_now(self) -> dict[str, Any]:
+        """During a slow start the targets are the start pose, but the servos are still
+        being driven toward it: the telemetry's angles, tip and joints say where."""
+        driven = self.backend.driven_positions()
+        if not driven or "alpha" not in driven or "beta" not in driven or self.controller is None:
+            return {}
+        x, y = self.controller.ws.tip(driven["alpha"], driven["beta"])
+        return {
+            "alpha": driven["alpha"],
+            "beta": driven["beta"],
+            "x": x,
+            "y": y,
+            "joints": {**self.targets, **driven},
+        }
 
     def _io_fault(self, now: float, cmd: Command, exc: BackendError) -> Telemetry:
         """Enter the fault state for a backend call that raised; that tick's telemetry."""
