@@ -100,3 +100,8 @@ def test_a_servo_resting_below_its_range(kind, below_deg, tmp_path):
     assert "servo id 1 (joint alpha)" in said[0]
     assert f"rests at {resting} ticks ({deg:.2f} deg)" in said[0]
     assert f"{-deg:.2f} deg below its calibrated range [1000, 3000] ticks" in said[0]
+    # the drive log has the backend's status (when it changed): the servo outside, then not
+    statuses = [t["backend"] for t in lines if "backend" in t]
+    assert "servo id 1 (joint alpha)" in statuses[0]["outside_range"]["alpha"]
+    assert statuses[-1]["outside_range"] == {}
+    assert len(statuses) <= len(lines) / 10

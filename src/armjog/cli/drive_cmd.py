@@ -64,19 +64,27 @@ class _Writer:
     """Writes telemetry lines; notes a closed pipe (``| head``) so the run can end.
 
     An arm with joints beyond the planar pair (a gripper, a wrist) gets their targets
-    too, as ``"joints": {name: rad}``, so a recording keeps what they did.
+    too, as ``"joints": {name: rad}``, so a recording keeps what they did. On hardware,
+    a line also has the backend's status (``"backend"``: faults, clamps, servos outside
+    their range) on the first tick and whenever it changed.
     """
 
     def __init__(self, out: IO[str], config: ArmConfig) -> None:
         self.out = out
         self.broken = False
         self.keys = log_keys(config)
+        self._status: object = None
 
     def __call__(self, telemetry: Telemetry) -> None:
         if self.broken:
             return
+        keys = self.keys
+        status = telemetry.get("backend")
+        if status and status.get("kind") != "sim" and status != self._status:
+            self._status = status
+            keys = (*keys, "backend")
         try:
-            self.out.write(log_line(telemetry, self.keys))
+            self.out.write(log_line(telemetry, keys))
         except BrokenPipeError:
             self.broken = True
             # Further writes, and the flush at exit, go nowhere instead of failing.
