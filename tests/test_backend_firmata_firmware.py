@@ -30,7 +30,8 @@ PINS = {"alpha": 9, "beta": 10}
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
+def host(tmp_path_factory) -> tuple[Path, Path]:
+    """The compiled simulator and the firmware image it runs."""
     image = firmware_image()
     return build_host(tmp_path_factory.mktemp("uno_sim")), image
 
