@@ -41,6 +41,10 @@ SHUTDOWN_WALL_FACTOR = 5.0
 #: Ticks between refreshes of the backend's status in telemetry.
 STATUS_EVERY_TICKS = 20
 
+#: Once a caller has sent :meth:`JogLoop.heartbeat`, a path being followed is stopped
+#: when the last heartbeat is older than this, s (the server sends one per state period).
+MOVE_HEARTBEAT_TIMEOUT_S = 0.25
+
 #: Command states the telemetry's status shows over any the motion has, at_limit too:
 #: the watchdog stopped the arm, or a command was refused. (A plain stop, or hobby
 #: servos still starting, give way to at_limit, which says more then.)
@@ -140,6 +144,8 @@ class JogLoop:
         self._status: dict[str, Any] = {}
         self._status_tick = 0
         self._trajectory_seq = -1
+        #: Clock time of the latest :meth:`heartbeat`; None: moves need none.
+        self._heartbeat_at: float | None = None
         #: Clock time of the first connect; telemetry's ``t`` counts from it.
         self.t0 = self.clock.now()
 
@@ -204,6 +210,12 @@ class JogLoop:
             )
         with self._lock:  # (within rounding of a limit: exactly on it)
             self._extra_goals[name] = min(j.max_rad, max(j.min_rad, float(angle_rad)))
+
+    def heartbeat(self) -> None:
+        """The caller is alive. After the first call, a path being followed is stopped
+        (as by :meth:`stop`) when no call came for :data:`MOVE_HEARTBEAT_TIMEOUT_S`: a move
+        holds no jog for the watchdog to see go stale."""
+        self._heartbeat_at = self.clock.now()
 
     @property
     def moving_on_path(self) -> bool:
@@ -390,6 +402,11 @@ class JogLoop:
         ctl = self.controller
         assert ctl is not None  # set by connect()
         now = self.clock.now()
+        beat = self._heartbeat_at
+        if self._trajectory is not None and beat is not None:
+            if now - beat > MOVE_HEARTBEAT_TIMEOUT_S:
+                log.warning("no heartbeat for %.2f s during a move: stopping it", now - beat)
+                self.stop(source="no heartbeat from the server", at=now)
         with self._lock:
             cmd = self._command
             trajectory = self._trajectory if self._trajectory_seq == cmd.seq else None

@@ -97,6 +97,15 @@ MAX_WAIT_S = 3600.0
 #: Gripper steps wait this long after the joint's ramp is done, s.
 GRIPPER_SETTLE_S = 0.05
 
+#: Deepest nesting of arrays and inline tables (a list of points nests 2 deep).
+MAX_NESTING = 20
+
+#: Most parts of a dotted key or table name (``step.arc`` has 2).
+MAX_KEY_PARTS = 16
+
+#: Most digits in one run of a number (a float's integer or fraction part).
+MAX_NUMBER_DIGITS = 100
+
 
 # ---------------------------------------------------------------------- errors
 @dataclass(frozen=True)
@@ -232,6 +241,87 @@ def _scan(raw: str, depth: int, in_string: str | None) -> tuple[int, str | None]
     return depth, in_string
 
 
+_BARE_KEY_CHARS = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
+def shape_problems(text: str) -> list[Problem]:
+    """What makes ``text`` costly to parse, found in one pass before any TOML parser
+    sees it: arrays or inline tables nested more than :data:`MAX_NESTING` deep, a
+    dotted key of more than :data:`MAX_KEY_PARTS` parts, a number of more than
+    :data:`MAX_NUMBER_DIGITS` digits (TOML parsers recurse on nesting, take time and
+    memory that grow with the square of a dotted key's length, and refuse integers
+    past 4300 digits with an error that has no line). At most one problem of each
+    kind, with its line. Strings and comments are skipped; time is linear in the text.
+    """
+    problems: dict[str, Problem] = {}
+
+    def note(kind: str, line: int, message: str) -> None:
+        problems.setdefault(kind, Problem(line, "", message))
+
+    depth = 0
+    in_string: str | None = None  # the delimiter of an open multi-line string
+    for number, raw in enumerate(text.splitlines(), start=1):
+        header = in_string is None and depth == 0 and raw.lstrip().startswith("[")
+        dots = digits = 0
+        i, n = 0, len(raw)
+        while i < n:
+            if in_string is not None:
+                j = raw.find(in_string, i)
+                if j < 0:
+                    break
+                i, in_string = j + 3, None
+                continue
+            c = raw[i]
+            if c == "#":
+                break
+            if c in "\"'":
+                if raw.startswith(c * 3, i):
+                    in_string = c * 3
+                    i += 3
+                    continue
+                j = i + 1
+                while j < n and raw[j] != c:
+                    j += 2 if c == '"' and raw[j] == "\\" else 1
+                i = j + 1
+                digits = 0
+                continue
+            if c.isdigit() or c == "_":
+                digits += 1
+                if digits > MAX_NUMBER_DIGITS:
+                    note(
+                        "digits",
+                        number,
+                        f"a number with more than {MAX_NUMBER_DIGITS} digits; positions are "
+                        "in m and speeds in m/s (e.g. 0.25)",
+                    )
+            else:
+                digits = 0
+            if c == ".":
+                dots += 1
+                if dots >= MAX_KEY_PARTS:
+                    note(
+                        "dots",
+                        number,
+                        f"a dotted key of more than {MAX_KEY_PARTS} parts; a program's keys "
+                        "have one or two (step.arc, program.speed_mps)",
+                    )
+            elif c not in _BARE_KEY_CHARS and c not in " \t":
+                dots = 0
+            if not header and c in "[{":
+                depth += 1
+                if depth > MAX_NESTING:
+                    note(
+                        "depth",
+                        number,
+                        f"arrays or inline tables nested more than {MAX_NESTING} deep; a "
+                        "program needs at most 2 (a list of points [[x, y], ...])",
+                    )
+            elif not header and c in "]}":
+                depth = max(0, depth - 1)
+            i += 1
+    return list(problems.values())
+
+
 # ---------------------------------------------------------------------- steps
 @dataclass(frozen=True)
 class Step:
@@ -333,6 +423,9 @@ def parse_program(text: str, source: str = "program") -> Program:
     Raises:
         ProgramError: listing every problem, each with its line and key.
     """
+    shape = shape_problems(text)
+    if shape:
+        raise ProgramError(shape, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -341,6 +434,12 @@ def parse_program(text: str, source: str = "program") -> Program:
         if not m and "end of document" in str(exc):
             line = len(text.splitlines())
         raise ProgramError([Problem(line, "", f"not valid TOML: {exc}")], source) from None
+    except (ValueError, RecursionError, MemoryError) as exc:  # past what the scan catches
+        reason = type(exc).__name__ if isinstance(exc, MemoryError) else str(exc)
+        raise ProgramError(
+            [Problem(0, "", f"cannot be read as a program ({reason}); keep it to plain steps")],
+            source,
+        ) from None
     keys = KeyLines(text)
     ck = _Checker(keys)
     for key in data:

@@ -24,6 +24,7 @@ import logging
 import math
 import mimetypes
 import re
+import threading
 from collections.abc import AsyncIterator, Awaitable, Callable, MutableMapping
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,7 @@ from armjog.server.session import (
     Session,
     client_label,
 )
+from armjog.server.worker import WorkerError
 
 log = logging.getLogger(__name__)
 
@@ -65,6 +67,13 @@ _SAFE_HOST = re.compile(r"[A-Za-z0-9.\-:\[\]]{1,255}")
 #: A page's name for its tab (``/ws?tab=…``), added to its label: two tabs on one
 #: machine are otherwise both "127.0.0.1 · Chrome on Linux".
 _TAB_NAME = re.compile(r"[A-Za-z0-9]{1,8}")
+
+#: A stop message as pages send it, recognised before any parsing.
+_STOP = re.compile(r'\s*\{\s*"type"\s*:\s*"stop"\s*\}\s*')
+_STOP_MAX_CHARS = 64
+
+#: The close code and reason every WebSocket gets when the server shuts down.
+SHUTDOWN_CLOSE = (1001, "the armjog server is shutting down")
 
 
 class ArmServer:
@@ -89,12 +98,37 @@ class ArmServer:
         self.jog_timeout_s = max(loop.config.command_timeout, schema.JOG_TIMEOUT_S)
         self.joint_jogs = JointJogs(loop, self.jog_timeout_s)
         self._broadcaster: asyncio.Task[None] | None = None
+        self._sockets: dict[Client, WebSocket] = {}
 
     # ------------------------------------------------------------------ lifecycle
     async def start(self) -> None:
+        # The worker process starts beside the server; a program request waits for it.
+        threading.Thread(target=self._start_worker, name="armjog-worker-start", daemon=True).start()
         self.picture = await asyncio.to_thread(workspace_picture, self.loop.config)
         self.loop.start()
         self._broadcaster = asyncio.create_task(self._broadcast(), name="armjog-broadcast")
+
+    def _start_worker(self) -> None:
+        try:
+            self.moves.worker.start()
+        except WorkerError as exc:  # the first program request tries again and says why
+            if not self.moves.worker.closed:
+                log.warning("the program worker did not start: %s", exc)
+
+    async def close_sockets(self, timeout_s: float = 1.0) -> None:
+        """Stop the arm and send every WebSocket a close frame (:data:`SHUTDOWN_CLOSE`);
+        called when the server starts to shut down, before uvicorn drops connections."""
+        self.loop.stop(source="server shutdown")
+        code, reason = SHUTDOWN_CLOSE
+
+        async def close(websocket: WebSocket) -> None:
+            with contextlib.suppress(Exception):  # already closed, or closing: fine
+                await websocket.close(code, reason)
+
+        sockets = list(self._sockets.values())
+        if sockets:
+            with contextlib.suppress(asyncio.TimeoutError):
+                await asyncio.wait_for(asyncio.gather(*(close(ws) for ws in sockets)), timeout_s)
 
     async def stop(self) -> None:
         self.loop.stop(source="server shutdown")
@@ -102,6 +136,7 @@ class ArmServer:
             self._broadcaster.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await self._broadcaster
+        await asyncio.to_thread(self.moves.worker.close)
         await asyncio.to_thread(self.loop.shutdown)
 
     # ------------------------------------------------------------------ state
@@ -141,6 +176,7 @@ class ArmServer:
         next_s = clock.time()
         last: tuple[Any, int] | None = None
         while True:
+            self.loop.heartbeat()  # a move stops by itself if these stop coming
             self._check_move_link()
             telemetry = self.loop.telemetry
             key = (telemetry.get("tick"), self.session.version)
@@ -211,6 +247,7 @@ class ArmServer:
         client.last_seen = asyncio.get_running_loop().time()
         log.info("client %d connected (%s) as %s", client.id, label, self.session.role_of(client))
         sender = asyncio.create_task(self._send_loop(websocket, client))
+        self._sockets[client] = websocket
         try:
             while True:
                 message = await websocket.receive()
@@ -218,9 +255,11 @@ class ArmServer:
                     break
                 client.last_seen = asyncio.get_running_loop().time()
                 self.handle(client, message.get("text"), message.get("bytes"))
+                await asyncio.sleep(0)  # a flood of frames must not starve the state stream
         except (WebSocketDisconnect, RuntimeError, OSError):
             pass
         finally:
+            self._sockets.pop(client, None)
             sender.cancel()
             if self.session.leave(client):
                 self._command("the driver disconnected")
@@ -238,7 +277,11 @@ class ArmServer:
                     await websocket.send_text(text)
 
     def handle(self, client: Client, text: str | None, data: bytes | None = None) -> None:
-        """Act on one frame from ``client``. Never raises; never blocks."""
+        """Act on one frame from ``client``. Never raises; never blocks. A stop is acted
+        on before anything else is done with the frame."""
+        if text is not None and len(text) <= _STOP_MAX_CHARS and _STOP.fullmatch(text):
+            self._stop(client)
+            return
         if text is None:
             size = len(data or b"")
             if size > schema.MAX_MESSAGE_BYTES:
@@ -497,11 +540,15 @@ class AccessMiddleware:
         if kind not in ("http", "websocket"):
             await self.app(scope, receive, send)
             return
+        # Headers are read once, linearly (the head's size is capped before this); the
+        # app never sees the Cookie header: only the token's cookie is looked for, here.
         headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in scope["headers"]}
+        scope = {**scope, "headers": [(k, v) for k, v in scope["headers"] if k != b"cookie"]}
         port = int((scope.get("server") or ("", 0))[1] or 0)
         query = scope.get("query_string", b"")
+        address = (scope.get("client") or ("?", 0))[0]
         if kind == "websocket":
-            decision = self.policy.check_websocket(query, headers, port)
+            decision = self.policy.check_websocket(query, headers, port, address)
             if not decision.allowed:
                 self.server.refused_sockets += 1
                 log.warning("WebSocket refused: %s", decision.reason)
@@ -511,7 +558,7 @@ class AccessMiddleware:
             await self.app(scope, receive, send)
             return
 
-        decision = self.policy.check_http(query, headers, port, scope.get("method", "GET"))
+        decision = self.policy.check_http(query, headers, port, scope.get("method", "GET"), address)
         if not decision.allowed:
             response = PlainTextResponse(
                 decision.reason + "\n", status_code=decision.status, headers=_SECURITY_HEADERS
@@ -519,9 +566,9 @@ class AccessMiddleware:
             await response(scope, receive, send)
             return
         set_cookie = None
-        if self.policy.token is not None and b"token=" in query:
+        if self.policy.token is not None and self.policy.token_in_query(query):
             set_cookie = (
-                f"{cookie_name(port)}={self.policy.token}; Path=/; HttpOnly; SameSite=Strict"
+                f"{cookie_name(port)}={self.policy.cookie(port)}; Path=/; HttpOnly; SameSite=Strict"
             )
             if scope.get("scheme") == "https":  # never sent back over plain http
                 set_cookie += "; Secure"

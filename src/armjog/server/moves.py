@@ -24,6 +24,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import itertools
+import logging
 import math
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
@@ -37,21 +38,23 @@ from armjog.errors import ArmjogError, InputError, PathError
 from armjog.moves.limits import PoseLimits
 from armjog.moves.paths import Arc, Line, Point, Segment, waypoint_path
 from armjog.moves.planner import Planner
-from armjog.moves.program import Program, ProgramError, parse_program
+from armjog.moves.program import Program, ProgramError, parse_program, plan_program, shape_problems
 from armjog.moves.service import (
     go_to,
     keyframes_to_program,
     polyline,
     preview_program,
     preview_target,
-    start_program,
 )
 from armjog.moves.trajectory import Timeline
 from armjog.server import schema
 from armjog.server.refusal import refusal
 from armjog.server.region import region_bounds
+from armjog.server.worker import Worker, WorkerError
 
 T = TypeVar("T")
+
+log = logging.getLogger(__name__)
 
 #: Most steps in a program.
 MAX_PROGRAM_STEPS = 1000
@@ -209,34 +212,76 @@ def program_bound_problems(
     return []
 
 
-def check_program_text(config: ArmConfig, text: str, source: str, start: Point) -> None:
-    """Refuse a program that is too large, or too costly to plan, before planning.
+def _problem_dicts(problems: Any) -> list[dict[str, Any]]:
+    return [{"line": p.line, "key": p.key, "message": p.message} for p in problems]
 
-    A program with problems of its own (syntax, keys) passes: the preview or the start
-    reports those with their lines.
 
-    Raises:
-        MoveRequestError: with the problems, each with its line and key.
+def check_program(
+    config: ArmConfig,
+    text: str,
+    source: str,
+    start: Point,
+    pose: dict[str, float],
+    preview: bool,
+) -> dict[str, Any]:
+    """Everything the server does with a program's text; run in the worker process.
+
+    In order: the text's shape (:func:`~armjog.moves.program.shape_problems`: nesting,
+    dotted keys, long numbers), its size, its problems (:func:`parse_program`), its
+    bounds (:func:`program_bound_problems`), then the plan from ``pose``. With
+    ``preview`` the answer is :func:`~armjog.moves.service.preview_program`'s; without,
+    the parsed :class:`Program` (the server plans it again where it runs, once it is
+    known to plan within the worker's limits).
+
+    Returns:
+        ``{"refused": (status, code, message, problems)}``, ``{"preview": {...}}`` or
+        ``{"program": Program}``.
     """
     size = len(text.encode("utf-8", "surrogatepass"))
     if size > schema.MAX_PROGRAM_BYTES:
         message = f"the program is {size} bytes; the limit is {schema.MAX_PROGRAM_BYTES} bytes"
-        raise MoveRequestError(
-            413, "too_large", message, [{"line": 0, "key": "", "message": message}]
-        )
+        return {
+            "refused": (413, "too_large", message, [{"line": 0, "key": "", "message": message}])
+        }
+    shape = shape_problems(text)
+    if shape:
+        return {"refused": (422, "unreadable", shape[0].format(source), _problem_dicts(shape))}
     try:
         program = parse_program(text, source)
-    except ProgramError:
-        return
+    except ProgramError as exc:
+        if preview:
+            return {
+                "preview": {
+                    "ok": False,
+                    "error": str(exc),
+                    "problems": _problem_dicts(exc.problems),
+                }
+            }
+        return {"refused": (422, "invalid_program", str(exc), _problem_dicts(exc.problems))}
     problems = program_bound_problems(config, program, start)
     if problems:
         first = problems[0]
-        raise MoveRequestError(
-            422,
-            "too_costly",
-            f"{source}:{first['line']}: {first['key']}: {first['message']}",
-            problems,
-        )
+        message = f"{source}:{first['line']}: {first['key']}: {first['message']}"
+        if preview:
+            return {"preview": {"ok": False, "error": message, "problems": problems}}
+        return {"refused": (422, "too_costly", message, problems)}
+    if preview:
+        return {"preview": preview_program(config, text, pose, source=source)}
+    try:
+        plan_program(program, config, pose)
+    except ProgramError as exc:
+        return {"refused": (422, "invalid_program", str(exc), _problem_dicts(exc.problems))}
+    return {"program": program}
+
+
+def warm_up() -> None:
+    """The worker's first call: import and run once what :func:`check_program` needs."""
+    from armjog.config import default_config
+
+    config = default_config()
+    check_program(
+        config, "[[step]]\nwait_s = 0.1\n", "warm-up", (0.0, 0.0), dict(config.start), True
+    )
 
 
 def timeline_path(timeline: Timeline) -> list[list[float]]:
@@ -245,6 +290,18 @@ def timeline_path(timeline: Timeline) -> list[list[float]]:
     if not plans:
         return []
     return polyline(np.concatenate([p.polyline() for p in plans]), MAX_PATH_POINTS)
+
+
+def _rest_pose(loop: JogLoop) -> dict[str, float]:
+    """The pose a move starts from: the loop's targets with the arm's measured alpha and
+    beta; PathError if the arm is not connected or not at rest."""
+    if loop.controller is None:
+        raise PathError("the arm is not connected yet", "start")
+    if not loop.at_rest():
+        raise PathError("the arm is moving; stop it first (a move starts from rest)", "start")
+    pose = dict(loop.targets)
+    pose["alpha"], pose["beta"] = loop.controller.alpha, loop.controller.beta
+    return pose
 
 
 # ---------------------------------------------------------------------- the move
@@ -270,11 +327,15 @@ class Moves:
 
     Args:
         loop: The jog loop; the only calls made on it are ``follow`` (through the
-            service functions), ``stop``, ``at_rest``, ``moving_on_path``, ``targets``.
+            service functions), ``stop``, ``at_rest``, ``moving_on_path``, ``targets``,
+            ``set_joint`` (a program's gripper steps) and ``controller`` (the rest pose).
+        worker: The worker process that parses and checks program text (one is made
+            if None).
     """
 
-    def __init__(self, loop: JogLoop) -> None:
+    def __init__(self, loop: JogLoop, worker: Worker | None = None) -> None:
         self.loop = loop
+        self.worker = worker or Worker(warm_up=warm_up)
         self.config = loop.config
         self.active: ActiveMove | None = None
         self._ids = itertools.count(1)
@@ -469,17 +530,52 @@ class Moves:
         return move
 
     async def preview_program(self, request: schema.ProgramRequest) -> dict[str, Any]:
-        """``preview_program``'s answer for the program from where the arm is."""
-        pose = self._pose()
-        try:
-            check_program_text(self.config, request.text, request.source, self._tip())
-        except MoveRequestError as exc:
-            if exc.status == 413:
-                raise
-            return {"ok": False, "error": exc.message, "problems": exc.problems or []}
-        return await self._in_thread(
-            lambda: preview_program(self.config, request.text, pose, source=request.source)
-        )
+        """``preview_program``'s answer for the program from where the arm is, worked out
+        in the worker process.
+
+        Raises:
+            MoveRequestError: too large (413), unreadable or too costly to check (422).
+        """
+        self._refuse_oversize(request.text)
+        answer = await self._check(request, preview=True)
+        preview: dict[str, Any] = answer["preview"]
+        return preview
+
+    def _refuse_oversize(self, text: str) -> None:
+        size = len(text) if len(text) * 4 <= schema.MAX_PROGRAM_BYTES else len(text.encode())
+        if size > schema.MAX_PROGRAM_BYTES:
+            message = f"the program is {size} bytes; the limit is {schema.MAX_PROGRAM_BYTES} bytes"
+            raise MoveRequestError(
+                413, "too_large", message, [{"line": 0, "key": "", "message": message}]
+            )
+
+    async def _check(self, request: schema.ProgramRequest, *, preview: bool) -> dict[str, Any]:
+        """:func:`check_program` in the worker process; its refusals raised, each logged
+        in one line."""
+        args = (self.config, request.text, request.source, self._tip(), self._pose(), preview)
+        async with self._planner():
+            try:
+                answer: dict[str, Any] = await asyncio.to_thread(
+                    self.worker.call, check_program, *args
+                )
+            except WorkerError as exc:
+                message = (
+                    f"{request.source}: checking the program was stopped: {exc}; "
+                    "split it into smaller programs"
+                )
+                answer = {
+                    "refused": (
+                        422,
+                        "too_costly",
+                        message,
+                        [{"line": 0, "key": "", "message": message}],
+                    )
+                }
+        if "refused" in answer:
+            status, code, message, problems = answer["refused"]
+            log.warning("program refused (%s): %s", code, message.splitlines()[0])
+            raise MoveRequestError(status, code, message, problems)
+        return answer
 
     async def _ready_to_start(self) -> None:
         """Wait (a little) for the arm to rest; refuse if a move is in progress."""
@@ -558,20 +654,24 @@ class Moves:
                 to rest, a command came while planning, or a problem in the program
                 (422, with every problem's line and key).
         """
-        check_program_text(self.config, request.text, request.source, self._tip())
+        self._refuse_oversize(request.text)
+        program: Program = (await self._check(request, preview=False))["program"]
+        loop = self.loop
+
+        def begin() -> Timeline:
+            plan = plan_program(program, loop.config, _rest_pose(loop), loop.set_joint)
+            timeline = plan.timeline()
+            loop.follow(timeline, source="program")
+            return timeline
+
         try:
-            program = parse_program(request.text, request.source)
-            name = program.name or request.source
             move = await self._start(
-                owner,
-                "program",
-                name,
-                lambda: start_program(self.loop, request.text, source=request.source),
-                len(program.steps),
+                owner, "program", program.name or request.source, begin, len(program.steps)
             )
         except ProgramError as exc:
-            problems = [{"line": p.line, "key": p.key, "message": p.message} for p in exc.problems]
-            raise MoveRequestError(422, "invalid_program", str(exc), problems) from None
+            raise MoveRequestError(
+                422, "invalid_program", str(exc), _problem_dicts(exc.problems)
+            ) from None
         except PathError as exc:  # the arm was not at rest after all
             raise MoveRequestError(409, "moving", str(exc)) from None
         return move

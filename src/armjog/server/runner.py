@@ -33,13 +33,11 @@ from armjog.control.loop import JogLoop, Telemetry
 from armjog.moves.telemetry import log_line
 from armjog.server.app import ArmServer, create_app
 from armjog.server.auth import TOKEN_PARAM, AccessPolicy, uvicorn_log_config
+from armjog.server.connections import MAX_CONNECTIONS, GuardedHttpProtocol
 
 #: Largest WebSocket frame uvicorn reads at all; larger closes the socket (1009).
 #: Frames up to this size but above the protocol's limit are refused politely.
 WS_MAX_FRAME_BYTES = 64 * 1024
-
-#: Most open connections (HTTP and WebSocket); more get HTTP 503.
-MAX_CONNECTIONS = 64
 
 #: Seconds to wait for connections to close at shutdown.
 GRACEFUL_SHUTDOWN_S = 3
@@ -178,18 +176,22 @@ def page_url(host: str, port: int, token: str | None = None, *, https: bool = Fa
 def uvicorn_config(
     app: Any, token: str | None, log_level: str = "warning", tls: TlsFiles | None = None
 ) -> uvicorn.Config:
-    """uvicorn settings for the armjog app: bounded frames and connections, no proxy
-    headers (nothing sits in front of it), logs with the token redacted, and with
-    ``tls`` https and wss only (plain http connections fail their handshake)."""
+    """uvicorn settings for the armjog app: bounded frames, request heads and connections
+    (:mod:`armjog.server.connections`), no proxy headers (nothing sits in front of it),
+    logs with the token redacted, and with ``tls`` https and wss only (plain http
+    connections fail their handshake)."""
     return uvicorn.Config(
         app,
+        http=GuardedHttpProtocol,
         log_config=uvicorn_log_config(token, log_level),
         log_level=log_level,
         access_log=True,
         proxy_headers=False,
         server_header=False,
         ws_max_size=WS_MAX_FRAME_BYTES,
-        limit_concurrency=MAX_CONNECTIONS,
+        # GuardedHttpProtocol keeps the connections within MAX_CONNECTIONS; uvicorn's own
+        # check (503 at a request) counts one more, so it never refuses first.
+        limit_concurrency=MAX_CONNECTIONS + 1,
         timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
         lifespan="on",
         ssl_certfile=None if tls is None else tls.cert,
@@ -348,6 +350,14 @@ class ArmUvicorn(uvicorn.Server):
         self.jog_loop = loop
         self.on_ready = on_ready
         self.signalled = False
+
+    async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
+        """Stop the arm and close every WebSocket with a close frame, then uvicorn's
+        shutdown (connections, then the app's lifespan)."""
+        arm_server = getattr(getattr(self.config.app, "state", None), "arm_server", None)
+        if isinstance(arm_server, ArmServer):
+            await arm_server.close_sockets()
+        await super().shutdown(sockets)
 
     async def startup(self, sockets: list[socket.socket] | None = None) -> None:
         await super().startup(sockets)

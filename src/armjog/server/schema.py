@@ -94,6 +94,10 @@ MOVE_LINK_TIMEOUT_S = 2.0
 #: within this.
 JOG_TIMEOUT_S = 0.25
 
+#: Largest jog velocity component a message may carry, m/s: far above any arm's
+#: ``max_tip_speed_mps`` (the loop caps the speed there), so only nonsense is refused.
+MAX_JOG_MPS = 10.0
+
 
 BodyT = TypeVar("BodyT", bound=BaseModel)
 
@@ -106,8 +110,18 @@ class JogMessage(_Message):
     """Move the tip with velocity (vx, vy), m/s; the loop limits the speed."""
 
     type: Literal["jog"]
-    vx: float = Field(allow_inf_nan=False, description="tip velocity along x, m/s")
-    vy: float = Field(allow_inf_nan=False, description="tip velocity along y, m/s")
+    vx: float = Field(
+        allow_inf_nan=False,
+        ge=-MAX_JOG_MPS,
+        le=MAX_JOG_MPS,
+        description="tip velocity along x, m/s",
+    )
+    vy: float = Field(
+        allow_inf_nan=False,
+        ge=-MAX_JOG_MPS,
+        le=MAX_JOG_MPS,
+        description="tip velocity along y, m/s",
+    )
 
 
 class JointJogMessage(_Message):
@@ -215,9 +229,35 @@ def parse_client_message(text: str) -> ParsedMessage:
         CommandError: saying what is wrong and what a right message looks like.
     """
     try:
-        return _ADAPTER.validate_json(text)
+        message: ParsedMessage = _ADAPTER.validate_json(text)
     except ValidationError as exc:
         raise CommandError(_explain(exc, text)) from None
+    twice = _key_given_twice(text)
+    if twice is not None:
+        raise CommandError(f"the key {twice!r} is given twice; give each key once")
+    return message
+
+
+class _TwiceError(Exception):
+    pass
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    keys = [key for key, _value in pairs]
+    if len(set(keys)) != len(keys):
+        raise _TwiceError(next(k for i, k in enumerate(keys) if k in keys[:i]))
+    return dict(pairs)
+
+
+def _key_given_twice(text: str) -> str | None:
+    """A key that an object in ``text`` (valid JSON, a small message) has twice, or None."""
+    try:
+        json.loads(text, object_pairs_hook=_unique_keys)
+    except _TwiceError as exc:
+        return str(exc)
+    except (ValueError, RecursionError):  # pragma: no cover - pydantic parsed it already
+        return None
+    return None
 
 
 def _explain(exc: ValidationError, text: str) -> str:
@@ -241,7 +281,12 @@ def _explain(exc: ValidationError, text: str) -> str:
         return f"{where}: missing {field!r}; {_keys_of(where)}"
     if kind in ("float_type", "finite_number", "float_parsing"):
         unit = "rad/s" if where == "joint_jog" else "m/s"
-        return f"{where}: {field} must be a finite number in {unit}, got {error['input']!r}"
+        return f"{where}: {field} must be a finite number in {unit}, got {_short(error['input'])}"
+    if kind in ("greater_than_equal", "less_than_equal") and where == "jog":
+        return (
+            f"{where}: {field} must be within -{MAX_JOG_MPS:g} to {MAX_JOG_MPS:g} m/s "
+            f"(the arm's speed limit caps it further), got {_short(error['input'])}"
+        )
     return f"{where}: {field}: {error['msg']}"
 
 
