@@ -21,6 +21,7 @@ from armjog.control.loop import JogLoop
 from armjog.errors import BackendIOError
 from armjog.moves.telemetry import LOG_KEYS
 from armjog.server import schema
+from armjog.server.auth import AccessPolicy
 from armjog.server.runner import BackgroundServer
 from browser_support import (
     TIMEOUT_S,
@@ -388,7 +389,9 @@ def test_off_loopback_every_request_needs_the_token() -> None:
         cookie = page.headers["set-cookie"]
         assert "HttpOnly" in cookie and "SameSite=Strict" in cookie
         assert "Secure" not in cookie  # plain http: a Secure cookie would never come back
-        jar = {f"armjog_token_{server.port}": TOKEN}
+        value = cookie.split(";", 1)[0].split("=", 1)[1]
+        assert TOKEN not in cookie and value == AccessPolicy(TOKEN, "0.0.0.0").cookie(server.port)
+        jar = {f"armjog_token_{server.port}": value}
         assert (
             httpx.get(server.base + "/api/state", cookies=jar, timeout=TIMEOUT_S).status_code == 200
         )
@@ -403,7 +406,7 @@ def test_off_loopback_every_request_needs_the_token() -> None:
         assert refused.value.response.status_code == 403
         with connect(ws_url(server, TOKEN), open_timeout=TIMEOUT_S) as ws:
             assert welcome(ws)["role"] == "driver"
-        header = {"cookie": f"armjog_token_{server.port}={TOKEN}"}
+        header = {"cookie": f"armjog_token_{server.port}={value}"}
         with connect(ws_url(server), additional_headers=header, open_timeout=TIMEOUT_S) as ws:
             assert welcome(ws)["role"] == "driver"
 

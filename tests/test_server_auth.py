@@ -5,18 +5,25 @@ from __future__ import annotations
 import io
 import logging
 import logging.config
+import secrets
+from pathlib import Path
 
 import pytest
 
 from armjog.server.auth import (
+    FREE_ATTEMPTS,
     AccessPolicy,
+    FailedAttempts,
     RedactToken,
     check_token,
     cookie_name,
+    cookie_value,
     generate_token,
     is_loopback_host,
     origin_matches,
+    read_token_file,
     redact,
+    token_bits,
     uvicorn_log_config,
 )
 
@@ -70,11 +77,90 @@ def test_generated_tokens_are_long_and_distinct() -> None:
 
 @pytest.mark.parametrize(
     ("token", "match"),
-    [("short", "at least 16 characters"), ("has space in it 12345", "may only contain")],
+    [
+        ("short", "too easy to guess"),
+        ("aaaaaaaaaaaaaaaa", "too easy to guess"),  # 16 characters: accepted before
+        ("a" * 64, "1 different"),
+        ("abcdefghij012345", "about 83 bits"),
+        ("has space in it 12345", "may only contain"),
+    ],
 )
 def test_bad_tokens_are_refused(token: str, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         check_token(token)
+
+
+@pytest.mark.parametrize(
+    "token",
+    [
+        secrets.token_urlsafe(16),  # 22 characters, 128 bits
+        secrets.token_hex(16),  # openssl rand -hex 16
+        "3f2b8c1e-9a4d-4e7b-8c2a-5d6e7f8a9b0c",  # a UUID
+    ],
+)
+def test_random_tokens_of_128_bits_are_accepted(token: str) -> None:
+    assert token_bits(token) >= 128
+    assert check_token(token) == token
+
+
+def test_the_token_file_gives_its_first_line(tmp_path: Path) -> None:
+    path = tmp_path / "token"
+    path.write_text(f"  {TOKEN}  \nsecond line\n")
+    assert read_token_file(str(path)) == TOKEN
+    path.write_text("\n")
+    with pytest.raises(ValueError, match="is empty"):
+        read_token_file(str(path))
+    with pytest.raises(ValueError, match="cannot read the token file"):
+        read_token_file(str(tmp_path / "missing"))
+
+
+@pytest.mark.parametrize(
+    ("header", "value"),
+    [
+        ("armjog_token_1=abc", "abc"),
+        ("x=1; armjog_token_1=abc; y=2", "abc"),
+        ('armjog_token_1="abc"', "abc"),
+        ("xarmjog_token_1=abc", None),  # another cookie whose name ends the same
+        ("armjog_token_12=abc", None),  # another port's
+        ("xarmjog_token_1=no; armjog_token_1=yes", "yes"),
+        ("", None),
+        ('x="' + "\\" * 45000 + '"', None),  # quadratic for http.cookies (CVE-2024-7592)
+    ],
+)
+def test_cookie_value_reads_only_the_one_cookie(header: str, value: str | None) -> None:
+    assert cookie_value(header, "armjog_token_1") == value
+
+
+def test_wrong_tokens_from_an_address_make_it_wait() -> None:
+    now = [0.0]
+    attempts = FailedAttempts(clock=lambda: now[0])
+    for _ in range(FREE_ATTEMPTS - 1):
+        attempts.failed("10.0.0.9")
+        assert attempts.wait_s("10.0.0.9") == 0.0
+    attempts.failed("10.0.0.9")
+    assert attempts.wait_s("10.0.0.9") == pytest.approx(1.0)
+    attempts.failed("10.0.0.9")
+    assert attempts.wait_s("10.0.0.9") == pytest.approx(2.0)
+    assert attempts.wait_s("10.0.0.10") == 0.0  # another address is not slowed
+    for _ in range(20):
+        attempts.failed("10.0.0.9")
+    assert attempts.wait_s("10.0.0.9") == pytest.approx(60.0)
+    attempts.succeeded("10.0.0.9")
+    assert attempts.wait_s("10.0.0.9") == 0.0
+
+
+def test_an_address_that_guessed_wrong_is_refused_unchecked_for_a_while() -> None:
+    policy = AccessPolicy(TOKEN, "0.0.0.0")
+    host = {"host": "192.168.1.5:8765"}
+    for _ in range(FREE_ATTEMPTS):
+        decision = policy.check_request(b"token=guess-0123456789abcdefgh", host, 8765, "10.0.0.9")
+        assert decision.status == 401
+    right = f"token={TOKEN}".encode()
+    decision = policy.check_request(right, host, 8765, "10.0.0.9")
+    assert decision.status == 429 and "try again in 1 s" in decision.reason
+    assert policy.check_websocket(right, host, 8765, "10.0.0.9").status == 429
+    assert policy.check_request(right, host, 8765, "10.0.0.10").allowed
+    assert policy.check_request(b"", host, 8765, "10.0.0.9").status == 401  # no try: no wait
 
 
 def test_binding_off_loopback_needs_a_token() -> None:
@@ -103,9 +189,16 @@ def test_token_policy_accepts_query_cookie_and_bearer() -> None:
     policy = AccessPolicy(TOKEN, "0.0.0.0")
     host = {"host": "192.168.1.5:8765"}
     assert policy.check_request(f"token={TOKEN}".encode(), host, 8765).allowed
+    cookie = policy.cookie(8765)
+    assert cookie is not None and TOKEN not in cookie
     assert policy.check_request(
-        b"", {**host, "cookie": f"other=1; {cookie_name(8765)}={TOKEN}"}, 8765
+        b"", {**host, "cookie": f"other=1; {cookie_name(8765)}={cookie}"}, 8765
     ).allowed
+    # The cookie is the token's HMAC: the token itself, or another port's, is no cookie.
+    assert not policy.check_request(
+        b"", {**host, "cookie": f"{cookie_name(8765)}={TOKEN}"}, 8765
+    ).allowed
+    assert policy.cookie(8766) != cookie
     assert policy.check_request(b"", {**host, "authorization": f"Bearer {TOKEN}"}, 8765).allowed
 
 
@@ -143,6 +236,13 @@ def test_websocket_origin_is_checked_even_with_the_token() -> None:
 
 def test_redact_removes_query_tokens_and_the_token() -> None:
     assert redact("GET /?token=abc&x=1 HTTP/1.1") == "GET /?token=<redacted>&x=1 HTTP/1.1"
+    encoded = "".join(f"%{ord(c):02x}" for c in TOKEN)
+    for text in (f"GET /?%74oken={encoded} HTTP/1.1", f"GET /x{encoded}y HTTP/1.1"):
+        out = redact(text, TOKEN)
+        assert TOKEN not in out and encoded not in out and "<redacted>" in out
+    twice = f"/?%2574oken=%25{'%25'.join(f'{ord(c):02x}' for c in TOKEN)}"
+    assert "<redacted>" in redact(twice, TOKEN) and TOKEN not in redact(twice, TOKEN)
+    assert redact("GET /static/a%20b.js HTTP/1.1", TOKEN) == "GET /static/a%20b.js HTTP/1.1"
     assert redact('"WebSocket /ws?token=abc"') == '"WebSocket /ws?token=<redacted>"'
     assert redact(f"Bearer {TOKEN}", TOKEN) == "Bearer <redacted>"
     assert redact("GET /static/app.js") == "GET /static/app.js"

@@ -109,11 +109,25 @@ def test_a_given_token_is_used_and_not_printed() -> None:
     assert TOKEN not in running.output
 
 
+def test_the_token_can_come_from_a_file(tmp_path: Path) -> None:
+    path = tmp_path / "token"
+    path.write_text(TOKEN + "\n")
+    with armjog("sim", "--no-browser", "--port", "0", "--token-file", str(path)) as running:
+        url = url_of(running)
+        assert httpx.get(url, timeout=TIMEOUT_S).status_code == 401
+        assert httpx.get(f"{url}?token={TOKEN}", timeout=TIMEOUT_S).status_code == 200
+        running.process.send_signal(signal.SIGTERM)
+        assert running.finish() == 0
+    assert TOKEN not in running.output
+
+
 @pytest.mark.parametrize(
     ("args", "rc", "message"),
     [
         (["serve", "--no-browser"], 2, "serve needs --config FILE"),
-        (["sim", "--no-browser", "--token", "short"], 2, "at least 16 characters"),
+        (["sim", "--no-browser", "--token", "short"], 2, "too easy to guess"),
+        (["sim", "--no-browser", "--token", "aaaaaaaaaaaaaaaa"], 2, "at least 128 bits"),
+        (["sim", "--no-browser", "--token-file", "no-such-file"], 2, "cannot read the token"),
         (["sim", "--no-browser", "--port", "70000"], 2, "within 0..65535"),
         (["serve", "--config", "nope.toml", "--no-browser"], 2, "cannot read"),
     ],

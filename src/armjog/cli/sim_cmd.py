@@ -3,10 +3,11 @@
 ``sim`` runs the built-in desk arm (or ``--config FILE``) on the simulated backend;
 ``serve`` runs a configured arm on its backend. Both bind 127.0.0.1 unless ``--host``
 says otherwise; any other address needs an access token, generated and printed in
-the URL unless ``--token`` or ``ARMJOG_TOKEN`` gives one. ``--tls-cert`` and
-``--tls-key`` serve https (and wss), which browsers need off localhost for the Gamepad
-API. ``--log FILE`` records every control tick as a JSON line, as ``armjog drive --log``
-does, for ``armjog teach``, ``armjog plot log`` and ``armjog animate``. Ctrl-C, SIGTERM
+the URL unless ``--token``, ``--token-file`` or ``ARMJOG_TOKEN`` gives one (at least
+128 bits). ``--tls-cert`` and ``--tls-key`` serve https (and wss), which browsers need
+off localhost for the Gamepad API. ``--log FILE`` records every control tick as a JSON
+line, as ``armjog drive --log`` does, for ``armjog teach``, ``armjog plot log`` and
+``armjog animate``. Ctrl-C, SIGTERM
 or SIGHUP stops the arm first, then closes the sockets and the backend, then the log.
 """
 
@@ -111,10 +112,18 @@ def _add_server_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_PORT,
         help=f"port (default {DEFAULT_PORT}; 0 picks a free one)",
     )
-    p.add_argument(
+    token = p.add_mutually_exclusive_group()
+    token.add_argument(
         "--token",
         metavar="TOKEN",
-        help="access token (default: $ARMJOG_TOKEN, else one is generated when needed)",
+        help="access token, at least 128 bits (22 random letters and digits); other users "
+        "of this machine can see it in ps, so prefer --token-file or $ARMJOG_TOKEN "
+        "(default: $ARMJOG_TOKEN, else one is generated when needed)",
+    )
+    token.add_argument(
+        "--token-file",
+        metavar="FILE",
+        help="read the access token from the first line of FILE",
     )
     p.add_argument(
         "--tls-cert",
@@ -152,14 +161,23 @@ def run_serve(args: argparse.Namespace) -> int:
 
 def _token(args: argparse.Namespace) -> tuple[str | None, bool]:
     """The token to use and whether it was generated here (then the URL shows it)."""
-    from armjog.server.auth import TOKEN_ENV, check_token, generate_token, is_loopback_host
+    from armjog.server.auth import (
+        TOKEN_ENV,
+        check_token,
+        generate_token,
+        is_loopback_host,
+        read_token_file,
+    )
 
-    given = args.token or os.environ.get(TOKEN_ENV) or None
-    if given is not None:
-        try:
+    try:
+        given = args.token or None
+        if given is None and args.token_file is not None:
+            given = read_token_file(args.token_file)
+        given = given or os.environ.get(TOKEN_ENV) or None
+        if given is not None:
             return check_token(given), False
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     if is_loopback_host(args.host):
         return None, False
     return generate_token(), True

@@ -42,8 +42,9 @@ SHUTDOWN_WALL_FACTOR = 5.0
 STATUS_EVERY_TICKS = 20
 
 #: Once a caller has sent :meth:`JogLoop.heartbeat`, a path being followed is stopped
-#: when the last heartbeat is older than this, s (the server sends one per state period).
-MOVE_HEARTBEAT_TIMEOUT_S = 0.25
+#: when the last heartbeat is older than this, s (the server sends one per state period,
+#: 20 ms; a loaded machine delays some by a few hundred ms).
+MOVE_HEARTBEAT_TIMEOUT_S = 0.5
 
 #: Command states the telemetry's status shows over any the motion has, at_limit too:
 #: the watchdog stopped the arm, or a command was refused. (A plain stop, or hobby
@@ -403,10 +404,13 @@ class JogLoop:
         assert ctl is not None  # set by connect()
         now = self.clock.now()
         beat = self._heartbeat_at
-        if self._trajectory is not None and beat is not None:
-            if now - beat > MOVE_HEARTBEAT_TIMEOUT_S:
-                log.warning("no heartbeat for %.2f s during a move: stopping it", now - beat)
-                self.stop(source="no heartbeat from the server", at=now)
+        if (
+            self._trajectory is not None
+            and beat is not None
+            and now - beat > MOVE_HEARTBEAT_TIMEOUT_S
+        ):
+            log.warning("no heartbeat for %.2f s during a move: stopping it", now - beat)
+            self.stop(source="no heartbeat from the server", at=now)
         with self._lock:
             cmd = self._command
             trajectory = self._trajectory if self._trajectory_seq == cmd.seq else None
