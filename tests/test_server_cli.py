@@ -109,6 +109,24 @@ def test_a_given_token_is_used_and_not_printed() -> None:
     assert TOKEN not in running.output
 
 
+def test_a_percent_encoded_token_is_accepted_and_never_logged() -> None:
+    encoded = "".join(f"%{ord(c):02x}" for c in TOKEN)
+    with armjog("sim", "--no-browser", "--port", "0", "-v", env={"ARMJOG_TOKEN": TOKEN}) as running:
+        port = int(url_of(running).rsplit(":", 1)[1].strip("/"))
+        with socket.create_connection(("127.0.0.1", port), timeout=TIMEOUT_S) as s:
+            s.sendall(
+                f"GET /?%74oken={encoded} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
+                "Connection: close\r\n\r\n".encode()
+            )
+            assert s.recv(64).startswith(b"HTTP/1.1 200")
+        running.wait_for(r'"GET /\?token=<redacted> HTTP/1.1" 200')  # the access log
+        running.process.send_signal(signal.SIGTERM)
+        assert running.finish() == 0, running.output
+    out = running.output
+    for form in (TOKEN, encoded, encoded.upper(), encoded[3:]):
+        assert form not in out, out
+
+
 def test_the_token_can_come_from_a_file(tmp_path: Path) -> None:
     path = tmp_path / "token"
     path.write_text(TOKEN + "\n")

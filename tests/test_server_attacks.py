@@ -1,0 +1,345 @@
+"""The server under attack, on a real uvicorn over loopback: inputs that used to stall
+its event loop (a quadratic cookie, a 1 MB header, a dotted-key program, silent
+sockets, deep nesting, huge integers) are each answered or refused at once while the
+state stream keeps its 50 Hz, and a STOP on the driver's socket stops a running program
+within 100 ms (plus braking) while the attack runs, measured from the loop's telemetry.
+
+Timings excuse the time this process's threads waited for a CPU (the server, its loop
+and these clients share one process on a loaded two-core machine), as the stream-rate
+tests in test_server_app.py do; the stalls these tests catch are the server's own work,
+which is CPU time, not waiting.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import json
+import logging
+import socket
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import httpx
+import pytest
+from websockets.sync.client import ClientConnection, connect
+
+from armjog.server import schema
+from armjog.server.runner import BackgroundServer
+from browser_support import TIMEOUT_S, recv_until, running_server, wait_at_rest, wait_until
+from peers.machine import process_thread_ids, run_queue_wait_s
+
+TOKEN = "attack-test-token-0123456789abcdef"
+
+#: Back and forth at x = -0.1 for about 10 s: a program still running when STOP comes.
+LONG = """\
+[program]
+name = "long"
+speed_mps = 0.08
+
+[[step]]
+move_to = [-0.10, 0.25]
+""" + "".join(f"\n[[step]]\nline_to = [-0.10, {y}]\n" for y in (0.15, 0.25, 0.15, 0.25, 0.15, 0.25))
+
+#: The issue's attacks, each as bytes or text.
+BACKSLASH_COOKIE = b'x="' + b"\\" * 45_000 + b'"'
+MANY_COOKIES = b"; ".join(b"c%d=v" % i for i in range(100_000))  # about 1 MB
+DOTTED_PROGRAM = "[[step]]\n" + "a" + ".a" * 32_700 + " = 1"  # 64 KiB
+DEEP_PROGRAM = "[[step]]\nmove_to = " + "[" * 1000 + "]" * 1000
+HUGE_INT_PROGRAM = "[[step]]\nwait_s = " + "9" * 5000
+
+#: A request is answered, or a STOP takes effect, within this, s (plus CPU waits).
+WITHIN_S = 0.1
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[BackgroundServer]:
+    with running_server(token=TOKEN) as s:
+        yield s
+
+
+def rss_bytes() -> int:
+    with open("/proc/self/statm", encoding="ascii") as f:
+        return int(f.read().split()[1]) * 4096
+
+
+# ---------------------------------------------------------------------- the driver
+class Driver:
+    """The driver's socket: a thread reads every message (arrival times of the states)
+    and sends "alive" as the page does; the loop's every tick is recorded too."""
+
+    def __init__(self, server: BackgroundServer) -> None:
+        self.server = server
+        self._stack = contextlib.ExitStack()
+        self.ws: ClientConnection = self._stack.enter_context(
+            connect(
+                f"{server.base.replace('http://', 'ws://')}/ws?token={TOKEN}",
+                open_timeout=TIMEOUT_S,
+                max_queue=None,
+            )
+        )
+        hello = recv_until(self.ws, lambda m: m["type"] == "welcome")
+        assert hello["role"] == "driver", "another client drives"
+        self.key = recv_until(self.ws, lambda m: m["type"] == "client_key")["key"]
+        self.states: list[float] = []
+        self.ticks: list[dict[str, Any]] = []
+        self._done = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._read, daemon=True),
+            threading.Thread(target=self._beat, daemon=True),
+        ]
+        server.loop.add_listener(self.ticks.append)
+        for thread in self._threads:
+            thread.start()
+
+    def _read(self) -> None:
+        with contextlib.suppress(Exception):
+            while not self._done.is_set():
+                if json.loads(self.ws.recv(timeout=TIMEOUT_S))["type"] == "state":
+                    self.states.append(time.monotonic())
+
+    def _beat(self) -> None:
+        while not self._done.wait(0.25):
+            with contextlib.suppress(Exception):
+                self.ws.send('{"type": "alive"}')
+
+    def close(self) -> None:
+        self._done.set()
+        self.server.loop.remove_listener(self.ticks.append)
+        self._stack.close()
+        for thread in self._threads:
+            thread.join(TIMEOUT_S)
+
+    def start_program(self) -> None:
+        response = httpx.post(
+            self.server.base + "/api/program/start",
+            json={"text": LONG, "source": "long.program.toml"},
+            headers={schema.CLIENT_KEY_HEADER: self.key, "authorization": f"Bearer {TOKEN}"},
+            timeout=TIMEOUT_S,
+        )
+        assert response.status_code == 200, response.text
+        wait_until(
+            lambda: self.server.loop.telemetry.get("mode") == "move",
+            what="the program to move the arm",
+        )
+
+    def stop_latency_s(self) -> tuple[float, float]:
+        """Send STOP; (the time until the loop's telemetry shows it acted on it, the
+        time until the arm was at rest after that), s."""
+        loop = self.server.loop
+        sent = loop.clock.now()
+        self.ws.send('{"type": "stop"}')
+        acted = wait_until(
+            lambda: next(
+                (t for t in list(self.ticks) if t["t"] + loop.t0 > sent and t["mode"] == "jog"),
+                None,
+            ),
+            what="the program to stop",
+        )
+        rest = wait_until(
+            lambda: next(
+                (
+                    t
+                    for t in list(self.ticks)
+                    if t["tick"] > acted["tick"] and t["alpha_rate"] == t["beta_rate"] == 0.0
+                ),
+                None,
+            ),
+            what="the arm to come to rest",
+        )
+        return acted["t"] + loop.t0 - sent, rest["t"] - acted["t"]
+
+
+@contextlib.contextmanager
+def driving(server: BackgroundServer) -> Iterator[Driver]:
+    wait_at_rest(server)
+    driver = Driver(server)
+    try:
+        yield driver
+    finally:
+        driver.close()
+
+
+def longest_gap_s(arrivals: list[float], start: float, end: float) -> float:
+    inside = [t for t in arrivals if start <= t <= end]
+    edges = [start, *inside, end]
+    return max(b - a for a, b in itertools.pairwise(edges))
+
+
+# ---------------------------------------------------------------------- the attacks
+def raw_request(server: BackgroundServer, head: bytes) -> tuple[float, bytes]:
+    """Send ``head`` on a fresh connection; (seconds until the answer or the close,
+    the answer's first bytes)."""
+    with socket.create_connection(("127.0.0.1", server.port), timeout=TIMEOUT_S) as s:
+        start = time.monotonic()
+        with contextlib.suppress(OSError):  # a refusal may close before all is sent
+            s.sendall(head)
+        try:
+            answer = s.recv(64)
+        except OSError:
+            answer = b""
+        return time.monotonic() - start, answer
+
+
+def get_with(server: BackgroundServer, header: bytes) -> bytes:
+    host = b"127.0.0.1:%d" % server.port
+    return b"GET /api/state HTTP/1.1\r\nHost: " + host + b"\r\n" + header + b"\r\n\r\n"
+
+
+def preview(server: BackgroundServer, text: str) -> httpx.Response:
+    return httpx.post(
+        server.base + "/api/program/preview",
+        json={"text": text},
+        headers={"authorization": f"Bearer {TOKEN}"},
+        timeout=60.0,
+    )
+
+
+class Attack:
+    """Runs ``once`` over and over in a thread until stopped; records each run's time
+    and result."""
+
+    def __init__(self, once: Callable[[], Any]) -> None:
+        self.once = once
+        self.runs: list[tuple[float, Any]] = []
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._done.is_set():
+            start = time.monotonic()
+            result = self.once()
+            self.runs.append((time.monotonic() - start, result))
+
+    def __enter__(self) -> Attack:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._done.set()
+        self._thread.join(60.0)
+
+
+def attack_of(name: str, server: BackgroundServer) -> Callable[[], Any]:
+    if name == "backslash cookie":
+        return lambda: raw_request(server, get_with(server, b"Cookie: " + BACKSLASH_COOKIE))
+    if name == "1 MB of cookies":
+        return lambda: raw_request(server, get_with(server, b"Cookie: " + MANY_COOKIES))
+    if name == "dotted-key program":
+        return lambda: preview(server, DOTTED_PROGRAM).status_code
+    if name == "deep nesting":
+        return lambda: preview(server, DEEP_PROGRAM).status_code
+    if name == "huge integer":
+        return lambda: preview(server, HUGE_INT_PROGRAM).status_code
+    raise ValueError(name)
+
+
+ATTACKS = [
+    "backslash cookie",
+    "1 MB of cookies",
+    "dotted-key program",
+    "deep nesting",
+    "huge integer",
+]
+
+
+@pytest.mark.parametrize("name", ATTACKS)
+def test_stop_gets_through_and_the_stream_keeps_its_rate_under_attack(
+    server: BackgroundServer, name: str
+) -> None:
+    with driving(server) as driver:
+        driver.start_program()
+        threads = process_thread_ids()
+        waited0 = run_queue_wait_s(threads)
+        rss0 = rss_bytes()
+        start = time.monotonic()
+        with Attack(attack_of(name, server)) as attack:
+            wait_until(lambda: attack.runs, what="the attack's first answer")
+            time.sleep(0.2)
+            acted_s, braking_s = driver.stop_latency_s()
+            rss1 = rss_bytes()
+            time.sleep(0.2)
+        end = time.monotonic()
+        waited = run_queue_wait_s(threads) - waited0
+        gap = longest_gap_s(driver.states, start, end)
+    excuse = f"(this process's threads waited {waited:.2f} s for a CPU meanwhile)"
+    assert acted_s <= WITHIN_S + waited, f"STOP took {acted_s * 1e3:.0f} ms to act {excuse}"
+    assert braking_s < 1.0, f"the arm braked for {braking_s:.2f} s"
+    assert gap <= WITHIN_S + waited, f"the state stream stopped for {gap:.2f} s {excuse}"
+    slowest = max(run for run, _result in attack.runs)
+    if name in ("backslash cookie", "1 MB of cookies"):
+        assert slowest <= WITHIN_S + waited, f"a request took {slowest:.2f} s {excuse}"
+        answers = {result[1][:12] for _run, result in attack.runs}
+        assert answers <= {b"HTTP/1.1 401", b"HTTP/1.1 431", b""}, answers
+    else:
+        assert {result for _run, result in attack.runs} == {422}
+    assert rss1 - rss0 < 100 * 2**20, f"the server grew by {(rss1 - rss0) / 2**20:.0f} MB"
+
+
+def test_silent_sockets_do_not_lock_out_a_new_client(server: BackgroundServer) -> None:
+    with driving(server) as driver:
+        driver.start_program()
+        silent = [
+            socket.create_connection(("127.0.0.1", server.port), timeout=TIMEOUT_S)
+            for _ in range(64)
+        ]
+        try:
+            time.sleep(0.2)  # all of them accepted
+            threads = process_thread_ids()
+            waited0 = run_queue_wait_s(threads)
+            start = time.monotonic()
+            page = httpx.get(f"{server.base}/?token={TOKEN}", timeout=TIMEOUT_S)
+            loaded_s = time.monotonic() - start
+            state = httpx.get(
+                server.base + "/api/state",
+                headers={"authorization": f"Bearer {TOKEN}"},
+                timeout=TIMEOUT_S,
+            )
+            acted_s, braking_s = driver.stop_latency_s()
+            waited = run_queue_wait_s(threads) - waited0
+        finally:
+            for s in silent:
+                s.close()
+    assert page.status_code == 200 and "<html" in page.text.lower()
+    assert state.status_code == 200
+    excuse = f"(this process's threads waited {waited:.2f} s for a CPU meanwhile)"
+    assert loaded_s <= 1.0 + waited, f"the page took {loaded_s:.2f} s {excuse}"
+    assert acted_s <= WITHIN_S + waited, f"STOP took {acted_s * 1e3:.0f} ms to act {excuse}"
+    assert braking_s < 1.0
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "words"),
+    [
+        (DEEP_PROGRAM, 2, "nested more than 20 deep"),
+        (HUGE_INT_PROGRAM, 2, "more than 100 digits"),
+        (DOTTED_PROGRAM, 2, "dotted key of more than 16 parts"),
+    ],
+    ids=["deep nesting", "huge integer", "dotted key"],
+)
+def test_unreadable_programs_are_refused_with_their_line_and_one_log_line(
+    server: BackgroundServer,
+    text: str,
+    line: int,
+    words: str,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.WARNING)
+    with driving(server) as driver:
+        for path in ("/api/program/preview", "/api/program/start"):
+            caplog.clear()
+            response = httpx.post(
+                server.base + path,
+                json={"text": text, "source": "bad.program.toml"},
+                headers={"authorization": f"Bearer {TOKEN}", schema.CLIENT_KEY_HEADER: driver.key},
+                timeout=TIMEOUT_S,
+            )
+            body = response.json()
+            assert response.status_code == 422 and body["code"] == "unreadable", body
+            assert f"bad.program.toml:{line}: " in body["error"] and words in body["error"]
+            assert body["problems"][0]["line"] == line
+            records = [r for r in caplog.records if r.name.startswith(("armjog", "uvicorn"))]
+            assert len(records) == 1, [r.getMessage() for r in records]
+            assert records[0].exc_info is None and words in records[0].getMessage()
