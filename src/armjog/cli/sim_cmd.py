@@ -17,9 +17,11 @@ import argparse
 import contextlib
 import math
 import os
+import signal
 import sys
 import threading
 import webbrowser
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from armjog.cli.common import (
@@ -213,7 +215,35 @@ def _open_log(args: argparse.Namespace, config: ArmConfig) -> TelemetryLog | Non
         raise cannot_write_log(args.log, exc) from None
 
 
+@contextlib.contextmanager
+def _signals_noted(requested: threading.Event) -> Iterator[None]:
+    """Within it, SIGTERM and SIGHUP only set ``requested``: one that arrives while the
+    server is being set up (before uvicorn handles them) ends it cleanly once it has
+    started, instead of killing the process."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    names = [n for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    previous = {n: signal.signal(getattr(signal, n), lambda *_: requested.set()) for n in names}
+    try:
+        yield
+    finally:
+        for n, handler in previous.items():
+            signal.signal(getattr(signal, n), handler)
+
+
 def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None) -> int:
+    requested = threading.Event()
+    with _signals_noted(requested):
+        return _serve_noted(args, config, backend_kind, requested)
+
+
+def _serve_noted(
+    args: argparse.Namespace,
+    config: ArmConfig,
+    backend_kind: str | None,
+    stop_requested: threading.Event,
+) -> int:
     try:
         from armjog.server.runner import ArmUvicorn, bind, page_url, uvicorn_config
     except ImportError as exc:  # pragma: no cover - the web extra is missing
@@ -290,7 +320,12 @@ def _serve(args: argparse.Namespace, config: ArmConfig, backend_kind: str | None
                 threading.Thread(target=webbrowser.open, args=(open_url,), daemon=True).start()
 
         level = "info" if args.verbose else "warning"
-        server = ArmUvicorn(uvicorn_config(app, token, level, tls), loop, on_ready=ready)
+        server = ArmUvicorn(
+            uvicorn_config(app, token, level, tls),
+            loop,
+            on_ready=ready,
+            stop_requested=stop_requested,
+        )
         server.run(sockets=[sock])
         # The app's lifespan shut the loop down, unless startup failed or a second
         # Ctrl-C cut the shutdown short: then do it here (it is safe to repeat).

@@ -338,6 +338,8 @@ class ArmUvicorn(uvicorn.Server):
         config: uvicorn settings (see :func:`uvicorn_config`).
         loop: The jog loop to stop.
         on_ready: Called once the server accepts connections.
+        stop_requested: Set by a signal that came before uvicorn handled them: the
+            server then shuts down as soon as it has started.
     """
 
     def __init__(
@@ -345,10 +347,12 @@ class ArmUvicorn(uvicorn.Server):
         config: uvicorn.Config,
         loop: JogLoop,
         on_ready: Callable[[], None] | None = None,
+        stop_requested: threading.Event | None = None,
     ) -> None:
         super().__init__(config)
         self.jog_loop = loop
         self.on_ready = on_ready
+        self.stop_requested = stop_requested
         self.signalled = False
 
     async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
@@ -361,6 +365,8 @@ class ArmUvicorn(uvicorn.Server):
 
     async def startup(self, sockets: list[socket.socket] | None = None) -> None:
         await super().startup(sockets)
+        if self.stop_requested is not None and self.stop_requested.is_set():
+            self.handle_exit(signal.SIGTERM, None)
         if not self.should_exit and self.on_ready is not None:
             self.on_ready()
 
