@@ -6,9 +6,12 @@ stops the arm and closes the backend (:meth:`~armjog.control.loop.JogLoop.shutdo
 It uses only the loop's thread-safe calls (``jog``, ``stop``, ``reject``, and
 ``follow`` through :mod:`armjog.server.moves`) and reads ``loop.telemetry``, the
 latest tick's dict, which the loop replaces and never mutates. Nothing here blocks the
-event loop: the loop runs in its own thread, the workspace picture and every plan are
-computed in a worker thread, and each socket has one sender task that sends only the
-newest state, so a slow client costs one pending message.
+event loop, nor parses untrusted input beyond a bounded, linear read (the rule in
+:mod:`armjog.server`): the loop runs in its own thread, program text goes to the worker
+process, the workspace picture and the plans are computed in threads, the Cookie header
+is read for one name only and never reaches the app, a stop is acted on before a
+message is parsed, and each socket has one sender task that sends only the newest
+state, so a slow client costs one pending message.
 
 Moves start over HTTP (a program is larger than a socket message); the requests that
 move the arm carry the driver socket's key (:data:`schema.CLIENT_KEY_HEADER`), so only

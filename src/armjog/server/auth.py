@@ -18,8 +18,14 @@ The policy, in the order :class:`AccessPolicy` applies it:
    type no other site's form can send and a script of another site can only send
    after a CORS check this server never passes.
 
-The token is compared in constant time, and :class:`RedactToken` keeps it out of
-every log line uvicorn writes (:func:`uvicorn_log_config`).
+The token must have at least :data:`MIN_TOKEN_BITS` (an estimate from its length and
+characters); it is compared in constant time; an address that sent
+:data:`FREE_ATTEMPTS` wrong tokens waits, longer with each further one, before its
+next try is even checked (:class:`FailedAttempts`, 429 meanwhile; nothing sleeps). The
+page's cookie is named per port and holds an HMAC of the token, not the token (a
+browser sends a host's cookies to every port on it). :class:`RedactToken` keeps the
+token, percent-encoded too, out of every log line uvicorn writes
+(:func:`uvicorn_log_config`).
 """
 
 from __future__ import annotations
