@@ -87,3 +87,27 @@ def test_server_messages_are_json() -> None:
 def test_a_jog_message_fits_the_size_limit_many_times_over() -> None:
     text = json.dumps({"type": "jog", "vx": -0.123456789012345678, "vy": 1.0e-300})
     assert len(text.encode()) * 10 < schema.MAX_MESSAGE_BYTES
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('{"type": "jog", "vx": 0.1, "vy": 0, "vx": 5}', "the key 'vx' is given twice"),
+        ('{"type": "stop", "type": "stop"}', "the key 'type' is given twice"),
+        ('{"type": "jog", "type": "stop", "vx": 0, "vy": 0}', "given twice"),
+    ],
+)
+def test_a_key_given_twice_is_refused(text: str, match: str) -> None:
+    with pytest.raises(CommandError, match=match):
+        parse_client_message(text)
+
+
+@pytest.mark.parametrize("value", ["1.4e308", "-11", "10.000001", "1" + "0" * 300])
+def test_a_jog_beyond_any_arm_is_refused(value: str) -> None:
+    text = f'{{"type": "jog", "vx": 0.0, "vy": {value}}}'
+    with pytest.raises(CommandError, match=r"jog: vy must be within -10 to 10 m/s") as refused:
+        parse_client_message(text)
+    assert len(str(refused.value)) < 160  # the value is shortened, not echoed whole
+    assert parse_client_message('{"type": "jog", "vx": -10, "vy": 10}') == JogMessage(
+        type="jog", vx=-10.0, vy=10.0
+    )

@@ -228,13 +228,13 @@ def parse_client_message(text: str) -> ParsedMessage:
     Raises:
         CommandError: saying what is wrong and what a right message looks like.
     """
+    twice = _key_given_twice(text)
+    if twice is not None:
+        raise CommandError(f"the key {twice!r} is given twice; give each key once")
     try:
         message: ParsedMessage = _ADAPTER.validate_json(text)
     except ValidationError as exc:
         raise CommandError(_explain(exc, text)) from None
-    twice = _key_given_twice(text)
-    if twice is not None:
-        raise CommandError(f"the key {twice!r} is given twice; give each key once")
     return message
 
 
@@ -250,12 +250,13 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 
 
 def _key_given_twice(text: str) -> str | None:
-    """A key that an object in ``text`` (valid JSON, a small message) has twice, or None."""
+    """A key that an object in ``text`` (a small message) has twice, or None (also for
+    text that is not JSON: the validation says what is wrong with it)."""
     try:
         json.loads(text, object_pairs_hook=_unique_keys)
     except _TwiceError as exc:
         return str(exc)
-    except (ValueError, RecursionError):  # pragma: no cover - pydantic parsed it already
+    except (ValueError, RecursionError):
         return None
     return None
 
