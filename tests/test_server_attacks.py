@@ -84,6 +84,7 @@ class Driver:
         assert hello["role"] == "driver", "another client drives"
         self.key = recv_until(self.ws, lambda m: m["type"] == "client_key")["key"]
         self.states: list[float] = []
+        self.notices: list[dict[str, Any]] = []
         self.ticks: list[dict[str, Any]] = []
         self._done = threading.Event()
         self._threads = [
@@ -97,8 +98,11 @@ class Driver:
     def _read(self) -> None:
         with contextlib.suppress(Exception):
             while not self._done.is_set():
-                if json.loads(self.ws.recv(timeout=TIMEOUT_S))["type"] == "state":
+                message = json.loads(self.ws.recv(timeout=TIMEOUT_S))
+                if message["type"] == "state":
                     self.states.append(time.monotonic())
+                else:
+                    self.notices.append(message)
 
     def _beat(self) -> None:
         while not self._done.wait(0.25):
@@ -343,3 +347,16 @@ def test_unreadable_programs_are_refused_with_their_line_and_one_log_line(
             records = [r for r in caplog.records if r.name.startswith(("armjog", "uvicorn"))]
             assert len(records) == 1, [r.getMessage() for r in records]
             assert records[0].exc_info is None and words in records[0].getMessage()
+
+
+def test_a_huge_jog_is_refused_and_never_echoed_in_the_telemetry(server: BackgroundServer) -> None:
+    with driving(server) as driver:
+        driver.ws.send('{"type": "jog", "vx": 1.4e308, "vy": 0.0}')
+        error = wait_until(
+            lambda: next((m for m in list(driver.notices) if m["type"] == "error"), None),
+            what="the refusal",
+        )
+        time.sleep(0.1)
+        commanded = [abs(t["cmd_vx"]) for t in list(driver.ticks)]
+    assert error["code"] == "invalid" and "within -10 to 10 m/s" in error["message"]
+    assert commanded and max(commanded) == 0.0
