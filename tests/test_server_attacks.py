@@ -24,6 +24,7 @@ from typing import Any
 
 import httpx
 import pytest
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from armjog.server import schema
@@ -360,3 +361,20 @@ def test_a_huge_jog_is_refused_and_never_echoed_in_the_telemetry(server: Backgro
         commanded = [abs(t["cmd_vx"]) for t in list(driver.ticks)]
     assert error["code"] == "invalid" and "within -10 to 10 m/s" in error["message"]
     assert commanded and max(commanded) == 0.0
+
+
+def test_every_socket_gets_a_close_frame_on_shutdown() -> None:
+    with contextlib.ExitStack() as stack:
+        server = stack.enter_context(running_server())
+        url = server.base.replace("http://", "ws://") + "/ws"
+        sockets = [stack.enter_context(connect(url, open_timeout=TIMEOUT_S)) for _ in range(3)]
+        for ws in sockets:
+            recv_until(ws, lambda m: m["type"] == "welcome")
+        server.stop()
+        for ws in sockets:
+            with pytest.raises(ConnectionClosed) as closed:
+                while True:
+                    ws.recv(timeout=TIMEOUT_S)
+            assert closed.value.rcvd is not None, "no close frame came"
+            assert closed.value.rcvd.code == 1001
+            assert closed.value.rcvd.reason == "the armjog server is shutting down"

@@ -7,8 +7,12 @@ shared by several clients needs around it:
   than :data:`MAX_PROGRAM_STEPS` steps or one whose path is longer than
   :data:`MAX_PATH_REACHES` reaches is refused before anything is sampled (the planner
   samples a path every 0.2% of the reach, so its cost grows with the path's length);
-- **one plan at a time**, in a worker thread, so the event loop never blocks, with at
-  most :data:`MAX_WAITING_PLANS` requests waiting (more get :class:`MoveRequestError` "busy");
+- **program text only in the worker process** (:mod:`armjog.server.worker`:
+  :func:`check_program` checks its shape, parses, bounds and plans it there, within a
+  time and a memory limit); the server plans a program it starts again in a thread,
+  once the worker has planned it within those limits, and plans go-to moves in a thread;
+- **one plan at a time**, so the event loop never blocks, with at most
+  :data:`MAX_WAITING_PLANS` requests waiting (more get :class:`MoveRequestError` "busy");
 - **stop wins**: a stop or jog that arrives while a move is being planned cancels it
   (:meth:`Moves.note_command` is called for every command the server gives the loop;
   a plan started before the latest one is stopped as soon as it has started);
@@ -226,8 +230,8 @@ def check_program(
 ) -> dict[str, Any]:
     """Everything the server does with a program's text; run in the worker process.
 
-    In order: the text's shape (:func:`~armjog.moves.program.shape_problems`: nesting,
-    dotted keys, long numbers), its size, its problems (:func:`parse_program`), its
+    In order: the text's size, its shape (:func:`~armjog.moves.program.shape_problems`:
+    nesting, dotted keys, long numbers), its problems (:func:`parse_program`), its
     bounds (:func:`program_bound_problems`), then the plan from ``pose``. With
     ``preview`` the answer is :func:`~armjog.moves.service.preview_program`'s; without,
     the parsed :class:`Program` (the server plans it again where it runs, once it is
