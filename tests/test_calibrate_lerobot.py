@@ -14,11 +14,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
 
 from armjog.backends import registry
 from armjog.backends.calibration import read_calibration
 from armjog.config import load_config
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # the package's own fallback (pyproject: tomli before 3.11)
+    import tomli as tomllib
 
 #: The SO-101 follower's joints as TheRobotStudio's SO-ARM100 repository publishes them
 #: (Simulation/SO101/so101_new_calib.urdf, the model LeRobot's kinematics use with its

@@ -38,14 +38,17 @@ import time
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from armjog.cli.calibrate.console import Console
 from armjog.cli.calibrate.lerobot import import_lerobot
 from armjog.cli.calibrate.marks import JointMarks, unit_keys
 from armjog.cli.calibrate.motion import JointMotor, MoveResult
 from armjog.config import load_config, parse_config
 from armjog.errors import ArmjogError, BackendError, BackendIOError, ConfigError, MissingExtraError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 #: Step of +/- by default: 10 µs (about 1° on a hobby servo) or 10 ticks (0.9°).
 DEFAULT_STEP = 10.0
