@@ -341,9 +341,11 @@ def test_unplug_and_replug_through_the_same_path(kind, tmp_path):
     backend.connect()
     backend.write_targets({"alpha": 1.2})
     first.unplug()
-    with pytest.raises(BackendIOError):
+    with pytest.raises(BackendIOError) as failed:
         for _ in range(20):
             backend.write_targets({"alpha": 1.2})
+    assert "(5, " not in str(failed.value)  # the I/O error in words, not a raw tuple
+    assert "Input/output error" in str(failed.value) or "failed" in str(failed.value)
     with cls([1, 2, 6], {1: 1500, 2: 2048, 6: 2048}) as second:
         link.unlink()
         os.symlink(second.path, link)
@@ -445,3 +447,18 @@ def test_dynamixel_limits_and_mode_are_checked(kind, peer):
     peer.memory[2][11] = 1  # velocity mode
     with pytest.raises(BackendError, match="operating mode 1"):
         backend.connect()
+
+
+def test_io_errors_in_words():
+    """pyserial's flush raises termios.error, whose text is a raw tuple; an OSError's
+    own text is kept, with its errno's name."""
+    import termios
+
+    from armjog.backends.base import describe_io_error
+
+    assert str(termios.error(5, "Input/output error")) == "(5, 'Input/output error')"
+    assert describe_io_error(termios.error(5, "Input/output error")) == "Input/output error (EIO)"
+    assert describe_io_error(OSError(6, "No such device or address")) == (
+        "No such device or address (ENXIO)"
+    )
+    assert describe_io_error(ValueError("bad")) == "bad"
