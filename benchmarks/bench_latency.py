@@ -200,17 +200,55 @@ def _summary(name: str, values: list[float]) -> str:
     )
 
 
+def _compare_switch_interval(samples: int, seed: int, lowered_ms: float) -> int:
+    """The latency at the default switch interval and at ``lowered_ms``, alternating
+    (default, lowered, default, lowered) so that a change of the machine's load falls on
+    both alike; the figures of each, and the ratios."""
+    default_s = sys.getswitchinterval()
+    pooled: dict[float, list[float]] = {default_s: [], lowered_ms / 1e3: []}
+    late: dict[float, int] = dict.fromkeys(pooled, 0)
+    for round_ in range(2):
+        for interval in pooled:
+            sys.setswitchinterval(interval)
+            try:
+                result = run(samples, seed + round_)
+            finally:
+                sys.setswitchinterval(default_s)
+            pooled[interval] += result["server_ms"]
+            late[interval] += result["late_ticks"]
+    print(f"machine: {_machine()}")
+    for interval, values in pooled.items():
+        name = f"switch interval {interval * 1e3:g} ms: arrival -> backend"
+        print(_summary(name, values) + f"; {late[interval]} late ticks")
+    (base, low) = pooled.values()
+    if base and low:
+        for q in (50, 99):
+            ratio = _percentile(low, q) / _percentile(base, q)
+            print(f"p{q} at {lowered_ms:g} ms / at {default_s * 1e3:g} ms: {ratio:.2f}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=1000, help="jog messages to send")
     parser.add_argument("--seed", type=int, default=2345, help="seed of the send intervals")
     parser.add_argument("--no-check", action="store_true", help="report only; exit 0")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument(
+        "--compare-switch-interval",
+        metavar="MS",
+        type=float,
+        help="measure with Python's thread switch interval (sys.setswitchinterval, 5 ms by "
+        "default) at its default and at MS, alternating, two runs of --samples each, and "
+        "print the figures side by side",
+    )
     parser.add_argument("--client", metavar="URL", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.client:
         _client(args.client, args.samples, args.seed)
         return 0
+    if args.compare_switch_interval is not None:
+        return _compare_switch_interval(args.samples, args.seed, args.compare_switch_interval)
 
     result = run(args.samples, args.seed)
     server_p99 = _percentile(result["server_ms"], 99) if result["server_ms"] else float("inf")
