@@ -14,11 +14,18 @@ from peers.cli import PATIENT_CLI
 from peers.configs import PWM_JOINTS, write_config
 
 
-def test_a_board_blinka_has_no_i2c_for(tmp_path):
+def test_a_board_blinka_has_no_i2c_for(tmp_path, capfd):
+    board = pytest.importorskip("board")
+    busio = pytest.importorskip("busio")
     detect = pytest.importorskip("adafruit_platformdetect")
-    detector = detect.Detector()
-    if detector.board.any_raspberry_pi or detector.board.id not in ("GENERIC_LINUX_PC", None):
-        pytest.fail(f"this test needs a PC, where Blinka has no I2C; found {detector.board.id}")
+    try:
+        busio.I2C(board.SCL, board.SDA).deinit()
+    except Exception:  # what the command must turn into words
+        pass
+    else:
+        pytest.skip("Blinka has I2C on this computer (a Raspberry Pi?)")
+    capfd.readouterr()  # Blinka's warnings
+    detected = f"board {board.board_id}, chip {detect.Detector().chip.id}"
     arm = write_config(
         tmp_path,
         PWM_JOINTS.format(alpha_addr="channel = 0", beta_addr="channel = 1"),
@@ -37,6 +44,6 @@ def test_a_board_blinka_has_no_i2c_for(tmp_path):
     error = [line for line in result.stderr.splitlines() if "armjog drive: error" in line]
     assert len(error) == 1, result.stderr
     assert "Blinka does not support I2C on this computer" in error[0]
-    assert f"board {detector.board.id}, chip {detector.chip.id}" in error[0]
+    assert detected in error[0]
     assert "i2cPorts" in error[0]  # what Blinka said, in its words
     assert "BLINKA_MCP2221=1" in error[0] and "raspi-config" in error[0]
