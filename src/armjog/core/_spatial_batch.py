@@ -69,23 +69,23 @@ def joint_rates_numba(
     l1, l2, pband, relative, damp = pair
     shape = arrays[0].shape
     n = arrays[0].size
-    inputs = np.empty((8, n))
+    # ψ, α, β, θ, vx, vy, vz, dφ/dt: 1-d and contiguous (a broadcast scalar is copied,
+    # the rest are read in place); angles whose sums could overflow reduced first.
     order = (0, 1, 2, 6, 3, 4, 5, 7) if wrist else (0, 1, 2, -1, 3, 4, 5, -1)
+    zeros = np.zeros(n)
+    inputs = []
     for row, k in enumerate(order):
-        if k < 0:
-            inputs[row] = 0.0
-        else:
-            inputs[row] = np.reshape(arrays[k], -1)
-    for row in (0, 1, 2, 3):  # angles whose sums could overflow: reduce them
-        if np.abs(inputs[row]).max(initial=0.0) >= 1e300:
-            inputs[row] = np.fmod(inputs[row], 2 * math.pi)
+        x = zeros if k < 0 else np.ascontiguousarray(np.reshape(arrays[k], -1))
+        if row < 4 and np.abs(x).max(initial=0.0) >= 1e300:
+            x = np.fmod(x, 2 * math.pi)
+        inputs.append(_batch._read_only(x))  # one type for every input: one compile
     geo = (l1, l2, relative, pband, su, wrist, length, tr, band, band_sq, on_axis, lat)
     limits = mr if mr is not None else (math.inf,) * 4
     floats = np.empty((9, n))
     codes = np.empty((2, n), dtype=np.uint8)
     try:
         kernel = compiled_kernel()
-        kernel(geo, damp, limits, inputs, floats, codes)
+        kernel(geo, damp, limits, *inputs, floats, codes)
     except Exception as exc:  # numba imports but cannot compile here: stay correct, go slow
         _failed = True
         warnings.warn(

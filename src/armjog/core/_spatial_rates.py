@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from armjog.core._rates import POLY_MAX_ARG, SINGULAR_EPS, damped, sincos_poly
 
 prange = range  # numba.prange in the compiled copy
@@ -110,8 +112,22 @@ BLOCK = 2048
 REDO = 255
 
 
-def kernel(geo: Any, damp: Any, mr: Any, inputs: Any, floats_out: Any, codes_out: Any) -> None:
-    """All elements: ``inputs`` (8, n) = ψ, α, β, θ, vx, vy, vz, dφ/dt; ``floats_out``
+def kernel(
+    geo: Any,
+    damp: Any,
+    mr: Any,
+    psi_in: Any,
+    al_in: Any,
+    be_in: Any,
+    th_in: Any,
+    vx_in: Any,
+    vy_in: Any,
+    vz_in: Any,
+    pr_in: Any,
+    floats_out: Any,
+    codes_out: Any,
+) -> None:
+    """All elements: the inputs ψ, α, β, θ, vx, vy, vz, dφ/dt (1-d, length n); ``floats_out``
     (9, n) = the four rates, scale, achieved vx, vy, vz, dφ/dt; ``codes_out`` (2, n) =
     status and axis codes.
 
@@ -122,26 +138,28 @@ def kernel(geo: Any, damp: Any, mr: Any, inputs: Any, floats_out: Any, codes_out
     """
     l1, l2, relative, pband, su, wrist, length, tr, band, _, _, lat = geo
     m0, m1, m2, m3 = mr
-    n = inputs.shape[1]
+    n = psi_in.shape[0]
     for block in prange((n + BLOCK - 1) // BLOCK):
-        lo = block * BLOCK
-        hi = min(lo + BLOCK, n)
+        # Unsigned indices: numba then indexes without the checks for negative indices
+        # that keep the first pass from vectorising.
+        lo = np.uint64(block * BLOCK)
+        hi = np.uint64(min(block * BLOCK + BLOCK, n))
         for i in range(lo, hi):
-            psi = inputs[0, i]
-            al = inputs[1, i]
-            be = inputs[2, i] + al if relative else inputs[2, i]
-            vx = inputs[4, i]
-            vy = inputs[5, i]
-            vz = inputs[6, i]
+            psi = psi_in[i]
+            al = al_in[i]
+            be = be_in[i] + al if relative else be_in[i]
+            vx = vx_in[i]
+            vy = vy_in[i]
+            vz = vz_in[i]
             sa, ca = sincos_poly(al)
             sb, cb = sincos_poly(be)
             sp, cp = sincos_poly(psi)
-            ph = be + inputs[3, i] if relative else inputs[3, i]
+            ph = be + th_in[i] if relative else th_in[i]
             sf, cf = sincos_poly(ph)
             if wrist:
                 sf = sf * length
                 cf = cf * length
-                pr = inputs[7, i]
+                pr = pr_in[i]
             else:
                 sf = 0.0
                 cf = tr
@@ -190,14 +208,14 @@ def kernel(geo: Any, damp: Any, mr: Any, inputs: Any, floats_out: Any, codes_out
                     geo,
                     damp,
                     mr,
-                    inputs[0, i],
-                    inputs[1, i],
-                    inputs[2, i],
-                    inputs[3, i],
-                    inputs[4, i],
-                    inputs[5, i],
-                    inputs[6, i],
-                    inputs[7, i],
+                    psi_in[i],
+                    al_in[i],
+                    be_in[i],
+                    th_in[i],
+                    vx_in[i],
+                    vy_in[i],
+                    vz_in[i],
+                    pr_in[i],
                 )
                 floats_out[0, i] = r[0]
                 floats_out[1, i] = r[1]
