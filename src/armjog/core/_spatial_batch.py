@@ -81,11 +81,11 @@ def joint_rates_numba(
         inputs.append(_batch._read_only(x))  # one type for every input: one compile
     geo = (l1, l2, relative, pband, su, wrist, length, tr, band, band_sq, on_axis, lat)
     limits = mr if mr is not None else (math.inf,) * 4
-    floats = np.empty((9, n))
-    codes = np.empty((2, n), dtype=np.uint8)
+    floats = [np.empty(n) for _ in range(9)]
+    codes = [np.empty(n, dtype=np.uint8) for _ in range(2)]
     try:
         kernel = compiled_kernel()
-        kernel(geo, damp, limits, *inputs, floats, codes)
+        kernel(geo, damp, limits, *inputs, *floats, *codes)
     except Exception as exc:  # numba imports but cannot compile here: stay correct, go slow
         _failed = True
         warnings.warn(
@@ -94,7 +94,6 @@ def joint_rates_numba(
             stacklevel=4,
         )
         return None
-    f = [floats[k].reshape(shape) for k in range(9)]
-    return SpatialRatesArray(
-        f[0], f[1], f[2], f[3], codes[0].reshape(shape), codes[1].reshape(shape), *f[4:]
-    )
+    f = [x.reshape(shape) for x in floats]
+    c = [x.reshape(shape) for x in codes]
+    return SpatialRatesArray(f[0], f[1], f[2], f[3], c[0], c[1], *f[4:])

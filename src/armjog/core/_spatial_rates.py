@@ -124,17 +124,26 @@ def kernel(
     vy_in: Any,
     vz_in: Any,
     pr_in: Any,
-    floats_out: Any,
-    codes_out: Any,
+    yr_out: Any,
+    ar_out: Any,
+    br_out: Any,
+    wr_out: Any,
+    scale_out: Any,
+    avx_out: Any,
+    avy_out: Any,
+    avz_out: Any,
+    apr_out: Any,
+    code_out: Any,
+    axis_out: Any,
 ) -> None:
-    """All elements: the inputs ψ, α, β, θ, vx, vy, vz, dφ/dt (1-d, length n); ``floats_out``
-    (9, n) = the four rates, scale, achieved vx, vy, vz, dφ/dt; ``codes_out`` (2, n) =
-    status and axis codes.
+    """All elements of 1-d arrays: the inputs ψ, α, β, θ, vx, vy, vz, dφ/dt, written into
+    the ``*_out`` arrays (the four rates, scale, achieved vx, vy, vz, dφ/dt, the status
+    and axis codes), block by block.
 
     Two passes per block, as the planar kernel: every element as if outside both bands,
-    branch-free with :func:`sincos_poly` (so the compiler vectorises it), marking those in
-    a band or with angles beyond :data:`POLY_MAX_ARG`; then :func:`element` on the marked
-    ones while the block is in cache.
+    with :func:`sincos_poly` and no call, marking those in a band or with angles beyond
+    :data:`POLY_MAX_ARG`; then :func:`element` on the marked ones while the block is in
+    cache. (numba does not vectorise the first pass yet: see docs/performance.md.)
     """
     l1, l2, relative, pband, su, wrist, length, tr, band, _, _, lat = geo
     m0, m1, m2, m3 = mr
@@ -175,7 +184,15 @@ def kernel(
             br = -(ca * vrw + sa * vzw) / (l2 * sd)
             own_b = br - ar if relative else br
             wr = (pr - br if relative else pr) if wrist else 0.0
-            scale = min(1.0, m0 / abs(yr), m1 / abs(ar), m2 / abs(own_b), m3 / abs(wr))
+            scale = 1.0
+            if abs(yr) * scale > m0:
+                scale = m0 / abs(yr)
+            if abs(ar) * scale > m1:
+                scale = m1 / abs(ar)
+            if abs(own_b) * scale > m2:
+                scale = m2 / abs(own_b)
+            if abs(wr) * scale > m3:
+                scale = m3 / abs(wr)
             yr *= scale
             ar *= scale
             br *= scale
@@ -183,27 +200,27 @@ def kernel(
             avr = -l1 * sa * ar - l2 * sb * br - sf * pr - lat * yr
             avz = l1 * ca * ar + l2 * cb * br + cf * pr
             avt = u * yr
-            floats_out[0, i] = yr
-            floats_out[1, i] = ar
-            floats_out[2, i] = br - ar if relative else br
-            floats_out[3, i] = (pr - br if relative else pr) if wrist else 0.0
-            floats_out[4, i] = scale
-            floats_out[5, i] = cp * avr - sp * avt
-            floats_out[6, i] = sp * avr + cp * avt
-            floats_out[7, i] = avz
-            floats_out[8, i] = pr
+            yr_out[i] = yr
+            ar_out[i] = ar
+            br_out[i] = br - ar if relative else br
+            wr_out[i] = (pr - br if relative else pr) if wrist else 0.0
+            scale_out[i] = scale
+            avx_out[i] = cp * avr - sp * avt
+            avy_out[i] = sp * avr + cp * avt
+            avz_out[i] = avz
+            apr_out[i] = pr
             inside = (
-                abs(sd) < pband
-                or abs(u) < band
-                or abs(al) > POLY_MAX_ARG
-                or abs(be) > POLY_MAX_ARG
-                or abs(psi) > POLY_MAX_ARG
-                or abs(ph) > POLY_MAX_ARG
+                (abs(sd) < pband)
+                | (abs(u) < band)
+                | (abs(al) > POLY_MAX_ARG)
+                | (abs(be) > POLY_MAX_ARG)
+                | (abs(psi) > POLY_MAX_ARG)
+                | (abs(ph) > POLY_MAX_ARG)
             )
-            codes_out[0, i] = REDO if inside else 0
-            codes_out[1, i] = 0
+            code_out[i] = REDO if inside else 0
+            axis_out[i] = 0
         for i in range(lo, hi):
-            if codes_out[0, i] == REDO:
+            if code_out[i] == REDO:
                 r = element(
                     geo,
                     damp,
@@ -217,14 +234,14 @@ def kernel(
                     vz_in[i],
                     pr_in[i],
                 )
-                floats_out[0, i] = r[0]
-                floats_out[1, i] = r[1]
-                floats_out[2, i] = r[2]
-                floats_out[3, i] = r[3]
-                codes_out[0, i] = r[4]
-                codes_out[1, i] = r[5]
-                floats_out[4, i] = r[6]
-                floats_out[5, i] = r[7]
-                floats_out[6, i] = r[8]
-                floats_out[7, i] = r[9]
-                floats_out[8, i] = r[10]
+                yr_out[i] = r[0]
+                ar_out[i] = r[1]
+                br_out[i] = r[2]
+                wr_out[i] = r[3]
+                code_out[i] = r[4]
+                axis_out[i] = r[5]
+                scale_out[i] = r[6]
+                avx_out[i] = r[7]
+                avy_out[i] = r[8]
+                avz_out[i] = r[9]
+                apr_out[i] = r[10]
