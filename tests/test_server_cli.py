@@ -127,6 +127,18 @@ def test_a_percent_encoded_token_is_accepted_and_never_logged() -> None:
         assert form not in out, out
 
 
+def test_sigterm_twice_still_shuts_down_cleanly() -> None:
+    # `timeout` sends SIGTERM to the process and then to its process group: twice.
+    with armjog("sim", "--no-browser", "--port", "0") as running:
+        url_of(running)
+        running.process.send_signal(signal.SIGTERM)
+        time.sleep(0.05)  # after the first was handled, before the shutdown is done
+        running.process.send_signal(signal.SIGTERM)
+        assert running.finish() == 0, running.output
+    assert "Traceback" not in running.output and "CancelledError" not in running.output
+    assert "arm stopped at alpha" in running.output
+
+
 def test_the_token_can_come_from_a_file(tmp_path: Path) -> None:
     path = tmp_path / "token"
     path.write_text(TOKEN + "\n")

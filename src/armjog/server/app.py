@@ -75,6 +75,10 @@ _TAB_NAME = re.compile(r"[A-Za-z0-9]{1,8}")
 _STOP = re.compile(r'\s*\{\s*"type"\s*:\s*"stop"\s*\}\s*')
 _STOP_MAX_CHARS = 64
 
+#: A socket's reader lets the other tasks run at least this often while frames keep
+#: coming (queued frames are read without waiting), s.
+YIELD_EVERY_S = 0.005
+
 #: The close code and reason every WebSocket gets when the server shuts down.
 SHUTDOWN_CLOSE = (1001, "the armjog server is shutting down")
 
@@ -251,14 +255,18 @@ class ArmServer:
         log.info("client %d connected (%s) as %s", client.id, label, self.session.role_of(client))
         sender = asyncio.create_task(self._send_loop(websocket, client))
         self._sockets[client] = websocket
+        clock = asyncio.get_running_loop()
         try:
+            yielded = clock.time()
             while True:
                 message = await websocket.receive()
                 if message["type"] == "websocket.disconnect":
                     break
-                client.last_seen = asyncio.get_running_loop().time()
+                now = client.last_seen = clock.time()
                 self.handle(client, message.get("text"), message.get("bytes"))
-                await asyncio.sleep(0)  # a flood of frames must not starve the state stream
+                if now - yielded > YIELD_EVERY_S:  # a flood must not starve the state stream
+                    await asyncio.sleep(0)
+                    yielded = clock.time()
         except (WebSocketDisconnect, RuntimeError, OSError):
             pass
         finally:

@@ -14,6 +14,10 @@ address.
   between requests): the address's own, then anyone's. Only when every connection is
   busy is the new one refused (503). So sockets that send nothing cannot lock others
   out.
+- **WebSocket frames are parsed a piece at a time**: what the socket delivers at once
+  (up to some 256 KiB, thousands of small frames) is fed to the frame parser in
+  :data:`WS_FEED_BYTES` pieces, one per turn of the event loop, with reading paused
+  meanwhile, so a flood of frames cannot hold up the state stream for long.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import time
 from typing import Any
 
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
 
 #: Largest request head (request line and headers), bytes.
 MAX_HEAD_BYTES = 32 * 1024
@@ -35,6 +40,9 @@ MAX_CONNECTIONS = 64
 
 #: Most open connections from one client address.
 MAX_PER_ADDRESS = 32
+
+#: WebSocket bytes parsed per turn of the event loop.
+WS_FEED_BYTES = 4096
 
 _REASONS = {
     408: b"Request Timeout",
@@ -161,3 +169,26 @@ class GuardedHttpProtocol(HttpToolsProtocol):
 def _oldest_waiting(connections: list[Any]) -> GuardedHttpProtocol | None:
     waiting = [c for c in connections if isinstance(c, GuardedHttpProtocol) and c.waiting]
     return min(waiting, key=lambda c: c._waiting_since, default=None)
+
+
+class PacedWebSocketProtocol(WebSocketsSansIOProtocol):
+    """uvicorn's WebSocket protocol (websockets, sans-I/O) fed :data:`WS_FEED_BYTES` at
+    a time: a large read is parsed over several turns of the event loop, reading paused
+    until it is done. Pass it as ``ws=`` to ``uvicorn.Config``."""
+
+    def data_received(self, data: bytes) -> None:
+        if len(data) <= WS_FEED_BYTES:
+            super().data_received(data)
+            return
+        self.transport.pause_reading()
+        self._feed(data)
+
+    def _feed(self, data: bytes) -> None:
+        super().data_received(data[:WS_FEED_BYTES])
+        rest = data[WS_FEED_BYTES:]
+        if self.transport.is_closing():
+            return
+        if rest:
+            self.loop.call_soon(self._feed, rest)
+        else:
+            self.transport.resume_reading()

@@ -33,7 +33,11 @@ from armjog.control.loop import JogLoop, Telemetry
 from armjog.moves.telemetry import log_line
 from armjog.server.app import ArmServer, create_app
 from armjog.server.auth import TOKEN_PARAM, AccessPolicy, uvicorn_log_config
-from armjog.server.connections import MAX_CONNECTIONS, GuardedHttpProtocol
+from armjog.server.connections import (
+    MAX_CONNECTIONS,
+    GuardedHttpProtocol,
+    PacedWebSocketProtocol,
+)
 
 #: Largest WebSocket frame uvicorn reads at all; larger closes the socket (1009).
 #: Frames up to this size but above the protocol's limit are refused politely.
@@ -183,6 +187,7 @@ def uvicorn_config(
     return uvicorn.Config(
         app,
         http=GuardedHttpProtocol,
+        ws=PacedWebSocketProtocol,
         log_config=uvicorn_log_config(token, log_level),
         log_level=log_level,
         access_log=True,
@@ -391,8 +396,10 @@ class ArmUvicorn(uvicorn.Server):
         threading.Thread(
             target=self.jog_loop.stop, kwargs={"source": "signal"}, daemon=True
         ).start()
-        if self.should_exit:
+        if self.should_exit and sig == signal.SIGINT:
             self.force_exit = True  # a second Ctrl-C: stop waiting for connections
+        # (A repeated SIGTERM does not: `timeout` sends it to the process and again to
+        # its group, and forcing skipped the app's shutdown: a CancelledError traceback.)
         self.should_exit = True
         self.signalled = True
 
