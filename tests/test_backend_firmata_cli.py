@@ -72,6 +72,8 @@ def test_a_silent_board_does_not_stall_the_loop(tmp_path):
     # said on stderr once each: the failed attempt (3 s of silence) and the reconnect
     assert stderr.count("could not reconnect yet") == 1, stderr
     assert stderr.count("reconnected after the fault") == 1, stderr
+    # no state file: the first pulses jumped, said once (not again after the reconnect)
+    assert stderr.count("had no known pulse") == 1, stderr
 
 
 def test_check_config_says_which_pulse_ends_are_off_the_4_us_grid(tmp_path):
