@@ -124,7 +124,10 @@ def test_slow_start_from_the_remembered_pulses(uno, tmp_path):
     start = next(i for i, w in enumerate(widths) if w < 1100)
     assert start <= 3, widths[:5]
     widths = widths[start:]
-    assert all(b >= a - 1.0 for a, b in itertools.pairwise(widths))  # only ever toward it
+    # only ever toward it, within the firmware's jitter (an interrupt, the UART's, can
+    # hold a pulse's end back by a few µs while the next pulse has the same width)
+    back = [(a, b) for a, b in itertools.pairwise(widths) if b < a - FIRMWARE_TOLERANCE_US]
+    assert not back, back
     # a ramp, not a jump: ~10 µs per 20 ms frame at 500 µs/s (more where a loaded
     # machine starves the simulation of CPU, and so of frames), never the whole 800 µs
     assert max(b - a for a, b in itertools.pairwise(widths)) < 400
