@@ -82,7 +82,7 @@ def joint_rates_numba(
     geo = (l1, l2, relative, pband, su, wrist, length, tr, band, band_sq, on_axis, lat)
     limits = mr if mr is not None else (math.inf,) * 4
     floats = [np.empty(n) for _ in range(9)]
-    codes = [np.empty(n, dtype=np.uint8) for _ in range(2)]
+    codes = [np.empty(n, dtype=np.uint8), np.zeros(n, dtype=np.uint8)]  # the axis codes: 0
     try:
         kernel = compiled_kernel()
         kernel(geo, damp, limits, *inputs, *floats, *codes)

@@ -143,7 +143,7 @@ def kernel(
     Two passes per block, as the planar kernel: every element as if outside both bands,
     with :func:`sincos_poly` and no call, marking those in a band or with angles beyond
     :data:`POLY_MAX_ARG`; then :func:`element` on the marked ones while the block is in
-    cache. (numba does not vectorise the first pass yet: see docs/performance.md.)
+    cache. ``axis_out`` must come filled with zeros.
     """
     l1, l2, relative, pband, su, wrist, length, tr, band, _, _, lat = geo
     m0, m1, m2, m3 = mr
@@ -218,7 +218,9 @@ def kernel(
                 | (abs(ph) > POLY_MAX_ARG)
             )
             code_out[i] = REDO if inside else 0
-            axis_out[i] = 0
+            # axis_out comes zeroed and only the second pass writes it: one more store
+            # here is one array too many for LLVM's alias checks, and the loop would not
+            # vectorise.
         for i in range(lo, hi):
             if code_out[i] == REDO:
                 r = element(
