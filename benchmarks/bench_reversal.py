@@ -23,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from armjog.config import ArmConfig, load_config
 from armjog.control.controller import JogController
 
@@ -53,7 +55,6 @@ def start_pose(cfg: ArmConfig, rng: random.Random) -> tuple[float, float]:
     """A random allowed pose near the stretched or folded pose or a joint limit."""
     ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
     ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
-    ws = ctl.ws
     for _ in range(10000):
         alpha = rng.uniform(ja.min_rad, ja.max_rad)
         kind = rng.randrange(3)
@@ -68,7 +69,7 @@ def start_pose(cfg: ArmConfig, rng: random.Random) -> tuple[float, float]:
         else:
             beta = d if cfg.elbow == "relative" else alpha + d
             beta += 2.0 * math.pi * round((0.5 * (jb.min_rad + jb.max_rad) - beta) / (2 * math.pi))
-        if ws.violation(alpha, beta) is None:
+        if not ctl.broken(np.array((alpha, beta))):
             return alpha, beta
     raise RuntimeError("no allowed start pose found")
 

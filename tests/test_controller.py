@@ -215,7 +215,7 @@ def test_zero_command_brings_rest_along_the_folded_pose(direction_deg: float) ->
     after snapping, never landed on it and the arm never came to rest."""
     cfg = DESK_CFG
     ctl = JogController(cfg, math.radians(173.0), math.radians(-4.0))
-    assert ctl.ws.violation(ctl.alpha, ctl.beta) is None
+    assert ctl.broken() == []
     u = math.radians(direction_deg)
     for _ in range(40):
         ctl.step(0.2 * math.cos(u), 0.2 * math.sin(u), cfg.dt)
@@ -223,5 +223,5 @@ def test_zero_command_brings_rest_along_the_folded_pose(direction_deg: float) ->
         ctl.step(0.0, 0.0, cfg.dt)
         if ctl.at_rest():
             break
-    assert ctl.at_rest(), (ctl.cmd, ctl.ref)
+    assert ctl.at_rest(), (ctl.cmd, ctl.p)
     assert ctl.step(0.0, 0.0, cfg.dt).status == "stopped"

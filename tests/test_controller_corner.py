@@ -35,7 +35,7 @@ def worst_back(
         s = (t.x - x0) * ux + (t.y - y0) * uy
         best = max(best, s)
         back = max(back, best - s)
-        assert ctl.ws.violation(t.alpha, t.beta) is None
+        assert ctl.broken() == []
     return back
 
 
@@ -65,8 +65,8 @@ def slow_mirror_back() -> float:
     return worst_back(cfg, 159.1714068905664, -23.791226806905716, 278.5641030014946, 0.05, 215)
 
 
-def test_slow_mirror_case_goes_back_less() -> None:
-    # The joints are fast when the step turns back; braking alpha reaches its stop and
-    # beta's remaining braking lifts the tip: 7.7 mm now, not yet the 0.1 mm of the
-    # floor corner (braking that looks ahead is needed; the README says so).
-    assert slow_mirror_back() <= 8e-3
+def test_slow_mirror_case_does_not_go_back() -> None:
+    # The joints are fast when the step turns back and alpha reaches its stop: the one
+    # solve brakes both within the no-going-back row (the chain of repairs went 7.7 mm
+    # back here).
+    assert slow_mirror_back() <= BACK_M

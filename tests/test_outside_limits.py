@@ -167,23 +167,18 @@ def test_a_pose_inside_is_not_outside_and_keeps_the_configured_limits() -> None:
     for cfg in (DESK_CFG, RELATIVE_CFG, PARALLEL_CFG, SO101_CFG, BOXED):
         ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
         assert ctl.outside is None
-        ws = ctl.ws
-        assert (ws.a_lo, ws.a_hi, ws.b_lo, ws.b_hi, ws.d_lo, ws.d_hi, ws.floor, ws.box) == (
-            ws.configured
-        )
+        assert ctl.broken() == [] and ctl.describe_broken() == []
 
 
 def test_every_broken_limit_is_said_in_words() -> None:
     ctl = _controller(CASES[IDS.index("so101-elbow")])
-    words = ctl.ws.describe_broken(ctl.alpha, ctl.beta)
+    words = ctl.describe_broken()
     assert words == [
-        "β = -5.00° is above joints.beta.max_deg = -10.00°",
-        "the link angle β = -5.00° is above arm.link_angle_max_deg = -10.00°",
+        "beta = -5.00° is above joints.beta.max_deg = -10.00°",
+        "the link angle -5.00° is above arm.link_angle_max_deg = -10.00°",
     ]
     ctl = _controller(CASES[IDS.index("abs-floor")])
-    assert ctl.ws.describe_broken(ctl.alpha, ctl.beta) == [
-        "the tip is at y = -17.0 mm, below workspace.floor_m = 0.0 mm"
-    ]
+    assert ctl.describe_broken() == ["the tip is at y = -17.0 mm, below workspace.floor_m = 0.0 mm"]
 
 
 # ---------------------------------------------------------------------- jogging back
@@ -201,10 +196,7 @@ def test_a_command_toward_the_inside_brings_the_pose_inside(case: Case) -> None:
         assert ticks * cfg.dt <= 1.5, (ticks, excesses(cfg, ctl.alpha, ctl.beta))
     assert ctl.outside is None
     assert checker.accel_over == 0
-    ws = ctl.ws
-    assert (ws.a_lo, ws.a_hi, ws.b_lo, ws.b_hi, ws.d_lo, ws.d_hi, ws.floor, ws.box) == (
-        ws.configured
-    )
+    assert ctl.broken() == []
     v = inward(case, ctl)  # the last inward direction, a little further in
     for _ in range(20):
         checker.check(ctl.step(*v, cfg.dt), cfg.dt)

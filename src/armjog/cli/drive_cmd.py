@@ -158,10 +158,11 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
         print("armjog drive: the commands end without a stop; stopping", file=sys.stderr)
         loop.stop(source="end of commands", at=clock.now())
     deadline = clock.now() + MAX_SETTLE_S
-    loop.tick()
-    while not loop.at_rest() and clock.now() < deadline and not writer.broken:
+    while not writer.broken:  # at least one tick sees the last command; each a period on
         clock.sleep()
         loop.tick()
+        if loop.at_rest() or clock.now() >= deadline:
+            break
     progress.done()
     loop.shutdown()
     return 0

@@ -48,6 +48,9 @@ class Clock(Protocol):
     def sleep(self) -> None:
         """Wait until the next tick is due."""
 
+    def restart(self) -> None:
+        """Start the schedule now (when the loop starts ticking)."""
+
 
 class RateLimiter:
     """Ticks at a fixed rate on :func:`time.perf_counter`, and counts late ticks.
@@ -75,12 +78,18 @@ class RateLimiter:
     def now(self) -> float:
         return time.perf_counter()
 
+    def restart(self) -> None:
+        """Start the schedule now: the next tick is due one period from now (a loop
+        calls this when it starts ticking, not when it is built)."""
+        self._next = time.perf_counter() + self.dt
+
     @property
     def slack(self) -> float:
         """Time left until the next tick is due, s (negative when behind)."""
         return self._next - time.perf_counter()
 
     def sleep(self) -> None:
+        """Wait for the next tick time (see the class)."""
         remaining = self._next - time.perf_counter()
         # Sleep most of the way, then spin the last bit: OS sleeps overshoot ~0.1 ms.
         if remaining > SPIN_S:
@@ -116,6 +125,9 @@ class SimClock:
 
     def sleep(self) -> None:
         self._ticks += 1
+
+    def restart(self) -> None:
+        """Nothing to do: simulated time only moves by ``sleep()``."""
 
     def advance(self, seconds: float) -> None:
         """Move the clock on by ``seconds`` (rounded to whole ticks)."""

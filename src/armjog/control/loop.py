@@ -21,6 +21,7 @@ from armjog.backends.base import Backend
 from armjog.config import ARM_JOINTS, ArmConfig
 from armjog.control.clock import Clock, RateLimiter, set_realtime_priority
 from armjog.control.controller import JogController, Tick
+from armjog.control.settings import jog_settings
 from armjog.errors import BackendError, BackendIOError, CommandError
 
 log = logging.getLogger(__name__)
@@ -120,6 +121,7 @@ class JogLoop:
         self.clock: Clock = clock or RateLimiter(config.rate_hz)
         self.backend = backend or make_sim_backend(config, self.clock)
         self.dt = self.clock.dt
+        self.settings = jog_settings(config)
         self._lock = threading.Lock()
         self._command = Command(0.0, 0.0, self.clock.now(), 0, "stop")
         self._seq = 0
@@ -147,6 +149,8 @@ class JogLoop:
         self._trajectory_seq = -1
         #: Clock time of the latest :meth:`heartbeat`; None: moves need none.
         self._heartbeat_at: float | None = None
+        #: The controller was at rest after the last tick (written by the ticking thread).
+        self._resting = False
         #: Clock time of the first connect; telemetry's ``t`` counts from it.
         self.t0 = self.clock.now()
 
@@ -245,6 +249,7 @@ class JogLoop:
         otherwise from the config's start pose. A pose outside the limits is logged as a
         warning; the arm can then be jogged back in (see :class:`JogController`).
         """
+        self._refuse_if_threaded("connect()")
         self.backend.connect()
         if self.controller is None:  # (after a reconnect, servos that cannot report
             self.targets = dict(self.config.start)  # keep the last targets)
@@ -258,11 +263,22 @@ class JogLoop:
 
     def add_listener(self, callback: Callable[[Telemetry], None]) -> None:
         """Call ``callback(telemetry)`` after every tick, in the loop's thread."""
-        self._listeners.append(callback)
+        with self._lock:
+            self._listeners = [*self._listeners, callback]
 
     def remove_listener(self, callback: Callable[[Telemetry], None]) -> None:
-        if callback in self._listeners:
-            self._listeners.remove(callback)
+        """Stop calling ``callback``; from any thread."""
+        with self._lock:
+            self._listeners = [c for c in self._listeners if c is not callback]
+
+    def _refuse_if_threaded(self, what: str) -> None:
+        """A caller other than the loop's own thread must not tick or connect it."""
+        thread = self._thread
+        if thread is not None and thread.is_alive() and threading.current_thread() is not thread:
+            raise BackendError(
+                f"{what}: the jog loop runs in its own thread (start()); command it with "
+                "jog(), stop() and follow(), or call shutdown() first"
+            )
 
     def start(self) -> None:
         """Connect and run the loop in a background thread.
@@ -304,12 +320,18 @@ class JogLoop:
 
     def _run_forever(self) -> None:
         self.enter_realtime()
+        self.clock.restart()
         while not self._stop_event.is_set():
             self.clock.sleep()
             self.tick()
 
     def run_until(self, t_end: float) -> None:
-        """Run ticks until the clock reaches ``t_end`` (s on the loop's clock)."""
+        """Run ticks until the clock reaches ``t_end`` (s on the loop's clock).
+
+        Raises:
+            BackendError: while the loop's own thread (:meth:`start`) runs.
+        """
+        self._refuse_if_threaded("run_until()")
         if self.controller is None:
             self.connect()
         while self.clock.now() < t_end - 1e-12 and not self._stop_event.is_set():
@@ -319,17 +341,16 @@ class JogLoop:
     def at_rest(self) -> bool:
         """True when the targets no longer move and nothing (fresh) is commanded: a
         stale jog that the watchdog has stopped counts as nothing."""
-        c = self.controller
-        cmd = self._command
+        with self._lock:
+            cmd = self._command
+            moving_on_path = self._trajectory is not None
+            extra = bool(self._extra_goals)
         stale = self._stale(cmd, self.clock.now())
         return (
-            c is not None
-            and c.rate == (0.0, 0.0)
-            and c.v == (0.0, 0.0)
+            self._resting
             and ((cmd.vx == 0.0 and cmd.vy == 0.0) or stale)
-            and self._trajectory is None
-            and c.at_rest()
-            and not self._extra_goals
+            and not moving_on_path
+            and not extra
         )
 
     def shutdown(self, timeout_s: float = 2.0) -> None:
@@ -387,6 +408,7 @@ class JogLoop:
         fault like a lost cable: motion stops, the telemetry says why, and the loop goes
         on trying to reconnect instead of dying with the arm last commanded to move.
         """
+        self._refuse_if_threaded("tick()")
         try:
             return self._tick()
         except Exception as exc:
@@ -460,7 +482,7 @@ class JogLoop:
                 vx = vy = 0.0
                 status_override = "starting"
             t = ctl.step(vx, vy, self.dt)
-        self.targets["alpha"], self.targets["beta"] = t.alpha, t.beta
+        self.targets.update(zip(ctl.model.joint_names, t.q.tolist(), strict=True))
         if self._extra_goals:
             self._step_extra_joints()
         if not limp:
@@ -515,7 +537,9 @@ class JogLoop:
             measured = self.backend.read_positions()
             if measured:
                 self.targets.update({k: v for k, v in measured.items() if k in self.targets})
-        self.controller = JogController(self.config, self.targets["alpha"], self.targets["beta"])
+        q = [self.targets[name] for name in ARM_JOINTS]
+        self.controller = JogController(self.settings, q)
+        self._resting = True
         return self.controller
 
     def _telemetry(
@@ -531,7 +555,7 @@ class JogLoop:
         progress: float | None,
     ) -> Telemetry:
         """One tick's telemetry: angles rad, rates rad/s, positions m, t in s."""
-        arm = self.config.arm if self.controller is None else self.controller.arm
+        model = self.settings.model
         return {
             "t": now - self.t0,
             "tick": self.ticks,
@@ -547,8 +571,9 @@ class JogLoop:
             "cmd_vy": vy,
             "status": status,
             "limit": t.limit,
+            "limits": list(t.limits),
             "scale": t.scale,
-            "manipulability": abs(math.sin(arm.to_absolute(t.alpha, t.beta) - t.alpha)),
+            "manipulability": model.singularity(t.q),
             "joints": dict(self.targets),
             "cmd_seq": cmd.seq,
             "rejected": self.rejected,
@@ -622,8 +647,7 @@ class JogLoop:
                 self.fault = f"{self._first_fault} (reconnect failed: {exc})"
         ctl = self.controller
         assert ctl is not None
-        x, y = ctl.tip()
-        still = Tick(ctl.alpha, ctl.beta, 0.0, 0.0, x, y, x, y, 0.0, 0.0, "", None, 1.0)
+        still = ctl.held()
         status = "fault" if self.fault else "stopped"
         telemetry = self._telemetry(now, still, status, cmd, 0.0, 0.0, self.fault, "jog", None)
         self._publish(telemetry)
@@ -640,7 +664,9 @@ class JogLoop:
 
     def _publish(self, telemetry: Telemetry) -> None:
         self.telemetry = telemetry
-        for callback in list(self._listeners):
+        ctl = self.controller
+        self._resting = ctl is not None and ctl.at_rest()
+        for callback in self._listeners:  # (replaced, never changed in place: a snapshot)
             try:
                 callback(telemetry)
             except Exception:  # a broken listener must not stop the arm's loop

@@ -19,9 +19,13 @@ Every model gives, in closed form:
   branch is not defined by the pose and the caller's preference decides;
 - ``preferred_branch(p, preference)``: the branch that puts the elbow on the side
   ``"up"`` or ``"down"`` named by the arm file, for a task point ``p``;
+- ``rates(q, v) -> (q̇, banded)``: the core's velocity map — the exact inverse of the
+  Jacobian, selectively damped within the singular bands — and whether q is in a band;
 - ``singularity(q)``: |sin(β_abs − α)|, 0 at the straight and folded poses;
 - ``project_reach(p) -> p``: the nearest point of the reachable set (the annulus of the
   pair, in the arm's plane);
+- ``pair``: (ℓ1, ℓ2), the in-plane pair's link lengths (m), and ``pair_angle``: the
+  coefficients c with d = β_abs − α = c·q, the angle between the links;
 - ``tip_axes``: the indices of the tool point's Cartesian coordinates in ``p`` (x, y
   for the planar arm, x, y, z for a spatial one), and ``up_axis``: the index of the
   vertical one (the floor's coordinate).
@@ -49,6 +53,8 @@ class ArmModel(Protocol):
     up_axis: int
     reach: float
     inner_reach: float
+    pair: tuple[float, float]
+    pair_angle: Vector
 
     def forward(self, q: Vector) -> Vector: ...
 
@@ -61,5 +67,7 @@ class ArmModel(Protocol):
     def preferred_branch(self, p: Vector, preference: str) -> float: ...
 
     def singularity(self, q: Vector) -> float: ...
+
+    def rates(self, q: Vector, v: Vector) -> tuple[Vector, bool]: ...
 
     def project_reach(self, p: Vector) -> Vector: ...

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armjog.config import ArmConfig
-from armjog.control.controller import BRANCH_EPS
+from armjog.core.model import BRANCH_EPS
 
 Array = NDArray[np.float64]
 

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armjog.config import ArmConfig
-from armjog.control.controller import JogController
+from armjog.control.settings import jog_settings
 from armjog.errors import PathError
 from armjog.moves.limits import BRANCH_SWITCH, OK, PoseLimits
 from armjog.moves.paths import Point, Segment, smooth_join
@@ -211,8 +211,7 @@ class Planner:
         self.joint_rate = (ja.max_rate, jb.max_rate)
         self.joint_accel = (ja.max_accel, jb.max_accel)
         # The same tip acceleration the jog controller allows itself.
-        start = (config.start["alpha"], config.start["beta"])
-        self.tip_accel = JogController(config, *start).a_tip
+        self.tip_accel = jog_settings(config).tip_accel
         self.max_speed = config.max_tip_speed
         self.speed = self.check_speed(speed_mps) if speed_mps is not None else self.max_speed
         self.step_m = SAMPLE_M * self.arm.reach

@@ -36,6 +36,7 @@ LOG_KEYS = (
     "cmd_vy",
     "status",
     "limit",
+    "limits",
     "scale",
     "fault",
 )

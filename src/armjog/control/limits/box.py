@@ -1,0 +1,53 @@
+"""The working box: each of the tool point's coordinates within ``workspace.box``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from armjog.control.limits.limit import TOL, Array, Constraint, Limit, StepContext, wall_rows
+from armjog.core.model import ArmModel
+
+
+class Box(Limit):
+    """lo_k ≤ p[axis_k] ≤ hi_k for each bounded axis (m), braking at ``accel`` m/s².
+
+    Args:
+        bounds: ``(task axis index, lo, hi)`` per bounded coordinate.
+        accel: The tip's braking deceleration, m/s².
+        speed: The tip's speed limit, m/s (far from a side its row cannot bind).
+    """
+
+    key = "workspace.box"
+    linear = False
+
+    def __init__(self, bounds: list[tuple[int, float, float]], accel: float, speed: float) -> None:
+        self.bounds, self.accel, self.speed = bounds, accel, speed
+
+    def constraint(self, ctx: StepContext) -> Constraint | None:
+        rows = []
+        for axis, lo, hi in self.bounds:
+            for bound, side in ((hi, 1.0), (lo, -1.0)):
+                row = wall_rows(ctx, axis, bound, side, self.accel, self.key, self.speed)
+                if row is not None:
+                    rows.append(row)
+        if not rows:
+            return None
+        return Constraint(
+            np.concatenate([r.G for r in rows], axis=0),
+            np.concatenate([r.h for r in rows]),
+            (self.key,) * len(rows),
+        )
+
+    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+        return max(max(float(p[a]) - hi, lo - float(p[a])) for a, lo, hi in self.bounds)
+
+    def describe(self, model: ArmModel, q: Array) -> str | None:
+        p = model.forward(q)
+        if self.excess(model, q, p) <= TOL:
+            return None
+        at = ", ".join(f"{float(p[a]) * 1000:.1f}" for a in model.tip_axes)
+        sides = ", ".join(
+            f"{model.task_names[a]} {lo * 1000:.1f} to {hi * 1000:.1f} mm"
+            for a, lo, hi in self.bounds
+        )
+        return f"the tip at ({at}) mm is outside {self.key} ({sides})"

@@ -1,0 +1,34 @@
+"""The table: the tool point's height ≥ ``workspace.floor_m``."""
+
+from __future__ import annotations
+
+from armjog.control.limits.limit import TOL, Array, Constraint, Limit, StepContext, wall_rows
+from armjog.core.model import ArmModel
+
+
+class Floor(Limit):
+    """p[up_axis] ≥ floor (m), braking at ``accel`` m/s² toward it; ``speed`` is the
+    tip's speed limit, m/s (far from the floor the row cannot bind)."""
+
+    key = "workspace.floor_m"
+    linear = False
+
+    def __init__(self, floor_m: float, accel: float, speed: float) -> None:
+        self.floor_m, self.accel, self.speed = floor_m, accel, speed
+
+    def constraint(self, ctx: StepContext) -> Constraint | None:
+        axis = ctx.model.up_axis
+        return wall_rows(ctx, axis, self.floor_m, -1.0, self.accel, self.key, self.speed)
+
+    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+        return self.floor_m - float(p[model.up_axis])
+
+    def describe(self, model: ArmModel, q: Array) -> str | None:
+        height = float(model.forward(q)[model.up_axis])
+        if height >= self.floor_m - TOL:
+            return None
+        axis = model.task_names[model.up_axis]
+        return (
+            f"the tip is at {axis} = {height * 1000:.1f} mm, below {self.key} = "
+            f"{self.floor_m * 1000:.1f} mm"
+        )

@@ -1,0 +1,86 @@
+"""The joints' ranges: ``joints.NAME.min_deg`` ≤ q ≤ ``joints.NAME.max_deg``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from armjog.control.limits.limit import (
+    TOL,
+    Array,
+    Constraint,
+    Limit,
+    StepContext,
+    braking_speed,
+)
+from armjog.core.model import ArmModel
+
+
+class JointPosition(Limit):
+    """Each joint within [lo_i, hi_i] rad, braking at a_i rad/s² into either end, so it
+    arrives there at rest (arrays in joint order)."""
+
+    key = "joints"
+
+    def __init__(
+        self, names: tuple[str, ...], lo: Array, hi: Array, accel: Array, max_rate: Array
+    ) -> None:
+        self.names = names
+        self.max_rate = np.asarray(max_rate, dtype=float).tolist()
+        self.lo, self.hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        self.accel = np.asarray(accel, dtype=float)
+        n = len(names)
+        self._g = np.vstack((np.eye(n), -np.eye(n)))
+        self._max = tuple(f"joints.{name}.max_deg" for name in names)
+        self._min = tuple(f"joints.{name}.min_deg" for name in names)
+        self._keys = self._max + self._min
+        self._bounds = list(
+            zip(self.lo.tolist(), self.hi.tolist(), self.accel.tolist(), strict=True)
+        )
+
+    def constraint(self, ctx: StepContext) -> Constraint | None:
+        """Rows only for the ends whose braking speed is under the joint's rate limit
+        (further away, the rate limit is the tighter bound)."""
+        dt = ctx.dt
+        n = len(self.names)
+        rows, h = [], []
+        for i, (v, (lo, hi, a), m) in enumerate(
+            zip(ctx.q.tolist(), self._bounds, self.max_rate, strict=True)
+        ):
+            up = braking_speed(hi - v, a, dt)
+            if up < m:
+                rows.append(i)
+                h.append(dt * up)
+            down = braking_speed(v - lo, a, dt)
+            if down < m:
+                rows.append(n + i)
+                h.append(dt * down)
+        if not rows:
+            return None
+        return Constraint(self._g[rows], np.array(h), tuple(self._keys[r] for r in rows))
+
+    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+        return float(np.max(np.maximum(q - self.hi, self.lo - q)))
+
+    def breach_key(self, model: ArmModel, q: Array) -> str:
+        over = q - self.hi
+        under = self.lo - q
+        i = int(np.argmax(np.maximum(over, under)))
+        return self._max[i] if over[i] > under[i] else self._min[i]
+
+    def describe(self, model: ArmModel, q: Array) -> str | None:
+        words = []
+        for i, name in enumerate(self.names):
+            v = float(q[i])
+            if v > self.hi[i] + TOL:
+                words.append(
+                    f"{name} = {math.degrees(v):.2f}° is above {self._max[i]} = "
+                    f"{math.degrees(self.hi[i]):.2f}°"
+                )
+            elif v < self.lo[i] - TOL:
+                words.append(
+                    f"{name} = {math.degrees(v):.2f}° is below {self._min[i]} = "
+                    f"{math.degrees(self.lo[i]):.2f}°"
+                )
+        return "; ".join(words) or None

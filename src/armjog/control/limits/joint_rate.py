@@ -1,0 +1,22 @@
+"""A joint's speed: |q̇| ≤ ``joints.NAME.max_rate_dps``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from armjog.control.limits.limit import Constraint, Limit, StepContext
+
+
+class JointRate(Limit):
+    """Every joint's |Δq_i| ≤ max_rate_i·Δt (rates in rad/s, in joint order)."""
+
+    def __init__(self, names: tuple[str, ...], max_rate: np.ndarray) -> None:
+        self.max_rate = np.asarray(max_rate, dtype=float)
+        self.key = "joint_rate"
+        self._keys = tuple(f"joints.{n}.max_rate_dps" for n in names) * 2
+        n = len(names)
+        self._g = np.vstack((np.eye(n), -np.eye(n)))
+
+    def constraint(self, ctx: StepContext) -> Constraint:
+        h = ctx.dt * self.max_rate
+        return Constraint(self._g, np.concatenate((h, h)), self._keys)

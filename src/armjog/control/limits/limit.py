@@ -1,0 +1,151 @@
+r"""The interface every limit implements, and the braking law they share.
+
+A limit says, for the next tick, which joint steps Δq (rad, over the period Δt) it
+allows — a linear inequality ``G·Δq ≤ h`` (:class:`Constraint`, as in mink) built at the
+pose ``q`` — and, exactly, how far a pose is past it (:meth:`Limit.excess`, ≤ 0 inside).
+
+**A pose outside a limit is admitted.** Every limit allows a step from q to q′ iff
+g(q′) ≤ max(0, g(q)), with g its excess: no broken limit gets worse and none that holds
+is broken. Its rows say the same to first order (the braking speed toward a limit
+already passed is 0), and :meth:`Limit.step_excess` checks it exactly. So a bus servo
+that powers up past a soft limit, or a tip resting below the floor, is not frozen:
+nothing moves without a command, and a jog may only bring it back in.
+
+**Braking.** Position limits cap the speed toward them by :func:`braking_speed` of the
+distance left, so the arm arrives at rest with every deceleration within its limit.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armjog.core.model import ArmModel
+
+Array = NDArray[np.float64]
+
+#: Tolerance of the exact checks (rad or m): a pose this close to a limit is on it.
+TOL = 1e-12
+
+
+def braking_speed(distance: float, accel: float, dt: float) -> float:
+    """Largest speed v from which a stop within ``distance`` is possible when the speed
+    drops by u = accel·Δt each tick.
+
+    Moving v, v − u, …, v − n·u for n + 1 ticks (n = ⌊v/u⌋) covers
+    Δt·((n + 1)·v − u·n(n + 1)/2); setting that to the distance d gives
+    v = (d/Δt + u·n(n + 1)/2) / (n + 1), with n chosen so that n·u ≤ v ≤ (n + 1)·u.
+    It is exact for the discrete ticks (≈ √(2·a·d) for large d). 0 for d ≤ 0.
+    """
+    if distance <= 0.0:
+        return 0.0
+    u = accel * dt
+    d = distance / dt
+    n = max(0, int(math.sqrt(2.0 * d / u + 0.25) - 0.5))
+    v = 0.0
+    for _ in range(4):
+        v = (d + u * n * (n + 1) / 2.0) / (n + 1)
+        if v < n * u and n > 0:
+            n -= 1
+        elif v > (n + 1) * u:
+            n += 1
+        else:
+            break
+    return v
+
+
+def stopping_distance(speed: float, accel: float, dt: float) -> float:
+    """Distance covered after this tick while braking from ``speed`` at ``accel``:
+    Δt·Σ_{k=1..n} (v − k·u), n = ⌊v/u⌋, u = accel·Δt — so that
+    ``braking_speed(stopping_distance(v) + v·Δt) == v``."""
+    u = accel * dt
+    if speed <= 0.0 or u <= 0.0:
+        return 0.0
+    n = int(speed / u)
+    return dt * (n * speed - u * n * (n + 1) / 2.0)
+
+
+@dataclass(frozen=True)
+class StepContext:
+    """What the limits read to build a tick's constraints.
+
+    Attributes:
+        model: The arm model.
+        q: Joint angles now, rad.
+        rate: Joint rates of the last tick, rad/s.
+        dt: The period, s.
+        p: The task point now (``model.forward(q)``).
+        jac: ``model.jacobian(q)``.
+        branch: The elbow branch the tick's target is on, ±1 (the sign of sin d).
+    """
+
+    model: ArmModel
+    q: Array
+    rate: Array
+    dt: float
+    p: Array
+    jac: Array
+    branch: float
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """Rows ``G·Δq ≤ h`` on the tick's joint step; ``keys[i]`` names row i's limit."""
+
+    G: Array
+    h: Array
+    keys: tuple[str, ...]
+
+
+class Limit(ABC):
+    """One limit of the arm (a joint's range, the floor, …), named by its config key."""
+
+    #: The arm file's key for this limit (``"joints.alpha.max_deg"``, ``"workspace.floor_m"``).
+    key: str
+    #: False for limits the solve may give up when nothing else is feasible (the
+    #: acceleration limits: a wall outranks them).
+    hard: bool = True
+    #: True when the rows are exact (the limit is linear in q): no check on the pose.
+    linear: bool = True
+
+    @abstractmethod
+    def constraint(self, ctx: StepContext) -> Constraint | None:
+        """The rows this limit puts on the next step, or None when it cannot bind."""
+
+    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+        """How far the pose q (task point p) is past this limit (m or rad; ≤ 0: inside).
+        Limits on motion alone (rates, accelerations) are never "past" at a pose."""
+        return -math.inf
+
+    def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
+        """By how much the step to q_new (task point p_new) breaks g(q′) ≤ max(0, g(q))
+        exactly (≤ 0: it does not). For the limits that are not :attr:`linear`."""
+        before = self.excess(ctx.model, ctx.q, ctx.p)
+        return self.excess(ctx.model, q_new, p_new) - max(0.0, before)
+
+    def describe(self, model: ArmModel, q: Array) -> str | None:
+        """The pose's breach of this limit in words with its key, or None if inside."""
+        return None
+
+    def breach_key(self, model: ArmModel, q: Array) -> str:
+        """The config key to report for a pose past (or at) this limit: for a limit with
+        two ends, the key of the end it is nearer."""
+        return self.key
+
+
+def wall_rows(
+    ctx: StepContext, axis: int, bound: float, side: float, accel: float, key: str, speed: float
+) -> Constraint | None:
+    """One row for a plane ``side·(p[axis] − bound) ≤ 0`` of the task space: the speed
+    toward it at most the braking speed for the distance left (0 once on or past it).
+    None where that speed is over twice ``speed`` (the tip's speed limit): the row
+    cannot bind this tick."""
+    distance = side * (bound - float(ctx.p[axis]))
+    v = braking_speed(distance, accel, ctx.dt)
+    if v > 2.0 * speed:
+        return None
+    return Constraint(side * ctx.jac[axis : axis + 1], np.array((ctx.dt * v,)), (key,))

@@ -1,0 +1,75 @@
+"""A parallel linkage's link angle: ``arm.link_angle_min_deg`` ≤ c·q ≤ ``arm.link_angle_max_deg``.
+
+The link angle is β − α for the paper's absolute angles and β itself for a relative
+elbow: a fixed linear function c·q of the joints.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from armjog.control.limits.limit import (
+    TOL,
+    Array,
+    Constraint,
+    Limit,
+    StepContext,
+    braking_speed,
+)
+from armjog.core.model import ArmModel
+
+
+class LinkAngle(Limit):
+    """lo ≤ c·q ≤ hi (rad; either end may be None), braking at ``accel`` rad/s²."""
+
+    key = "arm.link_angle"
+
+    def __init__(
+        self, coefficients: np.ndarray, lo: float | None, hi: float | None, accel: float
+    ) -> None:
+        self.c = np.asarray(coefficients, dtype=float)
+        self.lo, self.hi, self.accel = lo, hi, accel
+
+    def value(self, q: Array) -> float:
+        return float(self.c @ q)
+
+    def constraint(self, ctx: StepContext) -> Constraint:
+        d = self.value(ctx.q)
+        rows, h, keys = [], [], []
+        if self.hi is not None:
+            rows.append(self.c)
+            h.append(ctx.dt * braking_speed(self.hi - d, self.accel, ctx.dt))
+            keys.append("arm.link_angle_max_deg")
+        if self.lo is not None:
+            rows.append(-self.c)
+            h.append(ctx.dt * braking_speed(d - self.lo, self.accel, ctx.dt))
+            keys.append("arm.link_angle_min_deg")
+        return Constraint(np.vstack(rows), np.array(h), tuple(keys))
+
+    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+        d = self.value(q)
+        up = d - self.hi if self.hi is not None else -math.inf
+        down = self.lo - d if self.lo is not None else -math.inf
+        return max(up, down)
+
+    def breach_key(self, model: ArmModel, q: Array) -> str:
+        d = self.value(q)
+        up = d - self.hi if self.hi is not None else -math.inf
+        down = self.lo - d if self.lo is not None else -math.inf
+        return "arm.link_angle_max_deg" if up > down else "arm.link_angle_min_deg"
+
+    def describe(self, model: ArmModel, q: Array) -> str | None:
+        d = self.value(q)
+        if self.hi is not None and d > self.hi + TOL:
+            return (
+                f"the link angle {math.degrees(d):.2f}° is above arm.link_angle_max_deg = "
+                f"{math.degrees(self.hi):.2f}°"
+            )
+        if self.lo is not None and d < self.lo - TOL:
+            return (
+                f"the link angle {math.degrees(d):.2f}° is below arm.link_angle_min_deg = "
+                f"{math.degrees(self.lo):.2f}°"
+            )
+        return None

@@ -1,0 +1,57 @@
+"""A motor's calibrated range: lo ≤ m(q) ≤ hi for its motor angle m.
+
+The motor angle is linear in the joint angles, m = c·q (c = e_i for a motor on its own
+joint; a parallel linkage's elbow motor turns β − α, c = (−1, 1)). The calibrated range
+(``pulse_min_us``/``pulse_max_us``, ``raw_min``/``raw_max``) is never to be left; a motor
+resting past it (a servo powered up beyond its range) is admitted like any pose outside
+a limit: it may only come back in.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from armjog.control.limits.limit import (
+    TOL,
+    Array,
+    Constraint,
+    Limit,
+    StepContext,
+    braking_speed,
+)
+from armjog.core.model import ArmModel
+
+
+class MotorRange(Limit):
+    """lo ≤ c·q ≤ hi (motor angle, rad) for the motor named ``label`` (its joint's
+    calibration keys are ``joints.NAME.*``), braking at ``accel`` rad/s²."""
+
+    def __init__(
+        self, label: str, key: str, coefficients: np.ndarray, lo: float, hi: float, accel: float
+    ) -> None:
+        self.label, self.key = label, key
+        self.c = np.asarray(coefficients, dtype=float)
+        self.lo, self.hi, self.accel = lo, hi, accel
+
+    def constraint(self, ctx: StepContext) -> Constraint:
+        m = float(self.c @ ctx.q)
+        h = (
+            ctx.dt * braking_speed(self.hi - m, self.accel, ctx.dt),
+            ctx.dt * braking_speed(m - self.lo, self.accel, ctx.dt),
+        )
+        return Constraint(np.vstack((self.c, -self.c)), np.array(h), (self.key, self.key))
+
+    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+        m = float(self.c @ q)
+        return max(m - self.hi, self.lo - m)
+
+    def describe(self, model: ArmModel, q: Array) -> str | None:
+        m = float(self.c @ q)
+        if self.lo - TOL <= m <= self.hi + TOL:
+            return None
+        return (
+            f"{self.label} is at motor angle {math.degrees(m):.2f}°, outside its calibrated "
+            f"range {math.degrees(self.lo):.2f}° to {math.degrees(self.hi):.2f}° ({self.key})"
+        )

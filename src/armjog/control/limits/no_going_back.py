@@ -1,0 +1,35 @@
+"""No going back: under a jog command the tip never moves back against it.
+
+Sliding along a limit never includes moving backwards. Once the tip is not already
+moving back (as it does, braking, just after a change of command), each step's tip
+displacement has no negative component along the command direction û:
+−ûᵀ·Jₜ·Δq ≤ 0, and exactly, û·(tip(q′) − tip(q)) ≥ 0. Where the only motion left would
+go back (a joint on its stop, the elbow kept on its branch), the tip stops instead.
+Not a key of the arm file: a rule of jogging.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from armjog.control.limits.limit import TOL, Array, Constraint, Limit, StepContext
+
+
+class NoGoingBack(Limit):
+    """The tip's step along the unit command direction ``direction`` (task axes
+    ``axes``) is ≥ 0."""
+
+    key = "no_going_back"
+    linear = False
+
+    def __init__(self, axes: tuple[int, ...], direction: Array) -> None:
+        self.axes = list(axes)
+        self.u = np.asarray(direction, dtype=float)
+
+    def constraint(self, ctx: StepContext) -> Constraint:
+        g = -(self.u @ ctx.jac[self.axes])
+        return Constraint(g[None, :], np.zeros(1), (self.key,))
+
+    def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
+        back = -float(self.u @ (p_new[self.axes] - ctx.p[self.axes]))
+        return back - TOL * ctx.model.reach

@@ -1,0 +1,41 @@
+r"""The pair's reach: the elbow stays on its branch, between stretched and folded.
+
+The pair's end (the wrist point, or the tip of a planar arm) is within
+|ℓ1 − ℓ2| ≤ r ≤ ℓ1 + ℓ2 of the shoulder axis, r² = ℓ1² + ℓ2² + 2ℓ1ℓ2·cos d, with
+d = β_abs − α the angle between the links (``model.pair_angle``·q). The ends of that
+range are the stretched pose (d = 0) and the folded one (d = ±π), where the tick's
+elbow branch s (the sign of sin d) ends. So the limit is, in joint space,
+0 ≤ s·d ≤ π (s·d taken in (−π, π]), braking at the pair's joint acceleration: the elbow
+arrives at the straight pose at rest, and the tip slides along the reach circle instead
+of stopping dead on it. Linear in q, so its rows are exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from armjog.control.limits.limit import Constraint, Limit, StepContext, braking_speed
+
+
+class Reach(Limit):
+    """0 ≤ s·d ≤ π for the tick's branch s, braking at ``accel`` rad/s²."""
+
+    key = "reach"
+
+    def __init__(self, accel: float) -> None:
+        self.accel = accel
+
+    def constraint(self, ctx: StepContext) -> Constraint:
+        c = ctx.model.pair_angle
+        s = ctx.branch
+        sd = math.remainder(s * float(c @ ctx.q), 2.0 * math.pi)  # s·d in [−π, π]
+        if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
+            sd = math.pi if sd < -0.5 * math.pi else 0.0
+        dt = ctx.dt
+        to_straight = dt * braking_speed(sd, self.accel, dt)
+        to_folded = dt * braking_speed(math.pi - sd, self.accel, dt)
+        return Constraint(
+            np.vstack((-s * c, s * c)), np.array((to_straight, to_folded)), (self.key, self.key)
+        )

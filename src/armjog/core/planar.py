@@ -1,0 +1,126 @@
+r"""The planar pair as an :class:`~armjog.core.model.ArmModel`: q = (α, β), p = (x, y).
+
+A thin view of :class:`~armjog.core.kinematics.TwoLinkArm` on joint vectors, for the
+controller, the limits and the planner. Floats only, no input checks: the hot path's
+inputs are the controller's own (the public, checked API is :class:`TwoLinkArm`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from armjog.core.kinematics import STATUS_OK, TwoLinkArm
+from armjog.core.model import BRANCH_EPS, Vector
+
+TAU = 2.0 * math.pi
+
+
+def unwrap_near(angle: float, reference: float) -> float:
+    """``angle`` plus the multiple of 2π that brings it closest to ``reference``."""
+    return angle + TAU * round((reference - angle) / TAU)
+
+
+class PlanarModel:
+    """The two-link arm in its plane, x forward, y up (m); joints in the arm file's
+    elbow convention (``absolute``: β from the horizontal; ``relative``: β from link 1).
+
+    Args:
+        arm: The arm's geometry and convention.
+        joint_names: The names of the two joints in the arm file, in order.
+    """
+
+    task_names: tuple[str, ...] = ("x", "y")
+    tip_axes: tuple[int, ...] = (0, 1)
+    up_axis = 1
+
+    def __init__(
+        self, arm: TwoLinkArm, joint_names: tuple[str, ...] = ("alpha", "beta")
+    ) -> None:
+        self.arm = arm
+        self.joint_names: tuple[str, ...] = joint_names
+        self.l1, self.l2 = arm.l1, arm.l2
+        self.relative = arm.elbow == "relative"
+        self.reach = arm.reach
+        self.inner_reach = arm.inner_reach
+        self.pair: tuple[float, float] = (arm.l1, arm.l2)
+        self.pair_angle = np.array((0.0, 1.0) if self.relative else (-1.0, 1.0))
+
+    # ------------------------------------------------------------------ positions
+    def beta_abs(self, q: Vector) -> float:
+        """Link 2's angle from the horizontal, rad."""
+        return float(q[0] + q[1]) if self.relative else float(q[1])
+
+    def forward(self, q: Vector) -> Vector:
+        """(x, y) = (ℓ1 cos α + ℓ2 cos β_abs, ℓ1 sin α + ℓ2 sin β_abs), m."""
+        a = float(q[0])
+        b = self.beta_abs(q)
+        return np.array(
+            (
+                self.l1 * math.cos(a) + self.l2 * math.cos(b),
+                self.l1 * math.sin(a) + self.l2 * math.sin(b),
+            )
+        )
+
+    def jacobian(self, q: Vector) -> Vector:
+        """∂(x, y)/∂(α, β): [[−ℓ1 sin α, −ℓ2 sin β], [ℓ1 cos α, ℓ2 cos β]] (absolute),
+        times [[1, 0], [1, 1]] for a relative elbow."""
+        a = float(q[0])
+        b = self.beta_abs(q)
+        j01, j11 = -self.l2 * math.sin(b), self.l2 * math.cos(b)
+        j00, j10 = -self.l1 * math.sin(a), self.l1 * math.cos(a)
+        if self.relative:
+            j00, j10 = j00 + j01, j10 + j11
+        return np.array(((j00, j01), (j10, j11)))
+
+    def singularity(self, q: Vector) -> float:
+        """|sin(β_abs − α)|: 0 with the links in line (stretched or folded)."""
+        return abs(math.sin(self.beta_abs(q) - float(q[0])))
+
+    def rates(self, q: Vector, v: Vector) -> tuple[Vector, bool]:
+        """Joint rates for tip velocity v (m/s) by the core's map (exact, or damped in
+        the singular band), and whether the pose is in the band."""
+        r = self.arm.joint_rates(float(q[0]), float(q[1]), float(v[0]), float(v[1]))
+        return np.array((r.alpha_rate, r.beta_rate)), r.status != STATUS_OK
+
+    # ------------------------------------------------------------------ branches
+    def branch(self, q: Vector) -> float:
+        """The sign of sin(β_abs − α), or 0 within BRANCH_EPS of a straight pose."""
+        s = math.sin(self.beta_abs(q) - float(q[0]))
+        if abs(s) < BRANCH_EPS:
+            return 0.0
+        return 1.0 if s > 0.0 else -1.0
+
+    def preferred_branch(self, p: Vector, preference: str) -> float:
+        """The branch that puts the elbow ``"up"`` or ``"down"`` of the base-to-tip line.
+
+        The elbow is counter-clockwise of that line iff sin(β − α) < 0; "up" is above
+        it: counter-clockwise when reaching toward +x, clockwise toward −x, and toward
+        +x when reaching straight up.
+        """
+        phi = math.atan2(float(p[1]), float(p[0]))
+        c = math.cos(phi)
+        up = -1.0 if c > 1e-9 else 1.0 if c < -1e-9 else (1.0 if math.sin(phi) > 0 else -1.0)
+        return up if preference == "up" else -up
+
+    # ------------------------------------------------------------------ inverse
+    def project_reach(self, p: Vector) -> Vector:
+        """The nearest point of the annulus |ℓ1 − ℓ2| ≤ r ≤ ℓ1 + ℓ2 (p itself inside)."""
+        x, y = float(p[0]), float(p[1])
+        r = math.hypot(x, y)
+        if r > self.reach:
+            return np.array((x * self.reach / r, y * self.reach / r))
+        if r <= self.inner_reach:
+            if r == 0.0:
+                return np.array((self.inner_reach, 0.0))
+            return np.array((x * self.inner_reach / r, y * self.inner_reach / r))
+        return p
+
+    def inverse(self, p: Vector, branch: float, near: Vector) -> Vector:
+        """(α, β) putting the tip at p on elbow branch ``branch`` (the sign of
+        sin(β_abs − α)), each angle unwrapped to lie closest to ``near``; a p outside
+        the annulus is taken at its nearest point of it (:meth:`project_reach`)."""
+        x, y = (float(v) for v in self.project_reach(p))
+        a, b = self.arm.inverse(x, y, branch if branch != 0.0 else -1.0)
+        return np.array((unwrap_near(a, float(near[0])), unwrap_near(b, float(near[1]))))

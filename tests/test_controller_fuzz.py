@@ -1,0 +1,142 @@
+"""A million random ticks: every limit holds on every tick, on every example arm.
+
+Seeded streams of random commands (any direction, speeds up to twice the tip speed
+limit, held 0.05 to 1.5 s, stops between) from random poses near the stretched and
+folded poses and the joint stops. On every tick: joint angles, link angles, floor, box
+and every calibrated motor range hold (within 1e-12); joint rates and the tip speed
+hold; the acceleration limit holds except on a tick the controller reports as having
+given it up (``Tick.relaxed``: a wall met at speed), and those ticks are counted.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+import numpy as np
+import pytest
+
+from armjog.backends.calibration import read_calibration
+from armjog.config import ArmConfig, load_config
+from armjog.control.controller import JogController
+from family_support import planar_examples
+from jog_support import BOXED, RELATIVE
+
+#: Ticks per arm: with the 3 test arms and the example files, over a million in all.
+TICKS = 1_000_000 // 9
+
+
+def arms() -> dict[str, ArmConfig]:
+    out = {p.stem: load_config(p) for p in planar_examples()}
+    out["relative"] = RELATIVE
+    out["boxed"] = BOXED
+    return out
+
+
+ARMS = arms()
+
+
+def motor_ranges(cfg: ArmConfig) -> list[tuple[dict[str, float], float, float, str]]:
+    """(coefficients by joint, lo, hi motor angle in rad, motor) for each calibrated
+    motor of the pair; empty for an arm file without hardware keys."""
+    kind = cfg.backend.get("kind")
+    if kind in (None, "sim"):
+        return []
+    units = "us" if kind in ("firmata", "pca9685") else "ticks"
+    cal, problems = read_calibration(cfg.joints, units, cfg.elbow)
+    assert cal is not None, problems
+    out = []
+    for name in ("alpha", "beta"):
+        jc = cal.joints[name]
+        m_lo = jc.motor_angle_from_units(jc.lower)
+        m_hi = jc.motor_angle_from_units(jc.upper)
+        coef = {name: 1.0, **{k: float(c) for k, c in jc.coupling.items()}}
+        out.append((coef, min(m_lo, m_hi), max(m_lo, m_hi), name))
+    return out
+
+
+def start_pose(cfg: ArmConfig, ctl: JogController, rng: random.Random) -> np.ndarray:
+    """A random allowed pose near the stretched or folded pose or a joint stop."""
+    ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+    for _ in range(100_000):
+        alpha = rng.uniform(ja.min_rad, ja.max_rad)
+        kind = rng.randrange(4)
+        if kind == 0:
+            d = rng.uniform(-0.1, 0.1)
+        elif kind == 1:
+            d = math.pi + rng.uniform(-0.1, 0.1)
+        elif kind == 2:
+            d = rng.uniform(-math.pi, math.pi)
+        else:
+            d = None
+        if d is None:
+            beta = rng.choice(
+                (jb.min_rad + rng.uniform(0, 0.05), jb.max_rad - rng.uniform(0, 0.05))
+            )
+        else:
+            beta = d if cfg.elbow == "relative" else alpha + d
+            mid = 0.5 * (jb.min_rad + jb.max_rad)
+            beta += 2.0 * math.pi * round((mid - beta) / (2 * math.pi))
+        q = np.array((alpha, beta))
+        if not ctl.broken(q):
+            return q
+    raise AssertionError("no allowed start pose")
+
+
+@pytest.mark.parametrize("name", list(ARMS))
+def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
+    cfg = ARMS[name]
+    rng = random.Random(f"fuzz-{name}")
+    motors = motor_ranges(cfg)
+    ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+    lo = np.array((ja.min_rad, jb.min_rad))
+    hi = np.array((ja.max_rad, jb.max_rad))
+    rate = np.array((ja.max_rate, jb.max_rate))
+    accel = np.array((ja.max_accel, jb.max_accel))
+    dt = cfg.dt
+    eps = 1e-12
+    ticks = relaxed = 0
+    while ticks < TICKS:
+        ctl = JogController(cfg, (*np.zeros(2), cfg.start["alpha"], cfg.start["beta"]))
+        ctl.reset(start_pose(cfg, ctl, rng))
+        prev_rate = np.zeros(2)
+        prev_tip = np.array(ctl.tip())
+        for _ in range(rng.randint(5, 30)):
+            if rng.random() < 0.2:
+                v = (0.0, 0.0)
+            else:
+                phi = rng.uniform(0.0, 2.0 * math.pi)
+                s = rng.uniform(0.0, 2.0) * cfg.max_tip_speed
+                v = (s * math.cos(phi), s * math.sin(phi))
+            for _ in range(max(1, round(rng.uniform(0.05, 1.5) / dt))):
+                t = ctl.step(*v, dt)
+                ticks += 1
+                q = t.q
+                assert np.all(q >= lo - eps) and np.all(q <= hi + eps), t
+                d = q[1] if cfg.elbow == "relative" else q[1] - q[0]
+                if cfg.link_angle_min is not None:
+                    assert d >= cfg.link_angle_min - eps, t
+                if cfg.link_angle_max is not None:
+                    assert d <= cfg.link_angle_max + eps, t
+                if cfg.floor is not None:
+                    assert t.y >= cfg.floor - eps, t
+                if cfg.box is not None:
+                    b = cfg.box
+                    assert b.x_min - eps <= t.x <= b.x_max + eps, t
+                    assert b.y_min - eps <= t.y <= b.y_max + eps, t
+                joints = {"alpha": float(q[0]), "beta": float(q[1])}
+                for coef, m_lo, m_hi, motor in motors:
+                    m = sum(c * joints[j] for j, c in coef.items())
+                    assert m_lo - eps <= m <= m_hi + eps, (motor, m, m_lo, m_hi, t)
+                assert np.all(np.abs(t.rate) <= rate * (1 + 1e-9)), t
+                tip = np.array((t.x, t.y))
+                speed = float(np.linalg.norm(tip - prev_tip)) / dt
+                assert speed <= cfg.max_tip_speed * (1 + 1e-6), (speed, t)
+                if np.any(np.abs(t.rate - prev_rate) > accel * dt * (1 + 1e-9)):
+                    assert t.relaxed, ("acceleration over its limit, not reported", t)
+                    relaxed += 1
+                prev_rate, prev_tip = t.rate, tip
+                assert math.isfinite(t.x) and math.isfinite(t.y)
+    # The acceleration limit gives way rarely: a wall met at speed.
+    print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
+    assert relaxed <= ticks // 5000, (relaxed, ticks)

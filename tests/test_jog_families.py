@@ -1,0 +1,201 @@
+"""The jog promises over seeded random families of histories, through ``armjog drive``.
+
+Hand-picked poses miss what a history does (slide along the reach, then come back in).
+Each test here draws its histories from a seeded generator, for every example arm file,
+plans where each history's decisive command points from an in-process run of the same
+loop (the same code on the same simulated clock, so it aims at the tip's real
+position), then runs the whole script through the real ``armjog drive --clock sim``
+and asserts on the telemetry it writes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from armjog.config import ArmConfig, load_config
+from armjog.control.clock import SimClock
+from armjog.control.loop import JogLoop, make_sim_backend
+from family_support import Segment, drive, planar_examples, tip, toward, window
+
+ARMS = planar_examples()
+IDS = [p.stem for p in ARMS]
+
+#: Histories per arm and kind of pose.
+HISTORIES = 4
+
+
+class Planner:
+    """Runs a script in-process, segment by segment, to see where the tip is."""
+
+    def __init__(self, arm_file: Path) -> None:
+        self.cfg = load_config(arm_file)
+        self.clock = SimClock(self.cfg.rate_hz)
+        self.loop = JogLoop(self.cfg, make_sim_backend(self.cfg, self.clock), self.clock)
+        self.loop.connect()
+        self.t = 0.0
+        self.segments: list[Segment] = []
+
+    def add(self, seg: Segment) -> np.ndarray:
+        """Apply the segment for its time; the tip at its end, m."""
+        if seg.stop:
+            self.loop.stop(at=self.t)
+        else:
+            self.loop.jog(seg.vx, seg.vy, hold=True, at=self.t)
+        self.t = round(self.t + seg.seconds, 6)
+        while self.clock.now() < self.t - 1e-12:
+            self.clock.sleep()
+            self.loop.tick()
+        self.segments.append(seg)
+        return np.array(self.loop.controller.tip())  # type: ignore[union-attr]
+
+
+def _history(p: Planner, rng: random.Random, kind: str) -> None:
+    """Push to the stretched (or folded) pose along a random direction, maybe slide
+    along what stopped it, maybe stop; then the decisive command, tagged ``judge``."""
+    cfg = p.cfg
+    reach = cfg.arm.reach
+    out_s = 1.5 * reach / cfg.max_tip_speed
+    here = np.array(p.loop.controller.tip())  # type: ignore[union-attr]
+    if kind == "stretched":
+        phi = rng.uniform(-0.5, math.pi + 0.5)  # any direction, the floor's side too
+    else:
+        phi = math.atan2(-here[1], -here[0]) + rng.uniform(-0.3, 0.3)  # toward the base
+    at = p.add(Segment(*toward(cfg, phi, 1.0), out_s))
+    if rng.random() < 0.75:  # slide along the reach circle, a joint stop or the floor
+        radial = math.atan2(at[1], at[0]) if kind == "stretched" else math.atan2(-at[1], -at[0])
+        side = rng.choice((-1.0, 1.0))
+        at = p.add(
+            Segment(*toward(cfg, radial + side * rng.uniform(1.0, 1.4), 1.0), rng.uniform(0.3, 2.0))
+        )
+    if rng.random() < 0.5:
+        at = p.add(Segment(0.0, 0.0, rng.uniform(0.2, 1.0), stop=True))
+    # Inward within 40° of the base (outward from the folded pose).
+    base = math.atan2(-at[1], -at[0]) if kind == "stretched" else math.atan2(at[1], at[0])
+    judge = base + math.radians(rng.uniform(-40.0, 40.0))
+    p.add(Segment(*toward(cfg, judge, rng.uniform(0.5, 1.0)), 2.0, tag=f"judge-{kind}"))
+
+
+@pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
+def test_never_stuck_at_the_stretched_or_folded_pose(arm_file: Path, tmp_path: Path) -> None:
+    """From the stretched and the folded pose, reached by any history (pushed out along
+    any direction, slid along the reach circle, a joint stop or the floor, stopped or
+    not), a command inward within 40° of the base (outward from the folded pose) moves
+    the tip at least 20 mm in 2 s — at least 5 mm where a joint stop binds as well."""
+    rng = random.Random(f"stuck-{arm_file.stem}")
+    p = Planner(arm_file)
+    for i in range(2 * HISTORIES):
+        _history(p, rng, "stretched" if i % 2 == 0 else "folded")
+    ticks, spans = drive(arm_file, p.segments, tmp_path)
+    judged = 0
+    for t0, t1, seg in spans:
+        if not seg.tag.startswith("judge"):
+            continue
+        w = window(ticks, t0, t1)
+        before = [k for k in ticks if k["t"] <= t0 + 1e-9][-1]
+        moved = float(np.linalg.norm(tip(w[-1]) - tip(before)))
+        stops = any(key.startswith("joints.") for k in w for key in k["limits"])
+        need = 0.005 if stops else 0.020
+        if moved < need:
+            # Only a corner may stop it short: no small step that keeps every limit
+            # of the arm file makes progress along the command (checked here by brute
+            # force, independently of the controller).
+            u = np.array((seg.vx, seg.vy)) / math.hypot(seg.vx, seg.vy)
+            free = free_direction(p.cfg, np.array((w[-1]["alpha"], w[-1]["beta"])), u)
+            assert free is None, (seg.tag, t0, moved, w[-1], "free joint direction", free)
+        judged += 1
+    assert judged == 2 * HISTORIES
+
+
+def free_direction(cfg: ArmConfig, q: np.ndarray, u: np.ndarray) -> np.ndarray | None:
+    """A joint step of 1e-4 rad (any direction) that keeps the file's joint, link-angle,
+    floor and box limits and moves the tip forward along u by over 1e-9 m, or None."""
+    arm = cfg.arm
+    x0, y0 = arm.tip(float(q[0]), float(q[1]))
+    for theta in np.radians(np.arange(0.0, 360.0, 0.25)):
+        dq = 1e-4 * np.array((math.cos(theta), math.sin(theta)))
+        a, b = (q + dq).tolist()
+        ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+        if not (ja.min_rad <= a <= ja.max_rad and jb.min_rad <= b <= jb.max_rad):
+            continue
+        d = b if cfg.elbow == "relative" else b - a
+        if cfg.link_angle_min is not None and d < cfg.link_angle_min:
+            continue
+        if cfg.link_angle_max is not None and d > cfg.link_angle_max:
+            continue
+        x, y = arm.tip(a, b)
+        if cfg.floor is not None and y < cfg.floor:
+            continue
+        box = cfg.box
+        if box is not None and not (box.x_min <= x <= box.x_max and box.y_min <= y <= box.y_max):
+            continue
+        if (x - x0) * u[0] + (y - y0) * u[1] > 1e-9:
+            return dq
+    return None
+
+
+def _stop_history(p: Planner, rng: random.Random) -> None:
+    """A random jog held at least 0.5 s, then STOP held 1.5 s (tagged ``stop``)."""
+    cfg = p.cfg
+    for _ in range(rng.randint(0, 2)):
+        p.add(Segment(*toward(cfg, rng.uniform(0, 2 * math.pi), rng.uniform(0.2, 1.0)), 0.4))
+    p.add(Segment(*toward(cfg, rng.uniform(0, 2 * math.pi), rng.uniform(0.3, 1.0)), 0.6))
+    p.add(Segment(0.0, 0.0, 1.5, stop=True, tag="stop"))
+
+
+@pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
+def test_after_stop_the_arm_rests_onward_within_its_braking(arm_file: Path, tmp_path) -> None:
+    """After STOP the arm comes to rest within its braking time and distance (for the
+    defaults: at rest within 0.6 s), each step only onward along its last motion."""
+    rng = random.Random(f"stop-{arm_file.stem}")
+    p = Planner(arm_file)
+    for _ in range(10):
+        _stop_history(p, rng)
+    ticks, spans = drive(arm_file, p.segments, tmp_path)
+    a_tip = p.loop.controller.a_tip  # type: ignore[union-attr]
+    cfg = p.cfg
+    dt = cfg.dt
+    accel = np.array([cfg.joints[n].max_accel for n in ("alpha", "beta")])
+    for t0, t1, seg in spans:
+        if seg.tag != "stop":
+            continue
+        before = [k for k in ticks if k["t"] <= t0 + 1e-9]
+        v = (tip(before[-1]) - tip(before[-2])) / dt
+        speed = float(np.linalg.norm(v))
+        rates = np.abs([before[-1]["alpha_rate"], before[-1]["beta_rate"]])
+        # the tip brakes at its acceleration, each joint at its own: the slower decides
+        brake_s = max(speed / a_tip, float(np.max(rates / accel)))
+        w = window(ticks, t0, t1)
+        prev = tip(before[-1])
+        for k in w:
+            step = tip(k) - prev
+            assert float(step @ v) >= -1e-12 * max(speed, 1e-9), ("back", t0, k)
+            if k["t"] > t0 + brake_s + 3 * dt:
+                assert float(np.linalg.norm(step)) == 0.0, ("still moving", t0, brake_s, k)
+                assert k["alpha_rate"] == 0.0 and k["beta_rate"] == 0.0, k
+            prev = tip(k)
+        travelled = float(np.linalg.norm(tip(w[-1]) - tip(before[-1])))
+        braking_m = max(speed**2 / (2 * a_tip), speed * brake_s) + speed * dt
+        assert travelled <= braking_m + 1e-9, (t0, travelled, speed, brake_s)
+        if cfg.max_tip_speed <= 0.25 and cfg.max_tip_accel is None:
+            assert brake_s <= 0.6  # the defaults' promise
+
+
+@pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
+def test_telemetry_times_strictly_increase(arm_file: Path, tmp_path: Path) -> None:
+    """A 20 s random stream ending in a stop: no two ticks share a time stamp."""
+    rng = random.Random(f"times-{arm_file.stem}")
+    cfg = load_config(arm_file)
+    segments = [
+        Segment(*toward(cfg, rng.uniform(0, 2 * math.pi), rng.uniform(0, 1)), 0.5)
+        for _ in range(40)
+    ]
+    ticks, _ = drive(arm_file, segments, tmp_path)
+    times = [k["t"] for k in ticks]
+    assert all(b > a for a, b in itertools.pairwise(times)), "a time stamp repeats"
+    assert times[-1] >= 20.0
