@@ -75,10 +75,15 @@ def _history(p: Planner, rng: random.Random, kind: str) -> None:
         )
     if rng.random() < 0.5:
         at = p.add(Segment(0.0, 0.0, rng.uniform(0.2, 1.0), stop=True))
-    # Inward within 40° of the base (outward from the folded pose).
-    base = math.atan2(-at[1], -at[0]) if kind == "stretched" else math.atan2(at[1], at[0])
+    # Inward within 40° of the base from the stretched pose, outward from the folded
+    # one: which the pose is nearer, by its link angle d (cos d > 0: stretched, or as
+    # stretched as a linkage's link-angle limit lets it be).
+    q = p.loop.controller.q  # type: ignore[union-attr]
+    d = q[1] if cfg.elbow == "relative" else q[1] - q[0]
+    pose = "stretched" if math.cos(d) > 0.0 else "folded"
+    base = math.atan2(-at[1], -at[0]) if pose == "stretched" else math.atan2(at[1], at[0])
     judge = base + math.radians(rng.uniform(-40.0, 40.0))
-    p.add(Segment(*toward(cfg, judge, rng.uniform(0.5, 1.0)), 2.0, tag=f"judge-{kind}"))
+    p.add(Segment(*toward(cfg, judge, rng.uniform(0.5, 1.0)), 2.0, tag=f"judge-{pose}"))
 
 
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)

@@ -162,6 +162,8 @@ class HardwareBackend(Backend):
 
     #: ``"hold"`` or ``"torque_off"``, as the subclasses are configured.
     on_stop = "hold"
+    #: The motor units: ``"us"`` (pulse widths) or ``"ticks"`` (bus servos).
+    units = "ticks"
 
     def __init__(self, calibration: Calibration) -> None:
         """Refuse a calibration the jog limits reach past.
@@ -192,6 +194,24 @@ class HardwareBackend(Backend):
         self.outside_notes: dict[str, str] = {}
         self._reconnecting = False  # a fault closed the link; connect() is a reconnect
         self._failure_said = False
+
+    def motor_ranges(self) -> list[tuple[str, tuple[str, str], dict[str, float], float, float]]:
+        """Each motor's calibrated range as a range of its motor angle, for the jog
+        controller's limits: (label, the arm file's keys of its lower and upper end,
+        {joint: c} with motor angle = Σ c·joint angle, lower and upper angle in rad)."""
+        if self.units == "us":
+            lo_key, hi_key = "pulse_min_us", "pulse_max_us"
+        else:
+            lo_key, hi_key = "raw_min", "raw_max"
+        out = []
+        for name, j in self.calibration.joints.items():
+            ends = sorted((j.motor_angle_from_units(j.lower), j.motor_angle_from_units(j.upper)))
+            coefficients = {name: 1.0, **{k: float(c) for k, c in j.coupling.items()}}
+            keys = (f"joints.{name}.{lo_key}", f"joints.{name}.{hi_key}")
+            if j.direction < 0:  # the lower motor angle is the upper end in units
+                keys = (keys[1], keys[0])
+            out.append((self._motor_label(name), keys, coefficients, ends[0], ends[1]))
+        return out
 
     def _said_connected(self) -> None:
         """Connected: after a fault, say it (as a warning, once per fault)."""

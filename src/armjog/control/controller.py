@@ -25,9 +25,11 @@ order) and the tool a task point p = FK(q); each tick:
    limits are then checked on the exact pose; a step that breaks one by the
    linearisation's second-order error is solved again with that row tightened.
 6. **The reference follows the joints.** When a limit changed the step, the exact
-   integral is given up: p_cmd is put where the tip would come to rest braking from
-   its velocity now. So the reference is always one the joints can follow: there is no
-   lead to catch up after a stop, and nothing moves but onward along the last motion.
+   integral is given up: the reference is put where the joints went, its velocity
+   goes on (what a wall cannot give it takes, so the tip slides along the wall with the
+   command's part along it), and p_cmd is put where the reference would come to rest
+   braking from there. So there is no lead to catch up after a stop, and nothing moves
+   but onward along the last motion.
 
 **Starting outside the limits.** A pose past a limit (a bus servo powered up beyond a
 soft limit, a tip resting below ``floor_m``) is admitted: each limit allows a step
@@ -204,6 +206,8 @@ class JogController:
         ]
         self.relaxed_ticks = 0
         self.band = s.singular_band
+        #: The share of the reference's step the joints could follow last tick.
+        self._follow = 1.0
         start = q[0] if len(q) == 1 and not isinstance(q[0], (int, float)) else q
         self.reset(np.asarray(start, dtype=float))
 
@@ -216,6 +220,9 @@ class JogController:
         self.cmd = self.p.copy()
         self.v = np.zeros(len(self.p))
         self.last_step = np.zeros(len(self.p))
+        #: The pose started outside a limit and has not come back inside yet (a pose
+        #: inside never leaves: every step keeps every limit).
+        self._was_outside = bool(self.broken())
 
     @property
     def arm(self) -> TwoLinkArm:
@@ -295,7 +302,7 @@ class JogController:
 
     def _jog(self, v: Array, dt: float) -> Tick:
         if not v.any() and self.at_rest():
-            broken = self.broken()
+            broken = self.broken() if self._was_outside else []
             if broken:
                 return self._rest(Status.AT_LIMIT, (broken[0].breach_key(self.model, self.q),))
             return self._rest(Status.STOPPED, ())
@@ -394,16 +401,21 @@ class JogController:
         self.last_step = p_new - p
         if not followed:
             active.append("joint_rate")
-        if v_ref is not None and not active and _close(p_new, goal, model.reach):
-            self.v = v_ref  # the exact integral goes on
-        else:
-            # A limit changed the step: the reference is where the joints went, and the
-            # commanded point where it would come to rest braking from there.
+        if v_ref is None:  # a planned move: its next point is its own
             self.v = self.last_step / dt
-            speed = _norm(self.v)
             self.cmd = p_new.copy()
-            if v_ref is not None and speed > 0.0:
-                self.cmd += self.v * (stopping_distance(speed, self.a_tip, dt) / speed)
+        elif active or not _close(p_new, goal, model.reach):
+            # A limit changed the step: the reference is where the joints went; its
+            # velocity goes on (a wall takes what it cannot give, so sliding along it
+            # keeps the command's part along it), and the commanded point is where it
+            # would come to rest braking from there: nothing to catch up later.
+            self.v = v_ref
+            speed = _norm(v_ref)
+            self.cmd = p_new.copy()
+            if speed > 0.0:
+                self.cmd += v_ref * (stopping_distance(speed, self.a_tip, dt) / speed)
+        else:
+            self.v = v_ref  # the exact integral goes on
         if sol.relaxed:
             self.relaxed_ticks += 1
         self.q, self.p, self.rate = q_new, p_new, step / dt
@@ -453,8 +465,10 @@ class JogController:
             return bool(np.all(step >= lo - 1e-15) and np.all(step <= hi + 1e-15))
 
         if fits(full_step):
+            self._follow = 1.0
             return goal, full_step, True
-        f_bad, f, found = 1.0, 0.5, None
+        # From a little above the last tick's share (it changes slowly), then halving.
+        f_bad, f, found = 1.0, min(0.5, 4.0 * self._follow), None
         for _ in range(FOLLOW_HALVINGS):
             point = p + f * (goal - p)
             step = model.inverse(point, branch, q) - q
@@ -463,6 +477,7 @@ class JogController:
                 break
             f_bad, f = f, 0.5 * f
         if found is None:
+            self._follow = 1.0
             return goal, full_step, True
         f_ok, point, step = found
         for _ in range(FOLLOW_BISECTIONS):
@@ -473,6 +488,7 @@ class JogController:
                 f_ok, point, step = mid, mid_point, mid_step
             else:
                 f_bad = mid
+        self._follow = f_ok
         return point, step, False
 
     def _banded(self, q: Array) -> bool:
@@ -486,7 +502,8 @@ class JogController:
         first; walls before the jog rule; speed limits only when no wall is active."""
         walls = [key for key in active if not key.endswith(_SPEED_KEYS)]
         walls.sort(key=lambda key: key == NoGoingBack.key)
-        broken = self.broken()
+        broken = self.broken() if self._was_outside else []
+        self._was_outside = bool(broken)
         if broken:
             first = broken[0].breach_key(self.model, self.q)
             return Status.AT_LIMIT, (first, *[key for key in walls if key != first])

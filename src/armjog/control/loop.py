@@ -17,10 +17,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numpy as np
+
 from armjog.backends.base import Backend
 from armjog.config import ARM_JOINTS, ArmConfig
 from armjog.control.clock import Clock, RateLimiter, set_realtime_priority
 from armjog.control.controller import JogController, Tick
+from armjog.control.limits import Limit, MotorRange
 from armjog.control.settings import jog_settings
 from armjog.errors import BackendError, BackendIOError, CommandError
 
@@ -104,6 +107,22 @@ def make_sim_backend(config: ArmConfig, clock: Clock) -> Backend:
     return SimBackend(config.start, rates, clock.now)
 
 
+def motor_limits(config: ArmConfig, backend: Backend) -> tuple[Limit, ...]:
+    """The backend's calibrated motor ranges (where it has them) as limits on the
+    planar pair's joints: the motors whose angle depends on those joints only."""
+    ranges = getattr(backend, "motor_ranges", None)
+    if ranges is None:
+        return ()
+    out: list[Limit] = []
+    for label, keys, coefficients, lo, hi in ranges():
+        if not set(coefficients) <= set(ARM_JOINTS):
+            continue
+        c = np.array([coefficients.get(name, 0.0) for name in ARM_JOINTS])
+        accel = min(config.joints[name].max_accel for name in coefficients)
+        out.append(MotorRange(label, keys, c, lo, hi, accel))
+    return tuple(out)
+
+
 class JogLoop:
     """Runs the jog controller at the config's rate against a backend.
 
@@ -121,7 +140,7 @@ class JogLoop:
         self.clock: Clock = clock or RateLimiter(config.rate_hz)
         self.backend = backend or make_sim_backend(config, self.clock)
         self.dt = self.clock.dt
-        self.settings = jog_settings(config)
+        self.settings = jog_settings(config, motor_limits(config, self.backend))
         self._lock = threading.Lock()
         self._command = Command(0.0, 0.0, self.clock.now(), 0, "stop")
         self._seq = 0
@@ -513,7 +532,8 @@ class JogLoop:
         driven = self.backend.driven_positions()
         if not driven or "alpha" not in driven or "beta" not in driven or self.controller is None:
             return {}
-        x, y = self.controller.ws.tip(driven["alpha"], driven["beta"])
+        model = self.controller.model
+        x, y = model.forward(np.array([driven[name] for name in model.joint_names])).tolist()
         return {
             "alpha": driven["alpha"],
             "beta": driven["beta"],

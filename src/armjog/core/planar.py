@@ -35,9 +35,7 @@ class PlanarModel:
     tip_axes: tuple[int, ...] = (0, 1)
     up_axis = 1
 
-    def __init__(
-        self, arm: TwoLinkArm, joint_names: tuple[str, ...] = ("alpha", "beta")
-    ) -> None:
+    def __init__(self, arm: TwoLinkArm, joint_names: tuple[str, ...] = ("alpha", "beta")) -> None:
         self.arm = arm
         self.joint_names: tuple[str, ...] = joint_names
         self.l1, self.l2 = arm.l1, arm.l2

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -69,8 +70,7 @@ def stopping_distance(speed: float, accel: float, dt: float) -> float:
     return dt * (n * speed - u * n * (n + 1) / 2.0)
 
 
-@dataclass(frozen=True)
-class StepContext:
+class StepContext(NamedTuple):
     """What the limits read to build a tick's constraints.
 
     Attributes:

@@ -25,13 +25,20 @@ from armjog.core.model import ArmModel
 
 
 class MotorRange(Limit):
-    """lo ≤ c·q ≤ hi (motor angle, rad) for the motor named ``label`` (its joint's
-    calibration keys are ``joints.NAME.*``), braking at ``accel`` rad/s²."""
+    """lo ≤ c·q ≤ hi (motor angle, rad) for the motor named ``label``, braking at
+    ``accel`` rad/s²; ``keys`` are the arm file's keys of its (lower, upper) end."""
 
     def __init__(
-        self, label: str, key: str, coefficients: np.ndarray, lo: float, hi: float, accel: float
+        self,
+        label: str,
+        keys: tuple[str, str],
+        coefficients: np.ndarray,
+        lo: float,
+        hi: float,
+        accel: float,
     ) -> None:
-        self.label, self.key = label, key
+        self.label, self.keys = label, keys
+        self.key = keys[0]
         self.c = np.asarray(coefficients, dtype=float)
         self.lo, self.hi, self.accel = lo, hi, accel
 
@@ -41,7 +48,11 @@ class MotorRange(Limit):
             ctx.dt * braking_speed(self.hi - m, self.accel, ctx.dt),
             ctx.dt * braking_speed(m - self.lo, self.accel, ctx.dt),
         )
-        return Constraint(np.vstack((self.c, -self.c)), np.array(h), (self.key, self.key))
+        return Constraint(np.vstack((self.c, -self.c)), np.array(h), (self.keys[1], self.keys[0]))
+
+    def breach_key(self, model: ArmModel, q: Array) -> str:
+        m = float(self.c @ q)
+        return self.keys[1] if m - self.hi > self.lo - m else self.keys[0]
 
     def excess(self, model: ArmModel, q: Array, p: Array) -> float:
         m = float(self.c @ q)
@@ -53,5 +64,6 @@ class MotorRange(Limit):
             return None
         return (
             f"{self.label} is at motor angle {math.degrees(m):.2f}°, outside its calibrated "
-            f"range {math.degrees(self.lo):.2f}° to {math.degrees(self.hi):.2f}° ({self.key})"
+            f"range {math.degrees(self.lo):.2f}° to {math.degrees(self.hi):.2f}° "
+            f"({self.keys[0]}, {self.keys[1]})"
         )
