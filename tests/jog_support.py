@@ -89,9 +89,6 @@ RELATIVE = config_from(
 
 TOL = 1e-9
 
-#: The limits the acceleration limit yields to.
-YIELD_TO = ("workspace.floor_m", "workspace.box", "workspace.max_tip_speed_mps")
-
 
 class InvariantChecker:
     """Feeds ticks and asserts every limit the jog-loop issue promises."""
@@ -130,10 +127,10 @@ class InvariantChecker:
             abs(t.beta_rate - self.prev_rate[1]) / dt / jb.max_accel,
         )
         if acc > 1 + 1e-6:
-            # Documented: position limits and the tip speed limit take priority over the
-            # acceleration limit where the joints cannot brake in time (a corner of two
-            # limits, the floor near a singularity); the callers bound how often.
-            assert t.status == "at_limit" or t.limit in YIELD_TO, (acc, t)
+            # Documented: position limits take priority over the acceleration limit
+            # where the joints cannot brake in time (a wall met at speed near a singular
+            # pose); the controller says so on that tick, and the callers bound how often.
+            assert t.relaxed and t.status == "at_limit", (acc, t)
             self.accel_yields += 1
         self.prev_rate = (t.alpha_rate, t.beta_rate)
         self.prev_tip = (t.x, t.y)
@@ -194,10 +191,6 @@ def reported_name(key: str) -> str:
     return "workspace.box" if key.startswith("workspace.box.") else key
 
 
-#: How close (rad or m) to a limit, widened or not, a pose counts as on it.
-WALL = 1e-9
-
-
 class OutsideChecker:
     """Feeds ticks from a pose that may be outside the limits and asserts the rule for
     it: no limit's excess ever grows past the best it has reached (a broken limit never
@@ -211,7 +204,6 @@ class OutsideChecker:
         self.best = excesses(self.cfg, ctl.alpha, ctl.beta)
         self.inner = InvariantChecker(ctl)
         self.outside_ticks = 0
-        self.on_wall = True  # it starts on the widened limits
         #: Ticks outside where a joint's acceleration went over its limit.
         self.accel_over = 0
 
@@ -219,12 +211,9 @@ class OutsideChecker:
         """Check one tick; returns whether the pose is still outside."""
         cfg = self.cfg
         e = excesses(cfg, t.alpha, t.beta)
-        on_wall = self.on_wall  # the step started on a wall, or ends on one
-        self.on_wall = False
         for key, value in e.items():
             wall = max(self.best[key], 0.0)  # the limit as widened to admit the pose
             assert value <= wall + 2e-12, (key, value, self.best[key], t)
-            self.on_wall = self.on_wall or value >= wall - WALL
             self.best[key] = min(self.best[key], value)
         now = [k for k in LIMIT_ORDER if e.get(k, 0.0) > 1e-12]
         if not now:
@@ -245,14 +234,9 @@ class OutsideChecker:
             abs(t.beta_rate - prev_rate[1]) / dt / jb.max_accel,
         )
         if acc > 1 + 1e-6:
-            # As inside: only where a position limit (here, widened or not) or the tip
-            # speed limit must win over the acceleration limit.
-            assert on_wall or self.on_wall or speed >= 0.999 * cfg.max_tip_speed, (
-                acc,
-                e,
-                self.best,
-                t,
-            )
+            # As inside: only where a position limit must win over the acceleration
+            # limit, on a tick the controller reports so (Tick.relaxed).
+            assert t.relaxed, (acc, e, self.best, t)
             self.accel_over += 1
         self.inner.prev_rate = (t.alpha_rate, t.beta_rate)
         self.inner.prev_tip = (t.x, t.y)

@@ -261,14 +261,14 @@ def test_a_coupled_motor_past_its_range_is_refused_before_connecting(tmp_path):
         assert peer.received == bytearray()  # nothing was sent
 
 
-def test_a_coupled_motor_driven_past_its_range_is_a_visible_fault(tmp_path):
-    """The last line of defence, with the backend built past the registry's check (as a
-    program building it by hand could): an elbow motor turning beta - alpha over
-    1000..3000 ticks and no link-angle limits. Folding the arm used to go on
-    with status ok while the motor was clamped: the model's tip (0.030, 0.200) m, the
-    servos' (0.010, 0.245). Now the loop stops with a fault naming the motor, and the
-    servos are where the model was at the last tick it sent, but for a clamp of at most
-    1 deg (what a limit's rounding may need)."""
+def test_a_coupled_motor_is_kept_inside_its_range_by_the_controller(tmp_path):
+    """With the backend built past the registry's check (as a program building it by
+    hand could): an elbow motor turning beta - alpha over 1000..3000 ticks and no
+    link-angle limits. The motor's calibrated range is one of the controller's limits
+    (the backend's motor_ranges): folding the arm, the tip stops where the motor reaches
+    the end of its range, the telemetry names the key, the goals never leave the range,
+    and the model's pose is the servos' (the chain of repairs went on with status ok
+    while the motor was clamped, and then faulted)."""
     k = 4096 / 360
     present = {1: round(1024 + 60 * k), 2: round(2048 + 60 * k)}  # the start pose 60, 120
     with FeetechPeer(list(present), present) as peer:
@@ -279,18 +279,19 @@ def test_a_coupled_motor_driven_past_its_range_is_a_visible_fault(tmp_path):
         assert calibration is not None and not problems
         loop = JogLoop(cfg, feetech.from_config(cfg, clock.now, calibration), clock)
         run(loop, 0.1, vx=0.0)
-        ticks = jog_until(loop, lambda t: t["status"] == "fault", v=(0.0, -0.05))
-        fault = ticks[-1]["fault"]
-        assert "joint beta's motor" in fault and "beyond its calibrated range" in fault
-        assert "arm.link_angle_min_deg/max_deg" in fault
-        sent = [t for t in ticks if t["status"] != "fault"][-1]
+        ticks = jog_until(loop, lambda t: "joints.beta.raw_max" in t["limits"], v=(0.0, -0.05))
+        t_end = ticks[-1]["t"] + 0.5  # then pushing on into the end of its range
+        ticks += jog_until(loop, lambda t: t["t"] >= t_end, v=(0.0, -0.05))
+        assert all(t["fault"] is None for t in ticks)
+        last = ticks[-1]
         loop.shutdown()
         with peer.lock:
             alpha = (peer.goal(1) - 1024) / k
             beta = alpha + (peer.goal(2) - 2048) / k
+            assert peer.goal(2) <= 3000
         one_tick = 1 / k
-        assert alpha == pytest.approx(math.degrees(sent["joints"]["alpha"]), abs=one_tick)
-        assert beta == pytest.approx(math.degrees(sent["joints"]["beta"]), abs=1.0 + one_tick)
+        assert alpha == pytest.approx(math.degrees(last["joints"]["alpha"]), abs=one_tick)
+        assert beta == pytest.approx(math.degrees(last["joints"]["beta"]), abs=2 * one_tick)
 
 
 def jog_until(

@@ -343,7 +343,7 @@ class JogController:
         if speed > 0.0:
             u = v[self._tip] / _norm(v[self._tip])
             # not while the tip is already moving back (braking after a change)
-            if float(u @ self.last_step[self._tip]) >= -SNAP * self.model.reach:
+            if float(np.dot(u, self.last_step[self._tip])) >= -SNAP * self.model.reach:
                 back = (NoGoingBack(self.model.tip_axes, u),)
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
@@ -541,7 +541,7 @@ class JogController:
             for i, ex in bad:
                 # the row's first-order motion must make up what the pose overshot
                 for r in np.flatnonzero(problem.owner == i):
-                    h[r] = min(h[r], float(problem.G[r] @ step) - 1.5 * ex - TOL)
+                    h[r] = min(h[r], float(np.dot(problem.G[r], step)) - 1.5 * ex - TOL)
                     if problem.keys[r] not in active:
                         active.append(problem.keys[r])
             problem = problem.with_h(h)
@@ -571,7 +571,7 @@ class JogController:
 
 
 def _norm(v: Array) -> float:
-    return math.sqrt(float(v @ v))
+    return math.hypot(*v.tolist())
 
 
 def _close(a: Array, b: Array, reach: float) -> bool:

@@ -40,7 +40,7 @@ class Solution:
 
 def keeps(problem: Problem, step: Array, tol: float = ROW_TOL) -> bool:
     """Whether ``step`` keeps every row of the problem."""
-    return bool(np.all(problem.G @ step <= problem.h + tol))
+    return bool(np.all(np.dot(problem.G, step) <= problem.h + tol))
 
 
 def solve(problem: Problem) -> Solution:
@@ -61,7 +61,7 @@ def _qp(problem: Problem, rows: np.ndarray) -> tuple[Array | None, np.ndarray]:
     W = problem.W
     G, h = problem.G[rows], problem.h[rows]
     x, _, exitflag, info = daqp.solve(
-        W, -(W @ problem.target), G, h, np.full(len(h), _NO_LOWER), primal_tol=PRIMAL_TOL
+        W, -np.dot(W, problem.target), G, h, np.full(len(h), _NO_LOWER), primal_tol=PRIMAL_TOL
     )
     if exitflag < 1:
         return None, np.zeros(len(problem.h))

@@ -51,7 +51,7 @@ class Problem:
 def metric(ctx: StepContext, task_rows: Sequence[int], scale: Array) -> Array:
     """W = JₜᵀJₜ + μ·I for the task rows ``task_rows`` (each scaled by ``scale``)."""
     jt = ctx.jac[list(task_rows)] * scale[:, None]
-    w = jt.T @ jt
+    w = np.dot(jt.T, jt)
     w.flat[:: len(ctx.q) + 1] += (NULL_WEIGHT * ctx.model.reach) ** 2
     return w
 

@@ -33,7 +33,7 @@ class LinkAngle(Limit):
         self.lo, self.hi, self.accel = lo, hi, accel
 
     def value(self, q: Array) -> float:
-        return float(self.c @ q)
+        return float(np.dot(self.c, q))
 
     def constraint(self, ctx: StepContext) -> Constraint:
         d = self.value(ctx.q)

@@ -43,7 +43,7 @@ class MotorRange(Limit):
         self.lo, self.hi, self.accel = lo, hi, accel
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        m = float(self.c @ ctx.q)
+        m = float(np.dot(self.c, ctx.q))
         h = (
             ctx.dt * braking_speed(self.hi - m, self.accel, ctx.dt),
             ctx.dt * braking_speed(m - self.lo, self.accel, ctx.dt),
@@ -51,15 +51,15 @@ class MotorRange(Limit):
         return Constraint(np.vstack((self.c, -self.c)), np.array(h), (self.keys[1], self.keys[0]))
 
     def breach_key(self, model: ArmModel, q: Array) -> str:
-        m = float(self.c @ q)
+        m = float(np.dot(self.c, q))
         return self.keys[1] if m - self.hi > self.lo - m else self.keys[0]
 
     def excess(self, model: ArmModel, q: Array, p: Array) -> float:
-        m = float(self.c @ q)
+        m = float(np.dot(self.c, q))
         return max(m - self.hi, self.lo - m)
 
     def describe(self, model: ArmModel, q: Array) -> str | None:
-        m = float(self.c @ q)
+        m = float(np.dot(self.c, q))
         if self.lo - TOL <= m <= self.hi + TOL:
             return None
         return (

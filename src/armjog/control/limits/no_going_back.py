@@ -27,9 +27,9 @@ class NoGoingBack(Limit):
         self.u = np.asarray(direction, dtype=float)
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        g = -(self.u @ ctx.jac[self.axes])
+        g = -np.dot(self.u, ctx.jac[self.axes])
         return Constraint(g[None, :], np.zeros(1), (self.key,))
 
     def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
-        back = -float(self.u @ (p_new[self.axes] - ctx.p[self.axes]))
+        back = -float(np.dot(self.u, p_new[self.axes] - ctx.p[self.axes]))
         return back - TOL * ctx.model.reach

@@ -30,7 +30,7 @@ class Reach(Limit):
     def constraint(self, ctx: StepContext) -> Constraint:
         c = ctx.model.pair_angle
         s = ctx.branch
-        sd = math.remainder(s * float(c @ ctx.q), 2.0 * math.pi)  # s·d in [−π, π]
+        sd = math.remainder(s * float(np.dot(c, ctx.q)), 2.0 * math.pi)  # s·d in [−π, π]
         if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
             sd = math.pi if sd < -0.5 * math.pi else 0.0
         dt = ctx.dt
