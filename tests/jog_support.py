@@ -93,9 +93,11 @@ TOL = 1e-9
 class InvariantChecker:
     """Feeds ticks and asserts every limit the jog-loop issue promises."""
 
-    def __init__(self, ctl: JogController) -> None:
+    def __init__(self, ctl: JogController, cfg: ArmConfig | None = None) -> None:
         self.ctl = ctl
-        self.cfg = ctl.config
+        given = cfg or ctl.config
+        assert given is not None, "a controller made from JogSettings: pass its ArmConfig"
+        self.cfg = given
         self.prev_rate = (0.0, 0.0)
         self.prev_tip = ctl.tip()
         self.accel_yields = 0

@@ -109,7 +109,12 @@ def limit_names() -> set[str]:
     text = "\n".join(f.read_text() for d in ("control", "moves") for f in (SRC / d).rglob("*.py"))
     keys = set(re.findall(r'"((?:workspace|arm)\.[a-z_]+)"', text))
     keys |= {f"joints.{j}.{side}_deg" for j in ("alpha", "beta") for side in ("min", "max")}
-    keys |= set(re.findall(r'"(reach|joint_rate|joint_accel|workspace)"', text))
+    keys |= set(re.findall(r'"(reach|joint_rate|joint_accel|workspace|no_going_back)"', text))
+    keys |= {
+        f"joints.{j}.{what}"
+        for j in ("alpha", "beta")
+        for what in ("max_rate_dps", "max_accel_dps2", "raw_min", "raw_max", "pulse_min_us")
+    }
     return keys
 
 

@@ -97,7 +97,7 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
     eps = 1e-12
     ticks = relaxed = 0
     while ticks < TICKS:
-        ctl = JogController(cfg, (*np.zeros(2), cfg.start["alpha"], cfg.start["beta"]))
+        ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
         ctl.reset(start_pose(cfg, ctl, rng))
         prev_rate = np.zeros(2)
         prev_tip = np.array(ctl.tip())

@@ -10,6 +10,7 @@ import threading
 import time
 from typing import Any
 
+import numpy as np
 import pytest
 
 from armjog.backends.sim import SimBackend
@@ -298,7 +299,7 @@ def test_shutdown_of_a_loop_its_caller_ticks_brakes_to_rest(clock_kind: str) -> 
 
 def test_invariants_hold_through_the_loop_with_the_simulated_servos() -> None:
     loop, clock = make_loop()
-    checker = InvariantChecker(loop.controller)
+    checker = InvariantChecker(loop.controller, CFG)
     for i in range(3000):
         if i % 2 == 0:
             loop.jog(0.2 * math.cos(i / 300), -0.2 * abs(math.sin(i / 170)))
@@ -308,19 +309,15 @@ def test_invariants_hold_through_the_loop_with_the_simulated_servos() -> None:
         tel = loop.telemetry
         checker.check(
             Tick(
-                tel["alpha"],
-                tel["beta"],
-                tel["alpha_rate"],
-                tel["beta_rate"],
-                tel["x"],
-                tel["y"],
-                tel["ref_x"],
-                tel["ref_y"],
-                tel["cmd_vx"],
-                tel["cmd_vy"],
+                np.array((tel["alpha"], tel["beta"])),
+                np.array((tel["alpha_rate"], tel["beta_rate"])),
+                np.array((tel["x"], tel["y"])),
+                np.array((tel["ref_x"], tel["ref_y"])),
+                np.array((tel["cmd_vx"], tel["cmd_vy"])),
                 tel["status"],
-                tel["limit"],
+                tuple(tel["limits"]),
                 tel["scale"],
+                tel["accel_relaxed"],
             ),
             CFG.dt,
         )

@@ -592,6 +592,7 @@ class JogLoop:
             "status": status,
             "limit": t.limit,
             "limits": list(t.limits),
+            "accel_relaxed": t.relaxed,
             "scale": t.scale,
             "manipulability": model.singularity(t.q),
             "joints": dict(self.targets),

@@ -24,7 +24,8 @@ from armjog.core.model import ArmModel
 class LinkAngle(Limit):
     """lo ≤ c·q ≤ hi (rad; either end may be None), braking at ``accel`` rad/s²."""
 
-    key = "arm.link_angle"
+    #: (either end: :meth:`breach_key` names the one a pose is at)
+    key = "arm.link_angle_min_deg"
 
     def __init__(
         self, coefficients: np.ndarray, lo: float | None, hi: float | None, accel: float

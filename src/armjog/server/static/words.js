@@ -29,7 +29,14 @@ export function limitText(name, arm) {
     const what = rate[2] === "rate_dps" ? "speed" : "acceleration";
     return `${jointName(rate[1])} at its ${what} limit`;
   }
+  const motor = /^joints\.(\w+)\.(raw|pulse)_(min|max)(_us)?$/.exec(name);
+  if (motor) {
+    const where = motor[3] === "min" ? "low" : "high";
+    return `${jointName(motor[1])}'s motor at the ${where} end of its calibrated range`;
+  }
   switch (name) {
+    case "no_going_back":
+      return "held: the only motion left would take the tip back against the command";
     case "reach":
       return "reach: the arm is fully stretched or folded";
     case "workspace":
