@@ -129,10 +129,11 @@ class InvariantChecker:
             abs(t.beta_rate - self.prev_rate[1]) / dt / jb.max_accel,
         )
         if acc > 1 + 1e-6:
-            # Documented: position limits take priority over the acceleration limit
-            # where the joints cannot brake in time (a wall met at speed near a singular
-            # pose); the controller says so on that tick, and the callers bound how often.
-            assert t.relaxed and t.status == "at_limit", (acc, t)
+            # Documented: position limits and the tip speed take priority over the
+            # acceleration limit where the joints cannot brake in time (a wall met at
+            # speed near a singular pose); the controller says so on that tick
+            # (Tick.relaxed), and the callers bound how often.
+            assert t.relaxed, (acc, t)
             self.accel_yields += 1
         self.prev_rate = (t.alpha_rate, t.beta_rate)
         self.prev_tip = (t.x, t.y)

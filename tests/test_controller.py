@@ -167,7 +167,7 @@ def test_floor_stops_the_tip_and_it_slides_along() -> None:
     for _ in range(320):
         t = ctl.step(0.02, -0.1, cfg.dt)
         checker.check(t, cfg.dt)
-    assert t.y == pytest.approx(0.0, abs=1e-9)
+    assert t.y == pytest.approx(0.0, abs=1e-7)  # on the floor (the jog rule's slack)
     assert t.status == "at_limit" and t.limit == "workspace.floor_m"
     x_before = t.x
     for _ in range(100):

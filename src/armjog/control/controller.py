@@ -396,6 +396,12 @@ class JogController:
             active.append("reach")
         if max(float(np.max(np.abs(step))), float(np.max(np.abs(self.rate))) * dt) < JOINT_EPS:
             step = np.zeros_like(step)  # arrived: hold exactly instead of dithering by ulps
+        # The re-solves and the bisection for exactness, and the speed cut, put position
+        # first: say so when the step they leave breaks an acceleration row.
+        soft = ~problem.hard
+        relaxed = sol.relaxed or bool(
+            np.any(np.dot(problem.G[soft], step) > problem.h[soft] + 1e-12)
+        )
         q_new = q + step
         p_new = model.forward(q_new)
         self.last_step = p_new - p
@@ -416,7 +422,7 @@ class JogController:
                 self.cmd += v_ref * (stopping_distance(speed, self.a_tip, dt) / speed)
         else:
             self.v = v_ref  # the exact integral goes on
-        if sol.relaxed:
+        if relaxed:
             self.relaxed_ticks += 1
         self.q, self.p, self.rate = q_new, p_new, step / dt
         if not self.rate.any() and not self.v.any() and _close(self.cmd, p_new, model.reach):
@@ -431,7 +437,7 @@ class JogController:
             status.value,
             reported,
             k,
-            sol.relaxed,
+            relaxed,
         )
 
     def _followable(

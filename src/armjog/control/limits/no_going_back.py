@@ -12,7 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from armjog.control.limits.limit import TOL, Array, Constraint, Limit, StepContext
+from armjog.control.limits.limit import Array, Constraint, Limit, StepContext
+
+#: How far back one step may go exactly, as a share of the reach: the second-order term
+#: of a step along a wall at right angles to the command (straight down onto the floor,
+#: the tip sliding along it), which no first-order row can remove (35 nm on a 0.35 m arm).
+SLACK = 1e-7
 
 
 class NoGoingBack(Limit):
@@ -32,4 +37,4 @@ class NoGoingBack(Limit):
 
     def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
         back = -float(np.dot(self.u, p_new[self.axes] - ctx.p[self.axes]))
-        return back - TOL * ctx.model.reach
+        return back - SLACK * ctx.model.reach
