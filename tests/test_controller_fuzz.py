@@ -22,6 +22,10 @@ from armjog.control.controller import JogController
 from family_support import planar_examples
 from jog_support import BOXED, RELATIVE
 
+#: The long families run once, on the main Python (.ci/run).
+pytestmark = pytest.mark.families
+
+
 #: Ticks per arm: with the 3 test arms and the example files, over a million in all.
 TICKS = 1_000_000 // 9
 

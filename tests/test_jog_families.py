@@ -23,6 +23,10 @@ from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop, make_sim_backend
 from family_support import Segment, drive, planar_examples, tip, toward, window
 
+#: The long families run once, on the main Python (.ci/run).
+pytestmark = pytest.mark.families
+
+
 ARMS = planar_examples()
 IDS = [p.stem for p in ARMS]
 
