@@ -123,7 +123,7 @@ def test_every_limit_the_server_can_report_has_words_on_the_page(
 ) -> None:
     p = new_page(browser, pages).open(server.url)
     names = sorted(limit_names())
-    assert {"workspace", "reach", "workspace.floor_m", "joint_rate"} <= set(names), names
+    assert {"reach", "workspace.floor_m", "joint_rate", "no_going_back"} <= set(names), names
     shown = p.evaluate(
         """(names) => {
             const panel = window.armjog.panel;

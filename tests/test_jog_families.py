@@ -111,25 +111,45 @@ def test_never_stuck_at_the_stretched_or_folded_pose(arm_file: Path, tmp_path: P
         stops = any(key.startswith("joints.") for k in w for key in k["limits"])
         need = 0.005 if stops else 0.020
         if moved < need:
-            # Only a corner may stop it short: no small step that keeps every limit
-            # of the arm file makes progress along the command (checked here by brute
-            # force, independently of the controller).
+            # Short of it only where the geometry allows no more: the tip slides with
+            # what remains of the command (the projection of its step onto the allowed
+            # motions, so along a wall at cos θ of the command it makes cos² θ of its
+            # speed). Checked independently of the controller: the best cos θ over the
+            # joint steps the arm file's limits allow at the final pose (brute force),
+            # and the tip's progress over the window's last 0.2 s.
             u = np.array((seg.vx, seg.vy)) / math.hypot(seg.vx, seg.vy)
-            free = free_direction(p.cfg, np.array((w[-1]["alpha"], w[-1]["beta"])), u)
-            assert free is None, (seg.tag, t0, moved, w[-1], "free joint direction", free)
+            best = best_direction(p.cfg, np.array((w[-1]["alpha"], w[-1]["beta"])), u)
+            tail = [k for k in w if k["t"] >= w[-1]["t"] - 0.2]
+            rate = float((tip(tail[-1]) - tip(tail[0])) @ u) / max(
+                tail[-1]["t"] - tail[0]["t"], 1e-9
+            )
+            speed = math.hypot(seg.vx, seg.vy)
+            assert best <= 1e-6 or rate >= 0.5 * best * best * speed, (
+                seg.tag,
+                t0,
+                moved,
+                rate,
+                best,
+                w[-1],
+            )
         judged += 1
     assert judged == 2 * HISTORIES
 
 
-def free_direction(cfg: ArmConfig, q: np.ndarray, u: np.ndarray) -> np.ndarray | None:
-    """A joint step of 1e-4 rad (any direction) that keeps the file's joint, link-angle,
-    floor and box limits and moves the tip forward along u by over 1e-9 m, or None."""
+def best_direction(cfg: ArmConfig, q: np.ndarray, u: np.ndarray) -> float:
+    """The largest cos θ between u and the tip's motion over joint steps of 1e-4 rad (any
+    direction) that keep the file's joint, link-angle, floor and box limits and the
+    elbow's side (a jog passes the stretched or folded pose only from rest there);
+    ≤ 0 in a corner where no allowed step goes forward."""
     arm = cfg.arm
     x0, y0 = arm.tip(float(q[0]), float(q[1]))
+    d0 = q[1] if cfg.elbow == "relative" else q[1] - q[0]
+    side = math.sin(d0)
+    ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+    best = -1.0
     for theta in np.radians(np.arange(0.0, 360.0, 0.25)):
         dq = 1e-4 * np.array((math.cos(theta), math.sin(theta)))
         a, b = (q + dq).tolist()
-        ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
         if not (ja.min_rad <= a <= ja.max_rad and jb.min_rad <= b <= jb.max_rad):
             continue
         d = b if cfg.elbow == "relative" else b - a
@@ -137,15 +157,18 @@ def free_direction(cfg: ArmConfig, q: np.ndarray, u: np.ndarray) -> np.ndarray |
             continue
         if cfg.link_angle_max is not None and d > cfg.link_angle_max:
             continue
+        if abs(side) > 1e-9 and math.sin(d) * side < 0.0:
+            continue
         x, y = arm.tip(a, b)
         if cfg.floor is not None and y < cfg.floor:
             continue
         box = cfg.box
         if box is not None and not (box.x_min <= x <= box.x_max and box.y_min <= y <= box.y_max):
             continue
-        if (x - x0) * u[0] + (y - y0) * u[1] > 1e-9:
-            return dq
-    return None
+        step = math.hypot(x - x0, y - y0)
+        if step > 0.0:
+            best = max(best, ((x - x0) * u[0] + (y - y0) * u[1]) / step)
+    return best
 
 
 def _stop_history(p: Planner, rng: random.Random) -> None:
@@ -177,16 +200,18 @@ def test_after_stop_the_arm_rests_onward_within_its_braking(arm_file: Path, tmp_
         v = (tip(before[-1]) - tip(before[-2])) / dt
         speed = float(np.linalg.norm(v))
         rates = np.abs([before[-1]["alpha_rate"], before[-1]["beta_rate"]])
-        # the tip brakes at its acceleration, each joint at its own: the slower decides
-        brake_s = max(speed / a_tip, float(np.max(rates / accel)))
+        # the reference brakes at the tip's acceleration from at most the speed limit
+        # (its velocity goes on into a wall it slides along), each joint at its own
+        brake_s = max(cfg.max_tip_speed / a_tip, float(np.max(rates / accel)))
         w = window(ticks, t0, t1)
         prev = tip(before[-1])
         for k in w:
             step = tip(k) - prev
             assert float(step @ v) >= -1e-12 * max(speed, 1e-9), ("back", t0, k)
             if k["t"] > t0 + brake_s + 3 * dt:
-                assert float(np.linalg.norm(step)) == 0.0, ("still moving", t0, brake_s, k)
-                assert k["alpha_rate"] == 0.0 and k["beta_rate"] == 0.0, k
+                # at rest (within rounding: the last ulps of a landing settle to 0)
+                assert float(np.linalg.norm(step)) <= 1e-12, ("still moving", t0, brake_s, k)
+                assert abs(k["alpha_rate"]) <= 1e-9 and abs(k["beta_rate"]) <= 1e-9, k
             prev = tip(k)
         travelled = float(np.linalg.norm(tip(w[-1]) - tip(before[-1])))
         braking_m = max(speed**2 / (2 * a_tip), speed * brake_s) + speed * dt

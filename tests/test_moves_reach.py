@@ -156,7 +156,7 @@ def test_branch_rule_matches_the_controller(preference: str) -> None:
     lim = PoseLimits(cfg)
     for deg in range(-180, 181, 15):
         p = (math.cos(math.radians(deg)), math.sin(math.radians(deg)))
-        assert lim.preferred_sign(*p) == ctl._preferred_sign(p)
+        assert lim.preferred_sign(*p) == ctl.model.preferred_branch(p, preference)
 
 
 def test_absurdly_long_paths_are_refused_before_sampling() -> None:

@@ -208,6 +208,8 @@ class JogController:
         self.band = s.singular_band
         #: The share of the reference's step the joints could follow last tick.
         self._follow = 1.0
+        #: A position limit was active last tick (the tip slides along it).
+        self._sliding = False
         start = q[0] if len(q) == 1 and not isinstance(q[0], (int, float)) else q
         self.reset(np.asarray(start, dtype=float))
 
@@ -317,7 +319,10 @@ class JogController:
         if speed > 0.0:
             omega, banded = self.model.rates(self.q, v)
             over = np.abs(omega) / (RATE_MARGIN * self.max_rate)
-            if over.max() > 1.0:
+            # Not while sliding along a wall: the tip moves with the command's part
+            # along it, whose joint rates the solve keeps within their limits; the full
+            # command's rates (into the wall) would slow it for nothing.
+            if over.max() > 1.0 and not self._sliding:
                 k = 1.0 / float(over.max())
                 v = v * k
                 caps.append("joint_rate")
@@ -382,7 +387,7 @@ class JogController:
         q, p = self.q, self.p
         reached = model.project_reach(goal)
         hit_reach = not np.array_equal(reached, goal)
-        branch = model.branch(q) or model.preferred_branch(reached, self.settings.elbow_preference)
+        branch = model.branch(q) or self._singular_branch(reached, q)
         reached, target, followed = self._followable(reached, branch, dt, self._banded(q))
         ctx = StepContext(model, q, self.rate, dt, p, model.jacobian(q), branch)
         limits = (*self.limits, *extra)
@@ -428,6 +433,7 @@ class JogController:
         if not self.rate.any() and not self.v.any() and _close(self.cmd, p_new, model.reach):
             self.cmd = p_new.copy()
         status, reported = self._status(active, caps, banded, bool(step.any() or v.any()))
+        self._sliding = status is Status.AT_LIMIT
         return Tick(
             q_new.copy(),
             self.rate,
@@ -496,6 +502,25 @@ class JogController:
                 f_bad = mid
         self._follow = f_ok
         return point, step, False
+
+    def _singular_branch(self, goal: Array, q: Array) -> float:
+        """The branch to leave a straight or folded pose on: the arm file's
+        ``elbow_preference``, unless a joint on its stop keeps the elbow from bending
+        that way and the other way is free."""
+        preferred = self.model.preferred_branch(goal, self.settings.elbow_preference)
+        joints = self.limits[0]
+        if not isinstance(joints, JointPosition):
+            return preferred
+
+        def blocked(branch: float) -> bool:
+            step = self.model.inverse(goal, branch, q) - q
+            at_hi = (q >= joints.hi - 1e-9) & (step > 0.0)
+            at_lo = (q <= joints.lo + 1e-9) & (step < 0.0)
+            return bool(np.any(at_hi | at_lo))
+
+        if blocked(preferred) and not blocked(-preferred):
+            return -preferred
+        return preferred
 
     def _banded(self, q: Array) -> bool:
         """Whether the pose is in the singular band (stretched or folded, nearly)."""
