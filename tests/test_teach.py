@@ -176,14 +176,15 @@ def test_teach_refuses_a_log_of_another_arm() -> None:
     assert "10 mm apart" in message and "--config FILE" in message
 
 
-#: Up to the straight-arm pose and over the top to the left, then down: the jog
-#: controller takes elbow_preference ("up") at the straight pose, so the elbow ends on
-#: the other branch than it started on.
+#: Up to the straight-arm pose (the start's elbow is clockwise of the base-to-tip line,
+#: "down" for a tip right of the base), a little way along the reach, still right of the
+#: base, then down: the jog controller leaves the straight pose on elbow_preference
+#: ("up"), so the elbow ends on the other branch than it started on.
 OVER_THE_TOP = [
     {"t": 0.0, "vx": 0.0, "vy": 0.1},
     {"t": 0.8, "vx": -0.1, "vy": 0.0},
-    {"t": 1.8, "vx": 0.0, "vy": -0.1},
-    {"t": 2.8, "stop": True},
+    {"t": 0.95, "vx": 0.0, "vy": -0.1},
+    {"t": 1.95, "stop": True},
 ]
 
 

@@ -350,7 +350,9 @@ def _motion(t: Array, xy: Array, tolerance_m: float, max_speed: float) -> dict[s
 
 
 def _pt(p: Array | Sequence[float]) -> list[float]:
-    return [round(float(p[0]), 6), round(float(p[1]), 6)]
+    """A point to the µm, rounded toward the base: a tip recorded on the reach circle
+    (the stretched arm) or on the floor stays on it, not a µm past it."""
+    return [math.trunc(float(v) * 1e6) / 1e6 for v in (p[0], p[1])]
 
 
 def program_from_keyframes(
