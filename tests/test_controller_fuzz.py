@@ -26,10 +26,6 @@ from jog_support import BOXED, RELATIVE
 pytestmark = pytest.mark.families
 
 
-#: Ticks per arm: with the 3 test arms and the example files, over a million in all.
-TICKS = 1_000_000 // 9
-
-
 def arms() -> dict[str, ArmConfig]:
     out = {p.stem: load_config(p) for p in planar_examples()}
     out["relative"] = RELATIVE
@@ -38,6 +34,9 @@ def arms() -> dict[str, ArmConfig]:
 
 
 ARMS = arms()
+
+#: Ticks per arm: over a million in all.
+TICKS = 1_000_000 // len(ARMS) + 1
 
 
 def motor_ranges(cfg: ArmConfig) -> list[tuple[dict[str, float], float, float, str]]:
