@@ -267,8 +267,7 @@ def test_a_coupled_motor_is_kept_inside_its_range_by_the_controller(tmp_path):
     link-angle limits. The motor's calibrated range is one of the controller's limits
     (the backend's motor_ranges): folding the arm, the tip stops where the motor reaches
     the end of its range, the telemetry names the key, the goals never leave the range,
-    and the model's pose is the servos' (the chain of repairs went on with status ok
-    while the motor was clamped, and then faulted)."""
+    and the model's pose is the servos'."""
     k = 4096 / 360
     present = {1: round(1024 + 60 * k), 2: round(2048 + 60 * k)}  # the start pose 60, 120
     with FeetechPeer(list(present), present) as peer:

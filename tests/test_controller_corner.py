@@ -67,6 +67,5 @@ def slow_mirror_back() -> float:
 
 def test_slow_mirror_case_does_not_go_back() -> None:
     # The joints are fast when the step turns back and alpha reaches its stop: the one
-    # solve brakes both within the no-going-back row (the chain of repairs went 7.7 mm
-    # back here).
+    # solve brakes both within the no-going-back row.
     assert slow_mirror_back() <= BACK_M

@@ -1,6 +1,6 @@
 r"""Where a planned path may go: the jog loop's limits, checked on whole arrays of poses.
 
-The same limits as :class:`armjog.control.workspace.Workspace` (and under the same names,
+The same limits as the jog controller's (:mod:`armjog.control.limits`, under the same names,
 which are the config keys): joint angles, the link angle β_abs − α, the reach annulus
 |ℓ1 − ℓ2| ≤ r ≤ ℓ1 + ℓ2, the floor and the box. A path is checked on *one continuous
 elbow branch*: with d = β_abs − α,

@@ -4,7 +4,8 @@ near a singularity.
 The reachable region is sampled on a grid over the bounding box of the annulus, the
 floor and the box: a cell is allowed when its centre passes the Cartesian limits and
 one of the two elbow branches puts it there within the joint and link-angle limits
-(checked by the same :class:`~armjog.control.workspace.Workspace` the controller uses).
+(checked by :class:`~armjog.control.workspace.Workspace`, the pose checks of the
+limits the controller uses in :mod:`armjog.control.limits`).
 The grid goes to the client as a bitmask (row-major from the bottom row, bit 7 of each
 byte first), base64-encoded.
 
