@@ -60,9 +60,11 @@ def wait_until(
 
 @contextmanager
 def running_server(**options: Any) -> Iterator[BackgroundServer]:
-    """A real uvicorn server on loopback, port 0, driving the simulated desk arm."""
+    """A real uvicorn server on loopback, port 0, driving the simulated desk arm; yielded
+    once its loop has ticked (before that its telemetry is empty)."""
     config = options.pop("config", None) or default_config()
     with BackgroundServer(config, **options) as server:
+        wait_until(lambda: "tick" in server.loop.telemetry, what="the loop's first tick")
         yield server
 
 

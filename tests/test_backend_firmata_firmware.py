@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import statistics
 import time
 from pathlib import Path
 
@@ -187,5 +188,12 @@ def test_a_frozen_board_is_a_fault_and_the_drive_reconnects(host, tmp_path):
     t = [line["t"] for line in lines[first : back + 1]]
     assert max(b - a for a, b in itertools.pairwise(t)) < 0.5  # no stall while waiting
     assert t[-1] - t[0] > 2.0  # it was down while frozen
-    # configured again: the servos pulse where they were held
-    assert all(abs(w - held) < 2.0 for w in after[-3:]), (held, after[-3:])
+    # nothing was commanded to move, through the fault and after it
+    held_q = (lines[0]["alpha"], lines[0]["beta"])
+    assert all((line["alpha"], line["beta"]) == held_q for line in lines), "the joints moved"
+    # configured again: the servos pulse where they were held (a pulse now and then ends
+    # late by the UART's interrupts while the port is busy, as at the reconnect and the
+    # close: a few µs, never the 10 µs of a degree)
+    assert abs(statistics.median(after) - held) < 2.0, (held, statistics.median(after))
+    assert sum(abs(w - held) < 2.0 for w in after) >= 0.9 * len(after), (held, after)
+    assert all(abs(w - held) < 10.0 for w in after), (held, max(after), min(after))
