@@ -89,9 +89,10 @@ def _machine() -> str:
 
 def run(samples: int, seed: int) -> dict[str, Any]:
     from armjog.backends.base import Backend
+    from armjog.backends.sim import make_sim_backend
     from armjog.config import default_config
     from armjog.control.clock import RateLimiter
-    from armjog.control.loop import JogLoop, Telemetry, make_sim_backend
+    from armjog.control.loop import JogLoop, Telemetry
     from armjog.server.runner import BackgroundServer
 
     config = default_config()
@@ -134,7 +135,7 @@ def run(samples: int, seed: int) -> dict[str, Any]:
             arrivals[vx] = time.perf_counter()
             return super().jog(vx, vy, **kwargs)
 
-    backend = TimedBackend(make_sim_backend(config, clock))
+    backend = TimedBackend(make_sim_backend(config, clock.now))
     loop = TimedLoop(config, backend, clock)
     last_vx = [0.0]
 

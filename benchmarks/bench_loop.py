@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from armjog.backends.sim import make_sim_backend
 from armjog.config import default_config
 from armjog.control.clock import RateLimiter, SimClock, set_realtime_priority
 from armjog.control.controller import JogController
@@ -50,7 +51,7 @@ def controller_tick_us(n: int) -> tuple[float, float, float, float]:
     mean = (time.process_time() - t0) / n * 1e6
     # The whole loop tick: mailbox, controller, simulated servos, telemetry dict.
     clock = SimClock(cfg.rate_hz)
-    loop = JogLoop(cfg, None, clock)
+    loop = JogLoop(cfg, make_sim_backend(cfg, clock.now), clock)
     loop.connect()
     t0 = time.process_time()
     for i, (vx, vy) in enumerate(cmds):
@@ -67,7 +68,7 @@ def controller_tick_us(n: int) -> tuple[float, float, float, float]:
 def real_clock_lateness(rate_hz: float, seconds: float) -> tuple[np.ndarray, int, float]:
     cfg = default_config()
     clock = RateLimiter(rate_hz)
-    loop = JogLoop(cfg, None, clock)
+    loop = JogLoop(cfg, make_sim_backend(cfg, clock.now), clock)
     loop.connect()
     late = []
     n = int(seconds * rate_hz)

@@ -7,13 +7,25 @@ import math
 import sys
 from typing import Any
 
+from armjog.backends.sim import make_sim_backend
 from armjog.config import ArmConfig, parse_config
+from armjog.control.clock import Clock
 from armjog.control.controller import JogController, Tick
+from armjog.control.loop import JogLoop
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+
+def sim_loop(config: ArmConfig, clock: Clock | None = None) -> JogLoop:
+    """A jog loop on the simulated arm, timed by ``clock`` (a real-time
+    :class:`~armjog.control.clock.RateLimiter` if None)."""
+    if clock is None:
+        return JogLoop(config, make_sim_backend(config))
+    return JogLoop(config, make_sim_backend(config, clock.now), clock)
+
 
 DESK = """
 [arm]

@@ -18,9 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from armjog.backends.sim import make_sim_backend
 from armjog.config import ArmConfig, load_config
 from armjog.control.clock import SimClock
-from armjog.control.loop import JogLoop, make_sim_backend
+from armjog.control.loop import JogLoop
 from family_support import Segment, drive, planar_examples, tip, toward, window
 
 #: The long families run once, on the main Python (.ci/run).
@@ -40,7 +41,7 @@ class Planner:
     def __init__(self, arm_file: Path) -> None:
         self.cfg = load_config(arm_file)
         self.clock = SimClock(self.cfg.rate_hz)
-        self.loop = JogLoop(self.cfg, make_sim_backend(self.cfg, self.clock), self.clock)
+        self.loop = JogLoop(self.cfg, make_sim_backend(self.cfg, self.clock.now), self.clock)
         self.loop.connect()
         self.t = 0.0
         self.segments: list[Segment] = []

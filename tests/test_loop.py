@@ -20,14 +20,14 @@ from armjog.control.clock import RateLimiter, SimClock
 from armjog.control.controller import Tick
 from armjog.control.loop import JogLoop
 from armjog.errors import BackendError, BackendIOError, CommandError
-from jog_support import DESK, InvariantChecker, config_from, run_ticks
+from jog_support import DESK, InvariantChecker, config_from, run_ticks, sim_loop
 
 CFG = config_from(DESK)
 
 
 def make_loop(cfg=CFG, backend=None):
     clock = SimClock(cfg.rate_hz)
-    loop = JogLoop(cfg, backend, clock)
+    loop = JogLoop(cfg, backend, clock) if backend is not None else sim_loop(cfg, clock)
     loop.connect()
     return loop, clock
 
@@ -251,7 +251,7 @@ def test_shutdown_waits_for_a_tick_that_has_seen_its_stop() -> None:
     held inside a listener) with the arm already at rest, ended the thread after that
     tick, and the last telemetry was from before the stop (a fault waiting for a release
     stayed the last word). The last telemetry must answer the shutdown's stop."""
-    loop = JogLoop(CFG, None, RateLimiter(CFG.rate_hz))
+    loop = sim_loop(CFG, RateLimiter(CFG.rate_hz))
     in_tick, release = threading.Event(), threading.Event()
 
     def hold_one_tick(telemetry: dict) -> None:
@@ -276,7 +276,7 @@ def test_shutdown_of_a_loop_its_caller_ticks_brakes_to_rest(clock_kind: str) -> 
     last telemetry mid-motion (a SIGTERM'd ``armjog run`` on a loaded machine logged
     0.2 rad/s last, its wall-clock ramp deadline passed). It ticks to rest."""
     clock = SimClock(CFG.rate_hz) if clock_kind == "sim" else RateLimiter(CFG.rate_hz)
-    loop = JogLoop(CFG, None, clock)
+    loop = sim_loop(CFG, clock)
     loop.connect()
     for _ in range(60):
         loop.jog(0.1, 0.0)
@@ -327,7 +327,7 @@ def test_invariants_hold_through_the_loop_with_the_simulated_servos() -> None:
 
 
 def test_real_clock_thread_runs_and_shuts_down() -> None:
-    loop = JogLoop(CFG, None, RateLimiter(CFG.rate_hz))
+    loop = sim_loop(CFG, RateLimiter(CFG.rate_hz))
     seen = []
     loop.add_listener(seen.append)
     loop.start()
@@ -363,7 +363,7 @@ def _fifo_allowed() -> bool:
 def _policy_seen_by_the_loop(
     cfg: ArmConfig, caplog: pytest.LogCaptureFixture
 ) -> tuple[JogLoop, set[int]]:
-    loop = JogLoop(cfg, None, RateLimiter(cfg.rate_hz))
+    loop = sim_loop(cfg, RateLimiter(cfg.rate_hz))
     policies: set[int] = set()
     loop.add_listener(lambda _t: policies.add(os.sched_getscheduler(0)))
     with caplog.at_level(logging.INFO, logger="armjog.control.loop"):
@@ -426,7 +426,7 @@ def test_at_rest_after_the_watchdog_and_a_single_owner_thread() -> None:
     run_ticks(loop, clock, 300)
     assert loop.telemetry["status"] == "timeout"
     assert loop.at_rest()  # the stale jog counts as nothing
-    live = JogLoop(CFG, None, RateLimiter(CFG.rate_hz))
+    live = sim_loop(CFG, RateLimiter(CFG.rate_hz))
     live.start()
     try:
         assert live.running

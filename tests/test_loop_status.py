@@ -12,7 +12,7 @@ from armjog.backends.sim import SimBackend
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop
 from armjog.errors import CommandError
-from jog_support import DESK, config_from, run_ticks
+from jog_support import DESK, config_from, run_ticks, sim_loop
 
 CFG = config_from(DESK)
 LIMIT = "joints.beta.max_deg"
@@ -76,7 +76,7 @@ def test_outside_the_limits_a_rejected_command_is_still_seen() -> None:
 def test_inside_the_limits_the_watchdog_wins_over_a_wall_too() -> None:
     """Jogged into the floor and held there by a live jog that goes stale: the ticks
     after the watchdog fires say timeout, not at_limit, while the arm brakes."""
-    loop, clock = JogLoop(CFG, None, SimClock(CFG.rate_hz)), None
+    loop, clock = sim_loop(CFG, SimClock(CFG.rate_hz)), None
     clock = loop.clock
     assert isinstance(clock, SimClock)
     loop.connect()

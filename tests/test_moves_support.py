@@ -12,6 +12,7 @@ import numpy as np
 from armjog.config import ArmConfig, default_config, parse_config
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop, Trajectory
+from jog_support import sim_loop
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -98,7 +99,7 @@ class Followed:
 
 
 def new_loop(config: ArmConfig) -> JogLoop:
-    loop = JogLoop(config, None, SimClock(config.rate_hz))
+    loop = sim_loop(config, SimClock(config.rate_hz))
     loop.connect()
     return loop
 

@@ -33,6 +33,7 @@ from browser_support import (
     wait_until,
     ws_url,
 )
+from jog_support import sim_loop
 from peers.machine import process_thread_ids, run_queue_wait_s
 
 TOKEN = "test-token-0123456789abcdef"
@@ -479,7 +480,7 @@ def test_state_hz_below_30_is_refused() -> None:
     from armjog.server.app import create_app
 
     with pytest.raises(ValueError, match="at least 30"):
-        create_app(JogLoop(default_config()), state_hz=10)
+        create_app(sim_loop(default_config()), state_hz=10)
 
 
 def test_the_page_takes_the_servers_limits_from_the_state(server: BackgroundServer) -> None:

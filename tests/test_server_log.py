@@ -36,6 +36,7 @@ from armjog.moves.telemetry import load_telemetry, log_keys
 from armjog.server.runner import LOG_WRITE_INTERVAL_S, TelemetryLog
 from browser_support import TIMEOUT_S, wait_until
 from cli_support import armjog, forbid_start
+from jog_support import sim_loop
 from test_moves_support import GRIPPER_ARM, arm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -161,9 +162,9 @@ def test_a_taken_port_leaves_an_earlier_recording_alone(
 
 
 # ---------------------------------------------------------------------- TelemetryLog
-def sim_loop(config: ArmConfig) -> tuple[JogLoop, SimClock]:
+def sim_loop_and_clock(config: ArmConfig) -> tuple[JogLoop, SimClock]:
     clock = SimClock(config.rate_hz)
-    return JogLoop(config, clock=clock), clock
+    return sim_loop(config, clock), clock
 
 
 def ticks(loop: JogLoop, clock: SimClock, n: int) -> None:
@@ -176,7 +177,7 @@ def test_the_lines_are_the_ones_drive_writes_with_every_joint_of_a_gripper_arm(
     tmp_path: Path,
 ) -> None:
     config = arm(GRIPPER_ARM)
-    loop, clock = sim_loop(config)
+    loop, clock = sim_loop_and_clock(config)
     path = tmp_path / "gripper.jsonl"
     log = TelemetryLog(path, log_keys(config)).start()
     drive_lines = io.StringIO()
@@ -218,7 +219,7 @@ class RecordingFile:
 
 
 def a_tick() -> dict[str, Any]:
-    loop, clock = sim_loop(default_config())
+    loop, clock = sim_loop_and_clock(default_config())
     loop.connect()
     clock.sleep()
     return dict(loop.tick())

@@ -9,10 +9,10 @@ import time
 import pytest
 
 from armjog.config import default_config
-from armjog.control.loop import JogLoop
 from armjog.server import runner
 from armjog.server.app import arm_name, create_app
 from armjog.server.runner import ArmUvicorn, bind, page_url, uvicorn_config
+from jog_support import sim_loop
 
 
 def test_bind_port_zero_picks_a_free_port() -> None:
@@ -47,7 +47,7 @@ def test_page_urls(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_a_signal_stops_the_arm_first_and_a_second_forces_the_exit() -> None:
-    loop = JogLoop(default_config())
+    loop = sim_loop(default_config())
     stopped = []
     loop.stop = lambda **kw: stopped.append(kw) or 0  # type: ignore[method-assign]
     server = ArmUvicorn(uvicorn_config(create_app(loop), None), loop)

@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING
 
 from armjog.backends.base import Backend
 from armjog.errors import BackendError
+
+if TYPE_CHECKING:
+    from armjog.config import ArmConfig
+
+#: The simulated servos' speed, as a multiple of each joint's jog rate limit.
+SIM_SERVO_SPEED_SHARE = 2.0
 
 
 class SimBackend(Backend):
@@ -86,3 +94,11 @@ class SimBackend(Backend):
 
     def status(self) -> dict[str, object]:
         return {"kind": self.kind, "connected": self.connected}
+
+
+def make_sim_backend(config: ArmConfig, now: Callable[[], float] = time.perf_counter) -> SimBackend:
+    """The simulated arm for ``config``, at its start pose, timed by ``now`` (the jog
+    loop's clock: ``clock.now``): servos :data:`SIM_SERVO_SPEED_SHARE` × faster than the
+    jog rate limits."""
+    rates = {name: SIM_SERVO_SPEED_SHARE * j.max_rate for name, j in config.joints.items()}
+    return SimBackend(config.start, rates, now)

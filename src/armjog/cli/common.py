@@ -14,9 +14,9 @@ from types import FrameType
 from typing import IO
 
 from armjog.backends.base import Backend
+from armjog.backends.sim import make_sim_backend
 from armjog.config import ArmConfig, load_config
 from armjog.control.clock import Clock, SimClock
-from armjog.control.loop import make_sim_backend
 from armjog.errors import ArmjogError
 
 
@@ -95,7 +95,7 @@ def open_backend(config: ArmConfig, clock: Clock, kind: str | None) -> Backend:
             f"one ({chosen!r}); add --backend sim to rehearse with it, or use --clock real"
         )
     if chosen == "sim":
-        return make_sim_backend(config, clock)
+        return make_sim_backend(config, clock.now)
     if importlib.util.find_spec("armjog.backends.registry") is None:  # pragma: no cover
         from armjog.errors import BackendError
 

@@ -99,14 +99,6 @@ def check_velocity(vx: Any, vy: Any) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def make_sim_backend(config: ArmConfig, clock: Clock) -> Backend:
-    """The simulated arm for ``config``: servos 2× faster than the jog rate limits."""
-    from armjog.backends.sim import SimBackend
-
-    rates = {name: 2.0 * j.max_rate for name, j in config.joints.items()}
-    return SimBackend(config.start, rates, clock.now)
-
-
 def motor_limits(config: ArmConfig, backend: Backend) -> tuple[Limit, ...]:
     """The backend's calibrated motor ranges (where it has them) as limits on the
     planar pair's joints: the motors whose angle depends on those joints only."""
@@ -128,17 +120,18 @@ class JogLoop:
 
     Args:
         config: The arm.
-        backend: Where joint targets go; the simulated arm if None.
+        backend: Where joint targets go (the caller builds it: the simulated arm is
+            :func:`armjog.backends.sim.make_sim_backend`), timed by ``clock.now``.
         clock: A :class:`RateLimiter` at ``config.rate_hz`` if None; a
             :class:`~armjog.control.clock.SimClock` runs as fast as possible.
     """
 
-    def __init__(
-        self, config: ArmConfig, backend: Backend | None = None, clock: Clock | None = None
-    ) -> None:
+    def __init__(self, config: ArmConfig, backend: Backend, clock: Clock | None = None) -> None:
+        if not isinstance(backend, Backend):
+            raise TypeError(f"backend must be a Backend, got {backend!r}")
         self.config = config
         self.clock: Clock = clock or RateLimiter(config.rate_hz)
-        self.backend = backend or make_sim_backend(config, self.clock)
+        self.backend = backend
         self.dt = self.clock.dt
         self.settings = jog_settings(config, motor_limits(config, self.backend))
         self._lock = threading.Lock()
@@ -695,4 +688,4 @@ class JogLoop:
                 self.remove_listener(callback)
 
 
-__all__ = ["ARM_JOINTS", "Command", "JogLoop", "Trajectory", "check_velocity", "make_sim_backend"]
+__all__ = ["ARM_JOINTS", "Command", "JogLoop", "Trajectory", "check_velocity"]

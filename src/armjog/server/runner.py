@@ -28,6 +28,7 @@ from typing import IO, Any
 
 import uvicorn
 
+from armjog.backends.sim import make_sim_backend
 from armjog.config import ArmConfig
 from armjog.control.loop import JogLoop, Telemetry
 from armjog.moves.telemetry import log_line
@@ -430,7 +431,7 @@ class BackgroundServer:
         log_level: str = "warning",
         **app_options: Any,
     ) -> None:
-        self.loop = loop or JogLoop(config)
+        self.loop = loop or JogLoop(config, make_sim_backend(config))
         self.token = token
         self.host = host
         self.tls = tls
