@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from armjog.cli.common import load
+from armjog.config import ArmConfig, load_config
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -71,6 +72,11 @@ def _output(args: argparse.Namespace, source: str | None, suffix: str = ".png") 
     return str(Path(source).with_suffix("").with_suffix(suffix).name)
 
 
+def _config(args: argparse.Namespace) -> ArmConfig:
+    """The arm file (planar or cylindrical: the pictures draw both)."""
+    return load_config(args.config)
+
+
 def _done(path: Path) -> int:
     print(f"armjog: wrote {path}", file=sys.stderr)
     return 0
@@ -79,7 +85,7 @@ def _done(path: Path) -> int:
 def _workspace(args: argparse.Namespace) -> int:
     from armjog.plot.workspace import plot_workspace
 
-    return _done(plot_workspace(load(args), _output(args, None), resolution=args.resolution))
+    return _done(plot_workspace(_config(args), _output(args, None), resolution=args.resolution))
 
 
 def _log(args: argparse.Namespace) -> int:
@@ -87,7 +93,7 @@ def _log(args: argparse.Namespace) -> int:
     from armjog.plot.log import plot_log
 
     log = load_telemetry(args.telemetry)
-    return _done(plot_log(log, load(args), _output(args, args.telemetry)))
+    return _done(plot_log(log, _config(args), _output(args, args.telemetry)))
 
 
 def _program(args: argparse.Namespace) -> int:
@@ -106,4 +112,4 @@ def _animate(args: argparse.Namespace) -> int:
 
     log = load_telemetry(args.telemetry)
     out = args.output or Path(args.telemetry).with_suffix(".gif").name
-    return _done(animate_log(log, load(args), out, fps=args.fps))
+    return _done(animate_log(log, _config(args), out, fps=args.fps))

@@ -217,8 +217,13 @@ def draw_arm(ax: Any, config: ArmConfig, pose: tuple[float, float], **style: Any
 
 
 def plot_workspace(config: ArmConfig, output: str | Path, *, resolution: int = 400) -> Path:
-    """Draw the workspace of ``config`` to ``output`` (.png or .svg)."""
+    """Draw the workspace of ``config`` to ``output`` (.png or .svg); a cylindrical
+    arm's as :func:`armjog.plot.spatial.plot_spatial_workspace` draws it."""
     path = check_output(output)
+    if config.spatial is not None:
+        from armjog.plot.spatial import plot_spatial_workspace
+
+        return plot_spatial_workspace(config, path, resolution=resolution)
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 6.0))
     draw_workspace(
