@@ -21,7 +21,9 @@ the driver can start them. Pause, resume and stop come on the socket, like jogs.
 from __future__ import annotations
 
 import asyncio
+import base64
 import contextlib
+import hashlib
 import json
 import logging
 import math
@@ -36,6 +38,7 @@ from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, PlainTextResponse, Response
 from fastapi.staticfiles import StaticFiles
 
+from armjog.config import ArmConfig
 from armjog.control.loop import JogLoop
 from armjog.errors import CommandError
 from armjog.server import schema
@@ -97,7 +100,7 @@ class ArmServer:
     ) -> None:
         self.loop = loop
         self.state_hz = state_hz
-        self.session = Session(max_clients)
+        self.session = Session(max_clients, arm=describe_arm(loop.config))
         self.picture: dict[str, Any] | None = None
         self.refused_sockets = 0
         self.moves = Moves(loop)
@@ -149,7 +152,7 @@ class ArmServer:
     # ------------------------------------------------------------------ state
     def state(self) -> dict[str, Any]:
         """What ``GET /api/state`` returns."""
-        arm = self.loop.config.to_dict()
+        arm = {**self.loop.config.to_dict(), **describe_arm(self.loop.config)}
         return {
             "telemetry": self.loop.telemetry,
             "arm": arm,
@@ -384,8 +387,15 @@ class ArmServer:
         try:
             self._command("a jog")
             self.joint_jogs.end()
-            self.loop.jog(message.vx, message.vy, source=client.source, at=self._jog_at())
-        except CommandError as exc:  # pragma: no cover - the schema checked the numbers
+            self.loop.jog(
+                message.vx,
+                message.vy,
+                message.vz,
+                message.pitch_dps,
+                source=client.source,
+                at=self._jog_at(),
+            )
+        except CommandError as exc:  # an axis this arm lacks: the loop rejected it (stop)
             client.outbox.put_notice(schema.error("invalid", str(exc), stopped=True))
 
     def _jog_at(self) -> float:
@@ -511,6 +521,41 @@ def _json(body: dict[str, Any], status: int = 200) -> Response:
     return Response(_dumps(body), status_code=status, media_type="application/json")
 
 
+def describe_arm(config: ArmConfig) -> dict[str, Any]:
+    """What a client needs to draw the arm and know its axes: ``kind`` ("planar" or
+    "cylindrical"), ``task`` (the task coordinates a jog moves: x, y[, z[, pitch]]),
+    ``model_joints`` (the model's joints, in its order) and, for a cylindrical arm,
+    ``spatial`` (its geometry and roles, as ``config.to_dict()``)."""
+    model = config.spatial_model
+    if model is None:
+        return {"kind": config.kind, "task": ["x", "y"], "model_joints": ["alpha", "beta"]}
+    assert config.spatial is not None
+    return {
+        "kind": config.kind,
+        "task": list(model.task_names),
+        "model_joints": list(config.spatial.model_joints),
+        "spatial": config.to_dict()["spatial"],
+    }
+
+
+def check_target_axes(config: ArmConfig, body: schema.TargetRequest) -> None:
+    """Refuse a target's z or pitch on an arm that lacks the axis (422, naming it)."""
+    if config.kind == "planar" and (body.z is not None or body.pitch_deg is not None):
+        field = "z" if body.z is not None else "pitch_deg"
+        raise MoveRequestError(
+            422, "invalid", f"{field}: this arm is planar: a target is x and y only; send x, y"
+        )
+    model = config.spatial_model
+    if model is not None and body.z is None:
+        raise MoveRequestError(422, "invalid", "missing 'z': this arm's targets are x, y, z (m)")
+    if model is not None and body.pitch_deg is not None and not model.has_wrist:
+        raise MoveRequestError(
+            422,
+            "invalid",
+            "pitch_deg: this arm's tool is kept level by its linkage: it has no pitch to set",
+        )
+
+
 def arm_name(source: str) -> str:
     """A config's name for people: "built-in desk arm" for ``<built-in desk arm>``, the
     file name for a file."""
@@ -606,10 +651,22 @@ _SECURITY_HEADERS = {
 }
 
 
+def _inline_script_hashes(page: Path) -> str:
+    """The CSP sources that allow the page's inline scripts (its import map) by hash."""
+    scripts = re.findall(r"<script[^>]*>(.*?)</script>", page.read_text("utf-8"), re.DOTALL)
+    digests = (hashlib.sha256(text.encode("utf-8")).digest() for text in scripts if text)
+    return "".join(f" 'sha256-{base64.b64encode(d).decode('ascii')}'" for d in digests)
+
+
+#: The page's import map (which tells the 3D view where three.js is), allowed by hash.
+_SCRIPT_HASHES = _inline_script_hashes(STATIC_DIR / "index.html")
+
+
 def _csp(host: str) -> str:
     sockets = f" ws://{host} wss://{host}" if host else ""
     return (
-        "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+        f"default-src 'self'; script-src 'self'{_SCRIPT_HASHES}; style-src 'self'; "
+        "img-src 'self' data:; "
         f"connect-src 'self'{sockets}; frame-ancestors 'none'; base-uri 'none'; "
         "form-action 'none'"
     )
@@ -674,11 +731,14 @@ def create_app(
         return endpoint
 
     async def target_preview(request: Request) -> dict[str, Any]:
-        return await server.moves.preview_target(await parsed(request, schema.TargetRequest))
+        body = await parsed(request, schema.TargetRequest)
+        check_target_axes(loop.config, body)
+        return await server.moves.preview_target(body)
 
     async def target_go(request: Request) -> dict[str, Any]:
         client = server.driver_of(request)
         body = await parsed(request, schema.TargetRequest)
+        check_target_axes(loop.config, body)
         return server.started(client, await server.moves.go_to(client, body))
 
     async def home_preview(request: Request) -> dict[str, Any]:

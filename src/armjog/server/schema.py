@@ -2,7 +2,10 @@
 
 Client → server (one JSON object per text frame, at most :data:`MAX_MESSAGE_BYTES`):
 
-- ``{"type": "jog", "vx": 0.05, "vy": 0.0}``: tip velocity in m/s. A jog from a socket
+- ``{"type": "jog", "vx": 0.05, "vy": 0.0, "vz": 0.0, "pitch_dps": 0.0}``: tip velocity
+  in m/s and the tool's pitch rate in deg/s (``vz`` and ``pitch_dps`` optional, default
+  0; non-zero only on an arm that has the axis: the loop refuses them otherwise, naming
+  the field, and the arm stops). A jog from a socket
   goes stale after ``jog_timeout_s`` (``GET /api/state``'s ``server`` block: the arm's
   ``command_timeout_s``, at least :data:`JOG_TIMEOUT_S`), so a client resends it at
   20 Hz or more while an input is held;
@@ -57,8 +60,9 @@ from armjog.errors import CommandError
 from armjog.moves import program
 
 #: Version of this protocol, sent in ``welcome``. 2: moves (``client_key``, ``move``,
-#: ``state.move``, the program and alive messages).
-PROTOCOL_VERSION = 2
+#: ``state.move``, the program and alive messages). 3: spatial arms (a jog's ``vz`` and
+#: ``pitch_dps``, a target's ``z`` and ``pitch_deg``, the welcome's ``arm``).
+PROTOCOL_VERSION = 3
 
 #: Largest client message, bytes of UTF-8. A jog message is about 50.
 MAX_MESSAGE_BYTES = 1024
@@ -98,6 +102,10 @@ JOG_TIMEOUT_S = 0.25
 #: ``max_tip_speed_mps`` (the loop caps the speed there), so only nonsense is refused.
 MAX_JOG_MPS = 10.0
 
+#: Largest pitch rate a jog message may carry, deg/s: far above any wrist's rate limit
+#: (the loop caps it there), so only nonsense is refused.
+MAX_JOG_DPS = 3600.0
+
 
 BodyT = TypeVar("BodyT", bound=BaseModel)
 
@@ -121,6 +129,20 @@ class JogMessage(_Message):
         ge=-MAX_JOG_MPS,
         le=MAX_JOG_MPS,
         description="tip velocity along y, m/s",
+    )
+    vz: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_JOG_MPS,
+        le=MAX_JOG_MPS,
+        description="tip velocity along z, m/s (a spatial arm's)",
+    )
+    pitch_dps: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_JOG_DPS,
+        le=MAX_JOG_DPS,
+        description="the tool's pitch rate, deg/s (an arm with a wrist pitch joint)",
     )
 
 
@@ -281,9 +303,14 @@ def _explain(exc: ValidationError, text: str) -> str:
     if kind == "missing":
         return f"{where}: missing {field!r}; {_keys_of(where)}"
     if kind in ("float_type", "finite_number", "float_parsing"):
-        unit = "rad/s" if where == "joint_jog" else "m/s"
+        unit = "rad/s" if where == "joint_jog" else "deg/s" if field == "pitch_dps" else "m/s"
         return f"{where}: {field} must be a finite number in {unit}, got {_short(error['input'])}"
     if kind in ("greater_than_equal", "less_than_equal") and where == "jog":
+        if field == "pitch_dps":
+            return (
+                f"{where}: pitch_dps must be within -{MAX_JOG_DPS:g} to {MAX_JOG_DPS:g} "
+                f"deg/s (the wrist's rate limit caps it further), got {_short(error['input'])}"
+            )
         return (
             f"{where}: {field} must be within -{MAX_JOG_MPS:g} to {MAX_JOG_MPS:g} m/s "
             f"(the arm's speed limit caps it further), got {_short(error['input'])}"
@@ -300,7 +327,8 @@ def _type_of(text: str) -> Any:
 
 def _keys_of(message_type: str) -> str:
     fields = {
-        "jog": '{"type": "jog", "vx": <m/s>, "vy": <m/s>}',
+        "jog": '{"type": "jog", "vx": <m/s>, "vy": <m/s>, "vz": <m/s, optional>, '
+        '"pitch_dps": <deg/s, optional>}',
         "stop": '{"type": "stop"}',
         "take_over": '{"type": "take_over"}',
         "release": '{"type": "release"}',
@@ -312,9 +340,10 @@ def _keys_of(message_type: str) -> str:
 
 
 # ---------------------------------------------------------------------- server → client
-def welcome(client: dict[str, Any], role: str) -> dict[str, Any]:
-    """The first message on a socket: who you are and whether you drive."""
-    return {
+def welcome(client: dict[str, Any], role: str, arm: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The first message on a socket: who you are, whether you drive, and (``arm``) the
+    arm's kind, task coordinates and geometry, as ``GET /api/state``'s ``arm`` has them."""
+    out = {
         "type": "welcome",
         "protocol": PROTOCOL_VERSION,
         "client": client,
@@ -322,6 +351,9 @@ def welcome(client: dict[str, Any], role: str) -> dict[str, Any]:
         "max_message_bytes": MAX_MESSAGE_BYTES,
         "state_hz": STATE_HZ,
     }
+    if arm is not None:
+        out["arm"] = arm
+    return out
 
 
 def role_changed(role: str, reason: str) -> dict[str, Any]:
@@ -354,11 +386,16 @@ class _Body(BaseModel):
 
 
 class TargetRequest(_Body):
-    """A tip position to preview or go to, m, and the cruise speed (default and upper
-    bound: the arm's ``workspace.max_tip_speed_mps``)."""
+    """A tip position to preview or go to, m (``z`` for a spatial arm, and optionally
+    the tool's pitch there), and the cruise speed (default and upper bound: the arm's
+    ``workspace.max_tip_speed_mps``)."""
 
     x: float = Field(allow_inf_nan=False, description="target x, m")
     y: float = Field(allow_inf_nan=False, description="target y, m")
+    z: float | None = Field(default=None, allow_inf_nan=False, description="target z, m")
+    pitch_deg: float | None = Field(
+        default=None, allow_inf_nan=False, description="the tool's pitch there, deg"
+    )
     speed_mps: float | None = Field(
         default=None, gt=0.0, allow_inf_nan=False, description="cruise speed, m/s"
     )

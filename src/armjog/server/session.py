@@ -160,10 +160,12 @@ class Session:
 
     Args:
         max_clients: Most clients at once; :meth:`join` refuses more.
+        arm: The arm as the welcome describes it (its kind, task and geometry).
     """
 
-    def __init__(self, max_clients: int = MAX_CLIENTS) -> None:
+    def __init__(self, max_clients: int = MAX_CLIENTS, arm: dict[str, Any] | None = None) -> None:
         self.max_clients = max_clients
+        self.arm = arm
         self.clients: list[Client] = []
         self.driver: Client | None = None
         self._next_id = 1
@@ -180,7 +182,9 @@ class Session:
         if self.driver is None:
             self.driver = client
         self.version += 1
-        client.outbox.put_notice(schema.welcome(client.describe(), self.role_of(client)))
+        client.outbox.put_notice(
+            schema.welcome(client.describe(), self.role_of(client), arm=self.arm)
+        )
         return client
 
     def leave(self, client: Client) -> bool:

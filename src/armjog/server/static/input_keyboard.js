@@ -1,6 +1,9 @@
 // Arrow keys and WASD move the tip (while held, or one step a press when a step size is
-// chosen); Shift for fine moves; Space or Escape = STOP; [ and ] change the speed; M
-// marks a keyframe, G switches the workspace between "Hold to jog" and "Click to go",
+// chosen); on a spatial arm E or PageUp move it up and Q or PageDown down, R and F
+// turn the tool's pitch up and down (while held), and T switches the jog frame between
+// the base's x, y, z and the cylinder's out, round, up; Shift for fine moves; Space or Escape = STOP; [ and ] change the speed; M
+// marks a keyframe, G switches the workspace between "Hold to jog" and "Click to go", V
+// between the flat drawing and the 3D view,
 // Enter goes to the previewed target, H previews the move Home, O and C open and close
 // the gripper. Keys are read by
 // position (event.code), so WASD works on any layout. Focus loss forgets held keys:
@@ -18,6 +21,16 @@ const DIRECTIONS = {
   KeyD: [1, 0],
 };
 
+/** A spatial arm's third axis and its tool's pitch: held keys, [z, pitch]. */
+const UP_DOWN = {
+  KeyE: [1, 0],
+  PageUp: [1, 0],
+  KeyQ: [-1, 0],
+  PageDown: [-1, 0],
+  KeyR: [0, 1],
+  KeyF: [0, -1],
+};
+
 /** True for elements that take typing: the keys belong to them, not to the arm. */
 export function isEditable(el) {
   if (!el || !(el instanceof Element)) return false;
@@ -31,6 +44,10 @@ export function isEditable(el) {
 export class Keyboard {
   constructor(drive, options) {
     const { onStop, onSpeedStep, onMark = () => {}, onToggleMode = () => {}, onGo = () => {} } = options;
+    const { onToggleView = () => {}, onToggleFrame = () => {}, axes = () => ({ z: false, pitch: false }) } = options;
+    this.onToggleView = onToggleView;
+    this.onToggleFrame = onToggleFrame;
+    this.axes = axes; // () => {z, pitch}: which of the extra keys this arm takes
     const { stepping = () => false, onStep = () => {}, onHome = () => {}, onGripper = () => {} } = options;
     this.stepping = stepping; // () => true when a press is one step
     this.onStep = onStep; // (dx, dy)
@@ -63,12 +80,33 @@ export class Keyboard {
       else this.onGripper(code === "KeyO" ? "open" : "close");
       return;
     }
-    if (code === "KeyM" || code === "KeyG" || code === "Enter" || code === "NumpadEnter") {
-      if (code !== "KeyM" && code !== "KeyG" && event.target instanceof HTMLButtonElement) return;
+    if (code in UP_DOWN) {
+      const [dz, dp] = UP_DOWN[code];
+      const axes = this.axes();
+      if ((dz && !axes.z) || (dp && !axes.pitch)) return; // not this arm's: the key is free
+      event.preventDefault();
+      this.drive.fineKey = event.shiftKey;
+      if (!this.held.has(code)) {
+        this.held.add(code);
+        this.drive.update();
+      }
+      return;
+    }
+    if (code === "KeyT") {
+      if (!this.axes().z) return;
+      event.preventDefault();
+      if (!event.repeat) this.onToggleFrame();
+      return;
+    }
+    if (code === "KeyM" || code === "KeyG" || code === "KeyV" || code === "Enter" || code === "NumpadEnter") {
+      if (code.startsWith("Enter") || code === "NumpadEnter") {
+        if (event.target instanceof HTMLButtonElement) return;
+      }
       event.preventDefault();
       if (event.repeat) return;
       if (code === "KeyM") this.onMark();
       else if (code === "KeyG") this.onToggleMode();
+      else if (code === "KeyV") this.onToggleView();
       else this.onGo();
       return;
     }
@@ -116,12 +154,20 @@ export class Keyboard {
     if (this.held.size === 0) return null;
     let x = 0;
     let y = 0;
+    let z = 0;
+    let pitch = 0;
     for (const code of this.held) {
-      x += DIRECTIONS[code][0];
-      y += DIRECTIONS[code][1];
+      if (code in DIRECTIONS) {
+        x += DIRECTIONS[code][0];
+        y += DIRECTIONS[code][1];
+      } else {
+        z += UP_DOWN[code][0];
+        pitch += UP_DOWN[code][1];
+      }
     }
-    const n = Math.hypot(x, y);
-    return n > 0 ? { x: x / n, y: y / n } : { x: 0, y: 0 };
+    const n = Math.hypot(x, y, z);
+    const k = n > 0 ? 1 / n : 0;
+    return { x: x * k, y: y * k, z: z * k, pitch: Math.sign(pitch) };
   }
 
   reset() {

@@ -14,6 +14,13 @@ export const REPLAN_M = 0.002;
 
 const mm = (v) => Math.round(v * 1000);
 
+/** "(x, y) mm", "(x, y, z) mm", with ", pitch p°" where one is asked for. */
+function where(t) {
+  const xyz = t.z === undefined ? [t.x, t.y] : [t.x, t.y, t.z];
+  const pitch = t.pitch_deg === undefined ? "" : `, pitch ${Math.round(t.pitch_deg)}°`;
+  return `(${xyz.map(mm).join(", ")}) mm${pitch}`;
+}
+
 export class TargetTool {
   constructor(view, api, els, { enabled, speed, onChange, words = () => null }) {
     this.view = view;
@@ -65,16 +72,19 @@ export class TargetTool {
   setTarget(world) {
     this.kind = "target";
     this.target = { x: world.x, y: world.y };
+    if (world.z !== undefined) this.target.z = world.z;
+    if (world.pitch_deg !== undefined && world.pitch_deg !== null) this.target.pitch_deg = world.pitch_deg;
     this.preview = null;
     this.seq += 1; // any answer on its way is for an older target
     this.view.setTarget(this.target, "goal");
     this.view.setOverlay("target", null);
-    this.show(`Target (${mm(world.x)}, ${mm(world.y)}) mm`, "");
+    this.show(`${this.name()}`, "");
   }
 
-  /** A typed target (m): previewed at once. */
-  typed(x, y) {
-    this.setTarget({ x, y });
+  /** A typed target (m; on a spatial arm with z, and the tool's pitch in degrees or
+   * null to keep it): previewed at once. */
+  typed(x, y, z = undefined, pitchDeg = null) {
+    this.setTarget({ x, y, z, pitch_deg: pitchDeg });
     return this.requestPreview();
   }
 
@@ -90,7 +100,7 @@ export class TargetTool {
   /** What the card calls the target. */
   name() {
     if (this.kind === "home") return "Home (the start pose)";
-    return `Target (${mm(this.target.x)}, ${mm(this.target.y)}) mm`;
+    return `Target ${where(this.target)}`;
   }
 
   /** Ask for the path to the target from where the arm is now. */
@@ -106,7 +116,10 @@ export class TargetTool {
         : await this.api.post("/api/target/preview", { ...this.target, ...speed });
     if (seq !== this.seq) return; // a newer target or a clear came meanwhile
     this.preview = answer;
-    if (answer.ok && answer.target) this.target = { x: answer.target[0], y: answer.target[1] };
+    if (answer.ok && answer.target) {
+      const [x, y, z] = answer.target;
+      this.target = z === undefined ? { ...this.target, x, y } : { ...this.target, x, y, z };
+    }
     if (answer.ok) {
       this.view.setTarget(this.target, "goal");
       this.view.setOverlay("target", { points: answer.path });
@@ -115,7 +128,7 @@ export class TargetTool {
     } else {
       this.view.setTarget(this.kind === "home" ? null : this.target, "refused");
       this.view.setOverlay("target", null);
-      this.refused(this.kind === "home" ? "Cannot go home" : `Cannot go to (${mm(this.target.x)}, ${mm(this.target.y)}) mm`, answer);
+      this.refused(this.kind === "home" ? "Cannot go home" : `Cannot go to ${where(this.target)}`, answer);
     }
   }
 
@@ -132,21 +145,21 @@ export class TargetTool {
 
   async go() {
     if (!this.ready) return null;
-    const { x, y } = this.target;
+    const goal = this.target;
     const home = this.kind === "home";
     this.going = true;
     this.onChange();
     const speed = { speed_mps: this.speed() };
     const answer = home
       ? await this.api.post("/api/home/go", speed, { driver: true })
-      : await this.api.post("/api/target/go", { x, y, ...speed }, { driver: true });
+      : await this.api.post("/api/target/go", { ...goal, ...speed }, { driver: true });
     this.going = false;
     if (answer.ok) {
       this.goingId = answer.move.id;
       this.goingTarget = this.target;
       this.view.setOverlay("target", null); // the move's own path is drawn now
-      const where = home ? "home" : `to (${mm(x)}, ${mm(y)}) mm`;
-      this.show(`Going ${where} · ${answer.duration_s.toFixed(1)} s`, "ok");
+      const to = home ? "home" : `to ${where(goal)}`;
+      this.show(`Going ${to} · ${answer.duration_s.toFixed(1)} s`, "ok");
     } else {
       this.refused("Not started", answer);
     }

@@ -3,11 +3,12 @@
 
 import { Api } from "./api.js";
 import { Connection } from "./connection.js";
-import { Drive } from "./drive.js";
+import { Drive, PITCH_FRACTION } from "./drive.js";
 import { Gamepads } from "./input_gamepad.js";
 import { HoldToGo } from "./input_hold.js";
 import { Joystick } from "./input_joystick.js";
 import { Keyboard } from "./input_keyboard.js";
+import { Slider } from "./input_slider.js";
 import { TargetTool } from "./input_target.js";
 import { JointPanel } from "./joints.js";
 import { FINAL, MoveBar } from "./moves.js";
@@ -17,6 +18,7 @@ import { StepJog } from "./steps.js";
 import { openSaved } from "./storage.js";
 import { Teach } from "./teach.js";
 import { WorkspaceView } from "./view.js";
+import { Views } from "./views.js";
 import { errorText, refusalText } from "./words.js";
 
 const $ = (id) => document.getElementById(id);
@@ -53,6 +55,11 @@ try {
 
 const arm = info.arm;
 const limits = info.server;
+/** A spatial arm is drawn in 3D only; a planar one flat, or in 3D in its plane (V). A
+ * spatial arm takes vz, and pitch_dps where its tool is on a wrist pitch joint. */
+const spatial = arm.kind === "cylindrical";
+const hasPitch = spatial && arm.spatial.tool === "wrist";
+const axes = () => ({ z: spatial, pitch: hasPitch });
 $("arm-name").textContent =
   `${info.server.arm_name} · ${info.server.backend} backend · ` +
   `ℓ1 ${Math.round(arm.l1 * 1000)} mm, ℓ2 ${Math.round(arm.l2 * 1000)} mm`;
@@ -83,11 +90,16 @@ const tab = tabName();
 const scheme = location.protocol === "https:" ? "wss:" : "ws:";
 const connection = new Connection(`${scheme}//${location.host}/ws?tab=${tab}`);
 const api = new Api();
-const view = new WorkspaceView($("workspace"), info);
+const flatView = spatial ? null : new WorkspaceView($("workspace"), info);
+const view = new Views(flatView);
 const panel = new Panel(arm, { tabName: tab });
+const pitchJoint = hasPitch ? arm.joints[arm.spatial.roles.pitch] : null;
 const drive = new Drive(connection, {
   maxSpeed: arm.max_tip_speed_mps,
   jogTimeoutS: info.server.jog_timeout_s || arm.command_timeout_s,
+  spatial,
+  pitchDps: pitchJoint ? PITCH_FRACTION * pitchJoint.max_rate_dps : 0,
+  tip: () => tip,
 });
 /** A refused move's reason in a user's words, or null (then the planner's message). */
 const refusalWords = (answer) => refusalText(answer.refusal, arm);
@@ -95,7 +107,9 @@ const refusalWords = (answer) => refusalText(answer.refusal, arm);
 let role = "none";
 let session = info.session;
 let telemetry = info.telemetry && "x" in info.telemetry ? info.telemetry : null;
-let tip = telemetry ? { x: telemetry.x, y: telemetry.y } : null;
+/** The tip now, m: {x, y} (and z on a spatial arm). */
+const tipOf = (t) => (spatial ? { x: t.x, y: t.y, z: t.z } : { x: t.x, y: t.y });
+let tip = telemetry ? tipOf(telemetry) : null;
 if (telemetry) {
   view.update(telemetry);
   panel.update(telemetry);
@@ -152,6 +166,62 @@ function setMode(next) {
 $("mode-jog").addEventListener("click", () => setMode("jog"));
 $("mode-go").addEventListener("click", () => setMode("go"));
 
+// ------------------------------------------------------------------ 2D or 3D
+let view3dLoading = null;
+/** Load the 3D view (three.js) on first use; null where WebGL is missing. */
+function loadView3d() {
+  if (!view3dLoading) {
+    view3dLoading = import("./view3d.js").then(({ WorkspaceView3D, webglAvailable }) => {
+      if (!webglAvailable()) return null;
+      const deep = new WorkspaceView3D($("workspace3d"), info);
+      view.attach(deep);
+      window.armjog.view3d = deep;
+      return deep;
+    });
+  }
+  return view3dLoading;
+}
+async function setView(next) {
+  if (next === "3d") {
+    const deep = await loadView3d();
+    if (!deep) {
+      toast("The 3D view needs WebGL, which this browser does not offer", "error");
+      if (!spatial) return;
+    }
+  }
+  document.body.dataset.view = next;
+  $("workspace").hidden = next !== "2d";
+  $("workspace3d").hidden = next !== "3d";
+  $("view-3d").setAttribute("aria-pressed", String(next === "3d"));
+  if (view.deep) view.deep.setVisible(next === "3d");
+  if (next === "3d") hold.reset();
+  drive.update();
+}
+$("view-3d").hidden = spatial; // a spatial arm is always in 3D
+$("view-3d").addEventListener("click", () => toggleView());
+for (const b of document.querySelectorAll("#camera .seg")) {
+  b.addEventListener("click", () => view.deep && view.deep.setView(b.dataset.camera));
+}
+function toggleView() {
+  if (!spatial) setView(document.body.dataset.view === "3d" ? "2d" : "3d");
+}
+
+// ------------------------------------------------------------------ a spatial arm's axes
+$("axis-row").hidden = !spatial;
+$("slider-pitch").hidden = !hasPitch;
+$("keys-3d").hidden = !spatial;
+$("keys-pitch").hidden = !hasPitch;
+for (const el of document.querySelectorAll(".spatial")) el.hidden = !spatial;
+for (const el of document.querySelectorAll(".spatial.pitch")) el.hidden = !hasPitch;
+function setFrame(next) {
+  drive.frame = next;
+  $("frame-base").setAttribute("aria-pressed", String(next === "base"));
+  $("frame-cylindrical").setAttribute("aria-pressed", String(next === "cylindrical"));
+  drive.update();
+}
+$("frame-base").addEventListener("click", () => setFrame("base"));
+$("frame-cylindrical").addEventListener("click", () => setFrame("cylindrical"));
+
 // ------------------------------------------------------------------ step jog
 const steps = new StepJog(api, {
   tip: () => tip,
@@ -163,6 +233,8 @@ const steps = new StepJog(api, {
   },
   toast: (text, kind) => toast(text, kind),
   describe: (answer) => refusalWords(answer) || answer.error,
+  // A spatial arm's keys are forward (up) and left (left), in the jog frame chosen.
+  toBase: (dx, dy) => (spatial ? drive.toBase(dy, -dx) : [dx, dy]),
 });
 function setStep(size) {
   steps.size = size;
@@ -232,6 +304,9 @@ drive.add(
     onSpeedStep: stepSpeed,
     onMark: () => teach.mark(),
     onToggleMode: () => setMode(mode === "jog" ? "go" : "jog"),
+    onToggleView: toggleView,
+    onToggleFrame: () => setFrame(drive.frame === "base" ? "cylindrical" : "base"),
+    axes,
     onGo: () => goToTarget(),
     stepping: () => steps.active,
     onStep: (dx, dy) => steps.press(dx, dy),
@@ -242,16 +317,32 @@ drive.add(
 drive.add(new StepPad());
 const joints = drive.add(new JointPanel($("joint-jog"), arm, drive));
 drive.add(new Joystick($("joystick"), $("joystick-knob"), drive));
+if (spatial) drive.add(new Slider($("slider-z"), $("slider-z").querySelector(".slider-knob"), drive, "z"));
+if (hasPitch) {
+  drive.add(new Slider($("slider-pitch"), $("slider-pitch").querySelector(".slider-knob"), drive, "pitch"));
+}
+/** A gamepad's button: Start previews the move home, and goes once it is planned. */
+function gamepadPress(action) {
+  if (action === "home") {
+    if (target.kind === "home" && target.ready) goToTarget();
+    else target.home();
+  } else if (action === "open" || action === "close") gripper(action);
+  else stepSpeed(action === "faster" ? 1 : -1);
+}
 drive.add(
   new Gamepads(drive, {
     onStop: stopAll,
+    onPress: gamepadPress,
+    axes,
     onChange: (name) => {
       $("gamepad").textContent = name ? `gamepad: ${name.split("(")[0].trim()}` : "no gamepad";
       $("gamepad").classList.toggle("on", Boolean(name));
     },
   }),
 );
-const hold = drive.add(new HoldToGo(view, drive, () => tip, () => mode === "jog"));
+const hold = drive.add(
+  new HoldToGo(view, drive, () => tip, () => mode === "jog" && document.body.dataset.view === "2d"),
+);
 
 $("stop").addEventListener("pointerdown", (event) => {
   event.preventDefault();
@@ -305,7 +396,7 @@ const target = new TargetTool(
     clear: $("target-clear"),
   },
   {
-    enabled: () => mode === "go",
+    enabled: () => mode === "go" && document.body.dataset.view === "2d",
     speed: () => drive.speed,
     onChange: () => {
       refreshButtons();
@@ -318,7 +409,16 @@ $("typed-target").addEventListener("submit", (event) => {
   event.preventDefault();
   const x = Number($("typed-x").value) / 1000;
   const y = Number($("typed-y").value) / 1000;
-  if (Number.isFinite(x) && Number.isFinite(y)) target.typed(x, y);
+  if (!Number.isFinite(x) || !Number.isFinite(y)) return;
+  if (!spatial) {
+    target.typed(x, y);
+    return;
+  }
+  const zText = $("typed-z").value.trim();
+  const z = zText === "" ? (tip ? tip.z : NaN) : Number(zText) / 1000; // empty: the height now
+  const pitchText = hasPitch ? $("typed-pitch").value.trim() : "";
+  const pitch = pitchText === "" ? null : Number(pitchText);
+  if (Number.isFinite(z) && (pitch === null || Number.isFinite(pitch))) target.typed(x, y, z, pitch);
 });
 const editor = new ProgramEditor(
   api,
@@ -485,7 +585,7 @@ connection.addEventListener("move", ({ detail }) => {
 });
 connection.addEventListener("state", ({ detail }) => {
   const t = detail.telemetry;
-  tip = { x: t.x, y: t.y };
+  tip = tipOf(t);
   session = detail.session;
   view.update(t);
   panel.update(t);
@@ -520,7 +620,9 @@ panel.session(role, session);
 refreshButtons();
 connection.connect();
 
-// For the browser tests and for poking around in the console.
+// For the browser tests and for poking around in the console (view: the flat drawing;
+// view3d: the 3D one, once loaded).
 window.armjog = {
-  connection, drive, view, panel, api, target, editor, teach, moveBar, setMode, selectTab, saved, steps, joints, tab,
+  connection, drive, view: flatView, views: view, view3d: null, setView, panel, api, target, editor, teach, moveBar, setMode, selectTab, saved, steps, joints, tab,
 };
+if (spatial) setView("3d");

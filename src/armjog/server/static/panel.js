@@ -37,7 +37,7 @@ export class Panel {
         "alpha", "beta", "alpha-rate", "beta-rate", "tip-x", "tip-y", "tip-speed", "scale",
         "manip", "manip-fill", "manip-band", "status", "status-text", "limit", "fault",
         "loop-info", "extra-joints", "conn", "role", "take-over", "viewing", "viewing-text",
-        "offline",
+        "offline", "tip-z", "yaw", "pitch",
       ].map((id) => [id, document.getElementById(id)]),
     );
     this.el["manip-band"].style.width = `${100 * arm.singular_band}%`;
@@ -53,6 +53,11 @@ export class Panel {
     setText(e["beta-rate"], fmt(t.beta_rate * DEG));
     setText(e["tip-x"], fmt(t.x * 1000));
     setText(e["tip-y"], fmt(t.y * 1000));
+    if (t.z !== undefined) {
+      setText(e["tip-z"], fmt(t.z * 1000));
+      setText(e.yaw, fmt(t.yaw * DEG));
+      if (t.pitch !== undefined) setText(e.pitch, fmt(t.pitch * DEG));
+    }
     setText(e["tip-speed"], fmt(this.tipSpeed(t) * 1000, 0));
     setText(e.scale, fmt(t.scale, 2));
     setText(e.manip, fmt(t.manipulability, 3));
@@ -78,8 +83,17 @@ export class Panel {
     this.updateExtraJoints(t.joints || {});
   }
 
-  /** |v| of the tip from the joint rates: v = J(α, β) · (α̇, β̇). */
+  /** |v| of the tip: a planar arm's from the joint rates, v = J(α, β) · (α̇, β̇); a
+   * spatial arm's from its last two positions (m/s). */
   tipSpeed(t) {
+    if (t.z !== undefined) {
+      const before = this.lastTip;
+      this.lastTip = t;
+      if (!before || !(t.t > before.t)) return before ? this.lastSpeed || 0 : 0;
+      const d = Math.hypot(t.x - before.x, t.y - before.y, t.z - before.z);
+      this.lastSpeed = d / (t.t - before.t);
+      return this.lastSpeed;
+    }
     const { l1, l2 } = this.arm;
     const bAbs = this.arm.elbow === "absolute" ? t.beta : t.alpha + t.beta;
     const bRate = this.arm.elbow === "absolute" ? t.beta_rate : t.alpha_rate + t.beta_rate;

@@ -7,9 +7,10 @@
 export const STEP_SIZES_M = [0.001, 0.005, 0.01];
 
 export class StepJog {
-  constructor(api, { tip, speed, canStart, toast, describe }) {
+  constructor(api, { tip, speed, canStart, toast, describe, toBase = (dx, dy) => [dx, dy] }) {
     this.api = api;
-    this.tip = tip; // () => {x, y} of the latest state, m
+    this.tip = tip; // () => {x, y[, z]} of the latest state, m
+    this.toBase = toBase; // (dx, dy) of the keys => (x, y) in the base frame, m
     this.speed = speed; // () => cruise speed, m/s
     this.canStart = canStart; // () => "" if this page may start a move now, else why not
     this.toast = toast;
@@ -43,12 +44,10 @@ export class StepJog {
       return null;
     }
     this.sending = true;
-    const target = { x: tip.x + dx, y: tip.y + dy };
-    const answer = await this.api.post(
-      "/api/target/go",
-      { x: target.x, y: target.y, speed_mps: this.speed() },
-      { driver: true },
-    );
+    const [bx, by] = this.toBase(dx, dy);
+    const target = { x: tip.x + bx, y: tip.y + by };
+    if (tip.z !== undefined) target.z = tip.z; // a spatial arm's step keeps the height
+    const answer = await this.api.post("/api/target/go", { ...target, speed_mps: this.speed() }, { driver: true });
     this.sending = false;
     if (answer.ok) this.moveId = answer.move.id;
     else {

@@ -1,0 +1,118 @@
+"""The page's 3D view (three.js) in a real browser: Playwright driving headless Chromium
+(Debian's, by path; WebGL through its software renderer) against a real server.
+
+A planar arm's page draws it flat and, on V or the 3D button, in 3D in its plane; what
+is checked is that the view draws the arm where the loop says it is, that its pixels
+move with the arm, that orbiting and the view buttons move the camera, and the view's
+frame rate while jogging.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from armjog.server.runner import BackgroundServer
+from browser_support import BrowserPage, new_page, tip, wait_at_rest, wait_until
+from page3d_support import (
+    MEASURE_FRAMES,
+    STOPPED_RGB,
+    camera_direction,
+    drawn_tip,
+    near,
+    open_3d,
+    pixels,
+    snapshot,
+)
+
+#: The frame rate the view must allow: its own work per frame within 1/50 s.
+FRAME_BUDGET_MS = 1000.0 / 50
+
+
+def test_the_3d_view_draws_the_arm_where_the_loop_says_and_follows_it(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = new_page(browser, pages).open(server.url)
+    assert p.is_visible("#workspace") and p.is_hidden("#workspace3d")
+    open_3d(p)
+    assert p.is_hidden("#workspace") and p.is_visible("#workspace3d")
+    assert p.is_visible("#camera") and p.is_hidden("#mode-group")
+    # The canvas has the scene on it: many distinct colours.
+    assert len(set(snapshot(p))) > 20
+    rest = wait_at_rest(server)
+    before = drawn_tip(p)
+    # A planar arm stands in the world's x-z plane: the page's y is up.
+    assert math.dist(before["world"], (rest["x"], 0.0, rest["y"])) < 1e-9
+    assert near(pixels(p, [before["screen"]])[0], STOPPED_RGB)
+    shot = snapshot(p)
+
+    start = tip(server)
+    p.keyboard.down("ArrowRight")
+    wait_until(lambda: tip(server)[0] > start[0] + 0.04, what="the tip to move right")
+    p.keyboard.up("ArrowRight")
+    rest = wait_at_rest(server)
+    after = drawn_tip(p)
+    assert math.dist(after["world"], (rest["x"], 0.0, rest["y"])) < 1e-9
+    assert after["screen"][0] > before["screen"][0] + 10  # to the right on the screen
+    old, new = pixels(p, [before["screen"], after["screen"]])
+    assert near(new, STOPPED_RGB) and not near(old, STOPPED_RGB)
+    changed = sum(a != b for a, b in zip(shot, snapshot(p), strict=True))
+    assert changed > 50, changed
+
+    # V again: the flat drawing is back.
+    p.keyboard.press("KeyV")
+    p.wait_for_selector("body[data-view='2d']")
+    assert p.is_visible("#workspace") and p.is_hidden("#workspace3d")
+
+
+def test_orbit_and_the_view_buttons_move_the_camera(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = new_page(browser, pages).open(server.url)
+    p.click("#view-3d")
+    open_3d(p)
+    box = p.locator("#workspace3d").bounding_box()
+    before = camera_direction(p)
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    p.mouse.move(cx, cy)
+    p.mouse.down()
+    p.mouse.move(cx + 200, cy + 40, steps=6)  # orbit: drag with the left button
+    p.mouse.up()
+    after = camera_direction(p)
+    assert math.dist(before, after) > 0.2, (before, after)
+    shot = snapshot(p)
+    p.mouse.wheel(0, -400)  # zoom in
+    p.wait_for_function("() => window.armjog.view3d.dirty === false")
+    assert snapshot(p) != shot
+    wait_at_rest(server)
+    for name, expected in (("side", (0, -1, 0)), ("front", (1, 0, 0)), ("top", (0, 0, 1))):
+        p.click(f"#camera [data-camera={name}]")
+        direction = camera_direction(p)
+        assert math.dist(direction, expected) < 1e-3, (name, direction)
+        # The tip is on the canvas from every side.
+        x, y = drawn_tip(p)["screen"]
+        assert 0 <= x <= box["width"] and 0 <= y <= box["height"], name
+    # From above (the tip is the arm's highest point here) it shows in its colour.
+    assert near(pixels(p, [drawn_tip(p)["screen"]])[0], STOPPED_RGB)
+
+
+def test_the_3d_view_keeps_50_frames_a_second_while_jogging(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    """Measured in the page over 5 s with requestAnimationFrame while a key jogs the arm:
+    the frame rate, and the view's own work per drawn frame (its update and three.js's
+    render, in the page's thread). On a loaded machine the browser may be given less
+    CPU than a frame needs, whatever the page does, so what must hold is the page's part:
+    its work per frame within 1/50 s at the 95th percentile. The figures are printed
+    (pytest -s)."""
+    p = new_page(browser, pages).open(server.url)
+    open_3d(p)
+    p.keyboard.down("Shift")  # fine: 20 mm/s, so 5 s of jog stays clear of the limits
+    p.keyboard.down("ArrowLeft")
+    wait_until(lambda: server.loop.telemetry["status"] != "stopped", what="the jog to start")
+    result = p.evaluate(MEASURE_FRAMES, 5.0)
+    p.keyboard.up("ArrowLeft")
+    p.keyboard.up("Shift")
+    print(f"3D view while jogging, 1280x800: {result}")
+    assert result["drawn"] > 50, result  # it drew (the telemetry comes at up to 50 Hz)
+    assert result["work"]["p95"] < FRAME_BUDGET_MS, result
