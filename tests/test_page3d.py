@@ -81,8 +81,13 @@ def test_orbit_and_the_view_buttons_move_the_camera(
     after = camera_direction(p)
     assert math.dist(before, after) > 0.2, (before, after)
     shot = snapshot(p)
+    distance = (
+        "() => { const v = window.armjog.view3d;"
+        " return v.camera.position.distanceTo(v.controls.target); }"
+    )
+    far = p.evaluate(distance)
     p.mouse.wheel(0, -400)  # zoom in
-    p.wait_for_function("() => window.armjog.view3d.dirty === false")
+    p.wait_for_function(f"() => ({distance})() < {far} * 0.95")
     assert snapshot(p) != shot
     wait_at_rest(server)
     for name, expected in (("side", (0, -1, 0)), ("front", (1, 0, 0)), ("top", (0, 0, 1))):

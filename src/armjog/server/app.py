@@ -387,15 +387,8 @@ class ArmServer:
         try:
             self._command("a jog")
             self.joint_jogs.end()
-            self.loop.jog(
-                message.vx,
-                message.vy,
-                message.vz,
-                message.pitch_dps,
-                source=client.source,
-                at=self._jog_at(),
-            )
-        except CommandError as exc:  # an axis this arm lacks: the loop rejected it (stop)
+            self.loop.jog(message.vx, message.vy, source=client.source, at=self._jog_at())
+        except CommandError as exc:  # pragma: no cover - the schema checked the numbers
             client.outbox.put_notice(schema.error("invalid", str(exc), stopped=True))
 
     def _jog_at(self) -> float:
