@@ -9,14 +9,17 @@ from typing import Any
 STOPPED_RGB = (0x94, 0xA3, 0xB8)
 
 
-def open_3d(p: Any) -> None:
-    """Show the 3D view (V on a planar arm's page) and wait for a drawn frame."""
+def open_3d(p: Any, adaptive: bool = False) -> None:
+    """Show the 3D view (V on a planar arm's page) and wait for a drawn frame. Unless
+    ``adaptive``, its resolution is held at the screen's (a test comparing pixels
+    before and after a jog needs the same pixels)."""
     if p.evaluate("() => document.body.dataset.view") != "3d":
         p.keyboard.press("KeyV")
     p.wait_for_function(
         "() => window.armjog.view3d && window.armjog.view3d.frameWorkMs.length > 0"
         " && document.body.dataset.view === '3d'"
     )
+    p.evaluate("(on) => { window.armjog.view3d.adaptive = on; }", adaptive)
     settle(p)
 
 
@@ -120,6 +123,7 @@ MEASURE_FRAMES = """
                 seconds: span,
                 gap_p95_ms: gaps[Math.floor(0.95 * gaps.length)],
                 drawn: samples.length,
+                resolution: view.resolution,
                 work: { median: at(0.5), p95: at(0.95), max: samples[samples.length - 1] },
             });
         }

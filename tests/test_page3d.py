@@ -106,12 +106,13 @@ def test_the_3d_view_keeps_50_frames_a_second_while_jogging(
 ) -> None:
     """Measured in the page over 5 s with requestAnimationFrame while a key jogs the arm:
     the frame rate, and the view's own work per drawn frame (its update and three.js's
-    render, in the page's thread). On a loaded machine the browser may be given less
-    CPU than a frame needs, whatever the page does, so what must hold is the page's part:
+    render, in the page's thread), with the view's resolution adapting to the frame
+    rate as it does for a user. On a loaded machine the browser may be given less CPU
+    than a frame needs, whatever the page does, so what must hold is the page's part:
     its work per frame within 1/50 s at the 95th percentile. The figures are printed
     (pytest -s)."""
     p = new_page(browser, pages).open(server.url)
-    open_3d(p)
+    open_3d(p, adaptive=True)
     p.keyboard.down("Shift")  # fine: 20 mm/s, so 5 s of jog stays clear of the limits
     p.keyboard.down("ArrowLeft")
     wait_until(lambda: server.loop.telemetry["status"] != "stopped", what="the jog to start")

@@ -58,6 +58,11 @@ function sameJoints(a, b) {
 
 const TRAIL_POINTS = 400;
 const TRAIL_STEP_M = 0.0005;
+/** `adapt` draws fewer pixels below MIN_FPS while drawing every frame, more again at
+ * MAX_FPS, never fewer than MIN_RESOLUTION of the screen's. */
+const MIN_FPS = 50;
+const MAX_FPS = 58;
+const MIN_RESOLUTION = 0.5;
 /** Frames whose work time `frameStats` keeps. */
 const FRAME_SAMPLES = 600;
 
@@ -193,6 +198,9 @@ export class WorkspaceView3D {
     this.visible = true;
     this.frameWorkMs = [];
     this.frames = 0;
+    this.resolution = 1; // of the screen's pixels (see adapt)
+    this.adaptive = true;
+    this.window = null;
 
     const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: false });
     renderer.setClearColor(COLORS.background, 1);
@@ -220,6 +228,8 @@ export class WorkspaceView3D {
     this.resize();
     const frame = (now) => {
       this.frames += 1;
+      // (adapt first: a resize clears the canvas, and then this frame draws it again)
+      if (this.adaptive) this.adapt(now, this.dirty && this.visible);
       if (this.dirty && this.visible) this.draw(now);
       requestAnimationFrame(frame);
     };
@@ -397,11 +407,48 @@ export class WorkspaceView3D {
     const w = Math.max(1, this.canvas.clientWidth);
     const h = Math.max(1, this.canvas.clientHeight);
     // At most 2 device pixels per CSS pixel: sharp enough, and the frame stays cheap.
-    if (!this.fixedRatio) this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+    this.renderer.setPixelRatio(this.pixelRatio());
     this.renderer.setSize(w, h, false);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.dirty = true;
+  }
+
+  /** Device pixels per CSS pixel drawn: the screen's (at most 2), times the resolution
+   * `adapt` chose. */
+  pixelRatio() {
+    return Math.min(2, window.devicePixelRatio || 1) * this.resolution;
+  }
+
+  /**
+   * Keep the frame rate while drawing (jogging, orbiting): where the browser's frames
+   * came slower than MIN_FPS over a second in which the view drew, draw fewer pixels
+   * (down to MIN_RESOLUTION of the screen's); where they came at MAX_FPS for three
+   * seconds of drawing, more again. A software renderer (no GPU) is where this matters.
+   */
+  adapt(now, drew) {
+    const w = this.window;
+    if (!w || now - w.lastDraw > 250) {
+      // idle for a while (or the first frame): start a new window at the next draw
+      this.window = drew ? { start: now, frames: 0, draws: 1, lastDraw: now } : null;
+      return;
+    }
+    w.frames += 1;
+    if (drew) {
+      w.draws += 1;
+      w.lastDraw = now;
+    }
+    const seconds = (now - w.start) / 1000;
+    const fps = w.frames / seconds;
+    let next = this.resolution;
+    if (seconds >= 1 && fps < MIN_FPS) next = Math.max(MIN_RESOLUTION, this.resolution * 0.8);
+    else if (seconds >= 3 && fps >= MAX_FPS) next = Math.min(1, this.resolution * 1.25);
+    else if (seconds < 3) return;
+    this.window = { start: now, frames: 0, draws: 0, lastDraw: now };
+    if (next !== this.resolution) {
+      this.resolution = next;
+      this.resize();
+    }
   }
 
   setVisible(visible) {
