@@ -1,5 +1,6 @@
 """Draw the docs' figures: ``python docs/make_figures.py`` writes docs/arm.png (the planar
-arm) and docs/spatial.png (the cylindrical model, on the SO-101's geometry).
+arm), docs/spatial.png (the cylindrical model, on the SO-101's geometry) and
+docs/plots/workspace_so101.png (its workspace, as ``armjog plot workspace`` draws it).
 
 Needs matplotlib (``pip install "armjog[plot]"``). The pose is the README's worked example
 (ℓ1 = 0.2, ℓ2 = 0.15, α = 30°, β = 75° from the horizontal), positioned by armjog itself.
@@ -233,7 +234,16 @@ def spatial(out_dir: Path) -> Path:
     return out
 
 
+def spatial_workspace(out_dir: Path) -> Path:
+    """The SO-101's workspace, drawn by armjog's own ``plot workspace``."""
+    from armjog.plot import plot_workspace
+
+    (out_dir / "plots").mkdir(exist_ok=True)
+    return plot_workspace(load_config(SO101), out_dir / "plots" / "workspace_so101.png")
+
+
 if __name__ == "__main__":
     target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent
     print(main(target))
     print(spatial(target))
+    print(spatial_workspace(target))

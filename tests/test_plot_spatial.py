@@ -7,6 +7,7 @@ figure's artists against the limits they draw.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -183,3 +184,148 @@ def test_plot_workspace_cli_on_each_spatial_example(name: str, tmp_path: Path) -
         assert im.size[0] > 1000 and im.size[1] > 500
         pixels = np.asarray(im.convert("RGB"), dtype=float)
     assert pixels.std() > 20.0 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
+
+
+def _write_log(name: str, path: Path, seconds: float = 2.0) -> None:
+    """A log in `armjog drive --log`'s format for a cylindrical arm (the contract's keys),
+    of a joint trajectory from the start pose, the tool point by the model's forward."""
+    config = load_config(ROOT / "examples" / f"{name}.toml")
+    model = config.spatial_model
+    assert model is not None
+    q0 = start_q(config, model)
+    lines = []
+    for k in range(int(seconds * 100) + 1):
+        t = k * 0.01
+        q = q0.copy()
+        q[0] += 0.6 * math.sin(1.5 * t)
+        q[1] -= 0.25 * math.sin(1.2 * t)
+        q[2] += 0.35 * math.sin(1.2 * t)
+        if model.has_wrist:
+            q[3] = model.wrist_from_pitch(q[1], q[2], 0.2 * math.sin(t))
+        p = model.forward(q)
+        joints = {n: float(v) for n, v in zip(model.joint_names, q, strict=True)}
+        joints.update({n: config.start[n] for n in config.joints if n not in joints})
+        rec = {
+            "t": t,
+            "alpha": float(q[1]),
+            "beta": float(q[2]),
+            "x": float(p[0]),
+            "y": float(p[1]),
+            "z": float(p[2]),
+            "yaw": float(q[0]),
+            "status": "ok",
+            "joints": joints,
+        }
+        if model.has_wrist:
+            rec["pitch"] = float(p[3])
+        lines.append(json.dumps(rec))
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.fixture(scope="module")
+def spatial_logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("logs3d")
+    out = {}
+    for name in SPATIAL:
+        _write_log(name, d / f"{name}.jsonl")
+        out[name] = d / f"{name}.jsonl"
+    return out
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_plot_log_draws_the_logs_path(name: str, spatial_logs: dict[str, Path]) -> None:
+    import matplotlib.pyplot as plt
+
+    from armjog.moves.telemetry import load_telemetry
+    from armjog.plot.spatial_log import log_figure, log_q
+
+    config = load_config(ROOT / "examples" / f"{name}.toml")
+    model = config.spatial_model
+    assert model is not None
+    log = load_telemetry(spatial_logs[name])
+    xyz = np.stack([log["x"], log["y"], log["z"]], axis=-1)
+    fig = log_figure(log, config, resolution=120)
+    try:
+        axes = {ax.get_label(): ax for ax in fig.axes}
+        path3d = next(ln for ln in axes["3d"].lines if ln.get_gid() == "path")
+        np.testing.assert_array_equal(np.stack(path3d.get_data_3d(), axis=-1), xyz)
+        top = next(ln for ln in axes["top"].lines if ln.get_gid() == "path-top")
+        np.testing.assert_array_equal(np.stack(top.get_data(), axis=-1), xyz[:, :2])
+        side = next(ln for ln in axes["side"].lines if ln.get_gid() == "path-side")
+        u, z = side.get_data()
+        # The model's own radial distance of the logged joints.
+        q = log_q(log, model, config)
+        np.testing.assert_allclose(u, model.radial(q), atol=1e-12)
+        np.testing.assert_array_equal(z, log["z"])
+        # Every joint of the arm file the log has is drawn, with its limits.
+        drawn = {ln.get_label() for ln in axes["angles"].lines}
+        assert set(config.joints) <= drawn
+    finally:
+        plt.close(fig)
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_animation_draws_the_arm_at_the_logged_tool_point(
+    name: str, spatial_logs: dict[str, Path]
+) -> None:
+    from armjog.moves.telemetry import load_telemetry
+    from armjog.plot.spatial import arm_points
+    from armjog.plot.spatial_log import log_q
+
+    config = load_config(ROOT / "examples" / f"{name}.toml")
+    model = config.spatial_model
+    assert model is not None
+    log = load_telemetry(spatial_logs[name])
+    q = log_q(log, model, config)
+    tips = np.stack([arm_points(model, qk)[-1] for qk in q])
+    np.testing.assert_allclose(tips, np.stack([log["x"], log["y"], log["z"]], axis=-1), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_plot_log_cli_on_each_spatial_example(
+    name: str, spatial_logs: dict[str, Path], tmp_path: Path
+) -> None:
+    config = ROOT / "examples" / f"{name}.toml"
+    run = _armjog("plot", "log", str(spatial_logs[name]), "--config", str(config), cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    with Image.open(tmp_path / f"{name}.png") as im:
+        assert im.size[0] > 1200 and im.size[1] > 700
+        pixels = np.asarray(im.convert("RGB"), dtype=float)
+    assert pixels.std() > 20.0 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
+
+
+def test_animate_cli_in_3d(spatial_logs: dict[str, Path], tmp_path: Path) -> None:
+    config = ROOT / "examples" / "so101_feetech.toml"
+    log = spatial_logs["so101_feetech"]
+    run = _armjog(
+        "animate", str(log), "--config", str(config), "-o", "a.gif", "--fps", "5", cwd=tmp_path
+    )
+    assert run.returncode == 0, run.stderr
+    with Image.open(tmp_path / "a.gif") as im:
+        assert im.format == "GIF" and im.n_frames == 11  # 2 s at 5 frames/s, both ends
+        im.seek(0)
+        first = np.asarray(im.convert("RGB"), dtype=float)
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("RGB"), dtype=float)
+    assert first.std() > 20.0
+    assert np.abs(first - last).sum() > 1000.0  # the arm moved
+
+
+def test_a_log_of_the_other_kind_of_arm_is_refused(
+    spatial_logs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from armjog.cli.main import main
+
+    planar = tmp_path / "planar.jsonl"
+    planar.write_text('{"t": 0, "alpha": 1.0, "beta": 0.5, "x": 0.1, "y": 0.2}\n')
+    so101 = str(ROOT / "examples" / "so101_feetech.toml")
+    assert main(["plot", "log", str(planar), "--config", so101, "-o", str(tmp_path / "a.png")]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "planar.jsonl: its records have no z" in err
+        and "so101_feetech.toml is a cylindrical" in err
+    )
+    log = str(spatial_logs["mearm_pca9685"])
+    assert main(["animate", log, "-o", str(tmp_path / "a.gif")]) == 2
+    assert "its records have z, so a cylindrical arm wrote it" in capsys.readouterr().err
+    assert not (tmp_path / "a.png").exists() and not (tmp_path / "a.gif").exists()

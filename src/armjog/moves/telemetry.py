@@ -19,8 +19,12 @@ from armjog.errors import ArmjogError
 
 #: Keys every record must have, as finite numbers.
 REQUIRED = ("t", "alpha", "beta", "x", "y")
-#: Numeric keys read when present (NaN where a record lacks one).
-OPTIONAL = ("alpha_rate", "beta_rate", "cmd_vx", "cmd_vy", "scale")
+#: Numeric keys read when present (NaN where a record lacks one); the second line is a
+#: cylindrical arm's (z, ref_z m, cmd_vz m/s, yaw and pitch rad, cmd_pitch_dps deg/s).
+OPTIONAL = (
+    *("alpha_rate", "beta_rate", "cmd_vx", "cmd_vy", "scale"),
+    *("z", "ref_z", "cmd_vz", "yaw", "pitch", "cmd_pitch_dps"),
+)
 
 
 #: Keys written per tick (the loop's telemetry has a few more).

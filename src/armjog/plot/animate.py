@@ -30,10 +30,16 @@ def frame_indices(t: np.ndarray, fps: float, max_frames: int = MAX_FRAMES) -> np
 def animate_log(
     log: Telemetry, config: ArmConfig, output: str | Path, *, fps: float = 20.0
 ) -> Path:
-    """Write an animated GIF of ``log`` to ``output`` (.gif)."""
+    """Write an animated GIF of ``log`` to ``output`` (.gif); a cylindrical arm's in 3D
+    (:func:`armjog.plot.spatial_log.animate_spatial_log`)."""
+    from armjog.plot.spatial_log import animate_spatial_log, check_kind
+
     path = check_output(output, (".gif",))
     if not (np.isfinite(fps) and 1.0 <= fps <= 50.0):
         raise InputError(f"fps must be within 1..50 frames per second, got {fps!r}", "fps")
+    check_kind(log, config)
+    if config.spatial is not None:
+        return animate_spatial_log(log, config, path, fps=fps)
     plt = pyplot()
     try:
         from PIL import Image

@@ -45,8 +45,14 @@ def draw_status(ax: Any, t: np.ndarray, status: list[str]) -> None:
 
 
 def plot_log(log: Telemetry, config: ArmConfig, output: str | Path) -> Path:
-    """Draw ``log`` to ``output`` (.png or .svg)."""
+    """Draw ``log`` to ``output`` (.png or .svg); a cylindrical arm's log as
+    :func:`armjog.plot.spatial_log.plot_spatial_log` draws it."""
+    from armjog.plot.spatial_log import check_kind, plot_spatial_log
+
     path = check_output(output)
+    check_kind(log, config)
+    if config.spatial is not None:
+        return plot_spatial_log(log, config, path)
     plt = pyplot()
     t = log["t"]
     fig = plt.figure(figsize=(12.0, 6.5))
