@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
+from armjog.control.settings import jog_settings
 from armjog.moves import Arc, Line, Planner, waypoint_path
-from armjog.moves.limits import PoseLimits
 from armjog.moves.profile import ACCEL_MARGIN, RATE_MARGIN
 from test_moves_support import SERIAL_ARM, arm, desk
 
@@ -52,9 +52,14 @@ def test_sampled_accelerations_are_within_the_limits(case) -> None:  # type: ign
     dt = 1.0 / cfg.rate_hz
     t = np.arange(0.0, plan.duration_s, dt)
     pts = np.array([plan.point_at(float(x)) for x in t])
-    lim = PoseLimits(cfg)
-    jp = lim.inverse(pts, lim.branch_sign(*q), q)
-    joints = np.stack([jp.alpha, jp.beta], axis=-1)
+    # The joint angles the controller's model gives for each point, on the start's branch.
+    model = jog_settings(cfg).model
+    near = np.asarray(q)
+    rows = []
+    for p in pts:
+        near = model.inverse(p, model.branch(np.asarray(q)), near)
+        rows.append(near)
+    joints = np.array(rows)
     accel = np.abs(np.diff(joints, 2, axis=0)) / dt**2
     limits = np.array([cfg.joints["alpha"].max_accel, cfg.joints["beta"].max_accel])
     # Within the planner's margin, plus the discretisation of constant-acceleration cells.

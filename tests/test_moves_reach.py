@@ -9,9 +9,9 @@ import re
 import numpy as np
 import pytest
 
+from armjog.control.settings import jog_settings
 from armjog.errors import PathError
 from armjog.moves import Arc, Line, Planner, waypoint_path
-from armjog.moves.limits import OK, PoseLimits
 from test_moves_support import GRIPPER_ARM, SERIAL_ARM, arm, desk, follow, new_loop, pose
 
 START = (math.radians(60.0), math.radians(120.0))
@@ -27,10 +27,10 @@ HIGH_FLOOR = GRIPPER_ARM.replace("floor_m = 0.0", "floor_m = 0.15")
 @pytest.mark.parametrize(
     ("config", "end", "limit", "words"),
     [
-        (HIGH_FLOOR, (-0.1, 0.05), "workspace.floor_m", "m is below workspace.floor_m = 0.15 m"),
+        (HIGH_FLOOR, (-0.1, 0.05), "workspace.floor_m", "mm, below workspace.floor_m = 150.0 mm"),
         (None, (0.3, 0.4), "reach", "beyond the reach l1 + l2 = 0.35 m"),
         (None, (0.05, -0.05), "reach", "inside the inner reach |l1 - l2| = 0.05 m"),
-        (None, (0.0, 0.03), "joints.beta.max_deg", "beta would be 210.37°, above"),
+        (None, (0.0, 0.03), "joints.beta.max_deg", "beta = 210.37° is above"),
         (None, (0.3, 0.05), "joints.alpha.min_deg", "below joints.alpha.min_deg = 0.00°"),
     ],
 )
@@ -73,9 +73,7 @@ def test_box_and_link_angle_limits_of_a_serial_arm() -> None:
     tip = cfg.arm.tip(*q)
     with pytest.raises(PathError, match=re.escape("outside workspace.box")):
         Planner(cfg).plan([Line(tip, (0.0, 0.26))], q)
-    with pytest.raises(
-        PathError, match=re.escape("beta would be -8.83°, above joints.beta.max_deg")
-    ):
+    with pytest.raises(PathError, match=re.escape("beta = -8.83° is above joints.beta.max_deg")):
         Planner(cfg).plan([Line(tip, (0.3, 0.1))], q)
 
 
@@ -108,7 +106,10 @@ def test_joint_route_goes_round_a_joint_limit() -> None:
     run = follow(loop, plan.trajectory())
     # Every tick within the limits (the controller never had to clamp), on the target.
     q = np.array(joints)
-    assert np.all(PoseLimits(cfg).violations(q[:, 0], q[:, 1], run.tip) == OK)
+    s = jog_settings(cfg)
+    for lim in s.limits:
+        for pose_, tip_ in zip(q, run.tip, strict=True):
+            assert lim.excess(s.model, pose_, tip_) <= 1e-9, lim.key
     assert set(run.status) <= {"ok", "stopped", "near_singular"}
     assert run.tip[-1] == pytest.approx((-0.195, 0.146), abs=1e-9)
 
@@ -143,20 +144,6 @@ def test_unreachable_on_both_branches_says_so() -> None:
 def test_joint_route_cannot_go_below_the_floor() -> None:
     with pytest.raises(PathError, match="floor"):
         Planner(arm(HIGH_FLOOR)).plan([Line(_tip(), (-0.1, 0.05))], START, route="joint")
-
-
-@pytest.mark.parametrize("preference", ["up", "down"])
-def test_branch_rule_matches_the_controller(preference: str) -> None:
-    """PoseLimits mirrors JogController's choice of branch at a singular pose."""
-    from armjog.control.controller import JogController
-
-    text = GRIPPER_ARM.replace("[arm]", f'[arm]\nelbow_preference = "{preference}"')
-    cfg = arm(text)
-    ctl = JogController(cfg, *START)
-    lim = PoseLimits(cfg)
-    for deg in range(-180, 181, 15):
-        p = (math.cos(math.radians(deg)), math.sin(math.radians(deg)))
-        assert lim.preferred_sign(*p) == ctl.model.preferred_branch(p, preference)
 
 
 def test_absurdly_long_paths_are_refused_before_sampling() -> None:

@@ -53,7 +53,12 @@ def test_preview_program_problems_have_lines() -> None:
     json.dumps(out)
     assert out["ok"] is False
     assert out["problems"] == [
-        {"line": 2, "key": "step 1: line_to", "message": "must be a point [x, y] in m, got [0.1]"}
+        {
+            "line": 2,
+            "key": "step 1: line_to",
+            "message": "must be a point [x, y] in m (a planar arm) or [x, y, z] (a spatial "
+            "arm), got [0.1]",
+        }
     ]
 
 

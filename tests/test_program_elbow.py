@@ -7,7 +7,8 @@ import textwrap
 
 import pytest
 
-from armjog.moves.limits import PoseLimits
+from armjog.control.settings import jog_settings
+from armjog.moves.planner import elbow_side
 from armjog.moves.program import ProgramError, StepPathError, parse_program, plan_program
 from test_moves_support import desk, follow, new_loop
 
@@ -24,22 +25,22 @@ def test_move_to_ends_with_the_elbow_where_asked(target: tuple[float, float], el
     """From the start pose (elbow down toward +x) to both sides, planned and then
     followed by the real loop: the arm ends on the asked side, at the target."""
     config = desk()
-    limits = PoseLimits(config)
+    model = jog_settings(config).model
     loop = new_loop(config)
     text = program(f'move_to = [{target[0]}, {target[1]}]\nelbow = "{elbow}"')
     plan = plan_program(parse_program(text), config, dict(loop.targets), loop.set_joint)
     run = follow(loop, plan.timeline(), settle_s=0.5)
     assert run.tip[-1] == pytest.approx(target, abs=1e-6)
-    assert limits.elbow_side(loop.targets["alpha"], loop.targets["beta"]) == elbow
+    assert elbow_side(model, (loop.targets["alpha"], loop.targets["beta"])) == elbow
     assert set(run.status) <= {"ok", "stopped", "near_singular", "scaled", "at_limit"}
 
 
 def test_without_elbow_the_branch_is_kept() -> None:
     config = desk()
-    limits = PoseLimits(config)
-    start = limits.elbow_side(config.start["alpha"], config.start["beta"])
+    model = jog_settings(config).model
+    start = elbow_side(model, (config.start["alpha"], config.start["beta"]))
     plan = plan_program(parse_program(program("move_to = [0.15, 0.15]")), config)
-    assert limits.elbow_side(*plan.steps[0].plan.end_pose) == start  # type: ignore[union-attr]
+    assert elbow_side(model, plan.steps[0].plan.end_pose) == start  # type: ignore[union-attr]
 
 
 def test_elbow_is_checked_with_line_and_key() -> None:
@@ -56,8 +57,8 @@ def test_elbow_is_checked_with_line_and_key() -> None:
 
 def test_changing_the_elbow_needs_the_joint_route() -> None:
     config = desk()
-    limits = PoseLimits(config)
-    start = limits.elbow_side(config.start["alpha"], config.start["beta"])
+    model = jog_settings(config).model
+    start = elbow_side(model, (config.start["alpha"], config.start["beta"]))
     other = "up" if start == "down" else "down"
     text = program(f'move_to = [0.15, 0.15]\nelbow = "{other}"\nroute = "cartesian"')
     with pytest.raises(StepPathError) as info:
@@ -70,11 +71,11 @@ def test_an_elbow_that_cannot_be_had_there_is_refused_not_swapped() -> None:
     """(0.3, 0.1) m with the elbow down needs alpha below its 0° stop on the desk arm:
     refused, saying so, instead of quietly taking the other side (which works)."""
     config = desk()
-    limits = PoseLimits(config)
+    model = jog_settings(config).model
     down = program('move_to = [0.3, 0.1]\nelbow = "down"')
     with pytest.raises(StepPathError) as info:
         plan_program(parse_program(down), config)
-    assert "alpha would be" in str(info.value) and "with the elbow down" in str(info.value)
+    assert "alpha = " in str(info.value) and "with the elbow down" in str(info.value)
     up = plan_program(parse_program(program('move_to = [0.3, 0.1]\nelbow = "up"')), config)
-    assert limits.elbow_side(*up.steps[0].plan.end_pose) == "up"  # type: ignore[union-attr]
+    assert elbow_side(model, up.steps[0].plan.end_pose) == "up"  # type: ignore[union-attr]
     assert math.isfinite(up.duration_s)

@@ -420,7 +420,8 @@ def test_program_start_refusals_carry_lines(server: BackgroundServer) -> None:
             {
                 "line": 2,
                 "key": "step 1: line_to",
-                "message": "must be a point [x, y] in m, got [0.1]",
+                "message": "must be a point [x, y] in m (a planar arm) or [x, y, z] (a "
+                "spatial arm), got [0.1]",
             }
         ]
         text = "[[step]]\nwait_s = 0\n[[step]]\nline_to = [0.0, -0.1]\n"

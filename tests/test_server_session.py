@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from armjog.config import default_config, parse_config
-from armjog.control.workspace import Workspace
+from armjog.control.settings import jog_settings
 from armjog.server.region import allowed, reachable_grid, singular_rings, workspace_picture
 from armjog.server.session import (
     MAX_PENDING_NOTICES,
@@ -176,34 +176,55 @@ def _decode(grid: dict) -> np.ndarray:  # type: ignore[type-arg]
     return bits[: grid["cols"] * grid["rows"]].reshape(grid["rows"], grid["cols"]).astype(bool)
 
 
+def _reachable(config, x: float, y: float) -> bool:  # type: ignore[no-untyped-def]
+    """Independently of the region code: either branch's closed form (TwoLinkArm),
+    each angle shifted by whole turns into its range, within the joint ranges and the
+    floor (the desk arm has no box and no link-angle limit)."""
+    arm = config.arm
+    if not arm.inner_reach <= math.hypot(x, y) <= arm.reach or y < config.floor:
+        return False
+    for sign in (1.0, -1.0):
+        angles = arm.inverse(x, y, sign)
+        if all(
+            any(
+                config.joints[name].min_rad - 1e-12
+                <= a + 2 * math.pi * k
+                <= config.joints[name].max_rad + 1e-12
+                for k in (-1, 0, 1)
+            )
+            for name, a in zip(("alpha", "beta"), angles, strict=True)
+        ):
+            return True
+    return False
+
+
 def test_reachable_grid_matches_the_workspace_checks() -> None:
     config = default_config()
     grid = reachable_grid(config, cells=64)
     mask = _decode(grid)
-    ws = Workspace(config)
+    settings = jog_settings(config)
     rng = np.random.default_rng(2345)
     for j, i in zip(
         rng.integers(0, grid["rows"], 200), rng.integers(0, grid["cols"], 200), strict=True
     ):
         x = grid["x_min"] + (i + 0.5) * grid["cell"]
         y = grid["y_min"] + (j + 0.5) * grid["cell"]
-        assert mask[j, i] == allowed(ws, x, y)
+        assert mask[j, i] == allowed(settings, (x, y)) == _reachable(config, x, y)
     # the floor at y = 0 cuts the square: the grid covers the upper half only
     assert grid["y_min"] == 0.0 and grid["rows"] * 2 == grid["cols"]
     # the start pose is reachable, points outside the reach are not
     x, y = config.arm.tip(config.start["alpha"], config.start["beta"])
-    assert allowed(ws, x, y)
-    assert not allowed(ws, 0.0, config.arm.reach * 1.01)
+    assert allowed(settings, (x, y))
+    assert not allowed(settings, (0.0, config.arm.reach * 1.01))
     assert 0.3 < mask.mean() < 0.8
 
 
 def test_joint_limits_shape_the_region() -> None:
-    config = default_config()
-    ws = Workspace(config)
+    settings = jog_settings(default_config())
     # With alpha in [0, 180] deg the elbow is above the base, and with beta >= -30 deg a
     # tip just above the floor right next to the base cannot be reached.
-    assert not allowed(ws, 0.0, 0.06)
-    assert allowed(ws, 0.0, 0.3)
+    assert not allowed(settings, (0.0, 0.06))
+    assert allowed(settings, (0.0, 0.3))
 
 
 def test_picture_with_a_box_and_no_floor() -> None:

@@ -298,14 +298,14 @@ def test_the_elbow_side_is_worked_out_only_where_the_program_names_it(
         "drive", "--clock", "sim", "--commands", str(commands), "--log", "rec.jsonl", cwd=tmp_path
     )
     assert rec.returncode == 0, rec.stderr
-    calls: list[tuple[float, float]] = []
-    real = teach.PoseLimits.elbow_side
+    calls: list[Any] = []
+    real = teach.elbow_side
 
-    def counted(self: Any, alpha: float, beta: float) -> Any:
-        calls.append((alpha, beta))
-        return real(self, alpha, beta)
+    def counted(model: Any, q: Any) -> Any:
+        calls.append(q)
+        return real(model, q)
 
-    monkeypatch.setattr(teach.PoseLimits, "elbow_side", counted)
+    monkeypatch.setattr(teach, "elbow_side", counted)
     log = load_telemetry(tmp_path / "rec.jsonl")
     program = parse_program(program_from_log(log))
     named = [s.options["elbow"] for s in program.steps if "elbow" in s.options]

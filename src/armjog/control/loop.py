@@ -63,9 +63,11 @@ Telemetry = dict[str, Any]
 class Trajectory(Protocol):
     """A planned tip path the loop can follow (see :meth:`JogLoop.follow`)."""
 
-    def sample(self, dt: float) -> tuple[float, float] | None:
-        """Advance by ``dt`` s and return the tip reference (x, y) in m, or None when
-        the move is over. Pausing, speed changes and waits are the trajectory's own."""
+    def sample(self, dt: float) -> tuple[float, ...] | None:
+        """Advance by ``dt`` s and return the reference task point (the model's task
+        coordinates: (x, y) m planar; (x, y, z), or (x, y, z, pitch rad) with a wrist), or
+        None when the move is over. Pausing, speed changes and waits are the trajectory's
+        own."""
 
     def progress(self) -> float:
         """Fraction done, 0 to 1."""
@@ -481,7 +483,7 @@ class JogLoop:
 
         point = trajectory.sample(self.dt) if trajectory is not None else None
         if point is not None:
-            t = ctl.track(point[0], point[1], self.dt)
+            t = ctl.track(*point, dt=self.dt)
         else:
             if trajectory is not None:  # the move is over: rest where it ended
                 with self._lock:

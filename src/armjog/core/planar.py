@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from armjog.core.kinematics import STATUS_OK, TwoLinkArm
 from armjog.core.model import BRANCH_EPS, Vector
@@ -122,3 +123,19 @@ class PlanarModel:
         x, y = (float(v) for v in self.project_reach(p))
         a, b = self.arm.inverse(x, y, branch if branch != 0.0 else -1.0)
         return np.array((unwrap_near(a, float(near[0])), unwrap_near(b, float(near[1]))))
+
+    def inverse_many(self, p: NDArray[np.float64], branch: float) -> NDArray[np.float64]:
+        """:meth:`inverse` of many points at once, p of shape (n, 2): (α, β) per row on
+        branch ``branch`` (0 taken as −1), α in (−π, π] and not unwrapped; a row of NaN
+        for a point outside the annulus (this one does not project)."""
+        x, y = p[:, 0], p[:, 1]
+        l1, l2 = self.l1, self.l2
+        cos_d = (x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        inside = np.abs(cos_d) <= 1.0 + 1e-12
+        d = math.copysign(1.0, branch if branch != 0.0 else -1.0) * np.arccos(
+            np.clip(cos_d, -1.0, 1.0)
+        )
+        alpha = np.arctan2(y, x) - np.arctan2(l2 * np.sin(d), l1 + l2 * np.cos(d))
+        q = np.stack((alpha, d if self.relative else alpha + d), axis=-1)
+        q[~inside] = np.nan
+        return q

@@ -1,10 +1,11 @@
 """Planned moves on top of the jog loop: lines, arcs and waypoints with speed profiles,
 checked against every limit before they start; programs of such moves; teach and replay.
 
-Numpy only. The layers: :mod:`~armjog.moves.paths` (geometry), :mod:`~armjog.moves.limits`
-(the loop's limits on arrays of poses), :mod:`~armjog.moves.profile` (speed profiles),
-:mod:`~armjog.moves.planner` (check + time a path), :mod:`~armjog.moves.trajectory`
-(what :meth:`armjog.control.loop.JogLoop.follow` runs).
+Numpy only. The layers: :mod:`~armjog.moves.paths` (geometry, in the plane or in space),
+:mod:`~armjog.moves.profile` (speed profiles), :mod:`~armjog.moves.planner` (check a path
+on the arm's model against the controller's own limits, and time it),
+:mod:`~armjog.moves.trajectory` (what :meth:`armjog.control.loop.JogLoop.follow` runs),
+:mod:`~armjog.moves.reach` (where the arm may be, for drawing the region).
 """
 
 from armjog.moves.paths import Arc, Line, Segment, distance_to_path_m, waypoint_path

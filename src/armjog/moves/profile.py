@@ -1,7 +1,7 @@
 r"""Speed profiles along a path: as fast as every limit allows, rest to rest.
 
 A path is sampled at parameters s_0 < … < s_{n−1} (arc length in m for Cartesian runs,
-a joint-space parameter for joint runs). Each coordinate c (the tip's x and y, and each
+a joint-space parameter for joint runs). Each coordinate c (the tip's x, y[, z], and each
 joint angle) is a function c(s) with derivatives c′ and c″ along the path. Moving with
 ṡ and s̈ (write x = ṡ², u = s̈), its velocity and acceleration are
 
@@ -67,7 +67,7 @@ class Profile:
 
     Args:
         s: Path parameters of the samples, strictly increasing, shape (n,), n ≥ 3.
-        tip: Tip positions at the samples, shape (n, 2), m.
+        tip: Tip positions at the samples, shape (n, 2) or (n, 3), m.
         joints: Joint angles at the samples, shape (n, k), rad.
         limits: The limits to respect.
 
@@ -85,14 +85,14 @@ class Profile:
         ddp = np.gradient(dp, s, axis=0, edge_order=2)
         dq = np.gradient(joints, s, axis=0, edge_order=2)
         ddq = np.gradient(dq, s, axis=0, edge_order=2)
-        self.tip_gain = np.hypot(dp[:, 0], dp[:, 1])  # |p′|: tip speed per unit ṡ
+        self.tip_gain = np.linalg.norm(dp, axis=1)  # |p′|: tip speed per unit ṡ
         self.joint_gain = dq  # c′_i: joint rate per unit ṡ
 
         with np.errstate(divide="ignore", invalid="ignore"):
             half_a = 0.5 * limits.tip_accel_mps2 * ACCEL_MARGIN
             cap = np.minimum(
                 limits.tip_speed_mps**2 / self.tip_gain**2,
-                half_a / np.hypot(ddp[:, 0], ddp[:, 1]),
+                half_a / np.linalg.norm(ddp, axis=1),
             )
             u_max = half_a / self.tip_gain
             for i, (w, a) in enumerate(

@@ -1,6 +1,7 @@
 r"""Programs: a TOML file of steps, checked line by line, planned into one trajectory.
 
-A program looks like this (positions in m in the arm's base frame, speeds in m/s)::
+A program looks like this (positions in m in the arm's base frame, speeds in m/s; points
+are [x, y] for a planar arm and [x, y, z] for a spatial one, x forward, y left, z up)::
 
     [program]
     name = "square"
@@ -15,6 +16,8 @@ A program looks like this (positions in m in the arm's base frame, speeds in m/s
     [[step]]
     move_to = [0.10, 0.20]    # get there: a straight line, or through joint space
     elbow = "up"              # optional: end with the elbow above the base-to-tip line
+                              # (pitch_deg = 0: the tool's pitch at the end, arms with a
+                              # wrist pitch joint; any motion step takes it)
     [[step]]
     line_to = [0.10, 0.10]    # a straight line, or an error saying where it fails
     speed_mps = 0.05          # for this step only
@@ -22,6 +25,7 @@ A program looks like this (positions in m in the arm's base frame, speeds in m/s
     arc = { via = [0.15, 0.05], to = [0.20, 0.10] }   # or { center = [x, y], to = [x, y],
     [[step]]                                          #      direction = "ccw" | "cw" }
     waypoints = [[0.2, 0.2], [0.1, 0.2]]              # or { center = ..., sweep_deg = 90 }
+                                                      # (in space: axis = [x, y, z] too)
     [[step]]
     gripper = "close"
     [[step]]
@@ -46,7 +50,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from armjog.config import ARM_JOINTS, ArmConfig
+import numpy as np
+
+from armjog.config import ArmConfig
 from armjog.errors import ArmjogError, InputError, PathError
 from armjog.moves.paths import Arc, Line, Point, Segment, check_point, waypoint_path
 from armjog.moves.planner import Plan, Planner
@@ -59,11 +65,14 @@ else:  # pragma: no cover
 
 #: Action keys: exactly one per step.
 ACTIONS: dict[str, str] = {
-    "move_to": "[x, y] in m: go there (a line, or through joint space where needed)",
-    "line_to": "[x, y] in m: a straight line there",
-    "arc": "{via = [x, y], to = [x, y]} or {center = [x, y], to = [x, y], "
-    'direction = "ccw"|"cw"} or {center = [x, y], sweep_deg = angle}',
-    "waypoints": "[[x, y], ...] in m: lines through them, corners rounded by corner_m",
+    "move_to": "[x, y] (planar arm) or [x, y, z] in m: go there (a line, or through joint "
+    "space where needed)",
+    "line_to": "[x, y] or [x, y, z] in m: a straight line there",
+    "arc": "{via = P, to = P} or {center = P, to = P, "
+    'direction = "ccw"|"cw"} or {center = P, sweep_deg = angle}, P a point [x, y] or '
+    "[x, y, z] (in space an arc about a center turns about axis = [x, y, z], default up)",
+    "waypoints": "[[x, y], ...] or [[x, y, z], ...] in m: lines through them, corners "
+    "rounded by corner_m",
     "wait_s": "seconds to wait, 0 to 3600",
     "gripper": '"open" or "close"',
     "speed_mps": "the speed of the moves after this step, m/s (alone in its step)",
@@ -74,6 +83,8 @@ OPTIONS: dict[str, str] = {
     "route": '"cartesian" (refuse unreachable paths) or "joint" (go round through joint space)',
     "corner_m": "corner rounding of waypoints, m",
     "elbow": 'move_to only: "up" or "down", the side the elbow ends on (default: as it is)',
+    "pitch_deg": "the tool's pitch at the end of the step, deg above the horizontal (arms "
+    "with a wrist pitch joint; it turns in proportion to the distance; default: held)",
     "label": "a name for the step, shown in progress and errors",
 }
 MOTIONS = ("move_to", "line_to", "arc", "waypoints")
@@ -89,7 +100,7 @@ GRIPPER_KEYS = {
     "closed_deg": "angle of the closed gripper, deg (default: the joint's min_deg)",
 }
 TABLES = ("program", "gripper", "step")
-ARC_KEYS = ("via", "to", "center", "direction", "sweep_deg")
+ARC_KEYS = ("via", "to", "center", "direction", "sweep_deg", "axis")
 
 #: Longest wait step, s: longer is a typo (a millisecond count), not a plan.
 MAX_WAIT_S = 3600.0
@@ -351,10 +362,10 @@ class Step:
             return str(self.options["label"])
         v = self.value
         if self.kind in ("move_to", "line_to"):
-            return f"{self.kind} ({v[0]:.4g}, {v[1]:.4g})"
+            return f"{self.kind} {_fmt(v)}"
         if self.kind == "arc":
             end = v.get("to")
-            return "arc" if end is None else f"arc to ({end[0]:.4g}, {end[1]:.4g})"
+            return "arc" if end is None else f"arc to {_fmt(end)}"
         if self.kind == "waypoints":
             return f"waypoints ({len(v)} points)"
         if self.kind == "wait_s":
@@ -365,6 +376,10 @@ class Step:
 
     def line_of(self, key: str) -> int:
         return self.key_lines.get(key, self.line)
+
+
+def _fmt(p: Point) -> str:
+    return "(" + ", ".join(f"{v:.4g}" for v in p) + ")"
 
 
 @dataclass(frozen=True)
@@ -413,7 +428,12 @@ class _Checker:
         try:
             return check_point(key, value)
         except InputError:
-            self.problem(path, key, f"must be a point [x, y] in m, got {value!r}")
+            self.problem(
+                path,
+                key,
+                f"must be a point [x, y] in m (a planar arm) or [x, y, z] (a spatial arm), "
+                f"got {value!r}",
+            )
             return None
 
 
@@ -574,6 +594,13 @@ def _parse_step(ck: _Checker, i: int, raw: dict[str, Any]) -> Step | None:
             if raw[key] not in ("cartesian", "joint"):
                 ck.problem(path, label, f'must be "cartesian" or "joint", got {raw[key]!r}')
             options[key] = raw[key]
+        elif key == "pitch_deg":
+            v = raw[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                ck.problem(path, label, f"must be an angle in deg, got {v!r}")
+            elif abs(v) > 180:
+                ck.problem(path, label, f"must be within ±180 deg, got {v!r}")
+            options[key] = v
         elif key == "elbow":
             if kind != "move_to":
                 ck.problem(path, label, "only move_to takes elbow (a path keeps its branch)")
@@ -596,6 +623,11 @@ def _parse_arc(ck: _Checker, where: tuple[Any, ...], name: str, value: Any) -> A
         label = f"{name}.{key}"
         if key in ("via", "to", "center"):
             out[key] = ck.point(v, where, label)
+        elif key == "axis":
+            axis = ck.point(v, where, label)
+            if axis is not None and (len(axis) != 3 or not any(axis)):
+                ck.problem(where, label, f"must be a direction [x, y, z] (not zero), got {v!r}")
+            out[key] = axis
         elif key == "direction":
             if v not in ("ccw", "cw"):
                 ck.problem(where, label, f'must be "ccw" or "cw", got {v!r}')
@@ -614,10 +646,9 @@ def _parse_arc(ck: _Checker, where: tuple[Any, ...], name: str, value: Any) -> A
             out[key] = v
         else:
             ck.problem(where, label, "unknown key; known: " + ", ".join(ARC_KEYS))
-    forms = (
-        set(out) == {"via", "to"}
-        or set(out) in ({"center", "to"}, {"center", "to", "direction"})
-        or set(out) == {"center", "sweep_deg"}
+    about = set(out) - {"axis"}
+    forms = set(out) == {"via", "to"} or (
+        about in ({"center", "to"}, {"center", "to", "direction"}, {"center", "sweep_deg"})
     )
     if not forms and not any(p.key.startswith(name) for p in ck.problems):
         ck.problem(where, name, "give one of: " + ACTIONS["arc"] + f"; got keys {sorted(out)}")
@@ -666,6 +697,8 @@ class ProgramPlan:
     gripper_joint: str | None
     notes: tuple[str, ...]
     ramp_s: float
+    #: The indices of the tip's coordinates in the items' task points.
+    tip_axes: tuple[int, ...] = (0, 1)
 
     @property
     def duration_s(self) -> float:
@@ -688,9 +721,43 @@ def _segments(step: Step, start: Point, corner_m: float) -> list[Segment]:
         return list(waypoint_path([start, *v], corner_m))
     if "via" in v:
         return [Arc.through(start, v["via"], v["to"])]
+    axis = v.get("axis")
     if "sweep_deg" in v:
-        return [Arc.about(start, v["center"], sweep_rad=math.radians(v["sweep_deg"]))]
-    return [Arc.about(start, v["center"], v["to"], direction=v.get("direction", "ccw"))]
+        return [Arc.about(start, v["center"], sweep_rad=math.radians(v["sweep_deg"]), axis=axis)]
+    return [Arc.about(start, v["center"], v["to"], direction=v.get("direction", "ccw"), axis=axis)]
+
+
+def _points(step: Step) -> list[tuple[str, Point]]:
+    """The step's points, each with the key it is under."""
+    v = step.value
+    if step.kind in ("move_to", "line_to"):
+        return [(step.kind, v)]
+    if step.kind == "waypoints":
+        return [(f"waypoints[{i}]", p) for i, p in enumerate(v)]
+    if step.kind == "arc":
+        return [(f"arc.{k}", v[k]) for k in ("via", "to", "center") if k in v]
+    return []
+
+
+def dimension_problems(program: Program, config: ArmConfig, dims: int) -> list[Problem]:
+    """Every point of ``program`` that is not of this arm's form ([x, y] for a planar
+    arm, [x, y, z] for a spatial one), each with its line."""
+    want = "[x, y]" if dims == 2 else "[x, y, z]"
+    other = "[x, y, z]" if dims == 2 else "[x, y]"
+    kind = "planar" if dims == 2 else f"{config.kind} (it moves in x, y and z)"
+    problems = []
+    for step in program.steps:
+        for key, p in _points(step):
+            if len(p) != dims:
+                problems.append(
+                    Problem(
+                        step.line_of(step.kind),
+                        f"step {step.index}: {key}",
+                        f"{list(p)} is a point {other} but {config.source} is a {kind} "
+                        f"arm: give its points as {want} in m",
+                    )
+                )
+    return problems
 
 
 def plan_program(
@@ -704,7 +771,7 @@ def plan_program(
     Args:
         program: A parsed program.
         config: The arm.
-        start_pose: Joint angles now, rad (at least alpha and beta).
+        start_pose: Joint angles now, rad (at least the model's joints).
         set_joint: Called as ``set_joint(name, angle_rad)`` when a gripper step starts
             (the loop's :meth:`~armjog.control.loop.JogLoop.set_joint`); None to plan only.
 
@@ -715,6 +782,10 @@ def plan_program(
     pose = dict(config.start if start_pose is None else start_pose)
     notes: list[str] = []
     planner = Planner(config)
+    model = planner.model
+    problems = dimension_problems(program, config, planner.dims)
+    if problems:
+        raise ProgramError(problems, src)
 
     def fail(step: Step, key: str, message: str, where: str = "") -> StepPathError:
         return StepPathError(
@@ -739,12 +810,17 @@ def plan_program(
             raise fail(step, key, str(exc)) from None
 
     speed = speed_of(program.speed_mps, None, "speed_mps")
-    grip_joint, grip_angles = _gripper(program, config, notes)
-    q = (pose["alpha"], pose["beta"])
+    grip_joint, grip_angles = _gripper(program, config, notes, model.joint_names)
+    missing = [n for n in model.joint_names if n not in pose]
+    if missing:
+        raise StepPathError(
+            0, 0, "start", f"the start pose lacks the joint(s) {', '.join(missing)}", "start", src
+        )
+    q = np.array([pose[n] for n in model.joint_names], dtype=float)
     grip_angle = pose.get(grip_joint) if grip_joint else None
     planned: list[PlannedStep] = []
     for step in program.steps:
-        here = config.arm.tip(*q)
+        here = tuple(model.forward(q).tolist())
         if step.kind == "speed_mps":
             speed = speed_of(step.value, step, "speed_mps")
             planned.append(PlannedStep(step, hold(here, 0.0, step.label, step.index)))
@@ -754,13 +830,13 @@ def plan_program(
             continue
         if step.kind == "gripper":
             if grip_joint is None:
-                joints = [n for n in config.joints if n not in ARM_JOINTS]
+                joints = [n for n in config.joints if n not in model.joint_names]
                 name = program.gripper.get("joint", "gripper")
                 raise fail(
                     step,
                     "gripper",
                     f"this arm has no joint {name!r} to open or close (joints outside the "
-                    f"planar pair: {', '.join(joints) or 'none'}); add a [joints.{name}] table "
+                    f"arm's model: {', '.join(joints) or 'none'}); add a [joints.{name}] table "
                     "(min_deg, max_deg, max_rate_dps) to the arm config, or name the joint "
                     "in the program's [gripper] table",
                 )
@@ -786,26 +862,42 @@ def plan_program(
         step_speed = speed_of(step.options.get("speed_mps"), step, "speed_mps") or speed
         route = step.options.get("route", "joint" if step.kind == "move_to" else program.route)
         corner = step.options.get("corner_m")
+        pitch = step.options.get("pitch_deg")
         try:
-            segments = _segments(step, here, program.corner_m if corner is None else corner)
+            segments = _segments(
+                step, planner.tip(here), program.corner_m if corner is None else corner
+            )
             plan = planner.plan(
-                segments, q, speed_mps=step_speed, route=route, elbow=step.options.get("elbow")
+                segments,
+                q,
+                speed_mps=step_speed,
+                route=route,
+                elbow=step.options.get("elbow"),
+                pitch_rad=None if pitch is None else math.radians(pitch),
             )
         except (PathError, InputError) as exc:
-            raise fail(step, step.kind, str(exc), getattr(exc, "where", "")) from None
-        q = plan.end_pose
+            key = "pitch_deg" if getattr(exc, "where", "") == "pitch" else step.kind
+            raise fail(step, key, str(exc), getattr(exc, "where", "")) from None
+        q = np.asarray(plan.end_pose)
         planned.append(PlannedStep(step, move(plan, step.label, step.index), plan))
     plans = [p.plan for p in planned if p.plan is not None]
-    return ProgramPlan(program, tuple(planned), grip_joint, tuple(notes), ramp_time_s(plans))
+    return ProgramPlan(
+        program,
+        tuple(planned),
+        grip_joint,
+        tuple(notes),
+        ramp_time_s(plans),
+        planner.tip_axes,
+    )
 
 
 def _gripper(
-    program: Program, config: ArmConfig, notes: list[str]
+    program: Program, config: ArmConfig, notes: list[str], model_joints: tuple[str, ...]
 ) -> tuple[str | None, dict[str, float]]:
     """The gripper joint and its open/closed angles (rad), or (None, {})."""
     name = program.gripper.get("joint", "gripper")
     uses = any(s.kind == "gripper" for s in program.steps)
-    if name not in config.joints or name in ARM_JOINTS:
+    if name not in config.joints or name in model_joints:
         return None, {}  # a gripper step reports it, with its line
     jc = config.joints[name]
     angles = {}

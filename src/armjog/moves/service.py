@@ -10,6 +10,7 @@ they are). Positions are m, durations s, speeds m/s. Errors are returned as
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -38,12 +39,13 @@ DECIMALS = 4
 
 
 def polyline(xy: NDArray[np.float64], max_points: int = MAX_POINTS) -> list[list[float]]:
-    """``xy`` (n, 2) thinned to at most ``max_points`` (first and last kept), rounded."""
+    """``xy`` (n, 2) or (n, 3) thinned to at most ``max_points`` (first and last kept),
+    rounded."""
     xy = np.asarray(xy, dtype=float)
     if len(xy) > max_points:
         keep = np.unique(np.r_[np.linspace(0, len(xy) - 1, max_points).round().astype(int)])
         xy = xy[keep]
-    return [[float(a), float(b)] for a, b in np.round(xy, DECIMALS)]
+    return [[float(v) for v in row] for row in np.round(xy, DECIMALS)]
 
 
 def _pose(config: ArmConfig, pose: Mapping[str, float] | None) -> dict[str, float]:
@@ -58,36 +60,61 @@ def _plan_dict(plan: Plan) -> dict[str, Any]:
         "duration_s": plan.duration_s,
         "routed": plan.routed,
         "path": polyline(plan.polyline()),
-        "end": [round(plan.end_point[0], DECIMALS), round(plan.end_point[1], DECIMALS)],
+        "end": [round(v, DECIMALS) for v in plan.end_tip],
         "peak_speed_mps": float(np.max(plan.speeds())) if plan.runs else 0.0,
     }
 
 
 # ---------------------------------------------------------------------- a target
+def pose_vector(planner: Planner, pose: Mapping[str, float]) -> NDArray[np.float64]:
+    """The model's q from a pose (joint name → rad).
+
+    Raises:
+        PathError: a joint of the model is missing.
+    """
+    names = planner.model.joint_names
+    missing = [n for n in names if n not in pose]
+    if missing:
+        raise PathError(f"the pose lacks the joint(s) {', '.join(missing)}", "start")
+    return np.array([float(pose[n]) for n in names])
+
+
 def plan_target(
     config: ArmConfig,
     pose: Mapping[str, float] | None,
     x: float,
     y: float,
+    z: float | None = None,
     *,
     speed_mps: float | None = None,
     route: Route = "joint",
+    pitch_deg: float | None = None,
 ) -> Plan:
     """The move from ``pose`` (joint name → rad; default the config's start) to the tip
-    position (x, y) m: a straight line, routed through joint space where needed
-    (``route="joint"``, the default) or refused (``route="cartesian"``).
+    position (x, y) m on a planar arm, (x, y, z) on a spatial one (with the tool's pitch
+    ``pitch_deg`` at the end on an arm with a wrist pitch joint; default: held): a
+    straight line, routed through joint space where needed (``route="joint"``, the
+    default) or refused (``route="cartesian"``).
 
     Raises:
         PathError: the target cannot be reached, saying where and why.
     """
     try:
-        target = check_point("target", (x, y))
+        target = check_point("target", (x, y) if z is None else (x, y, z))
     except InputError as exc:
         raise PathError(str(exc), "target") from None
-    p = _pose(config, pose)
-    q = (p["alpha"], p["beta"])
-    here = config.arm.tip(*q)
-    return Planner(config).plan([Line(here, target)], q, speed_mps=speed_mps, route=route)
+    planner = Planner(config)
+    if len(target) != planner.dims:
+        names = ", ".join(planner.model.task_names[i] for i in planner.tip_axes)
+        raise PathError(
+            f"target {list(target)} has {len(target)} coordinates but this arm's tip has "
+            f"{planner.dims} ({names})",
+            "target",
+        )
+    q = pose_vector(planner, _pose(config, pose))
+    here = planner.tip(planner.model.forward(q))
+    pitch = None if pitch_deg is None else math.radians(pitch_deg)
+    return planner.plan([Line(here, target)], q, speed_mps=speed_mps, route=route, pitch_rad=pitch)
 
 
 def preview_target(
@@ -95,9 +122,11 @@ def preview_target(
     pose: Mapping[str, float] | None,
     x: float,
     y: float,
+    z: float | None = None,
     *,
     speed_mps: float | None = None,
     route: Route = "joint",
+    pitch_deg: float | None = None,
 ) -> dict[str, Any]:
     """Check a click-to-go target without moving.
 
@@ -106,7 +135,9 @@ def preview_target(
         or ``{"ok": False, "error": message, "where": where}``.
     """
     try:
-        plan = plan_target(config, pose, x, y, speed_mps=speed_mps, route=route)
+        plan = plan_target(
+            config, pose, x, y, z, speed_mps=speed_mps, route=route, pitch_deg=pitch_deg
+        )
     except PathError as exc:
         return {"ok": False, "error": str(exc), "where": exc.where}
     return {"ok": True, **_plan_dict(plan)}
@@ -118,7 +149,7 @@ def _pose_of(loop: JogLoop) -> dict[str, float]:
     if not loop.at_rest():
         raise PathError("the arm is moving; stop it first (a move starts from rest)", "start")
     pose = dict(loop.targets)
-    pose["alpha"], pose["beta"] = loop.controller.alpha, loop.controller.beta
+    pose.update(zip(loop.controller.model.joint_names, loop.controller.q.tolist(), strict=True))
     return pose
 
 
@@ -126,11 +157,14 @@ def go_to(
     loop: JogLoop,
     x: float,
     y: float,
+    z: float | None = None,
     *,
     speed_mps: float | None = None,
     route: Route = "joint",
+    pitch_deg: float | None = None,
 ) -> MoveTrajectory:
-    """Plan a move of the tip to (x, y) m from where the arm rests and start it.
+    """Plan a move of the tip to (x, y) m (a planar arm) or (x, y, z) (a spatial one)
+    from where the arm rests and start it.
 
     Returns the trajectory being followed: ``pause()``, ``resume()``, ``stop()``,
     ``status()``. Any jog or stop command cancels it too.
@@ -138,7 +172,9 @@ def go_to(
     Raises:
         PathError: the arm is moving, or the target cannot be reached.
     """
-    plan = plan_target(loop.config, _pose_of(loop), x, y, speed_mps=speed_mps, route=route)
+    plan = plan_target(
+        loop.config, _pose_of(loop), x, y, z, speed_mps=speed_mps, route=route, pitch_deg=pitch_deg
+    )
     trajectory = plan.trajectory()
     loop.follow(trajectory, source="go_to")
     return trajectory
@@ -159,11 +195,15 @@ def _program_dict(plan: ProgramPlan) -> dict[str, Any]:
         if ps.plan is not None:
             entry.update(_plan_dict(ps.plan))
         else:
-            x, y = item.point_at(0.0)
-            entry["at"] = [round(x, DECIMALS), round(y, DECIMALS)]
+            p = item.point_at(0.0)
+            entry["at"] = [round(p[i], DECIMALS) for i in plan.tip_axes]
         steps.append(entry)
     plans = plan.plans()
-    whole = np.concatenate([p.polyline() for p in plans]) if plans else np.zeros((0, 2))
+    whole = (
+        np.concatenate([p.polyline() for p in plans])
+        if plans
+        else np.zeros((0, len(plan.tip_axes)))
+    )
     return {
         "ok": True,
         "name": plan.program.name,

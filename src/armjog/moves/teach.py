@@ -12,9 +12,14 @@ The program is then planned like any other: where the recording slid along a joi
 a chord of the simplified path may cut across it, and ``armjog run --check`` says where;
 a smaller tolerance follows the recording more closely.
 
+A spatial arm's log (``z`` beside ``x`` and ``y``, every joint in ``joints``) becomes a
+program of [x, y, z] points; on an arm with a wrist pitch joint each motion ends at the
+tool pitch it was recorded with (``pitch_deg``), the pitch turning in proportion to the
+distance along it.
+
 Where the log has a gripper joint (``armjog drive`` logs every joint's target for arms
-with more than the planar pair), each time the gripper moved becomes a gripper step at
-that point of the program, so a recorded pick and place replays whole.
+with more joints than the model's), each time the gripper moved becomes a gripper step
+at that point of the program, so a recorded pick and place replays whole.
 
 :func:`program_from_keyframes` writes one ``move_to`` per keyframe, with the gripper
 actions and waits marked on it. Both return TOML text that :func:`parse_program` reads.
@@ -31,8 +36,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armjog.config import ArmConfig, default_config
+from armjog.control.settings import jog_settings
+from armjog.core.model import BRANCH_EPS, ArmModel
 from armjog.errors import InputError
-from armjog.moves.limits import BRANCH_EPS, PoseLimits
+from armjog.moves.planner import elbow_side
 from armjog.moves.telemetry import Telemetry
 
 Array = NDArray[np.float64]
@@ -43,10 +50,13 @@ TOLERANCE_M = 0.0005
 #: Slowest and fastest taught speeds, m/s.
 MIN_SPEED_MPS = 0.005
 
+#: A motion's end pitch is written when it differs from the pitch before by more, deg.
+PITCH_STEP_DEG = 0.01
+
 
 # ---------------------------------------------------------------------- TOML writing
 def _value(v: Any) -> str:
-    """A TOML value: numbers to 10 µm (or 1 µs), strings, arrays, inline tables."""
+    """A TOML value: numbers to 9 decimals (1 nm, 1 ns), strings, arrays, inline tables."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -54,7 +64,7 @@ def _value(v: Any) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             raise InputError(f"cannot write a non-finite number {v!r}", "value")
-        text = f"{v:.6f}".rstrip("0")
+        text = f"{v:.9f}".rstrip("0")
         text = text + "0" if text.endswith(".") else text
         return "0.0" if text in ("-0.0", "-0") else text
     if isinstance(v, str):
@@ -115,13 +125,12 @@ def simplify(points: Array, tolerance_m: float) -> NDArray[np.int_]:
         a, b = p[i], p[j]
         seg = p[i + 1 : j]
         ab = b - a
-        length = math.hypot(ab[0], ab[1])
+        length = float(np.linalg.norm(ab))
         if length == 0.0:
-            d = np.hypot(seg[:, 0] - a[0], seg[:, 1] - a[1])
+            d = np.linalg.norm(seg - a, axis=1)
         else:
             t = np.clip(((seg - a) @ ab) / (length * length), 0.0, 1.0)
-            foot = a + t[:, None] * ab
-            d = np.hypot(seg[:, 0] - foot[:, 0], seg[:, 1] - foot[:, 1])
+            d = np.linalg.norm(seg - (a + t[:, None] * ab), axis=1)
         k = int(np.argmax(d))
         if d[k] > tolerance_m:
             m = i + 1 + k
@@ -133,7 +142,7 @@ def simplify(points: Array, tolerance_m: float) -> NDArray[np.int_]:
 def _rests(t: Array, xy: Array, rest_speed: float, min_wait: float) -> list[tuple[int, int]]:
     """Index ranges [i, j] where the tip stays within ``rest_speed·Δt`` per tick for at
     least ``min_wait`` s."""
-    step = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
     dt = np.maximum(np.diff(t), 1e-9)
     still = step / dt < rest_speed
     return [(i, j) for i, j in _runs(still) if t[j] - t[i] >= min_wait]
@@ -194,7 +203,7 @@ def program_from_log(
     target), each time it moved becomes a ``gripper = "open"`` or ``"close"`` step at
     that point of the program, with a ``[gripper]`` table of the angles it moved to; a
     rest around it is split into the waits before and after. Other joints beyond the
-    planar pair cannot be set by a program: if they moved, a comment says so.
+    model's cannot be set by a program: if they moved, a comment says so.
 
     Args:
         log: The recording.
@@ -214,20 +223,25 @@ def program_from_log(
         )
     ok = np.array([s != "fault" for s in log.status]) if log.status else np.ones(len(log), bool)
     t = log["t"][ok]
-    xy = log.xy[ok]
     if len(t) == 0:
         raise InputError(f"{log.source}: no usable records (all faulted)", "log")
-    arm = (config or default_config()).arm
-    tip = np.stack(arm.tip(log["alpha"][ok], log["beta"][ok]), axis=-1)
-    off = float(np.max(np.hypot(*(tip - xy).T)))
-    if off > 1e-6 * arm.reach:
-        arm_name = config.source if config is not None else "the built-in desk arm"
+    arm_name = config.source if config is not None else "the built-in desk arm"
+    model = jog_settings(config or default_config()).model
+    tip_axes = list(model.tip_axes)
+    q = _joints_of(log, model, arm_name)[ok]
+    task = np.array([model.forward(row) for row in q])
+    xy = _tips_of(log, len(tip_axes), arm_name)[ok]
+    off = float(np.max(np.linalg.norm(task[:, tip_axes] - xy, axis=1)))
+    if off > 1e-6 * model.reach:
         raise InputError(
             f"{log.source}: its joint angles do not give its tip positions on {arm_name} "
             f"(up to {off * 1000:.3g} mm apart); pass the arm file it was recorded with "
             "(--config FILE)",
             "config",
         )
+    rest = [i for i in range(len(model.task_names)) if i not in tip_axes]
+    pitch = np.degrees(task[:, rest[0]]) if rest else None
+    planar = len(tip_axes) == 2
     max_speed = config.max_tip_speed if config is not None else math.inf
     comments = [
         f"Taught from {log.source}: {len(log)} records over {float(t[-1] - t[0]):.2f} s,",
@@ -242,7 +256,7 @@ def program_from_log(
             gripper, actions = _gripper_table(gripper_joint, angle, events, comments)
             grips = [(s, e, a) for (s, e), a in zip(events, actions, strict=True)]
     for other, values in log.joints.items():
-        if other not in ("alpha", "beta", gripper_joint) and _gripper_events(values[ok]):
+        if other not in (*model.joint_names, gripper_joint) and _gripper_events(values[ok]):
             comments.append(
                 f"Joint {other} moved during the recording; a program cannot set it, so "
                 "the replay leaves it where it is."
@@ -263,34 +277,49 @@ def program_from_log(
     items += [(s, s, action) for s, _, action in pending]  # while the tip moved
     # Where the elbow went over to the other side (through a straight or folded pose,
     # as the controller does there), the program changes it at that point too.
-    flips = _elbow_flips(log, ok, config)
-    sides = _elbow_sides(log, ok, config, [0, *(k + 1 for k in flips)])
+    flips = _elbow_flips(model, q)
+    sides = {k: elbow_side(model, q[k]) or "" for k in [0, *(k + 1 for k in flips)]}
     items += [(k, k, f"elbow {sides[k + 1]}") for k in flips]
     items.sort(key=lambda item: (item[0], item[2] == "wait"))
 
-    first: dict[str, Any] = {"move_to": _pt(xy[0])}
+    def pt(k: int) -> list[float]:
+        return _pt(xy[k], planar)
+
+    first: dict[str, Any] = {"move_to": pt(0)}
     if sides[0]:
         first["elbow"] = sides[0]
+    held = None
+    if pitch is not None:
+        held = round(float(pitch[0]), 4)
+        first["pitch_deg"] = held
     steps: list[dict[str, Any]] = [first]
+
+    def motion(i: int, j: int) -> None:
+        nonlocal held
+        step = _motion(t[i : j + 1], xy[i : j + 1], tolerance_m, max_speed, planar)
+        if step is None:
+            return
+        if pitch is not None and held is not None:
+            end = round(float(pitch[j]), 4)
+            if abs(end - held) > PITCH_STEP_DEG:
+                step["pitch_deg"] = held = end
+        steps.append(step)
+
     pos = 0
     for start, end, kind in items:
         if start > pos:
-            motion = _motion(t[pos : start + 1], xy[pos : start + 1], tolerance_m, max_speed)
-            if motion is not None:
-                steps.append(motion)
+            motion(pos, start)
         if kind == "wait":
             wait = round(float(t[end] - t[start]), 2)
             if wait >= 0.05:
                 steps.append({"wait_s": wait})
         elif kind.startswith("elbow "):
-            steps.append({"move_to": _pt(xy[start]), "elbow": kind.split()[1]})
+            steps.append({"move_to": pt(start), "elbow": kind.split()[1]})
         else:
             steps.append({"gripper": kind})
         pos = max(pos, end)
     if pos < len(t) - 1:
-        motion = _motion(t[pos:], xy[pos:], tolerance_m, max_speed)
-        if motion is not None:
-            steps.append(motion)
+        motion(pos, len(t) - 1)
     # A rest at the very end is no step.
     while steps and "wait_s" in steps[-1]:
         steps.pop()
@@ -298,25 +327,52 @@ def program_from_log(
     return format_program(steps, settings, comments, gripper)
 
 
-def _elbow_sides(
-    log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None, records: list[int]
-) -> dict[int, str]:
-    """The elbow's side ("up", "down", or "" at a singular pose) at the usable records
-    ``records`` (indices among them), in the arm's convention (the built-in arm's if no
-    config is given): only where the program names it, the start and after each flip."""
-    limits = PoseLimits(config or default_config())
-    alpha, beta = log["alpha"][ok], log["beta"][ok]
-    return {k: limits.elbow_side(float(alpha[k]), float(beta[k])) or "" for k in records}
+def _joints_of(log: Telemetry, model: ArmModel, arm_name: str) -> Array:
+    """The model's q at every record, shape (n, joints): each joint from the log's
+    column of that name, else from its ``joints``."""
+    columns = []
+    for name in model.joint_names:
+        if name in log.columns:
+            columns.append(log[name])
+        elif name in log.joints:
+            columns.append(log.joints[name])
+        else:
+            raise InputError(
+                f"{log.source}: it has no angles of joint {name!r} of {arm_name}; pass the "
+                "arm file it was recorded with (--config FILE)",
+                "config",
+            )
+    q = np.stack(columns, axis=-1)
+    if not np.isfinite(q).all():
+        k = int(np.argmax(~np.isfinite(q).all(axis=1)))
+        raise InputError(
+            f"{log.source}: record {k + 1} lacks a joint angle of {arm_name} "
+            f"({', '.join(model.joint_names)})",
+            "log",
+        )
+    return q
 
 
-def _elbow_flips(log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None) -> list[int]:
+def _tips_of(log: Telemetry, dims: int, arm_name: str) -> Array:
+    """The logged tip points, shape (n, dims): x, y and for a spatial arm z."""
+    keys = ("x", "y", "z")[:dims]
+    if any(k not in log.columns or not np.isfinite(log[k]).all() for k in keys):
+        raise InputError(
+            f"{log.source}: its records lack {', '.join(keys)}; {arm_name} moves its tip in "
+            f"{', '.join(keys)} (a log of another arm? pass the arm file it was recorded "
+            "with, --config FILE)",
+            "config",
+        )
+    return np.stack([log[k] for k in keys], axis=-1)
+
+
+def _elbow_flips(model: ArmModel, q: Array) -> list[int]:
     """Records k after which the elbow is on the other branch than before: the sign of
-    sin(β_abs − α) differs between the last non-singular record up to k and record k + 1
-    (it can only change through a straight or folded pose). Where the tip passes
-    straight above the base the side's name changes with the branch the same: no flip."""
-    arm = (config or default_config()).arm
-    alpha = log["alpha"][ok]
-    s = np.sin(arm.to_absolute(alpha, log["beta"][ok]) - alpha)
+    sin d (d = c·q, the pair's link angle) differs between the last non-singular record
+    up to k and record k + 1 (it can only change through a straight or folded pose).
+    Where the tip passes straight above the base the side's name changes with the
+    branch the same: no flip."""
+    s = np.sin(q @ model.pair_angle)
     sigma = np.where(np.abs(s) < BRANCH_EPS, 0.0, np.sign(s))
     flips = []
     last = 0.0
@@ -329,30 +385,37 @@ def _elbow_flips(log: Telemetry, ok: NDArray[np.bool_], config: ArmConfig | None
     return flips
 
 
-def _motion(t: Array, xy: Array, tolerance_m: float, max_speed: float) -> dict[str, Any] | None:
+def _motion(
+    t: Array, xy: Array, tolerance_m: float, max_speed: float, planar: bool = True
+) -> dict[str, Any] | None:
     """One motion of the recording as a ``line_to`` or ``waypoints`` step at its
     recorded speed (the 95th percentile), or None if the tip hardly moved."""
     kept = simplify(xy, tolerance_m)
     pts = xy[kept]
-    length = float(np.sum(np.hypot(np.diff(pts[:, 0]), np.diff(pts[:, 1]))))
+    length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
     if len(pts) < 2 or length <= tolerance_m:
         return None
-    speeds = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1])) / np.maximum(np.diff(t), 1e-9)
+    speeds = np.linalg.norm(np.diff(xy, axis=0), axis=1) / np.maximum(np.diff(t), 1e-9)
     v = float(np.percentile(speeds, 95))
     v = min(max(round(v, 3), MIN_SPEED_MPS), max_speed)
     step: dict[str, Any]
     if len(pts) == 2:
-        step = {"line_to": _pt(pts[1])}
+        step = {"line_to": _pt(pts[1], planar)}
     else:
-        step = {"waypoints": [_pt(p) for p in pts[1:]], "corner_m": tolerance_m}
+        step = {"waypoints": [_pt(p, planar) for p in pts[1:]], "corner_m": tolerance_m}
     step["speed_mps"] = v
     return step
 
 
-def _pt(p: Array | Sequence[float]) -> list[float]:
-    """A point to the µm, rounded toward the base: a tip recorded on the reach circle
-    (the stretched arm) or on the floor stays on it, not a µm past it."""
-    return [math.trunc(float(v) * 1e6) / 1e6 for v in (p[0], p[1])]
+def _pt(p: Array | Sequence[float], planar: bool = True) -> list[float]:
+    """A planar point to the µm, rounded toward the base: a tip recorded on the reach
+    circle (the stretched arm) or on the floor stays on it, not a µm past it. A spatial
+    point to the nm (within the planner's tolerance of every limit it was recorded on:
+    no one direction of rounding keeps a point on the reach, the floor and a keep-out
+    radius at once)."""
+    if planar:
+        return [math.trunc(float(v) * 1e6) / 1e6 for v in (p[0], p[1])]
+    return [round(float(v), 9) for v in p]
 
 
 def program_from_keyframes(
@@ -364,7 +427,8 @@ def program_from_keyframes(
 ) -> str:
     """A program through keyframes marked while jogging (for the web page).
 
-    Each keyframe is a mapping with ``x``, ``y`` (m), and optionally ``gripper``
+    Each keyframe is a mapping with ``x``, ``y`` (m; and ``z`` on a spatial arm, with
+    ``pitch_deg``, the tool's pitch, on one with a wrist), and optionally ``gripper``
     ("open"/"close", done on arrival), ``wait_s`` (s, waited on arrival), ``route``
     ("joint" to allow going round, the default for move_to; "cartesian" with
     ``"line": true`` for a straight line that must be followed) and ``line`` (bool:
@@ -381,16 +445,26 @@ def program_from_keyframes(
             raise InputError(
                 f"keyframe {i} must be an object with x and y (m), got {kf!r}", "keyframes", (i,)
             )
-        unknown = set(kf) - {"x", "y", "gripper", "wait_s", "line", "label", "route"}
+        unknown = set(kf) - {
+            "x",
+            "y",
+            "z",
+            "pitch_deg",
+            "gripper",
+            "wait_s",
+            "line",
+            "label",
+            "route",
+        }
         if unknown:
             raise InputError(
                 f"keyframe {i}: unknown key(s) {', '.join(sorted(unknown))}; "
-                "known: x, y, gripper, wait_s, line, route, label",
+                "known: x, y, z, pitch_deg, gripper, wait_s, line, route, label",
                 "keyframes",
                 (i,),
             )
         xy = []
-        for key in ("x", "y"):
+        for key in ("x", "y", "z") if kf.get("z") is not None else ("x", "y"):
             v = kf.get(key)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise InputError(
@@ -400,6 +474,19 @@ def program_from_keyframes(
                 )
             xy.append(round(float(v), 6))
         step: dict[str, Any] = {"line_to" if kf.get("line") else "move_to": xy}
+        if kf.get("pitch_deg") is not None:
+            pitch = kf["pitch_deg"]
+            if (
+                isinstance(pitch, bool)
+                or not isinstance(pitch, (int, float))
+                or not math.isfinite(pitch)
+            ):
+                raise InputError(
+                    f"keyframe {i}: pitch_deg must be a finite angle in deg, got {pitch!r}",
+                    "keyframes",
+                    (i,),
+                )
+            step["pitch_deg"] = round(float(pitch), 4)
         if kf.get("route") is not None:
             if kf["route"] not in ("cartesian", "joint"):
                 raise InputError(

@@ -34,7 +34,8 @@ class Item:
 
     Attributes:
         duration_s: How long it takes, s.
-        point_at: The tip reference (m) at a time 0…duration_s into the item.
+        point_at: The task point (the model's task coordinates: the tip in m, and the
+            tool's pitch in rad on an arm with a wrist) at a time 0…duration_s into it.
         label: What it is, for progress reports ("line_to (0.2, 0.1)").
         step: 1-based index of the program step it belongs to (0: none).
         on_start: Called once, in the loop's thread, when the item begins (a gripper
@@ -57,7 +58,7 @@ def hold(
     step: int = 0,
     on_start: Callable[[], None] | None = None,
 ) -> Item:
-    """An item that keeps the tip at ``point`` for ``duration_s``."""
+    """An item that keeps the task point at ``point`` for ``duration_s``."""
     return Item(max(0.0, duration_s), lambda _t: point, label, step, on_start)
 
 
@@ -144,8 +145,8 @@ class Timeline:
         return self._k_goal == 0.0 and not self._stopping
 
     # ------------------------------------------------------------------ the loop's side
-    def sample(self, dt: float) -> tuple[float, float] | None:
-        """Advance by ``dt`` s (times the speed factor) and return the tip reference."""
+    def sample(self, dt: float) -> Point | None:
+        """Advance by ``dt`` s (times the speed factor) and return the task point."""
         if self.finished:
             return None
         with self._lock:
@@ -175,7 +176,7 @@ class Timeline:
         return self.point_at(self._tau)
 
     def point_at(self, t_s: float) -> Point:
-        """The planned tip reference at timeline time ``t_s``, m."""
+        """The planned task point at timeline time ``t_s``."""
         if not self.items:
             return (math.nan, math.nan)
         k = max(0, bisect.bisect_right(self._starts, t_s) - 1)

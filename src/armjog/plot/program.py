@@ -66,7 +66,7 @@ def plot_program(plan: ProgramPlan, config: ArmConfig, output: str | Path) -> Pa
         near = 0.02 * config.arm.reach
         key = next(
             (k for k in labels if math.hypot(k[0] - p.end_point[0], k[1] - p.end_point[1]) < near),
-            p.end_point,
+            (p.end_point[0], p.end_point[1]),
         )
         labels.setdefault(key, []).append(str(ps.step.index))
     for (x, y), numbers in labels.items():

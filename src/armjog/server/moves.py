@@ -39,14 +39,14 @@ import numpy as np
 from armjog.config import ArmConfig
 from armjog.control.loop import JogLoop
 from armjog.errors import ArmjogError, InputError, PathError
-from armjog.moves.limits import PoseLimits
 from armjog.moves.paths import Arc, Line, Point, Segment, waypoint_path
-from armjog.moves.planner import Planner
+from armjog.moves.planner import Planner, elbow_side
 from armjog.moves.program import Program, ProgramError, parse_program, plan_program, shape_problems
 from armjog.moves.service import (
     go_to,
     keyframes_to_program,
     polyline,
+    pose_vector,
     preview_program,
     preview_target,
 )
@@ -113,25 +113,29 @@ class MoveRequestError(ArmjogError):
 
 
 # ---------------------------------------------------------------------- bounds
-def outer_bounds(config: ArmConfig) -> tuple[float, float, float, float]:
-    """(x_min, x_max, y_min, y_max), m: the workspace's bounding box, widened by
-    :data:`BOUNDS_MARGIN` of the reach."""
-    x0, x1, y0, y1 = region_bounds(config)
+def outer_bounds(config: ArmConfig) -> tuple[float, ...]:
+    """(x_min, x_max, y_min, y_max[, z_min, z_max]), m: the workspace's bounding box,
+    widened by :data:`BOUNDS_MARGIN` of the reach."""
+    bounds = region_bounds(config)
     pad = BOUNDS_MARGIN * (config.l1 + config.l2)
-    return x0 - pad, x1 + pad, y0 - pad, y1 + pad
+    return tuple(v + (pad if k % 2 else -pad) for k, v in enumerate(bounds))
 
 
 def outside(config: ArmConfig, point: Point) -> str | None:
-    """Why ``point`` (m) is too far outside the workspace to plan a move to, or None."""
-    x0, x1, y0, y1 = outer_bounds(config)
-    x, y = point
-    if x0 <= x <= x1 and y0 <= y <= y1:
+    """Why ``point`` (m) is too far outside the workspace to plan a move to, or None
+    (a point of the wrong form is for the planner to refuse)."""
+    outer = outer_bounds(config)
+    if len(point) * 2 != len(outer):
         return None
-    w0, w1, v0, v1 = region_bounds(config)  # the workspace itself, as the page draws it
-    return (
-        f"({x:.4g}, {y:.4g}) m is outside the arm's workspace, which lies within "
-        f"x {w0:.3g} to {w1:.3g} m, y {v0:.3g} to {v1:.3g} m"
+    if all(outer[2 * k] <= v <= outer[2 * k + 1] for k, v in enumerate(point)):
+        return None
+    inner = region_bounds(config)  # the workspace itself, as the page draws it
+    at = ", ".join(f"{v:.4g}" for v in point)
+    sides = ", ".join(
+        f"{name} {inner[2 * k]:.3g} to {inner[2 * k + 1]:.3g} m"
+        for k, name in enumerate("xyz"[: len(point)])
     )
+    return f"({at}) m is outside the arm's workspace, which lies within {sides}"
 
 
 def _points_of(step_kind: str, value: Any) -> list[Point]:
@@ -153,9 +157,12 @@ def _segments(kind: str, value: Any, here: Point) -> list[Segment]:
         return list(waypoint_path([here, *value]))
     if "via" in value:
         return [Arc.through(here, value["via"], value["to"])]
+    axis = value.get("axis")
     if "sweep_deg" in value:
-        return [Arc.about(here, value["center"], sweep_rad=math.radians(value["sweep_deg"]))]
-    return [Arc.about(here, value["center"], value["to"], direction=value.get("direction", "ccw"))]
+        sweep = math.radians(value["sweep_deg"])
+        return [Arc.about(here, value["center"], sweep_rad=sweep, axis=axis)]
+    direction = value.get("direction", "ccw")
+    return [Arc.about(here, value["center"], value["to"], direction=direction, axis=axis)]
 
 
 def program_bound_problems(
@@ -297,15 +304,27 @@ def timeline_path(timeline: Timeline) -> list[list[float]]:
 
 
 def _rest_pose(loop: JogLoop) -> dict[str, float]:
-    """The pose a move starts from: the loop's targets with the arm's measured alpha and
-    beta; PathError if the arm is not connected or not at rest."""
+    """The pose a move starts from: the loop's targets with the model's joints as the
+    controller has them; PathError if the arm is not connected or not at rest."""
     if loop.controller is None:
         raise PathError("the arm is not connected yet", "start")
     if not loop.at_rest():
         raise PathError("the arm is moving; stop it first (a move starts from rest)", "start")
-    pose = dict(loop.targets)
-    pose["alpha"], pose["beta"] = loop.controller.alpha, loop.controller.beta
+    return _with_model_joints(loop, dict(loop.targets))
+
+
+def _with_model_joints(loop: JogLoop, pose: dict[str, float]) -> dict[str, float]:
+    ctl = loop.controller
+    if ctl is not None:
+        pose.update(zip(ctl.model.joint_names, ctl.q.tolist(), strict=True))
     return pose
+
+
+def _z_pitch(request: Any) -> tuple[float | None, float | None]:
+    """A target request's z (m) and pitch_deg, where it has them (a spatial arm's)."""
+    z = getattr(request, "z", None)
+    pitch = getattr(request, "pitch_deg", None)
+    return (None if z is None else float(z)), (None if pitch is None else float(pitch))
 
 
 # ---------------------------------------------------------------------- the move
@@ -348,6 +367,7 @@ class Moves:
         #: Bumped for every command the server gives the loop (jog, stop, reject...).
         self._generation = 0
         self._last_reason = ""
+        self._planner_cache: Planner | None = None
 
     # ------------------------------------------------------------------ commands
     def note_command(self, reason: str) -> None:
@@ -453,23 +473,35 @@ class Moves:
     def _pose(self) -> dict[str, float]:
         return dict(self.loop.targets)
 
+    def _tip_of(self, pose: dict[str, float]) -> Point:
+        planner = self._planner_()
+        return planner.tip(planner.model.forward(pose_vector(planner, pose)))
+
+    def _planner_(self) -> Planner:
+        if self._planner_cache is None:
+            self._planner_cache = Planner(self.config)
+        return self._planner_cache
+
     def _tip(self) -> Point:
-        pose = self._pose()
-        return self.config.arm.tip(pose["alpha"], pose["beta"])
+        return self._tip_of(self._pose())
 
     async def preview_target(self, request: schema.TargetRequest) -> dict[str, Any]:
         """The move to the target from where the arm is: ``preview_target``'s answer,
         with ``start`` (the tip now, m)."""
         start = [round(v, 4) for v in self._tip()]
         x, y = request.x, request.y
-        why = outside(self.config, (x, y))
+        z, pitch = _z_pitch(request)
+        point = (x, y) if z is None else (x, y, z)
+        why = outside(self.config, point)
         if why is not None:
             refused = refusal(self.config, x, y, why)
             out = {"ok": False, "error": why, "where": "target", "refusal": refused}
             return {**out, "start": start}
         pose = self._pose()
         out = await self._in_thread(
-            lambda: preview_target(self.config, pose, x, y, speed_mps=request.speed_mps)
+            lambda: preview_target(
+                self.config, pose, x, y, z, speed_mps=request.speed_mps, pitch_deg=pitch
+            )
         )
         if not out["ok"]:
             out["refusal"] = refusal(self.config, x, y, str(out["error"]))
@@ -479,23 +511,31 @@ class Moves:
     def _home_plan(self, pose: dict[str, float], speed_mps: float | None) -> Any:
         """The move from ``pose`` to the arm file's start pose: the straight line to its
         tip, ending with the start's elbow (where the start pose is not singular)."""
-        start = self.config.start
-        q0, home = (pose["alpha"], pose["beta"]), (start["alpha"], start["beta"])
-        here, there = self.config.arm.tip(*q0), self.config.arm.tip(*home)
-        elbow = PoseLimits(self.config).elbow_side(*home)
-        return Planner(self.config).plan(
-            [Line(here, there)], q0, speed_mps=speed_mps, route="joint", elbow=elbow
+        planner = self._planner_()
+        model = planner.model
+        q0, home = pose_vector(planner, pose), pose_vector(planner, self.config.start)
+        there = model.forward(home)
+        here = planner.tip(model.forward(q0))
+        elbow = elbow_side(model, home)
+        pitch = float(there[planner.pitch_axis]) if planner.pitch_axis is not None else None
+        return planner.plan(
+            [Line(here, planner.tip(there))],
+            q0,
+            speed_mps=speed_mps,
+            route="joint",
+            elbow=elbow,
+            pitch_rad=pitch,
         )
 
     async def preview_home(self, request: schema.HomeRequest) -> dict[str, Any]:
         """The move to the start pose from where the arm is, as :meth:`preview_target`."""
         start = [round(v, 4) for v in self._tip()]
         pose = self._pose()
-        home = self.config.arm.tip(self.config.start["alpha"], self.config.start["beta"])
+        home = self._tip_of(dict(self.config.start))
         try:
             plan = await self._in_thread(lambda: self._home_plan(pose, request.speed_mps))
         except PathError as exc:
-            refused = refusal(self.config, *home, str(exc))
+            refused = refusal(self.config, home[0], home[1], str(exc))
             return {"ok": False, "error": str(exc), "start": start, "refusal": refused}
         return {
             "ok": True,
@@ -516,13 +556,12 @@ class Moves:
         def begin() -> Timeline:
             if not self.loop.at_rest():
                 raise PathError("the arm is moving; stop it first (a move starts from rest)")
-            pose = dict(self.loop.targets)
-            if self.loop.controller is not None:
-                pose["alpha"], pose["beta"] = self.loop.controller.alpha, self.loop.controller.beta
+            pose = _with_model_joints(self.loop, dict(self.loop.targets))
             timeline = self._home_plan(pose, request.speed_mps).trajectory()
             self.loop.follow(timeline, source="home")
+            model_joints = self._planner_().model.joint_names
             for name, angle in self.config.start.items():
-                if name not in ("alpha", "beta"):
+                if name not in model_joints:
                     self.loop.set_joint(name, angle)
             return timeline
 
@@ -530,7 +569,7 @@ class Moves:
             move = await self._start(owner, "go_to", "home (the start pose)", begin, 1)
         except PathError as exc:
             raise MoveRequestError(422, "unreachable", str(exc)) from None
-        move.target = [*self.config.arm.tip(self.config.start["alpha"], self.config.start["beta"])]
+        move.target = [*self._tip_of(dict(self.config.start))]
         return move
 
     async def preview_program(self, request: schema.ProgramRequest) -> dict[str, Any]:
@@ -633,21 +672,24 @@ class Moves:
                 came while planning, or the target cannot be reached (422, saying why).
         """
         x, y = request.x, request.y
-        why = outside(self.config, (x, y))
+        z, pitch = _z_pitch(request)
+        point = (x, y) if z is None else (x, y, z)
+        why = outside(self.config, point)
         if why is not None:
             raise MoveRequestError(422, "unreachable", why, refused=refusal(self.config, x, y, why))
+        at = ", ".join(f"{v * 1000:.0f}" for v in point)
         try:
             move = await self._start(
                 owner,
                 "go_to",
-                f"go to ({x * 1000:.0f}, {y * 1000:.0f}) mm",
-                lambda: go_to(self.loop, x, y, speed_mps=request.speed_mps),
+                f"go to ({at}) mm",
+                lambda: go_to(self.loop, x, y, z=z, speed_mps=request.speed_mps, pitch_deg=pitch),
                 1,
             )
         except PathError as exc:
             refused = refusal(self.config, x, y, str(exc))
             raise MoveRequestError(422, "unreachable", str(exc), refused=refused) from None
-        move.target = [x, y]
+        move.target = list(point)
         return move
 
     async def start_program(self, owner: Any, request: schema.ProgramRequest) -> ActiveMove:

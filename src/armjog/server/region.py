@@ -1,18 +1,22 @@
 r"""The picture of the workspace the page draws: where the tip may go, and where it is
 near a singularity.
 
-The reachable region is sampled on a grid over the bounding box of the annulus, the
-floor and the box: a cell is allowed when its centre passes the Cartesian limits and
-one of the two elbow branches puts it there within the joint and link-angle limits
-(checked by :class:`~armjog.control.workspace.Workspace`, the pose checks of the
-limits the controller uses in :mod:`armjog.control.limits`).
-The grid goes to the client as a bitmask (row-major from the bottom row, bit 7 of each
+Built on the arm's model and the very limit objects the controller enforces
+(:func:`~armjog.control.settings.jog_settings`): a point is allowed when the model
+reaches it and, on one of the two elbow branches, the pose the model's inverse
+kinematics gives (each angle shifted by whole turns into its joint's range where that
+fits) is within every limit (:meth:`~armjog.control.limits.Limit.excess` ≤ 0).
+
+The reachable region is sampled on a grid — over the bounding box of the reach, the
+floor and the box for a planar arm (x, y); in the arm's vertical plane at the start
+pose's yaw and pitch (u, the distance out from the yaw axis, and z) for a cylindrical
+one — and goes to the client as a bitmask (row-major from the bottom row, bit 7 of each
 byte first), base64-encoded.
 
-Near-singular poses are where the manipulability |sin(β_abs − α)| is below the
-singular band b. With d = β_abs − α, r² = ℓ1² + ℓ2² + 2ℓ1ℓ2 cos d, so |sin d| < b is
-two rings about the base: r² > ℓ1² + ℓ2² + 2ℓ1ℓ2·√(1 − b²) (stretched out) and
-r² < ℓ1² + ℓ2² − 2ℓ1ℓ2·√(1 − b²) (folded back).
+Near-singular poses are where the manipulability |sin d| (d the pair's link angle) is
+below the singular band b. r² = ℓ1² + ℓ2² + 2ℓ1ℓ2 cos d for the pair's end at r from the
+shoulder, so |sin d| < b is two rings about the shoulder: r² > ℓ1² + ℓ2² +
+2ℓ1ℓ2·√(1 − b²) (stretched out) and r² < ℓ1² + ℓ2² − 2ℓ1ℓ2·√(1 − b²) (folded back).
 """
 
 from __future__ import annotations
@@ -21,15 +25,21 @@ import base64
 import math
 from typing import Any
 
-from armjog.config import ArmConfig
-from armjog.control.workspace import Workspace
+import numpy as np
 
-#: Cells along the longer side of the grid.
+from armjog.config import ArmConfig
+from armjog.control.settings import jog_settings
+from armjog.moves.reach import allowed, allowed_many
+
+#: Cells along the longer side of the grid (a planar arm's; a spatial arm's plane has
+#: :data:`PLANE_CELLS`).
 GRID_CELLS = 256
+PLANE_CELLS = 96
 
 
 def singular_rings(config: ArmConfig) -> list[tuple[float, float]]:
-    """The (inner, outer) radii, m, of the two rings where |sin(β_abs − α)| < band."""
+    """The (inner, outer) radii, m, of the two rings where |sin d| < band: about the
+    base for a planar arm; about the shoulder, for the pair's end, for a spatial one."""
     l1, l2, band = config.l1, config.l2, config.singular_band
     c = math.sqrt(1.0 - band * band)
     r_outer_band = math.sqrt(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * c)
@@ -37,67 +47,126 @@ def singular_rings(config: ArmConfig) -> list[tuple[float, float]]:
     return [(abs(l1 - l2), r_inner_band), (r_outer_band, l1 + l2)]
 
 
-def region_bounds(config: ArmConfig) -> tuple[float, float, float, float]:
-    """(x_min, x_max, y_min, y_max), m: the reach square cut by the floor and the box."""
+def _tool_extent(config: ArmConfig) -> float:
+    g = config.spatial
+    if g is None:
+        return 0.0
+    if g.tool == "wrist":
+        return float(g.tool_length or 0.0) + abs(g.tool_lateral)
+    return math.hypot(g.tool_radial, g.tool_height) + abs(g.tool_lateral)
+
+
+def region_bounds(config: ArmConfig) -> tuple[float, ...]:
+    """The tip's bounding box, m: (x_min, x_max, y_min, y_max) for a planar arm — the
+    reach square cut by the floor and the box — and (x_min, x_max, y_min, y_max, z_min,
+    z_max) for a spatial one (the reach about the shoulder, swept round the yaw axis,
+    with the tool's extent, cut by the floor and the box)."""
     reach = config.l1 + config.l2
-    x0, x1, y0, y1 = -reach, reach, -reach, reach
+    g = config.spatial
+    box = config.box
+    if g is None:
+        x0, x1, y0, y1 = -reach, reach, -reach, reach
+        if config.floor is not None:
+            y0 = max(y0, config.floor)
+        if box is not None:
+            x0, x1 = max(x0, box.x_min), min(x1, box.x_max)
+            y0, y1 = max(y0, box.y_min), min(y1, box.y_max)
+        if x1 <= x0 or y1 <= y0:  # nothing allowed: keep a sliver so the grid is valid
+            x1, y1 = max(x1, x0 + 1e-3), max(y1, y0 + 1e-3)
+        return x0, x1, y0, y1
+    extent = reach + _tool_extent(config)
+    r = abs(g.shoulder_radial) + extent
+    bounds = [[-r, r], [-r, r], [g.shoulder_height - extent, g.shoulder_height + extent]]
     if config.floor is not None:
-        y0 = max(y0, config.floor)
-    if config.box is not None:
-        x0, x1 = max(x0, config.box.x_min), min(x1, config.box.x_max)
-        y0, y1 = max(y0, config.box.y_min), min(y1, config.box.y_max)
-    if x1 <= x0 or y1 <= y0:  # nothing allowed: keep a sliver so the grid is valid
-        x1, y1 = max(x1, x0 + 1e-3), max(y1, y0 + 1e-3)
-    return x0, x1, y0, y1
+        bounds[2][0] = max(bounds[2][0], config.floor)
+    if box is not None:
+        sides = [(box.x_min, box.x_max), (box.y_min, box.y_max), (box.z_min, box.z_max)]
+        for b, (lo, hi) in zip(bounds, sides, strict=True):
+            if lo is not None:
+                b[0] = max(b[0], lo)
+            if hi is not None:
+                b[1] = min(b[1], hi)
+    for b in bounds:
+        b[1] = max(b[1], b[0] + 1e-3)
+    return tuple(v for b in bounds for v in b)
 
 
-def allowed(ws: Workspace, x: float, y: float) -> bool:
-    """Whether the tip may be at (x, y) on some elbow branch."""
-    r = math.hypot(x, y)
-    if r > ws.r_max or r < ws.r_min or ws.tip_violation(x, y) is not None:
-        return False
-    near = (0.5 * (ws.a_lo + ws.a_hi), 0.5 * (ws.b_lo + ws.b_hi))
-    for sign in (1.0, -1.0):
-        a, b = ws.solve(x, y, sign, near)
-        if ws.joint_violation(a, b) is None:
-            return True
-    return False
+def _bits(mask: list[bool]) -> str:
+    bits = bytearray((len(mask) + 7) // 8)
+    for k, on in enumerate(mask):
+        if on:
+            bits[k >> 3] |= 0x80 >> (k & 7)
+    return base64.b64encode(bytes(bits)).decode("ascii")
 
 
-def reachable_grid(config: ArmConfig, cells: int = GRID_CELLS) -> dict[str, Any]:
+def reachable_grid(config: ArmConfig, cells: int | None = None) -> dict[str, Any]:
     """The reachable region as a bitmask grid, for JSON.
 
     Returns:
-        ``{"x_min", "y_min", "cell" (m), "cols", "rows", "bits" (base64)}``.
+        ``{"x_min", "y_min", "cell" (m), "cols", "rows", "bits" (base64)}``; for a
+        spatial arm the grid's axes are u (out from the yaw axis, along the start
+        pose's yaw) and z, and ``"axes": ["u", "z"]``, ``"yaw"`` (rad) and ``"pitch"``
+        (rad, with a wrist) say the plane and the pitch it holds.
     """
-    ws = Workspace(config)
-    x0, x1, y0, y1 = region_bounds(config)
-    cell = max(x1 - x0, y1 - y0) / cells
+    settings = jog_settings(config)
+    model = settings.model
+    if config.spatial is None:
+        x0, x1, y0, y1 = region_bounds(config)
+        n = cells or GRID_CELLS
+        extra: dict[str, Any] = {}
+
+        def task(u: float, v: float) -> np.ndarray:
+            return np.array((u, v))
+
+    else:
+        b = region_bounds(config)
+        r = max(abs(b[0]), abs(b[1]), abs(b[2]), abs(b[3]))
+        x0, x1, y0, y1 = -r, r, b[4], b[5]
+        n = cells or PLANE_CELLS
+        q0 = np.array([config.start.get(name, 0.0) for name in model.joint_names])
+        p0 = model.forward(q0)
+        yaw = float(q0[0]) if len(q0) else 0.0
+        yaw = math.atan2(float(p0[1]), float(p0[0])) if math.hypot(p0[0], p0[1]) > 0 else yaw
+        pitch = float(p0[3]) if len(p0) > 3 else None
+        c, s = math.cos(yaw), math.sin(yaw)
+        extra = {"axes": ["u", "z"], "yaw": yaw}
+        if pitch is not None:
+            extra["pitch"] = pitch
+
+        def task(u: float, v: float) -> np.ndarray:
+            return np.array((u * c, u * s, v) + (() if pitch is None else (pitch,)))
+
+    cell = max(x1 - x0, y1 - y0) / n
     cols = max(1, math.ceil((x1 - x0) / cell - 1e-9))
     rows = max(1, math.ceil((y1 - y0) / cell - 1e-9))
-    bits = bytearray((cols * rows + 7) // 8)
-    for j in range(rows):
-        y = y0 + (j + 0.5) * cell
-        for i in range(cols):
-            if allowed(ws, x0 + (i + 0.5) * cell, y):
-                k = j * cols + i
-                bits[k >> 3] |= 0x80 >> (k & 7)
+    many = getattr(model, "inverse_many", None)
+    if many is not None and config.spatial is None:
+        gx, gy = np.meshgrid(
+            x0 + (np.arange(cols) + 0.5) * cell, y0 + (np.arange(rows) + 0.5) * cell
+        )
+        mask = allowed_many(settings, np.stack((gx.ravel(), gy.ravel()), axis=-1)).tolist()
+    else:
+        mask = [
+            allowed(settings, task(x0 + (i + 0.5) * cell, y0 + (j + 0.5) * cell))
+            for j in range(rows)
+            for i in range(cols)
+        ]
     return {
         "x_min": x0,
         "y_min": y0,
         "cell": cell,
         "cols": cols,
         "rows": rows,
-        "bits": base64.b64encode(bytes(bits)).decode("ascii"),
+        "bits": _bits(mask),
+        **extra,
     }
 
 
 def workspace_picture(config: ArmConfig) -> dict[str, Any]:
     """Everything the page needs to draw the workspace, beyond ``config.to_dict()``."""
+    names = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
     return {
-        "bounds": dict(
-            zip(("x_min", "x_max", "y_min", "y_max"), region_bounds(config), strict=True)
-        ),
+        "bounds": dict(zip(names, region_bounds(config), strict=False)),
         "reach": config.l1 + config.l2,
         "inner_reach": abs(config.l1 - config.l2),
         "singular_rings": [list(ring) for ring in singular_rings(config)],

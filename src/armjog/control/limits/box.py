@@ -41,6 +41,9 @@ class Box(Limit):
     def excess(self, model: ArmModel, q: Array, p: Array) -> float:
         return max(max(float(p[a]) - hi, lo - float(p[a])) for a, lo, hi in self.bounds)
 
+    def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
+        return np.max([np.maximum(p[:, a] - hi, lo - p[:, a]) for a, lo, hi in self.bounds], axis=0)
+
     def describe(self, model: ArmModel, q: Array) -> str | None:
         p = model.forward(q)
         if self.excess(model, q, p) <= TOL:

@@ -23,6 +23,9 @@ class Floor(Limit):
     def excess(self, model: ArmModel, q: Array, p: Array) -> float:
         return self.floor_m - float(p[model.up_axis])
 
+    def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
+        return self.floor_m - p[:, model.up_axis]
+
     def describe(self, model: ArmModel, q: Array) -> str | None:
         height = float(model.forward(q)[model.up_axis])
         if height >= self.floor_m - TOL:

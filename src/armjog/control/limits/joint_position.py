@@ -63,6 +63,9 @@ class JointPosition(Limit):
     def excess(self, model: ArmModel, q: Array, p: Array) -> float:
         return float(np.max(np.maximum(q - self.hi, self.lo - q)))
 
+    def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
+        return np.max(np.maximum(q - self.hi, self.lo - q), axis=1)
+
     def breach_key(self, model: ArmModel, q: Array) -> str:
         over = q - self.hi
         under = self.lo - q

@@ -121,6 +121,11 @@ class Limit(ABC):
         Limits on motion alone (rates, accelerations) are never "past" at a pose."""
         return -math.inf
 
+    def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
+        """:meth:`excess` of each pose: q of shape (n, joints), p (n, task) → (n,).
+        For checking a planned path along its samples; limits vectorise it."""
+        return np.array([self.excess(model, qi, pi) for qi, pi in zip(q, p, strict=True)])
+
     def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
         """By how much the step to q_new (task point p_new) breaks g(q′) ≤ max(0, g(q))
         exactly (≤ 0: it does not). For the limits that are not :attr:`linear`."""

@@ -55,6 +55,12 @@ class LinkAngle(Limit):
         down = self.lo - d if self.lo is not None else -math.inf
         return max(up, down)
 
+    def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
+        d = q @ self.c
+        up = d - self.hi if self.hi is not None else np.full(len(d), -math.inf)
+        down = self.lo - d if self.lo is not None else np.full(len(d), -math.inf)
+        return np.maximum(up, down)
+
     def breach_key(self, model: ArmModel, q: Array) -> str:
         d = self.value(q)
         up = d - self.hi if self.hi is not None else -math.inf

@@ -58,6 +58,10 @@ class MotorRange(Limit):
         m = float(np.dot(self.c, q))
         return max(m - self.hi, self.lo - m)
 
+    def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
+        m = q @ self.c
+        return np.maximum(m - self.hi, self.lo - m)
+
     def describe(self, model: ArmModel, q: Array) -> str | None:
         m = float(np.dot(self.c, q))
         if self.lo - TOL <= m <= self.hi + TOL:
