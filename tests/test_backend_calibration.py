@@ -4,10 +4,13 @@ problems reported for the joints' calibration keys."""
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from armjog.backends import registry
 from armjog.backends.calibration import (
     MAX_CLAMP_RAD,
     Calibration,
@@ -17,10 +20,17 @@ from armjog.backends.calibration import (
     coupled_motor_range,
     coupling_for_motor_angle,
     limit_problems,
+    pair_joints,
     read_calibration,
 )
+from armjog.config import load_config, parse_config
 from armjog.errors import InputError
 from peers.configs import BUS_JOINTS, COUPLED_JOINTS, HEAD, PWM_JOINTS, config
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # the package's own fallback (pyproject: tomli before 3.11)
+    import tomli as tomllib
 
 K_TICKS = 4096 / (2 * math.pi)
 
@@ -294,3 +304,24 @@ def test_only_a_large_clamp_is_refused():
         why = check_overshoot(command, cal, "ticks")
         assert (why is not None) == refused
     assert "1.1 deg beyond its calibrated range [900, 3200] ticks" in str(why)
+
+
+def test_a_spatial_arms_pair_is_its_roles_joints():
+    """On a cylindrical arm the pair's joints are the ones [arm.roles] names (here the
+    MeArm's shoulder and elbow): motor_angle belongs to the elbow joint, its coupling
+    is to the shoulder, and check-config names them in the link-angle problem."""
+    example = Path(__file__).resolve().parent.parent / "examples" / "mearm_pca9685.toml"
+    assert pair_joints(load_config(example)) == ("shoulder", "elbow")
+    data = tomllib.loads(example.read_text(encoding="utf-8"))
+    data["joints"]["elbow"]["motor_angle"] = "relative"  # an elbow servo at the elbow
+    cfg = parse_config(data, "mearm")
+    cal, problems = read_calibration(cfg.joints, "us", cfg.elbow, pair=pair_joints(cfg))
+    assert problems == [] and cal is not None
+    assert dict(cal.joints["elbow"].coupling) == {"shoulder": -1.0}
+    found = dict(registry.validate_backend(cfg, "pca9685"))
+    assert "joint elbow's motor turns the link angle elbow - shoulder" in found.get(
+        "arm.link_angle_min_deg", ""
+    ), found
+    data["joints"]["base"]["motor_angle"] = "relative"
+    found = dict(registry.validate_backend(parse_config(data, "mearm"), "pca9685"))
+    assert "only the pair's second joint (elbow)" in found["joints.base.motor_angle"]

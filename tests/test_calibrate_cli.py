@@ -7,6 +7,7 @@ board (moved only by the commands). The arm file is rewritten with its comments 
 from __future__ import annotations
 
 import itertools
+import re
 import subprocess
 import sys
 import time
@@ -609,3 +610,79 @@ def test_a_script_on_a_pipe_runs_every_command_in_turn(tmp_path):
     assert "stopped" not in result.stdout
     alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
     assert (alpha["pulse_min_us"], alpha["pulse_max_us"]) == (1000.0, 2000.0)
+
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.mark.parametrize(
+    ("example", "peer_class", "yaw", "pitch", "ids"),
+    [
+        ("so101_feetech.toml", FeetechPeer, "shoulder_pan", "wrist_flex", [1, 2, 3, 4, 5, 6]),
+        ("pincherx100_dynamixel.toml", DynamixelPeer, "waist", "wrist_angle", [1, 2, 3, 4, 5]),
+    ],
+)
+def test_a_spatial_arms_yaw_and_wrist_are_calibrated_like_any_joint(
+    tmp_path, example, peer_class, yaw, pitch, ids
+):
+    """On a whole cylindrical arm (its joints named by [arm.roles], none called alpha or
+    beta): the yaw's direction check speaks of its own sense (counter-clockwise seen from
+    above) and moves the yaw only; marks on the yaw and the wrist pitch give their keys;
+    the file written still passes check-config for its bus."""
+    with peer_class(ids, dict.fromkeys(ids, 2048)) as peer:
+        text = (EXAMPLES / example).read_text(encoding="utf-8")
+        text = re.sub(r'(?m)^port = "[^"]*"', f'port = "{peer.path}"', text)
+        path = tmp_path / example
+        path.write_text(text, encoding="utf-8")
+        config = load_config(path)
+        yaw_id = config.joints[yaw].hardware["id"]
+        pitch_id = config.joints[pitch].hardware["id"]
+        yaw_dir = config.joints[yaw].hardware["direction"]
+        pitch_dir = config.joints[pitch].hardware["direction"]
+        with PtyCli(
+            "--config", str(path), "--joint", yaw, "--joint", pitch, "--speed-dps", "60"
+        ) as cli:
+            cli.expect(f"{yaw} [2048 ticks = ")
+            cli.expect("]> ")
+            cli.send("check")
+            cli.expect("counter-clockwise seen from above")
+            cli.expect("did it turn the way its angle grows?")
+            with peer.lock:
+                assert peer.present(yaw_id) == 2048 + yaw_dir * 34  # 3° of the yaw
+                assert all(peer.present(i) == 2048 for i in ids if i != yaw_id)
+            cli.send("y")
+            cli.expect(f"direction {yaw_dir:+d} confirmed")
+            cli.expect("]> ")
+            cli.send("free")
+            cli.expect("the other joints hold")
+            marks = ((50, "low"), (3950, "high"), (2000, "at 0"), (2000 + yaw_dir * 1024, "at 90"))
+            for ticks, command in marks:
+                cli.expect("]> ")
+                with peer.lock:
+                    peer.set_present(yaw_id, ticks)
+                cli.send(command)
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect(f"{pitch} [")
+            cli.expect("]> ")
+            cli.send("check")
+            cli.expect("up, for a link pointing forward")
+            cli.expect("did it turn the way its angle grows?")
+            cli.send("y")
+            cli.expect("]> ")
+            cli.send("free")
+            for ticks, command in ((2048, "at 0"), (2048 + pitch_dir * 512, "at 45")):
+                cli.expect("]> ")
+                with peer.lock:
+                    peer.set_present(pitch_id, ticks)
+                cli.send(command)
+            cli.expect("]> ")
+            cli.send("done")
+            cli.expect("? [y/N] ")
+            cli.send("y")
+            assert cli.finish() == 0, cli.out
+        written = tomllib.loads(path.read_text(encoding="utf-8"))["joints"]
+        assert (written[yaw]["raw_min"], written[yaw]["raw_max"]) == (50, 3950)
+        assert (written[yaw]["raw_zero"], written[yaw]["direction"]) == (2000, yaw_dir)
+        assert (written[pitch]["raw_zero"], written[pitch]["direction"]) == (2048, pitch_dir)
+        assert registry.validate_backend(load_config(path)) == []

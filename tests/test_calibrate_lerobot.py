@@ -1,7 +1,14 @@
 """``armjog calibrate --import-lerobot`` through the real command line: the angles it
 gives an SO-101 checked against the arm's published URDF (its chain computed here from
-the joint origins and axes), every bad input refused before anything is written, and
-LeRobot's calibration folders."""
+the joint origins and axes), on the planar file and on the whole arm (every joint, the
+tool point through the model), every bad input refused before anything is written, and
+LeRobot's calibration folders.
+
+LeRobot's format, as its source has it (``lerobot/motors/motors_bus.py``,
+``robots/so_follower/so_follower.py``): ``{motor: {id, drive_mode, homing_offset,
+range_min, range_max}}``; a motor in degrees mode reads ``(ticks - mid) · 360 / 4095``
+with ``mid`` the middle of the recorded range, whatever its ``drive_mode`` (only the
+percent modes turn round with it); those degrees are the URDF's angles."""
 
 from __future__ import annotations
 
@@ -18,6 +25,7 @@ import pytest
 from armjog.backends import registry
 from armjog.backends.calibration import read_calibration
 from armjog.config import load_config
+from urdf_support import SO101_JOINTS, chain_frames, urdf_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -140,6 +148,13 @@ def lerobot_json(**changes: dict[str, int] | None) -> dict[str, dict[str, int]]:
 
 
 ARMJOG = [sys.executable, "-m", "armjog.cli.main", "calibrate"]
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def lerobot_ticks(entry: dict[str, int], deg: float) -> float:
+    """The ticks at LeRobot's ``deg`` of a motor in degrees mode (its unnormalize: the
+    middle of the recorded range plus deg · 4095 / 360; drive_mode does not enter)."""
+    return 0.5 * (entry["range_min"] + entry["range_max"]) + deg * 4095 / 360
 
 
 def run_import(tmp_path: Path, calib: object, *extra: str, env: dict[str, str] | None = None):
@@ -172,24 +187,23 @@ def test_the_urdf_chain_gives_the_example_arm_lengths():
 @pytest.mark.parametrize("drive_mode", [0, 1])
 def test_imported_angles_match_the_so101_urdf(tmp_path, drive_mode):
     """For LeRobot degrees over the recorded ranges, the ticks they are (0 at the middle
-    of the range, rising with the ticks; turned round by drive_mode 1) give, through the
+    of the range, rising with the ticks, whatever the drive_mode) give, through the
     imported calibration, the alpha and beta of the URDF's chain."""
     calib = lerobot_json(
         shoulder_lift={"drive_mode": drive_mode}, elbow_flex={"drive_mode": drive_mode}
     )
     result, path = run_import(tmp_path, calib)
     assert result.returncode == 0, result.stdout + result.stderr
+    assert ("drive_mode 1 changes nothing here" in result.stdout) == bool(drive_mode)
     config = load_config(path)
     assert registry.validate_backend(config) == []
     calibration, problems = read_calibration(config.joints, "ticks", config.elbow)
     assert calibration is not None, problems
-    sign = -1 if drive_mode else 1
-    mid = {m: (calib[m]["range_min"] + calib[m]["range_max"]) / 2 for m in calib}
     for lift_deg in (-60.0, -20.0, 0.0, 35.0, 80.0):
         for elbow_deg in (-70.0, 0.0, 40.0, 90.0):
             ticks = {
-                "alpha": mid["shoulder_lift"] + sign * lift_deg * 4095 / 360,
-                "beta": mid["elbow_flex"] + sign * elbow_deg * 4095 / 360,
+                "alpha": lerobot_ticks(calib["shoulder_lift"], lift_deg),
+                "beta": lerobot_ticks(calib["elbow_flex"], elbow_deg),
                 "gripper": 2500.0,
             }
             q = calibration.model_from_units(ticks)
@@ -286,3 +300,113 @@ def test_a_robot_id_is_found_in_lerobots_folders(tmp_path, folder):
         and "no calibration of a robot with id 'other_arm'" in missing.stderr
     )
     assert str(where.parent / "so_follower" / "other_arm.json") in missing.stderr
+
+
+def _import_urdf(tmp_path: Path) -> Path:
+    """``armjog import-urdf`` of the SO-101's URDF: an arm file with ``[arm.urdf]``."""
+    urdf = tmp_path / "so101.urdf"
+    urdf.write_text(urdf_text("so101", SO101_JOINTS))
+    out = tmp_path / "so101_urdf.toml"
+    r = subprocess.run(
+        [sys.executable, "-m", "armjog", "import-urdf", str(urdf), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+def _urdf_tool_point(cfg, q_urdf: dict[str, float]) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """The URDF's tool point (the gripper frame's foot on the wrist_roll axis) in the
+    model frame of an arm file made by import-urdf (its ``[arm.urdf]`` origin and
+    heading)."""
+    u = cfg.spatial.urdf
+    frames = chain_frames(urdf_text("so101", SO101_JOINTS), u.tip_link, q_urdf)
+    tip = frames[u.tip_link][:3, 3]
+    axis, origin = frames["wrist_roll"][:3, 2], frames["wrist_roll"][:3, 3]
+    tip = origin + np.dot(tip - origin, axis) * axis
+    c, s = math.cos(u.heading), math.sin(u.heading)
+    d = tip - np.array(u.origin)
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+
+
+def test_the_whole_so101_example_puts_the_tool_where_the_urdf_does(tmp_path):
+    """examples/so101_feetech.toml (every joint: pan, lift, elbow, wrist_flex, roll,
+    gripper, by their roles) imported from a LeRobot calibration passes check-config,
+    and over 300 random poses in LeRobot's degrees the ticks they are give, through the
+    imported calibration and the file's model, the tool point of the URDF's chain within
+    0.5 mm (LeRobot's 4095 ticks per turn against the servo's 4096 and the 0.01° of the
+    published angles are all that differ)."""
+    path = tmp_path / "arm.toml"
+    path.write_text((EXAMPLES / "so101_feetech.toml").read_text(encoding="utf-8"))
+    calib = lerobot_json(wrist_flex={"drive_mode": 1})
+    result, _ = run_import(tmp_path, calib)
+    assert result.returncode == 0, result.stdout + result.stderr
+    out = result.stdout
+    for joint in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"):
+        assert f"{joint} ({joint}): from the SO-101's published geometry" in out, out
+    assert "CHECK gripper" in out and "not imported" not in out
+    check = subprocess.run(
+        [sys.executable, "-m", "armjog", "check-config", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert check.returncode == 0 and check.stdout.strip().endswith("ok"), check.stdout
+    config = load_config(path)
+    written = tomllib.loads(path.read_text())["joints"]
+    assert {n: written[n]["id"] for n in written} == {m: calib[m]["id"] for m in calib}
+    assert all(written[n]["direction"] == -1 for n in list(written)[:4])
+    calibration, problems = read_calibration(
+        config.joints, "ticks", config.elbow, pair=("shoulder_lift", "elbow_flex")
+    )
+    assert calibration is not None, problems
+
+    urdf_cfg = load_config(_import_urdf(tmp_path))
+    lift_z = config.spatial.shoulder_height - urdf_cfg.spatial.shoulder_height
+    model = config.spatial_model
+    rng = np.random.default_rng(11)
+    limits = {j[0]: j[7] for j in SO101_JOINTS if j[7]}
+    worst = 0.0
+    for _ in range(300):
+        deg = {}
+        for motor in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex"):
+            e = calib[motor]
+            lo = max((e["range_min"] - lerobot_ticks(e, 0)) * 360 / 4095, -70.0)
+            hi = min((e["range_max"] - lerobot_ticks(e, 0)) * 360 / 4095, 70.0)
+            lo = max(lo, math.degrees(limits[motor][0]))
+            hi = min(hi, math.degrees(limits[motor][1]))
+            deg[motor] = float(rng.uniform(lo, hi))
+        ticks = {m: lerobot_ticks(calib[m], deg.get(m, 0.0)) for m in calib}
+        q = calibration.model_from_units(ticks)
+        got = model.forward(np.array([q[n] for n in model.joint_names]))[:3]
+        want = _urdf_tool_point(urdf_cfg, {m: math.radians(d) for m, d in deg.items()})
+        want[2] += lift_z
+        worst = max(worst, float(np.abs(got - want).max()))
+    assert worst < 5e-4, worst
+
+
+def test_an_arm_file_from_import_urdf_takes_its_angles_from_arm_urdf(tmp_path):
+    """A file made by import-urdf says how each joint's angle relates to the URDF's
+    ([arm.urdf.joints]); the import uses that: each imported joint's angle is sign ·
+    LeRobot's degrees + zero, exactly (to the written tenth of a tick)."""
+    path = _import_urdf(tmp_path)
+    (tmp_path / "arm.toml").write_text(path.read_text())
+    calib = lerobot_json()
+    result, path = run_import(tmp_path, calib)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "from the arm file's [arm.urdf.joints] shoulder_lift" in result.stdout
+    config = load_config(path)
+    calibration, problems = read_calibration(
+        config.joints, "ticks", config.elbow, pair=("shoulder_lift", "elbow_flex")
+    )
+    assert calibration is not None, problems
+    deg = {"shoulder_pan": 20.0, "shoulder_lift": -35.0, "elbow_flex": 50.0, "wrist_flex": 10.0}
+    ticks = {m: lerobot_ticks(calib[m], deg.get(m, 0.0)) for m in calib}
+    q = calibration.model_from_units(ticks)
+    for motor, d in deg.items():
+        u = config.spatial.urdf.joints[motor]
+        want = u.sign * math.radians(d) + u.zero
+        # 4096 ticks a turn against LeRobot's 4095, and raw_zero to 0.1 tick
+        assert q[motor] == pytest.approx(want, abs=math.radians(0.02) + abs(d) * 4e-6), motor

@@ -40,12 +40,16 @@ raw_max        feetech, dynamixel        calibrated range: largest goal ever sen
 raw_zero       feetech, dynamixel        ticks at motor angle 0 (may lie outside the range)
 ticks_per_rev  feetech, dynamixel        encoder ticks per turn (default 4096)
 direction      all                       +1 if units grow with the angle, −1 if they fall
-motor_angle    all (joint ``beta`` only) ``"absolute"``: the motor turns link 2's angle from
-                                         the horizontal; ``"relative"``: the angle between
-                                         link 2 and link 1. Default: the config's ``elbow``.
+motor_angle    all (the pair's beta joint) ``"absolute"``: the motor turns link 2's angle
+                                         from the horizontal; ``"relative"``: the angle
+                                         between link 2 and link 1. Default: the config's
+                                         ``elbow``.
 coupling       all                       general linkage: ``{alpha = -1.0}`` means
                                          m = q + (−1)·α. Do not combine with motor_angle.
 ============== ========================= =====================================================
+
+The pair's joints are ``alpha`` and ``beta`` on a planar arm, and the joints
+``[arm.roles]`` names alpha and beta on a cylindrical one (:func:`pair_joints`).
 
 Angles in the file are degrees; this module works in radians.
 """
@@ -84,7 +88,7 @@ BUS_KEYS = {
 }
 COMMON_KEYS = {
     "direction": "1 or -1",
-    "motor_angle": '"absolute" or "relative" (joint beta only)',
+    "motor_angle": '"absolute" or "relative" (the pair\'s beta joint only)',
     "coupling": "inline table {joint = factor}",
 }
 
@@ -270,8 +274,26 @@ class Calibration:
         return out
 
 
-def coupling_for_motor_angle(motor_angle: str, elbow: str) -> dict[str, float]:
-    """The coupling of joint ``beta`` for what its motor turns.
+#: The pair's joints on a planar arm: (alpha, beta).
+PLANAR_PAIR = ("alpha", "beta")
+
+
+def pair_joints(config: Any) -> tuple[str, str]:
+    """The names of the pair's joints (alpha's, beta's): ``[arm.roles]``'s on a
+    cylindrical arm, ``alpha`` and ``beta`` on a planar one. ``config`` is an
+    :class:`~armjog.config.ArmConfig` or anything with its ``spatial`` (or none)."""
+    spatial = getattr(config, "spatial", None)
+    if spatial is None:
+        return PLANAR_PAIR
+    roles = spatial.roles
+    return (str(roles.get("alpha", "alpha")), str(roles.get("beta", "beta")))
+
+
+def coupling_for_motor_angle(
+    motor_angle: str, elbow: str, pair: tuple[str, str] = PLANAR_PAIR
+) -> dict[str, float]:
+    """The coupling of the pair's beta joint for what its motor turns (``pair``: the
+    names of the alpha and beta joints).
 
     β_abs = β_rel + α, so a motor turning ``motor_angle`` in a model using ``elbow``:
 
@@ -281,7 +303,7 @@ def coupling_for_motor_angle(motor_angle: str, elbow: str) -> dict[str, float]:
     """
     if motor_angle == elbow:
         return {}
-    return {"alpha": -1.0 if motor_angle == "relative" else 1.0}
+    return {pair[0]: -1.0 if motor_angle == "relative" else 1.0}
 
 
 def _is_number(value: Any) -> bool:
@@ -295,6 +317,7 @@ def read_calibration(
     *,
     provisional: bool = False,
     bounds: tuple[float, float] | None = None,
+    pair: tuple[str, str] = PLANAR_PAIR,
 ) -> tuple[Calibration | None, list[tuple[str, str]]]:
     """Build a :class:`Calibration` from the joints' hardware keys, collecting problems.
 
@@ -307,6 +330,8 @@ def read_calibration(
             whole ``bounds`` as the range, zero at its middle) instead of reporting them.
         bounds: What the hardware accepts at all, in units; a calibrated range outside it
             is a problem.
+        pair: The names of the pair's alpha and beta joints (:func:`pair_joints`), for
+            ``motor_angle``.
 
     Jog limits of an uncoupled joint that reach past its calibrated range
     (:func:`limit_problems`) are kept in :attr:`Calibration.jog_limit_problems` (not when
@@ -319,7 +344,7 @@ def read_calibration(
         ``(dotted key, message)`` pairs.
     """
     out, problems = read_joint_calibrations(
-        joints, units, elbow, provisional=provisional, bounds=bounds
+        joints, units, elbow, provisional=provisional, bounds=bounds, pair=pair
     )
     if problems:
         return None, problems
@@ -338,6 +363,7 @@ def read_joint_calibrations(
     *,
     provisional: bool = False,
     bounds: tuple[float, float] | None = None,
+    pair: tuple[str, str] = PLANAR_PAIR,
 ) -> tuple[dict[str, JointCalibration], list[tuple[str, str]]]:
     """As :func:`read_calibration`, joint by joint: the maps of the joints whose keys have
     no problem (so ``armjog check-config`` can check their limits while other joints
@@ -419,12 +445,13 @@ def read_joint_calibrations(
         coupling: dict[str, float] = {}
         if "motor_angle" in hw:
             value = hw["motor_angle"]
-            if name != "beta":
+            if name != pair[1]:
                 problems.append(
                     (
                         f"{prefix}.motor_angle",
-                        "only joint beta's motor can turn an absolute or relative angle; "
-                        "use coupling = {JOINT = factor} for other linkages",
+                        f"only the pair's second joint ({pair[1]}) has a motor that can turn "
+                        "an absolute or relative angle; use coupling = {JOINT = factor} for "
+                        "other linkages",
                     )
                 )
             elif value not in ("absolute", "relative"):
@@ -436,7 +463,7 @@ def read_joint_calibrations(
                     (f"{prefix}.coupling", "give either motor_angle or coupling, not both")
                 )
             else:
-                coupling = coupling_for_motor_angle(str(value), elbow)
+                coupling = coupling_for_motor_angle(str(value), elbow, pair)
         if "coupling" in hw and "motor_angle" not in hw:
             table = hw["coupling"]
             if not isinstance(table, Mapping) or not all(_is_number(v) for v in table.values()):
@@ -578,11 +605,13 @@ def coupled_motor_range(
     elbow: str,
     link_angle_min: float | None,
     link_angle_max: float | None,
+    pair: tuple[str, str] = PLANAR_PAIR,
 ) -> tuple[float, float] | None:
     """The motor angles (rad) a coupled motor is asked for over every pose the jog limits
-    allow: each joint within its ``min_rad``..``max_rad``, and alpha and beta within the
-    link-angle limits (β_abs − α, that is β − α with ``elbow = "absolute"``, β with
-    ``"relative"``). None if a limit it depends on is unknown or no pose is allowed.
+    allow: each joint within its ``min_rad``..``max_rad``, and the pair's joints (``pair``:
+    alpha's and beta's names) within the link-angle limits (β_abs − α, that is β − α with
+    ``elbow = "absolute"``, β with ``"relative"``). None if a limit it depends on is
+    unknown or no pose is allowed.
 
     The motor angle m = q_own + Σ c q_other is linear in the joint angles, so its extremes
     over that convex set are at its corners: the alpha–beta rectangle cut by the
@@ -592,7 +621,8 @@ def coupled_motor_range(
     for other, c in joint.coupling.items():
         coef[other] = coef.get(other, 0.0) + float(c)
     lo = hi = 0.0
-    planar = [n for n in ("alpha", "beta") if n in joints]
+    name_a, name_b = pair
+    planar = [n for n in pair if n in joints]
     for name, c in coef.items():
         if name in planar:
             continue
@@ -604,7 +634,7 @@ def coupled_motor_range(
     if any(coef.get(n, 0.0) for n in planar):
         if len(planar) < 2:
             return None
-        ja, jb = joints["alpha"], joints["beta"]
+        ja, jb = joints[name_a], joints[name_b]
         if None in (ja.min_rad, ja.max_rad, jb.min_rad, jb.max_rad):
             return None
         poly = [
@@ -620,7 +650,7 @@ def coupled_motor_range(
             poly = _clip(poly, s, -1.0, link_angle_max)
         if not poly:
             return None
-        values = [coef.get("alpha", 0.0) * a + coef.get("beta", 0.0) * b for a, b in poly]
+        values = [coef.get(name_a, 0.0) * a + coef.get(name_b, 0.0) * b for a, b in poly]
         lo, hi = lo + min(values), hi + max(values)
     return lo, hi
 
@@ -632,6 +662,7 @@ def coupled_limit_problems(
     elbow: str,
     link_angle_min: float | None,
     link_angle_max: float | None,
+    pair: tuple[str, str] = PLANAR_PAIR,
 ) -> list[tuple[str, str]]:
     """Coupled motors whose calibrated range does not cover what the jog limits allow.
 
@@ -649,7 +680,7 @@ def coupled_limit_problems(
     for name, j in maps.items():
         if not j.coupling:
             continue
-        span = coupled_motor_range(j, joints, elbow, link_angle_min, link_angle_max)
+        span = coupled_motor_range(j, joints, elbow, link_angle_min, link_angle_max, pair)
         if span is None:
             continue
         cal_lo, cal_hi = sorted(j.motor_angle_from_units(u) for u in (j.lower, j.upper))
@@ -660,7 +691,8 @@ def coupled_limit_problems(
         lo_deg, hi_deg = math.degrees(cal_lo), math.degrees(cal_hi)
         right = (math.ceil(lo_deg * 10) / 10, math.floor(hi_deg * 10) / 10)  # inward
         hw = joints[name].hardware if name in joints else {}
-        link_motor = name == "beta" and elbow == "absolute" and dict(j.coupling) == {"alpha": -1.0}
+        name_a, name_b = pair
+        link_motor = name == name_b and elbow == "absolute" and dict(j.coupling) == {name_a: -1.0}
         lo_key, hi_key = (
             ("pulse_min_us", "pulse_max_us") if units == "us" else ("raw_min", "raw_max")
         )
@@ -686,7 +718,7 @@ def coupled_limit_problems(
                 problems.append(
                     (
                         f"arm.link_angle_{end}_deg",
-                        f"joint beta's motor turns the link angle beta - alpha "
+                        f"joint {name_b}'s motor turns the link angle {name_b} - {name_a} "
                         f'(motor_angle = "relative"), and {covers}; the jog limits allow link '
                         f"angles {word_end} {allowed:.4g} deg ({now}), where the motor would "
                         f"be clamped and the arm leave the model: set "
@@ -698,9 +730,9 @@ def coupled_limit_problems(
         keys = ", ".join(f"joints.{n}.min_deg/max_deg" for n in coef if coef[n])
         formula = _formula(coef, name)
         hint = ""
-        if name == "beta" and elbow == "relative" and dict(j.coupling) == {"alpha": 1.0}:
+        if name == name_b and elbow == "relative" and dict(j.coupling) == {name_a: 1.0}:
             hint = (
-                '; or describe the arm with elbow = "absolute", where joints.beta.min_deg/'
+                f'; or describe the arm with elbow = "absolute", where joints.{name_b}.min_deg/'
                 "max_deg limit this motor's angle directly"
             )
         key = f"joints.{name}.{'motor_angle' if 'motor_angle' in hw else 'coupling'}"

@@ -19,7 +19,7 @@ from typing import Any
 
 from armjog.backends._bus import BUS_BACKEND_KEYS, BusServoBackend, BusSpec, check_bus_keys
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
-from armjog.backends.calibration import BUS_KEYS, Calibration, read_calibration
+from armjog.backends.calibration import BUS_KEYS, Calibration, pair_joints, read_calibration
 from armjog.errors import BackendError, BackendIOError
 
 X_SPEC = BusSpec(
@@ -114,7 +114,9 @@ def problems(config: Any) -> list[tuple[str, str]]:
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("id", BUS_KEYS), "dynamixel")
     out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
-    out += read_calibration(config.joints, "ticks", config.elbow, bounds=X_SPEC.raw_bounds)[1]
+    out += read_calibration(
+        config.joints, "ticks", config.elbow, bounds=X_SPEC.raw_bounds, pair=pair_joints(config)
+    )[1]
     return out
 
 

@@ -23,7 +23,7 @@ from typing import Any
 
 from armjog.backends._bus import BUS_BACKEND_KEYS, BusServoBackend, BusSpec, check_bus_keys
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
-from armjog.backends.calibration import BUS_KEYS, Calibration, read_calibration
+from armjog.backends.calibration import BUS_KEYS, Calibration, pair_joints, read_calibration
 from armjog.errors import BackendError, BackendIOError
 
 STS_SPEC = BusSpec(
@@ -163,7 +163,9 @@ def problems(config: Any) -> list[tuple[str, str]]:
         jr = KeyReader(jc.hardware, f"joints.{name}", EXTRA_JOINT_KEYS)
         jr.integer("homing_offset_raw", None, lo=-2047, hi=2047)
         out += jr.problems
-    out += read_calibration(config.joints, "ticks", config.elbow, bounds=STS_SPEC.raw_bounds)[1]
+    out += read_calibration(
+        config.joints, "ticks", config.elbow, bounds=STS_SPEC.raw_bounds, pair=pair_joints(config)
+    )[1]
     return out
 
 

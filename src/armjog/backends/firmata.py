@@ -36,7 +36,7 @@ from armjog.backends.base import (
     describe_io_error,
     import_extra,
 )
-from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
+from armjog.backends.calibration import PWM_KEYS, Calibration, pair_joints, read_calibration
 from armjog.backends.ports import port_of
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendIOError
@@ -491,9 +491,13 @@ def problems(config: Any) -> list[tuple[str, str]]:
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("pin", PWM_KEYS), "firmata")
     out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
-    out += read_calibration(config.joints, "us", config.elbow, bounds=(MIN_PULSE_US, MAX_PULSE_US))[
-        1
-    ]
+    out += read_calibration(
+        config.joints,
+        "us",
+        config.elbow,
+        bounds=(MIN_PULSE_US, MAX_PULSE_US),
+        pair=pair_joints(config),
+    )[1]
     return out
 
 

@@ -25,7 +25,7 @@ from typing import Any
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
 from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
 from armjog.backends.base import DeviceFaultError, describe_io_error, import_extra
-from armjog.backends.calibration import PWM_KEYS, Calibration, read_calibration
+from armjog.backends.calibration import PWM_KEYS, Calibration, pair_joints, read_calibration
 from armjog.backends.pose_state import PoseStateFile
 from armjog.errors import BackendError, BackendIOError
 
@@ -266,7 +266,9 @@ def problems(config: Any) -> list[tuple[str, str]]:
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("channel", PWM_KEYS), "pca9685")
     out += read_addresses(config.joints, *JOINT_ADDRESS)[1]
-    out += read_calibration(config.joints, "us", config.elbow, bounds=PULSE_BOUNDS_US)[1]
+    out += read_calibration(
+        config.joints, "us", config.elbow, bounds=PULSE_BOUNDS_US, pair=pair_joints(config)
+    )[1]
     return out
 
 

@@ -28,6 +28,7 @@ from armjog.backends.calibration import (
     JointCalibration,
     coupled_limit_problems,
     limit_problems,
+    pair_joints,
     read_calibration,
     read_joint_calibrations,
 )
@@ -98,7 +99,12 @@ def validate_backend(config: Any, kind: str | None = None) -> list[tuple[str, st
     except MissingExtraError as exc:
         found.append(("backend.kind", str(exc)))
     found += _module(kind).problems(config)
-    maps, _ = read_joint_calibrations(config.joints, UNITS[kind], config.elbow)  # type: ignore[arg-type]
+    maps, _ = read_joint_calibrations(
+        config.joints,
+        UNITS[kind],  # type: ignore[arg-type]
+        config.elbow,
+        pair=pair_joints(config),
+    )
     found += limit_problems(maps, config.joints, UNITS[kind])  # type: ignore[arg-type]
     unknown = set(getattr(config, "unknown", ()))
     coupled = {n: j for n, j in maps.items() if not _coupled_needs(j, config) & unknown}
@@ -117,6 +123,7 @@ def _coupled_problems(
         config.elbow,
         config.link_angle_min,
         config.link_angle_max,
+        pair_joints(config),
     )
 
 
@@ -124,7 +131,7 @@ def _coupled_needs(joint: JointCalibration, config: Any) -> set[str]:
     """The arm keys the range check of a coupled motor reads."""
     if not joint.coupling:
         return set()
-    names = {joint.name, *joint.coupling, "alpha", "beta"}
+    names = {joint.name, *joint.coupling, *pair_joints(config)}
     keys = {f"joints.{n}.{end}_deg" for n in names for end in ("min", "max")}
     keys |= {"arm.link_angle_min_deg", "arm.link_angle_max_deg"}
     if "motor_angle" in config.joints[joint.name].hardware:
@@ -150,7 +157,12 @@ def checks_waiting_for(config: Any, kind: str | None = None) -> dict[str, str]:
     kind = kind or config.backend.get("kind", "sim")
     if kind not in UNITS:
         return {}
-    maps, _ = read_joint_calibrations(config.joints, UNITS[kind], config.elbow)  # type: ignore[arg-type]
+    maps, _ = read_joint_calibrations(
+        config.joints,
+        UNITS[kind],  # type: ignore[arg-type]
+        config.elbow,
+        pair=pair_joints(config),
+    )
     out: dict[str, str] = {}
     unknown = set(getattr(config, "unknown", ()))
     for name, j in maps.items():
@@ -229,6 +241,7 @@ def make_backend(
         config.elbow,
         provisional=provisional,
         bounds=_bounds(kind),
+        pair=pair_joints(config),
     )
     if calibration is not None and not provisional:
         # Jog limits that would take a motor past its calibrated range, a coupled one

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from armjog.cli.calibrate.console import Console
-from armjog.cli.calibrate.lerobot import import_lerobot
+from armjog.cli.calibrate.lerobot import import_lerobot, joint_roles
 from armjog.cli.calibrate.marks import JointMarks, unit_keys
 from armjog.cli.calibrate.motion import JointMotor, MoveResult
 from armjog.config import load_config, parse_config
@@ -87,8 +87,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="JOINT=MOTOR",
-        help="which LeRobot motor drives a joint (default alpha=shoulder_lift, "
-        "beta=elbow_flex, and same-named joints)",
+        help="which LeRobot motor drives a joint (default: by the joint's role, "
+        "yaw=shoulder_pan, alpha=shoulder_lift, beta=elbow_flex, pitch=wrist_flex, "
+        "roll=wrist_roll, gripper=gripper; then same-named joints)",
     )
     p.add_argument(
         "--angle-at-homing",
@@ -97,7 +98,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="JOINT=DEG",
         help="armjog's motor angle of the joint in the pose you held when lerobot-calibrate "
         "asked for the middle of the range (that pose reads 2047 ticks); without it the "
-        "SO-101's published geometry gives alpha and beta",
+        "SO-101's published geometry (or the file's [arm.urdf.joints]) gives the yaw, "
+        "alpha, beta, pitch and roll joints",
     )
     p.set_defaults(func=run)
 
@@ -182,7 +184,7 @@ def _problems_of(text: str, source: str, kind: str) -> tuple[list[tuple[str, str
     """check-config's problems of an arm file's text for backend ``kind``, and which of
     them are jog limits reaching past a calibrated range."""
     from armjog.backends import registry
-    from armjog.backends.calibration import limit_problems, read_joint_calibrations
+    from armjog.backends.calibration import limit_problems, pair_joints, read_joint_calibrations
 
     try:
         config = parse_config(tomllib.loads(text), source)
@@ -194,7 +196,12 @@ def _problems_of(text: str, source: str, kind: str) -> tuple[list[tuple[str, str
     if kind not in registry.UNITS:
         return found, set()
     units = registry.UNITS[kind]
-    maps, _ = read_joint_calibrations(config.joints, units, config.elbow)  # type: ignore[arg-type]
+    maps, _ = read_joint_calibrations(
+        config.joints,
+        units,  # type: ignore[arg-type]
+        config.elbow,
+        pair=pair_joints(config),
+    )
     limits = limit_problems(maps, config.joints, units)  # type: ignore[arg-type]
     limits += registry._coupled_problems(maps, config, kind)
     return found, {key for key, _ in limits}
@@ -263,13 +270,16 @@ def interactive(
     backend.connect()
     updates: dict[str, dict[str, Any]] = {}
     notes: list[str] = []
+    roles = joint_roles(config)
     try:
         console.say(
             f"armjog calibrate: {kind}, joints {', '.join(names)}; 'help' lists commands; "
             "a key stops a move"
         )
         for name in names:
-            session = JointSession(backend, name, dict(config.joints[name].hardware), args, console)
+            session = JointSession(
+                backend, name, dict(config.joints[name].hardware), args, console, roles.get(name)
+            )
             result = session.run(finished=list(updates))
             if result == "quit":
                 return None, []
@@ -312,8 +322,22 @@ class RefusedError(ValueError):
     """A command that cannot be carried out as typed; the message says why."""
 
 
+#: How each joint role's angle grows, for ``check`` (armjog's conventions: x forward,
+#: y left, z up; the pair's and the pitch's angles up positive for a link pointing
+#: forward). Joints without a role (a planar arm's others) are told the pair's words.
+ANGLE_SENSE = {
+    "yaw": "Angles grow counter-clockwise seen from above: the arm swings to its left",
+    "roll": "A roll's angle grows the way the file chose (armjog sets no sense for it)",
+    "gripper": "A gripper's angle grows the way the file chose (e.g. opening)",
+}
+PAIR_SENSE = (
+    "Angles grow counterclockwise seen with the arm reaching to your right: up, for a link "
+    "pointing forward"
+)
+
+
 class JointSession:
-    """The commands for one joint."""
+    """The commands for one joint (``role``: its role on the arm, None if it has none)."""
 
     def __init__(
         self,
@@ -322,9 +346,11 @@ class JointSession:
         hardware: dict[str, Any],
         args: argparse.Namespace,
         console: Console,
+        role: str | None = None,
     ) -> None:
         self.backend = backend
         self.name = name
+        self.role = role
         self.hardware = hardware
         self.console = console
         self.speed_dps = float(args.speed_dps)
@@ -680,8 +706,7 @@ class JointSession:
         self.console.say(
             f"  check: joint {self.name} turns {CHECK_DEG:g}° the way its angle "
             f"{'grows' if grows else 'falls'} by the file (direction {self.cal.direction:+d}), "
-            "then back. Angles grow counterclockwise seen with the arm reaching to your "
-            "right: up, for a link pointing forward"
+            f"then back. {ANGLE_SENSE.get(self.role or '', PAIR_SENSE)}"
         )
         self.move(start + delta)
         answer = self.console.readline(

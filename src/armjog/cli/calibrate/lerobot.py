@@ -5,19 +5,25 @@ What the JSON says, and what armjog needs:
 
 * LeRobot's half-turn homing writes ``homing_offset`` into each servo so that the pose
   held during ``lerobot-calibrate`` reads 2047 ticks; ``range_min``/``range_max`` are
-  the travel then recorded, in those ticks. LeRobot's degrees are 0 at the *middle of
-  the recorded range* and grow with the ticks (drive_mode 0; drive_mode 1 turns them
-  round).
-* armjog's planar angles are not LeRobot's degrees: alpha is the line from the
-  shoulder_lift axis to the elbow_flex axis, measured from the forward horizontal, up
-  positive; beta (the elbow servo turns it) is the forearm's angle relative to that line.
+  the travel then recorded, in those ticks (LeRobot writes them into the servo's
+  Min/Max Position Limit too). LeRobot's degrees are 0 at the *middle of the recorded
+  range* and grow with the ticks: ``(ticks - middle) · 360 / 4095``. ``drive_mode`` does
+  not enter them (LeRobot turns only its percent scales round with it, and writes it to
+  no Feetech register), so it changes nothing of what armjog reads: ticks.
+* armjog's angles are not LeRobot's degrees: the yaw turns counter-clockwise seen from
+  above; alpha is the line from the shoulder_lift axis to the elbow_flex axis, from the
+  forward horizontal, up positive; beta (the elbow servo turns it) the forearm's angle
+  from that line; the wrist's pitch joint the tool's angle from the forearm's line.
 
 The SO-101's published URDF (TheRobotStudio's ``so101_new_calib.urdf``, the model
 LeRobot's kinematics drive with its degrees: its zero pose is LeRobot's 0° on every
-motor) gives the link between the two, :data:`SO101_PLANAR`: in that pose the
-shoulder-to-elbow line is 76.0° above the horizontal (not 90°: the upper arm is kinked
-by 14°), the forearm 73.8° below that line, and rising degrees turn both links forward
-and down, against armjog's angles (direction −1).
+motor) gives the link between the two, :data:`SO101_ANGLES`, by each motor's role: in
+that pose the shoulder-to-elbow line is 76.0° above the horizontal (not 90°: the upper
+arm is kinked by 14°), the forearm 73.8° below that line, the tool 2.2° below the
+forearm's; rising degrees turn the lift, elbow and wrist forward and down, and the pan
+clockwise seen from above: against armjog's angles (direction −1). An arm file made by
+``armjog import-urdf`` from that URDF says the same in ``[arm.urdf.joints]``, which is
+used first where it names the motor.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from armjog.backends.calibration import DEFAULT_TICKS_PER_REV
-from armjog.config import ARM_JOINTS, ArmConfig, load_config
+from armjog.config import ArmConfig, load_config
 from armjog.errors import ConfigError
 
 #: LeRobot's half-turn homing puts the pose held during calibration at this raw position.
@@ -51,35 +57,51 @@ SO10X_MOTORS = (
 )
 #: LeRobot records no range for this motor: it turns all the way round (0..4095).
 FULL_TURN_MOTOR = "wrist_roll"
-#: Which motor drives each of armjog's planar joints on an SO-10x arm.
-LEROBOT_DEFAULT_MAP = dict(zip(ARM_JOINTS, ("shoulder_lift", "elbow_flex"), strict=True))
+#: Which motor plays each of armjog's joint roles on an SO-10x arm: the joint of a role
+#: (``[arm.roles]``; alpha and beta on a planar arm) takes that motor's calibration.
+SO10X_ROLES = {
+    "yaw": "shoulder_pan",
+    "alpha": "shoulder_lift",
+    "beta": "elbow_flex",
+    "pitch": "wrist_flex",
+    "roll": "wrist_roll",
+    "gripper": "gripper",
+}
 #: Where LeRobot keeps its calibrations, under its calibration folder: ``so_follower``
 #: since LeRobot 0.4.3, ``so101_follower``/``so100_follower`` before.
 LEROBOT_ROBOT_FOLDERS = ("so_follower", "so101_follower", "so100_follower")
 
 
 @dataclass(frozen=True)
-class PlanarMotor:
-    """How one SO-101 motor's LeRobot degrees relate to armjog's angle of its joint.
+class MotorAngle:
+    """How one SO-101 motor's LeRobot degrees relate to armjog's angle of the joint of
+    ``role``: angle = ``angle_at_zero_deg`` + ``sign`` · LeRobot's degrees.
 
     Attributes:
+        role: The joint role whose angle this is (yaw, alpha, beta, pitch, roll).
         angle_at_zero_deg: armjog's motor angle at LeRobot's 0° (the URDF's zero pose).
         sign: +1 if armjog's angle grows with LeRobot's degrees, −1 if it falls.
     """
 
+    role: str
     angle_at_zero_deg: float
     sign: int
 
 
-#: The SO-101's planar motors, from its URDF's chain (``tests/test_calibrate_lerobot.py``
+#: The SO-101's motors, from its URDF's chain (``tests/test_calibrate_lerobot.py``
 #: computes them from the URDF's joint origins and axes): the shoulder_lift axis to the
 #: elbow_flex axis is (0.0280, 0.1126) m forward/up in the zero pose, 76.03° up; the
 #: elbow_flex axis to the wrist_flex axis (0.1349, 0.0052) m, 2.21° up, so 73.82° below
-#: the upper arm's line. Both joints turn about the URDF's +x: rising degrees turn the
-#: links clockwise seen with the arm reaching to the right (forward and down).
-SO101_PLANAR = {
-    "shoulder_lift": PlanarMotor(76.03, -1),
-    "elbow_flex": PlanarMotor(-73.82, -1),
+#: the upper arm's line; the tool (along the wrist_roll axis) level, 2.21° below the
+#: forearm's line. The lift, elbow and wrist turn about the URDF's +x: rising degrees turn
+#: the links clockwise seen with the arm reaching to the right (forward and down); the pan
+#: turns clockwise seen from above. The roll's angle is the URDF's.
+SO101_ANGLES = {
+    "shoulder_pan": MotorAngle("yaw", 0.0, -1),
+    "shoulder_lift": MotorAngle("alpha", 76.03, -1),
+    "elbow_flex": MotorAngle("beta", -73.82, -1),
+    "wrist_flex": MotorAngle("pitch", -2.21, -1),
+    "wrist_roll": MotorAngle("roll", 0.0, 1),
 }
 
 
@@ -204,18 +226,27 @@ def read_lerobot_json(path: Path) -> dict[str, dict[str, int]]:
     return motors
 
 
+def joint_roles(config: ArmConfig) -> dict[str, str]:
+    """``{joint: role}``: ``[arm.roles]`` of a cylindrical arm; alpha and beta of a planar
+    one."""
+    if config.spatial is None:
+        return {"alpha": "alpha", "beta": "beta"}
+    return {joint: role for role, joint in config.spatial.roles.items()}
+
+
 def _mapping(
     config: ArmConfig, motors: dict[str, dict[str, int]], maps: list[str], source: str
 ) -> dict[str, str]:
-    """``{joint: motor}``: --map, then the planar joints' SO-10x motors, then joints
+    """``{joint: motor}``: --map, then the SO-10x motor of each joint's role, then joints
     named like a motor. A joint mapped to a motor the file lacks is a problem."""
     given = _pairs(maps, "--map")
+    roles = joint_roles(config)
     mapping: dict[str, str] = {}
     for joint in config.joints:
         if joint in given:
             mapping[joint] = given[joint]
-        elif joint in LEROBOT_DEFAULT_MAP:
-            mapping[joint] = LEROBOT_DEFAULT_MAP[joint]
+        elif joint in roles:
+            mapping[joint] = SO10X_ROLES[roles[joint]]
         elif joint in motors or joint in SO10X_MOTORS:
             mapping[joint] = joint
     problems = [
@@ -242,6 +273,25 @@ def _mapping(
     if problems:
         raise ConfigError(problems, "command line")
     return mapping
+
+
+def _known_angle(
+    config: ArmConfig, joint: str, motor: str, role: str | None
+) -> tuple[float, int, str] | None:
+    """``(angle at LeRobot's 0°, direction, where from)`` of ``joint`` taking ``motor``'s
+    calibration, where it is known: from the arm file's ``[arm.urdf.joints]`` when it
+    relates the URDF joint named like the motor to this joint (LeRobot's 0° is the zero
+    of ``so101_new_calib.urdf``), else from :data:`SO101_ANGLES` when the joint plays the
+    motor's role there; None otherwise."""
+    urdf = config.spatial.urdf if config.spatial is not None else None
+    if urdf is not None and motor in urdf.joints and urdf.joints[motor].joint == joint:
+        u = urdf.joints[motor]
+        sign = 1 if u.sign > 0 else -1
+        return math.degrees(u.zero), sign, f"the arm file's [arm.urdf.joints] {motor}"
+    angle = SO101_ANGLES.get(motor)
+    if angle is not None and angle.role == role:
+        return angle.angle_at_zero_deg, angle.sign, "the SO-101's published geometry"
+    return None
 
 
 def import_lerobot(
@@ -295,24 +345,30 @@ def import_lerobot(
         raise ConfigError(problems, "command line")
 
     k_deg = DEFAULT_TICKS_PER_REV / 360.0
+    roles = joint_roles(config)
     updates: dict[str, dict[str, Any]] = {}
     notes: list[str] = []
     checks: list[str] = []
     for joint, motor in mapping.items():
         entry = motors[motor]
-        lerobot_sign = -1 if entry["drive_mode"] else 1
         middle = 0.5 * (entry["range_min"] + entry["range_max"])
-        planar = SO101_PLANAR.get(motor) if joint in ARM_JOINTS else None
-        direction = lerobot_sign * (planar.sign if planar else 1)
+        known = _known_angle(config, joint, motor, roles.get(joint))
+        direction = known[1] if known else 1
         if joint in given:
             zero = LEROBOT_HOMING_TICKS - direction * k_deg * given[joint]
-        elif planar is not None:
-            zero = middle - direction * k_deg * planar.angle_at_zero_deg
+            if known is None:
+                notes.append(
+                    f"CHECK {joint} ({motor}): its direction {direction:+d} is a guess; "
+                    f"'check' it in armjog calibrate --config {path} --joint {joint}"
+                )
+        elif known is not None:
+            at_zero, _, where = known
+            zero = middle - direction * k_deg * at_zero
+            way = "against armjog's angle" if direction < 0 else "armjog's way"
             notes.append(
-                f"{joint} ({motor}): from the SO-101's published geometry: at LeRobot's 0° "
-                f"(the middle of the recorded range, {middle:g} ticks) its motor angle is "
-                f"{planar.angle_at_zero_deg:g}°, and rising ticks turn it "
-                f"{'down' if direction < 0 else 'up'} (direction {direction:+d})"
+                f"{joint} ({motor}): from {where}: at LeRobot's 0° (the middle of the "
+                f"recorded range, {middle:g} ticks) its angle is {at_zero:g}°, and rising "
+                f"ticks turn it {way} (direction {direction:+d})"
             )
         else:
             jc = config.joints[joint]
@@ -332,8 +388,14 @@ def import_lerobot(
             "direction": direction,
             "homing_offset_raw": entry["homing_offset"],
         }
-        if joint == ARM_JOINTS[1] and motor == "elbow_flex":
+        if roles.get(joint) == "beta" and motor == "elbow_flex":
             keys["motor_angle"] = "relative"  # the SO-10x elbow servo sits at the elbow
+        if entry["drive_mode"]:
+            notes.append(
+                f"{joint} ({motor}): drive_mode {entry['drive_mode']} changes nothing here: "
+                "LeRobot turns only its percent scales round with it, not its degrees or "
+                "the servo's ticks, which are what armjog reads"
+            )
         if motor == FULL_TURN_MOTOR:
             notes.append(
                 f"CHECK {joint} ({motor}): LeRobot records no range for it (it turns all the way "
