@@ -386,29 +386,32 @@ class JogController:
         model = self.model
         q, p = self.q, self.p
         reached = model.project_reach(goal)
-        hit_reach = not np.array_equal(reached, goal)
+        hit_reach = reached.tolist() != goal.tolist()
         branch = model.branch(q) or self._singular_branch(reached, q)
         reached, target, followed = self._followable(reached, branch, dt, self._banded(q))
         ctx = StepContext(model, q, self.rate, dt, p, model.jacobian(q), branch)
         limits = (*self.limits, *extra)
         problem = build(ctx, target, metric(ctx, self._tip, self._scale[self._tip]), limits)
         sol = solver.solve(problem)
-        step, active = self._exact(ctx, problem, sol, limits)
-        step, slowed = self._tip_speed(ctx, step)
+        step, active, p_new = self._exact(ctx, problem, sol, limits)
+        step, p_new, slowed = self._tip_speed(ctx, step, p_new)
         if slowed:
             active.append("workspace.max_tip_speed_mps")
         if hit_reach and "reach" not in active:
             active.append("reach")
-        if max(float(np.max(np.abs(step))), float(np.max(np.abs(self.rate))) * dt) < JOINT_EPS:
+        if max(max(map(abs, step.tolist())), max(map(abs, self.rate.tolist())) * dt) < JOINT_EPS:
             step = np.zeros_like(step)  # arrived: hold exactly instead of dithering by ulps
+            p_new = None
         # The re-solves and the bisection for exactness, and the speed cut, put position
-        # first: say so when the step they leave breaks an acceleration row.
-        soft = ~problem.hard
-        relaxed = sol.relaxed or bool(
-            np.any(np.dot(problem.G[soft], step) > problem.h[soft] + 1e-12)
-        )
+        # first: say so when the step they leave breaks an acceleration row. (The target
+        # itself, taken as it is, keeps every row.)
+        relaxed = sol.relaxed
+        if not relaxed and (sol.solved or step is not sol.step):
+            soft = ~problem.hard
+            relaxed = bool((np.dot(problem.G[soft], step) > problem.h[soft] + 1e-12).any())
         q_new = q + step
-        p_new = model.forward(q_new)
+        if p_new is None:
+            p_new = model.forward(q_new)
         self.last_step = p_new - p
         if not followed:
             active.append("joint_rate")
@@ -553,21 +556,24 @@ class JogController:
         problem: Problem,
         sol: solver.Solution,
         limits: Sequence[Limit],
-    ) -> tuple[Array, list[str]]:
+    ) -> tuple[Array, list[str], Array | None]:
         """The solution's step, solved again with tightened rows while it breaks a limit
         exactly (the Cartesian rows are first-order: the pose may dip past by the
         second-order term); shortened by bisection toward 0 if that does not settle.
-        Returns the step and the active limits' keys."""
+        Returns the step, the active limits' keys and the task point it reaches (None
+        when not worked out)."""
         step, active = sol.step, list(sol.active)
         checked = [(i, lim) for i, lim in enumerate(limits) if not lim.linear]
         model = ctx.model
+        if not checked:
+            return step, active, None
         for _ in range(RESOLVES):
             q_new = ctx.q + step
             p_new = model.forward(q_new)
             bad = [(i, lim.step_excess(ctx, q_new, p_new)) for i, lim in checked]
             bad = [(i, ex) for i, ex in bad if ex > 0.0]
             if not bad:
-                return step, active
+                return step, active, p_new
             h = problem.h.copy()
             for i, ex in bad:
                 # the row's first-order motion must make up what the pose overshot
@@ -586,19 +592,25 @@ class JogController:
                 lo = mid
             else:
                 hi = mid
-        return lo * step, active
+        return lo * step, active, None
 
-    def _tip_speed(self, ctx: StepContext, step: Array) -> tuple[Array, bool]:
-        """The step shortened until the tool point's chord is within the speed limit."""
+    def _tip_speed(
+        self, ctx: StepContext, step: Array, p_new: Array | None
+    ) -> tuple[Array, Array | None, bool]:
+        """The step shortened until the tool point's chord is within the speed limit;
+        the task point it reaches (``p_new``: that of ``step``, if known)."""
         limit = self.v_max * ctx.dt * (1.0 + 1e-9)
         slowed = False
         for _ in range(3):
-            chord = _norm((self.model.forward(ctx.q + step) - ctx.p)[self._tip])
+            if p_new is None:
+                p_new = self.model.forward(ctx.q + step)
+            chord = _norm((p_new - ctx.p)[self._tip])
             if chord <= limit:
                 break
             step = step * (self.v_max * ctx.dt / chord)
+            p_new = None
             slowed = True
-        return step, slowed
+        return step, p_new, slowed
 
 
 def _norm(v: Array) -> float:

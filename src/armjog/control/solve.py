@@ -40,14 +40,14 @@ class Solution:
 
 def keeps(problem: Problem, step: Array, tol: float = ROW_TOL) -> bool:
     """Whether ``step`` keeps every row of the problem."""
-    return bool(np.all(np.dot(problem.G, step) <= problem.h + tol))
+    return bool((np.dot(problem.G, step) <= problem.h + tol).all())
 
 
 def solve(problem: Problem) -> Solution:
     """The step closest to the target in the problem's metric that keeps its rows."""
     if keeps(problem, problem.target):
         return Solution(problem.target, (), False, False)
-    step, lam = _qp(problem, np.ones(len(problem.h), dtype=bool))
+    step, lam = _qp(problem, None)
     relaxed = False
     if step is None:
         relaxed = True
@@ -57,17 +57,31 @@ def solve(problem: Problem) -> Solution:
     return Solution(step, _names(problem, lam > 0.0), relaxed, True)
 
 
-def _qp(problem: Problem, rows: np.ndarray) -> tuple[Array | None, np.ndarray]:
+def _qp(problem: Problem, rows: np.ndarray | None) -> tuple[Array | None, np.ndarray]:
+    """DAQP on the problem's rows (``rows``: a mask of those to keep; None: all)."""
     W = problem.W
-    G, h = problem.G[rows], problem.h[rows]
+    G, h = (problem.G, problem.h) if rows is None else (problem.G[rows], problem.h[rows])
     x, _, exitflag, info = daqp.solve(
-        W, -np.dot(W, problem.target), G, h, np.full(len(h), _NO_LOWER), primal_tol=PRIMAL_TOL
+        W, -np.dot(W, problem.target), G, h, _no_lower(len(h)), primal_tol=PRIMAL_TOL
     )
     if exitflag < 1:
         return None, np.zeros(len(problem.h))
+    if rows is None:
+        return np.asarray(x, dtype=float), np.asarray(info["lam"])
     lam = np.zeros(len(problem.h))
     lam[np.flatnonzero(rows)] = info["lam"]
     return np.asarray(x, dtype=float), lam
+
+
+_LOWER: dict[int, np.ndarray] = {}
+
+
+def _no_lower(m: int) -> np.ndarray:
+    """No lower bounds on m rows (shared: DAQP does not write its inputs)."""
+    lower = _LOWER.get(m)
+    if lower is None:
+        lower = _LOWER[m] = np.full(m, _NO_LOWER)
+    return lower
 
 
 def _names(problem: Problem, mask: np.ndarray) -> tuple[str, ...]:

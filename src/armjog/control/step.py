@@ -18,6 +18,7 @@ back against the target to first order: ⟨Δq, Δq*⟩_W ≥ ‖Δq‖²_W.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -52,15 +53,23 @@ def metric(ctx: StepContext, task_rows: Sequence[int], scale: Array) -> Array:
     """W = JₜᵀJₜ + μ·I for the task rows ``task_rows`` (each scaled by ``scale``)."""
     jt = ctx.jac[list(task_rows)] * scale[:, None]
     w = np.dot(jt.T, jt)
-    w.flat[:: len(ctx.q) + 1] += (NULL_WEIGHT * ctx.model.reach) ** 2
+    w += _null_weight(len(ctx.q), ctx.model.reach)
     return w
+
+
+@functools.lru_cache(maxsize=16)
+def _null_weight(n: int, reach: float) -> Array:
+    """μ·I (n × n), read-only."""
+    mu = np.eye(n) * (NULL_WEIGHT * reach) ** 2
+    mu.flags.writeable = False
+    return mu
 
 
 def build(ctx: StepContext, target: Array, W: Array, limits: Sequence[Limit]) -> Problem:
     """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q + target``."""
     gs: list[Array] = []
     hs: list[Array] = []
-    keys: list[str] = []
+    keys: tuple[str, ...] = ()
     owner: list[int] = []
     hard: list[bool] = []
     for i, limit in enumerate(limits):
@@ -69,12 +78,23 @@ def build(ctx: StepContext, target: Array, W: Array, limits: Sequence[Limit]) ->
             continue
         gs.append(c.G)
         hs.append(c.h)
-        keys.extend(c.keys)
-        owner.extend([i] * len(c.keys))
-        hard.extend([limit.hard] * len(c.keys))
-    n = len(ctx.q)
-    G = np.concatenate(gs, axis=0) if gs else np.zeros((0, n))
-    h = np.concatenate(hs) if hs else np.zeros(0)
+        keys += c.keys
+        m = len(c.keys)
+        owner += [i] * m
+        hard += [limit.hard] * m
+    if not gs:
+        n = len(ctx.q)
+        return Problem(target, W, np.zeros((0, n)), np.zeros(0), (), _EMPTY_INT, _EMPTY_BOOL)
     return Problem(
-        target, W, G, h, tuple(keys), np.array(owner, dtype=int), np.array(hard, dtype=bool)
+        target,
+        W,
+        np.concatenate(gs),
+        np.concatenate(hs),
+        keys,
+        np.array(owner),
+        np.array(hard),
     )
+
+
+_EMPTY_INT = np.zeros(0, dtype=int)
+_EMPTY_BOOL = np.zeros(0, dtype=bool)

@@ -53,8 +53,9 @@ class PlanarModel:
 
     def forward(self, q: Vector) -> Vector:
         """(x, y) = (ℓ1 cos α + ℓ2 cos β_abs, ℓ1 sin α + ℓ2 sin β_abs), m."""
-        a = float(q[0])
-        b = self.beta_abs(q)
+        a, b = q.tolist()
+        if self.relative:
+            b = a + b
         return np.array(
             (
                 self.l1 * math.cos(a) + self.l2 * math.cos(b),
@@ -65,8 +66,9 @@ class PlanarModel:
     def jacobian(self, q: Vector) -> Vector:
         """∂(x, y)/∂(α, β): [[−ℓ1 sin α, −ℓ2 sin β], [ℓ1 cos α, ℓ2 cos β]] (absolute),
         times [[1, 0], [1, 1]] for a relative elbow."""
-        a = float(q[0])
-        b = self.beta_abs(q)
+        a, b = q.tolist()
+        if self.relative:
+            b = a + b
         j01, j11 = -self.l2 * math.sin(b), self.l2 * math.cos(b)
         j00, j10 = -self.l1 * math.sin(a), self.l1 * math.cos(a)
         if self.relative:
@@ -106,23 +108,28 @@ class PlanarModel:
     # ------------------------------------------------------------------ inverse
     def project_reach(self, p: Vector) -> Vector:
         """The nearest point of the annulus |ℓ1 − ℓ2| ≤ r ≤ ℓ1 + ℓ2 (p itself inside)."""
-        x, y = float(p[0]), float(p[1])
+        x, y = p.tolist()
+        nx, ny = self._project(x, y)
+        return p if nx == x and ny == y else np.array((nx, ny))
+
+    def _project(self, x: float, y: float) -> tuple[float, float]:
         r = math.hypot(x, y)
         if r > self.reach:
-            return np.array((x * self.reach / r, y * self.reach / r))
+            return x * self.reach / r, y * self.reach / r
         if r <= self.inner_reach:
             if r == 0.0:
-                return np.array((self.inner_reach, 0.0))
-            return np.array((x * self.inner_reach / r, y * self.inner_reach / r))
-        return p
+                return self.inner_reach, 0.0
+            return x * self.inner_reach / r, y * self.inner_reach / r
+        return x, y
 
     def inverse(self, p: Vector, branch: float, near: Vector) -> Vector:
         """(α, β) putting the tip at p on elbow branch ``branch`` (the sign of
         sin(β_abs − α)), each angle unwrapped to lie closest to ``near``; a p outside
         the annulus is taken at its nearest point of it (:meth:`project_reach`)."""
-        x, y = (float(v) for v in self.project_reach(p))
+        x, y = self._project(*p.tolist())
         a, b = self.arm.inverse(x, y, branch if branch != 0.0 else -1.0)
-        return np.array((unwrap_near(a, float(near[0])), unwrap_near(b, float(near[1]))))
+        a0, b0 = near.tolist()
+        return np.array((a + TAU * round((a0 - a) / TAU), b + TAU * round((b0 - b) / TAU)))
 
     def inverse_many(self, p: NDArray[np.float64], branch: float) -> NDArray[np.float64]:
         """:meth:`inverse` of many points at once, p of shape (n, 2): (α, β) per row on

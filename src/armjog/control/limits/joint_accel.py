@@ -22,9 +22,13 @@ class JointAccel(Limit):
         self._keys = tuple(f"joints.{n}.max_accel_dps2" for n in names) * 2
         n = len(names)
         self._g = np.vstack((np.eye(n), -np.eye(n)))
+        self._room: dict[float, np.ndarray] = {}  # by Δt: a_i·Δt², twice
 
     def constraint(self, ctx: StepContext) -> Constraint:
         dt = ctx.dt
-        now = ctx.rate * dt
-        room = self.max_accel * dt * dt
-        return Constraint(self._g, np.concatenate((now + room, room - now)), self._keys)
+        room = self._room.get(dt)
+        if room is None:
+            one = self.max_accel * dt * dt
+            room = self._room[dt] = np.concatenate((one, one))
+        # (now + room, room − now) with now = q̇·Δt, the last step
+        return Constraint(self._g, np.dot(self._g, ctx.rate * dt) + room, self._keys)

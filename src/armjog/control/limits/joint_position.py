@@ -12,6 +12,7 @@ from armjog.control.limits.limit import (
     Constraint,
     Limit,
     StepContext,
+    braking_distance,
     braking_speed,
 )
 from armjog.core.model import ArmModel
@@ -48,14 +49,17 @@ class JointPosition(Limit):
         for i, (v, (lo, hi, a), m) in enumerate(
             zip(ctx.q.tolist(), self._bounds, self.max_rate, strict=True)
         ):
-            up = braking_speed(hi - v, a, dt)
-            if up < m:
-                rows.append(i)
-                h.append(dt * up)
-            down = braking_speed(v - lo, a, dt)
-            if down < m:
-                rows.append(n + i)
-                h.append(dt * down)
+            far = braking_distance(m, a, dt)  # from here on the braking speed is over m
+            if hi - v < far:
+                up = braking_speed(hi - v, a, dt)
+                if up < m:
+                    rows.append(i)
+                    h.append(dt * up)
+            if v - lo < far:
+                down = braking_speed(v - lo, a, dt)
+                if down < m:
+                    rows.append(n + i)
+                    h.append(dt * down)
         if not rows:
             return None
         return Constraint(self._g[rows], np.array(h), tuple(self._keys[r] for r in rows))

@@ -16,7 +16,11 @@ class JointRate(Limit):
         self._keys = tuple(f"joints.{n}.max_rate_dps" for n in names) * 2
         n = len(names)
         self._g = np.vstack((np.eye(n), -np.eye(n)))
+        self._rows: dict[float, Constraint] = {}  # by Δt: the rows do not change
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        h = ctx.dt * self.max_rate
-        return Constraint(self._g, np.concatenate((h, h)), self._keys)
+        rows = self._rows.get(ctx.dt)
+        if rows is None:
+            h = ctx.dt * self.max_rate
+            rows = self._rows[ctx.dt] = Constraint(self._g, np.concatenate((h, h)), self._keys)
+        return rows

@@ -17,6 +17,7 @@ distance left, so the arm arrives at rest with every deceleration within its lim
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -68,6 +69,15 @@ def stopping_distance(speed: float, accel: float, dt: float) -> float:
         return 0.0
     n = int(speed / u)
     return dt * (n * speed - u * n * (n + 1) / 2.0)
+
+
+@functools.lru_cache(maxsize=256)
+def braking_distance(speed: float, accel: float, dt: float) -> float:
+    """A distance from which on :func:`braking_speed` is over ``speed``: a hair more
+    than ``stopping_distance(speed) + speed·Δt``, the distance whose braking speed is
+    ``speed`` (braking_speed grows with the distance). Lets a limit far from binding
+    skip its rows without working out the braking speed."""
+    return (stopping_distance(speed, accel, dt) + speed * dt) * (1.0 + 1e-9) + 1e-300
 
 
 class StepContext(NamedTuple):
@@ -150,6 +160,8 @@ def wall_rows(
     None where that speed is over twice ``speed`` (the tip's speed limit): the row
     cannot bind this tick."""
     distance = side * (bound - float(ctx.p[axis]))
+    if distance >= braking_distance(2.0 * speed, accel, ctx.dt):
+        return None
     v = braking_speed(distance, accel, ctx.dt)
     if v > 2.0 * speed:
         return None

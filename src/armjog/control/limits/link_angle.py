@@ -32,22 +32,22 @@ class LinkAngle(Limit):
     ) -> None:
         self.c = np.asarray(coefficients, dtype=float)
         self.lo, self.hi, self.accel = lo, hi, accel
+        rows = ([self.c] if hi is not None else []) + ([-self.c] if lo is not None else [])
+        self._g = np.vstack(rows) if rows else np.zeros((0, len(self.c)))
 
     def value(self, q: Array) -> float:
         return float(np.dot(self.c, q))
 
     def constraint(self, ctx: StepContext) -> Constraint:
         d = self.value(ctx.q)
-        rows, h, keys = [], [], []
+        h, keys = [], []
         if self.hi is not None:
-            rows.append(self.c)
             h.append(ctx.dt * braking_speed(self.hi - d, self.accel, ctx.dt))
             keys.append("arm.link_angle_max_deg")
         if self.lo is not None:
-            rows.append(-self.c)
             h.append(ctx.dt * braking_speed(d - self.lo, self.accel, ctx.dt))
             keys.append("arm.link_angle_min_deg")
-        return Constraint(np.vstack(rows), np.array(h), tuple(keys))
+        return Constraint(self._g, np.array(h), tuple(keys))
 
     def excess(self, model: ArmModel, q: Array, p: Array) -> float:
         d = self.value(q)

@@ -41,6 +41,7 @@ class MotorRange(Limit):
         self.key = keys[0]
         self.c = np.asarray(coefficients, dtype=float)
         self.lo, self.hi, self.accel = lo, hi, accel
+        self._g = np.vstack((self.c, -self.c))
 
     def constraint(self, ctx: StepContext) -> Constraint:
         m = float(np.dot(self.c, ctx.q))
@@ -48,7 +49,7 @@ class MotorRange(Limit):
             ctx.dt * braking_speed(self.hi - m, self.accel, ctx.dt),
             ctx.dt * braking_speed(m - self.lo, self.accel, ctx.dt),
         )
-        return Constraint(np.vstack((self.c, -self.c)), np.array(h), (self.keys[1], self.keys[0]))
+        return Constraint(self._g, np.array(h), (self.keys[1], self.keys[0]))
 
     def breach_key(self, model: ArmModel, q: Array) -> str:
         m = float(np.dot(self.c, q))

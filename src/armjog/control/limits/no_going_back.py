@@ -30,11 +30,14 @@ class NoGoingBack(Limit):
     def __init__(self, axes: tuple[int, ...], direction: Array) -> None:
         self.axes = list(axes)
         self.u = np.asarray(direction, dtype=float)
+        # the tip's rows: a slice when they lead the task point (they do on every model)
+        lead = self.axes == list(range(len(self.axes)))
+        self._rows = slice(0, len(self.axes)) if lead else self.axes
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        g = -np.dot(self.u, ctx.jac[self.axes])
+        g = -np.dot(self.u, ctx.jac[self._rows])
         return Constraint(g[None, :], np.zeros(1), (self.key,))
 
     def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
-        back = -float(np.dot(self.u, p_new[self.axes] - ctx.p[self.axes]))
+        back = -float(np.dot(self.u, p_new[self._rows] - ctx.p[self._rows]))
         return back - SLACK * ctx.model.reach

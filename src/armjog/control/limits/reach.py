@@ -26,16 +26,18 @@ class Reach(Limit):
 
     def __init__(self, accel: float) -> None:
         self.accel = accel
+        self._g: dict[float, np.ndarray] = {}  # the rows' G by branch
 
     def constraint(self, ctx: StepContext) -> Constraint:
         c = ctx.model.pair_angle
         s = ctx.branch
+        g = self._g.get(s)
+        if g is None:
+            g = self._g[s] = np.vstack((-s * c, s * c))
         sd = math.remainder(s * float(np.dot(c, ctx.q)), 2.0 * math.pi)  # s·d in [−π, π]
         if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
             sd = math.pi if sd < -0.5 * math.pi else 0.0
         dt = ctx.dt
         to_straight = dt * braking_speed(sd, self.accel, dt)
         to_folded = dt * braking_speed(math.pi - sd, self.accel, dt)
-        return Constraint(
-            np.vstack((-s * c, s * c)), np.array((to_straight, to_folded)), (self.key, self.key)
-        )
+        return Constraint(g, np.array((to_straight, to_folded)), (self.key, self.key))
