@@ -204,6 +204,13 @@ class JogController:
         self._position = [
             lim for lim in self.limits if not isinstance(lim, (JointRate, JointAccel))
         ]
+        self._rate_list = np.asarray(s.max_rate, dtype=float).tolist()
+        self._accel_list = np.asarray(s.max_accel, dtype=float).tolist()
+        joints = self.limits[0] if self.limits else None
+        #: The joints' ranges (lo, hi lists, rad), when the first limit is theirs.
+        self._range = (
+            (joints.lo.tolist(), joints.hi.tolist()) if isinstance(joints, JointPosition) else None
+        )
         self.relaxed_ticks = 0
         self.band = s.singular_band
         #: The share of the reference's step the joints could follow last tick.
@@ -469,23 +476,20 @@ class JogController:
         full_step = model.inverse(goal, branch, q) - q
         if not banded:
             return goal, full_step, True
-        lo = np.maximum(-self.max_rate * dt, (self.rate - self.max_accel * dt) * dt)
-        hi = np.minimum(self.max_rate * dt, (self.rate + self.max_accel * dt) * dt)
-        joints = self.limits[0]
-        if isinstance(joints, JointPosition):
-            lo = np.maximum(lo, joints.lo - q)
-            hi = np.minimum(hi, joints.hi - q)
+        box = self._step_box(dt)
 
         def fits(step: Array) -> bool:
-            return bool(np.all(step >= lo - 1e-15) and np.all(step <= hi + 1e-15))
+            pairs = zip(step.tolist(), box, strict=True)
+            return all(lo - 1e-15 <= s <= hi + 1e-15 for s, (lo, hi) in pairs)
 
         if fits(full_step):
             self._follow = 1.0
             return goal, full_step, True
         # From a little above the last tick's share (it changes slowly), then halving.
         f_bad, f, found = 1.0, min(0.5, 4.0 * self._follow), None
+        to_goal = goal - p
         for _ in range(FOLLOW_HALVINGS):
-            point = p + f * (goal - p)
+            point = p + f * to_goal
             step = model.inverse(point, branch, q) - q
             if fits(step):
                 found = (f, point, step)
@@ -497,7 +501,7 @@ class JogController:
         f_ok, point, step = found
         for _ in range(FOLLOW_BISECTIONS):
             mid = 0.5 * (f_ok + f_bad)
-            mid_point = p + mid * (goal - p)
+            mid_point = p + mid * to_goal
             mid_step = model.inverse(mid_point, branch, q) - q
             if fits(mid_step):
                 f_ok, point, step = mid, mid_point, mid_step
@@ -506,20 +510,37 @@ class JogController:
         self._follow = f_ok
         return point, step, False
 
+    def _step_box(self, dt: float) -> list[tuple[float, float]]:
+        """Each joint's (lo, hi) step this tick (rad) within its rate, acceleration and
+        range: what the joints can follow."""
+        rates = self.rate.tolist()
+        boxes = []
+        for i, (m, a, r) in enumerate(zip(self._rate_list, self._accel_list, rates, strict=True)):
+            lo = max(-m * dt, (r - a * dt) * dt)
+            hi = min(m * dt, (r + a * dt) * dt)
+            if self._range is not None:
+                q = float(self.q[i])
+                lo = max(lo, self._range[0][i] - q)
+                hi = min(hi, self._range[1][i] - q)
+            boxes.append((lo, hi))
+        return boxes
+
     def _singular_branch(self, goal: Array, q: Array) -> float:
         """The branch to leave a straight or folded pose on: the arm file's
         ``elbow_preference``, unless a joint on its stop keeps the elbow from bending
         that way and the other way is free."""
         preferred = self.model.preferred_branch(goal, self.settings.elbow_preference)
-        joints = self.limits[0]
-        if not isinstance(joints, JointPosition):
+        if self._range is None:
             return preferred
+        lo, hi = self._range
+        now = q.tolist()
 
         def blocked(branch: float) -> bool:
-            step = self.model.inverse(goal, branch, q) - q
-            at_hi = (q >= joints.hi - 1e-9) & (step > 0.0)
-            at_lo = (q <= joints.lo + 1e-9) & (step < 0.0)
-            return bool(np.any(at_hi | at_lo))
+            step = (self.model.inverse(goal, branch, q) - q).tolist()
+            return any(
+                (v >= h - 1e-9 and s > 0.0) or (v <= low + 1e-9 and s < 0.0)
+                for v, s, low, h in zip(now, step, lo, hi, strict=True)
+            )
 
         if blocked(preferred) and not blocked(-preferred):
             return -preferred

@@ -85,9 +85,5 @@ def _no_lower(m: int) -> np.ndarray:
 
 
 def _names(problem: Problem, mask: np.ndarray) -> tuple[str, ...]:
-    out: list[str] = []
-    for i in np.flatnonzero(mask):
-        key = problem.keys[i]
-        if key not in out:
-            out.append(key)
-    return tuple(out)
+    """The keys of the rows in ``mask``, in row order, each once."""
+    return tuple(dict.fromkeys(k for k, on in zip(problem.keys, mask.tolist(), strict=True) if on))

@@ -20,6 +20,9 @@ from armjog.control.limits.limit import Array, Constraint, Limit, StepContext
 SLACK = 1e-7
 
 
+_LEADING = tuple(range(8))
+
+
 class NoGoingBack(Limit):
     """The tip's step along the unit command direction ``direction`` (task axes
     ``axes``) is ≥ 0."""
@@ -28,11 +31,12 @@ class NoGoingBack(Limit):
     linear = False
 
     def __init__(self, axes: tuple[int, ...], direction: Array) -> None:
+        """``direction``: a unit float array over ``axes`` (not copied)."""
         self.axes = list(axes)
-        self.u = np.asarray(direction, dtype=float)
+        self.u = direction
         # the tip's rows: a slice when they lead the task point (they do on every model)
-        lead = self.axes == list(range(len(self.axes)))
-        self._rows = slice(0, len(self.axes)) if lead else self.axes
+        lead = tuple(axes) == _LEADING[: len(axes)]
+        self._rows: slice | list[int] = slice(0, len(axes)) if lead else self.axes
 
     def constraint(self, ctx: StepContext) -> Constraint:
         g = -np.dot(self.u, ctx.jac[self._rows])
