@@ -68,7 +68,8 @@ def test_the_3d_view_draws_the_arm_where_the_loop_says_and_follows_it(
 def test_orbit_and_the_view_buttons_move_the_camera(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
-    p = new_page(browser, pages).open(server.url)
+    page = new_page(browser, pages, has_touch=True)
+    p = page.open(server.url)
     p.click("#view-3d")
     open_3d(p)
     box = p.locator("#workspace3d").bounding_box()
@@ -80,6 +81,17 @@ def test_orbit_and_the_view_buttons_move_the_camera(
     p.mouse.up()
     after = camera_direction(p)
     assert math.dist(before, after) > 0.2, (before, after)
+    # A finger: real touch events through the DevTools protocol, dragged left.
+    cdp = page.context.new_cdp_session(p)
+    cdp.send(
+        "Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": [{"x": cx, "y": cy}]}
+    )
+    for k in range(1, 6):
+        point = {"x": cx - 40 * k, "y": cy}
+        cdp.send("Input.dispatchTouchEvent", {"type": "touchMove", "touchPoints": [point]})
+    cdp.send("Input.dispatchTouchEvent", {"type": "touchEnd", "touchPoints": []})
+    touched = camera_direction(p)
+    assert math.dist(after, touched) > 0.2, (after, touched)
     shot = snapshot(p)
     distance = (
         "() => { const v = window.armjog.view3d;"

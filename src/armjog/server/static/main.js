@@ -325,7 +325,8 @@ if (hasPitch) {
 function gamepadPress(action) {
   if (action === "home") {
     if (target.kind === "home" && target.ready) goToTarget();
-    else target.home();
+    else if (target.kind !== "home" || (target.preview && !target.preview.ok)) target.home();
+    // (else the move home is being planned: the press waits for it)
   } else if (action === "open" || action === "close") gripper(action);
   else stepSpeed(action === "faster" ? 1 : -1);
 }

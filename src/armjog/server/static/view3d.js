@@ -190,6 +190,7 @@ export class WorkspaceView3D {
     this.canvas = canvas;
     this.arm = info.arm;
     this.shape = new ArmShape(info.arm);
+    this.bounds = info.workspace ? info.workspace.bounds : null;
     this.telemetry = null;
     this.trail = [];
     this.overlays = {};
@@ -212,6 +213,9 @@ export class WorkspaceView3D {
     this.controls.enableDamping = false;
     this.controls.addEventListener("change", () => {
       this.dirty = true;
+    });
+    this.controls.addEventListener("start", () => {
+      this.userMoved = true;
     });
     this.scene.add(new THREE.HemisphereLight(0xe2e8f0, 0x1e293b, 1.6));
     const sun = new THREE.DirectionalLight(0xffffff, 1.6);
@@ -241,7 +245,14 @@ export class WorkspaceView3D {
   extent() {
     const s = this.shape;
     const r = s.reach + Math.abs(s.shoulderRadial);
-    if (!s.spatial) return { min: new THREE.Vector3(-r, -0.02, -r), max: new THREE.Vector3(r, 0.02, r) };
+    if (!s.spatial) {
+      // The flat drawing's bounds (the reach cut by the floor and the box), stood up.
+      const b = this.bounds || { x_min: -r, x_max: r, y_min: -r, y_max: r };
+      return {
+        min: new THREE.Vector3(Math.min(b.x_min, 0), -0.02, Math.min(b.y_min, 0)),
+        max: new THREE.Vector3(Math.max(b.x_max, 0), 0.02, Math.max(b.y_max, 0)),
+      };
+    }
     const min = new THREE.Vector3(-r, -r, Math.min(0, s.shoulderHeight - s.reach));
     const max = new THREE.Vector3(r, r, s.shoulderHeight + s.reach);
     const box = this.arm.box;
@@ -261,10 +272,10 @@ export class WorkspaceView3D {
     this.span = span;
     const floorZ = arm.floor_m ?? null;
     // The ground grid: on the floor of a spatial arm (at z = 0 without one), through
-    // the base of a planar one, 2 cm squares.
+    // the base of a planar one, 5 cm squares.
     const groundZ = s.spatial ? Math.min(0, floorZ ?? 0) : 0;
-    const size = Math.ceil(span / 0.02) * 0.02 * 1.2;
-    const grid = new THREE.GridHelper(size, Math.round(size / 0.02), COLORS.gridCentre, COLORS.grid);
+    const size = Math.ceil((span * 1.2) / 0.05) * 0.05;
+    const grid = new THREE.GridHelper(size, Math.round(size / 0.05), COLORS.gridCentre, COLORS.grid);
     grid.rotation.x = Math.PI / 2; // GridHelper lies in x-z: stand it in x-y
     grid.position.z = groundZ;
     if (!s.spatial) grid.visible = false;
@@ -332,7 +343,7 @@ export class WorkspaceView3D {
   buildArm() {
     const s = this.shape;
     const r = Math.max(0.004, s.reach * 0.03); // the links' radius
-    const mat = (color) => new THREE.MeshStandardMaterial({ color, roughness: 0.55, metalness: 0.15 });
+    const mat = (color) => new THREE.MeshLambertMaterial({ color });
     this.group = new THREE.Group();
     this.group.name = "arm";
     const base = new THREE.Mesh(new THREE.CylinderGeometry(r * 3, r * 3.6, r * 2, 32), mat(COLORS.base));
@@ -385,9 +396,14 @@ export class WorkspaceView3D {
   setView(name) {
     const s = this.shape;
     const { min, max } = this.extent();
+    if (s.spatial) {
+      // Frame where the tool goes most: out to 0.8 of the reach and up to the shoulder
+      // plus 0.6 of it (the box and the keep-out may reach beyond the frame).
+      const r = 0.8 * (s.reach + Math.abs(s.shoulderRadial));
+      min.max(new THREE.Vector3(-r, -r, -Infinity));
+      max.min(new THREE.Vector3(r, r, s.shoulderHeight + 0.6 * s.reach));
+    }
     const centre = min.clone().add(max).multiplyScalar(0.5);
-    if (s.spatial) centre.z = Math.max(centre.z, s.shoulderHeight * 0.8);
-    const distance = this.span * 1.55;
     const directions = {
       perspective: new THREE.Vector3(1.0, -1.3, 0.85),
       top: new THREE.Vector3(0.0001, 0, 1),
@@ -396,11 +412,36 @@ export class WorkspaceView3D {
     };
     if (!s.spatial) directions.perspective = new THREE.Vector3(0.35, -1.2, 0.45);
     const d = (directions[name] || directions.perspective).normalize();
+    const distance = this.fitDistance(min, max, centre, d);
     this.camera.position.copy(centre).addScaledVector(d, distance);
     this.controls.target.copy(centre);
     this.controls.update();
     this.viewName = name;
+    this.userMoved = false;
     this.dirty = true;
+  }
+
+  /** How far from `centre` along `d` the camera must be for the box [min, max] to fit
+   * the view (with 5% to spare). */
+  fitDistance(min, max, centre, d) {
+    const worldUp = new THREE.Vector3(0, 0, 1);
+    const right = new THREE.Vector3().crossVectors(d, worldUp);
+    if (right.lengthSq() < 1e-12) right.set(0, -1, 0);
+    right.normalize();
+    const up = new THREE.Vector3().crossVectors(right, d).normalize();
+    const tv = Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    const th = tv * Math.max(0.2, this.camera.aspect);
+    let distance = 0;
+    for (const x of [min.x, max.x]) {
+      for (const y of [min.y, max.y]) {
+        for (const z of [min.z, max.z]) {
+          const v = new THREE.Vector3(x, y, z).sub(centre);
+          const need = v.dot(d) + Math.max(Math.abs(v.dot(up)) / tv, Math.abs(v.dot(right)) / th);
+          distance = Math.max(distance, need);
+        }
+      }
+    }
+    return 1.05 * distance;
   }
 
   resize() {
@@ -411,6 +452,8 @@ export class WorkspaceView3D {
     this.renderer.setSize(w, h, false);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    // A new shape: frame the view again, unless the user has moved it since.
+    if (this.viewName && !this.userMoved) this.setView(this.viewName);
     this.dirty = true;
   }
 
