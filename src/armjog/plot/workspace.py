@@ -1,9 +1,9 @@
 r"""The reachable workspace under every limit, coloured by manipulability.
 
 A point (x, y) is reachable on elbow branch σ if the inverse kinematics on that branch
-(:meth:`armjog.moves.limits.PoseLimits.inverse`), shifted by any whole turns of α and β,
-satisfies the joint, link-angle, floor and box limits. Manipulability depends only on
-the distance r from the base:
+(the model's closed form, ``PlanarModel.inverse_many``), shifted by any whole turns of α
+and β, is within every limit the controller enforces (each limit's ``excess_many``).
+Manipulability depends only on the distance r from the base:
 
     |sin(β − α)| = √(1 − c²),   c = (r² − ℓ1² − ℓ2²) / (2 ℓ1 ℓ2),
 
@@ -12,6 +12,7 @@ the distance r from the base:
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armjog.config import ArmConfig
-from armjog.moves.limits import OK, PoseLimits
+from armjog.control.settings import jog_settings
+from armjog.moves.reach import pose_limits
 from armjog.plot._mpl import check_output, pyplot, save
 
 TAU = 2.0 * math.pi
@@ -76,22 +78,25 @@ def reachable_grid(
     ys = np.linspace(y0, y1, ny)
     gx, gy = np.meshgrid(xs, ys)
     xy = np.stack([gx.ravel(), gy.ravel()], axis=-1)
-    lim = PoseLimits(config)
-    l1, l2 = lim.l1, lim.l2
+    settings = jog_settings(config)
+    model = settings.model
+    limits = pose_limits(settings)
+    l1, l2 = config.l1, config.l2
     c = (np.sum(xy * xy, axis=1) - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     inside = np.abs(c) <= 1.0
     manip = np.where(inside, np.sqrt(np.clip(1.0 - c * c, 0.0, 1.0)), np.nan)
     masks = []
     for sign in (1.0, -1.0):
-        d = sign * np.arccos(np.clip(c, -1.0, 1.0))
-        alpha = np.arctan2(xy[:, 1], xy[:, 0]) - np.arctan2(l2 * np.sin(d), l1 + l2 * np.cos(d))
-        beta = d if lim.relative else alpha + d
+        q = model.inverse_many(xy, sign)  # type: ignore[attr-defined]
+        reached = np.isfinite(q).all(axis=1)
+        q = np.where(reached[:, None], q, 0.0)
         ok = np.zeros(len(xy), dtype=bool)
-        for ka in (-1, 0, 1):
-            for kb in (-1, 0, 1):
-                a = alpha + TAU * ka
-                b = beta + TAU * kb
-                ok |= lim.violations(a, b, xy) == OK
+        for turns in itertools.product((-1, 0, 1), repeat=q.shape[1]):
+            shifted = q + TAU * np.asarray(turns, dtype=float)
+            good = reached.copy()
+            for lim in limits:
+                good &= lim.excess_many(model, shifted, xy) <= 1e-9
+            ok |= good
         masks.append((ok & inside).reshape(gx.shape))
     return ReachGrid(xs, ys, masks[0], masks[1], manip.reshape(gx.shape))
 
@@ -109,7 +114,6 @@ def draw_workspace(
     """Draw the reachable region, the limits and (optionally) the arm at ``pose``."""
     plt = pyplot()
     grid = grid or reachable_grid(config)
-    lim = PoseLimits(config)
     shown = np.where(grid.reachable, grid.manipulability, np.nan)
     image = ax.imshow(
         shown,
@@ -160,7 +164,7 @@ def draw_workspace(
         plt.Line2D([], [], color="#ff7f0e", linestyle=":", label=f"damping band |sin| = {band:g}")
     )
     th = np.linspace(0.0, TAU, 361)
-    for r in (lim.r_max, lim.r_min):
+    for r in (config.arm.reach, config.arm.inner_reach):
         if r > 0:
             ax.plot(r * np.cos(th), r * np.sin(th), color="0.6", lw=0.7, ls="--", zorder=1)
     x0, x1, y0, y1 = grid.extent
