@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -14,7 +15,7 @@ from armjog.backends.feetech import FeetechBackend
 from armjog.backends.firmata import FirmataBackend
 from armjog.backends.sim import SimBackend
 from armjog.config import default_config, load_config
-from armjog.errors import ConfigError, MissingExtraError
+from armjog.errors import ConfigError, MissingExtraError, install_command
 from peers.configs import BUS_JOINTS, COUPLED_JOINTS, PWM_JOINTS, config, write_config
 
 EXAMPLES = sorted(
@@ -74,7 +75,7 @@ def test_a_missing_extra_names_it(tmp_path, monkeypatch):
     package were not installed (it is installed in the test environment)."""
     monkeypatch.setitem(sys.modules, "scservo_sdk", None)
     cfg = config(tmp_path, BUS_JOINTS, 'kind = "feetech"\nport = "/dev/null"')
-    with pytest.raises(MissingExtraError, match=r'pip install "armjog\[feetech\]"') as info:
+    with pytest.raises(MissingExtraError, match=r"install it with: .*pip install ") as info:
         registry.make_backend(cfg, lambda: 0.0)
     assert info.value.extra == "feetech"
     ((key, message),) = registry.validate_backend(cfg)
@@ -204,3 +205,81 @@ def test_check_config_passes_the_examples():
     for path in EXAMPLES:
         result = run_cli("check-config", str(path))
         assert result.returncode == 0, result.stdout + result.stderr
+
+
+@pytest.mark.parametrize(
+    ("executable", "in_venv", "source", "expected"),
+    [
+        # the README's way: a clone with its .venv, `.venv/bin/pip install ".[web]"`
+        (
+            "/home/pi/armjog/.venv/bin/python3",
+            True,
+            "/home/pi/armjog",
+            '.venv/bin/pip install ".[feetech]" (in /home/pi/armjog)',
+        ),
+        # installed from a clone into some other Python
+        (
+            "/usr/local/bin/python3",
+            False,
+            "/home/pi/armjog",
+            '/usr/local/bin/python3 -m pip install "/home/pi/armjog[feetech]"',
+        ),
+        # from a package index, into a venv elsewhere
+        (
+            "/opt/arm/bin/python",
+            True,
+            None,
+            '/opt/arm/bin/python -m pip install "armjog[feetech]"',
+        ),
+    ],
+)
+def test_the_missing_extra_says_the_command_to_run(executable, in_venv, source, expected):
+    assert (
+        install_command("feetech", executable=executable, in_venv=in_venv, source_dir=source)
+        == expected
+    )
+
+
+def test_the_missing_extra_names_this_pythons_pip():
+    message = str(MissingExtraError("the feetech backend", "feetech"))
+    assert "armjog[feetech]" in message
+    command = message.split("install it with: ", 1)[1]
+    assert command.startswith((sys.executable, ".venv/bin/pip install")), command
+
+
+@pytest.mark.parametrize("kind", ["feetech", "dynamixel", "firmata", "pca9685"])
+def test_backend_defaults_are_what_a_table_without_them_gets_and_what_the_docs_say(tmp_path, kind):
+    """Each backend's BACKEND_DEFAULTS: a backend built from a table that leaves the keys
+    out has those values, and the arm-file reference (docs/hooks/generated.py) shows
+    them."""
+    module = importlib.import_module(f"armjog.backends.{kind}")
+    joints = (
+        BUS_JOINTS
+        if kind in ("feetech", "dynamixel")
+        else PWM_JOINTS.format(
+            alpha_addr="pin = 9" if kind == "firmata" else "channel = 0",
+            beta_addr="pin = 10" if kind == "firmata" else "channel = 1",
+        )
+    )
+    port = "" if kind == "pca9685" else '\nport = "/dev/null"'
+    cfg = config(tmp_path, joints, f'kind = "{kind}"{port}')
+    backend = registry.make_backend(cfg, lambda: 0.0, i2c_factory=lambda: None)
+    checked = 0
+    for key, value in module.BACKEND_DEFAULTS.items():
+        if hasattr(backend, key):
+            assert getattr(backend, key) == value, key
+            checked += 1
+    assert checked >= 2
+    spec = importlib.util.spec_from_file_location(
+        "generated", Path(__file__).resolve().parents[1] / "docs" / "hooks" / "generated.py"
+    )
+    assert spec is not None and spec.loader is not None
+    generated = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(generated)
+    page = generated.backend_keys(kind)
+    for key, value in module.BACKEND_DEFAULTS.items():
+        (row,) = [line for line in page.splitlines() if line.startswith(f"| `{key}` |")]
+        shown = f'`"{value}"`' if isinstance(value, str) else f"`{value}`"
+        assert row.endswith(f"| {shown} |"), row
+    (row,) = [line for line in page.splitlines() if line.startswith("| `direction` |")]
+    assert row.endswith("| `1` |")

@@ -189,6 +189,7 @@ def backend_keys(kind: str, depth: int = 2) -> str:
     import importlib
 
     from armjog.backends import calibration
+    from armjog.backends._keys import NOT_GIVEN
 
     module = importlib.import_module(f"armjog.backends.{kind}")
     address, lo, hi, meaning = module.JOINT_ADDRESS
@@ -200,9 +201,25 @@ def backend_keys(kind: str, depth: int = 2) -> str:
         **getattr(module, "EXTRA_JOINT_KEYS", {}),
     }
     h = "#" * depth
+    backend_defaults = getattr(module, "BACKEND_DEFAULTS", {})
+    joint_not_given = {
+        address: "required",
+        **calibration.JOINT_KEY_NOT_GIVEN,
+        **{k: "none (not checked)" for k in getattr(module, "EXTRA_JOINT_KEYS", {})},
+    }
 
-    def rows(keys: dict[str, str]) -> list[str]:
-        return [f"| `{k}` | {_cell(v)} |" for k, v in keys.items()]
+    def default(key: str, values: dict[str, object], not_given: dict[str, str]) -> str:
+        if key in values:
+            value = values[key]
+            return f'`"{value}"`' if isinstance(value, str) else f"`{value}`"
+        return _cell(not_given.get(key, "none"))
+
+    def rows(
+        keys: dict[str, str], values: dict[str, object], not_given: dict[str, str]
+    ) -> list[str]:
+        return [
+            f"| `{k}` | {_cell(v)} | {default(k, values, not_given)} |" for k, v in keys.items()
+        ]
 
     return "\n".join(
         [
@@ -210,15 +227,15 @@ def backend_keys(kind: str, depth: int = 2) -> str:
             "",
             "In `[backend]`:",
             "",
-            "| key | meaning, unit |",
-            "| --- | --- |",
-            *rows(_backend_keys_source(kind)),
+            "| key | meaning, unit | default |",
+            "| --- | --- | --- |",
+            *rows(_backend_keys_source(kind), backend_defaults, NOT_GIVEN),
             "",
             "In each `[joints.NAME]` the backend drives:",
             "",
-            "| key | meaning, unit |",
-            "| --- | --- |",
-            *rows(joint_keys),
+            "| key | meaning, unit | default |",
+            "| --- | --- | --- |",
+            *rows(joint_keys, calibration.JOINT_KEY_DEFAULTS, joint_not_given),
             "",
         ]
     )

@@ -51,6 +51,63 @@ class BackendError(ArmjogError):
     """A backend (simulated or real hardware) failed or is unusable."""
 
 
+def install_command(
+    extra: str,
+    *,
+    executable: str,
+    in_venv: bool,
+    source_dir: str | None,
+) -> str:
+    """The command that installs armjog's ``extra`` into the Python running it.
+
+    Args:
+        extra: The pip extra.
+        executable: That Python (``sys.executable``).
+        in_venv: Whether it is a virtual environment's.
+        source_dir: The folder armjog was installed from (``pip install .``, as the
+            README does, or ``-e``), or None if it came from a package index.
+
+    From a source folder with its ``.venv`` (the README's way): ``.venv/bin/pip install
+    ".[extra]"``, to run in that folder; from another folder: that Python's pip on the
+    folder; from an index: ``pip install "armjog[extra]"`` with that Python's pip.
+    """
+    from pathlib import Path
+
+    python = Path(executable)
+    if source_dir is not None:
+        source = Path(source_dir)
+        venv = python.parent.parent
+        if in_venv and venv.parent == source:
+            pip = python.parent / "pip"
+            return f'{pip.relative_to(source)} install ".[{extra}]" (in {source})'
+        return f'{python} -m pip install "{source}[{extra}]"'
+    return f'{python} -m pip install "armjog[{extra}]"'
+
+
+def _install_hint(extra: str) -> str:
+    """:func:`install_command` for the Python running now (the folder from pip's record
+    of how armjog was installed, its ``direct_url.json``)."""
+    import json
+    import sys
+    from importlib import metadata
+    from urllib.parse import unquote, urlparse
+
+    source = None
+    try:
+        text = metadata.distribution("armjog").read_text("direct_url.json")
+        url = json.loads(text or "{}").get("url", "")
+        if url.startswith("file://"):
+            source = unquote(urlparse(url).path)
+    except (metadata.PackageNotFoundError, ValueError, AttributeError):
+        pass
+    return install_command(
+        extra,
+        executable=sys.executable,
+        in_venv=sys.prefix != sys.base_prefix,
+        source_dir=source,
+    )
+
+
 class MissingExtraError(BackendError, ImportError):
     """An optional dependency is not installed.
 
@@ -62,8 +119,8 @@ class MissingExtraError(BackendError, ImportError):
         self.extra = extra
         detail = f" ({cause})" if cause is not None else ""
         super().__init__(
-            f"{what} needs an optional dependency that is not installed{detail}; "
-            f'install it with: pip install "armjog[{extra}]"'
+            f"{what} needs an optional dependency that is not installed{detail} (the "
+            f'"{extra}" extra, armjog[{extra}]); install it with: {_install_hint(extra)}'
         )
 
 

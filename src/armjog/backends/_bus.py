@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
+from armjog.backends._keys import COMMON_BACKEND_DEFAULTS, COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import HardwareBackend, describe_io_error, import_extra
 from armjog.backends.calibration import Calibration
 from armjog.backends.ports import port_of
@@ -41,6 +41,8 @@ except ImportError:  # pragma: no cover - Windows
 
 #: ``[backend]`` keys of both bus-servo backends; each adds ``port`` and ``baud_rate``,
 #: whose hints name its adapter and its servos' baud rate as shipped.
+#: Defaults of :data:`BUS_BACKEND_KEYS`.
+BUS_BACKEND_DEFAULTS: dict[str, Any] = {**COMMON_BACKEND_DEFAULTS, "check_interval_s": 0.1}
 BUS_BACKEND_KEYS = {
     **COMMON_BACKEND_KEYS,
     "check_interval_s": "how often positions are read back while writing, s",
@@ -55,8 +57,8 @@ def check_bus_keys(r: KeyReader, baud_range: tuple[int, int]) -> None:
     serial_number = r.string("serial_number")
     r.string("port", required=serial_number is None and "serial_number" not in r.table)
     r.integer("baud_rate", None, lo=baud_range[0], hi=baud_range[1])
-    r.number("check_interval_s", 0.1)
-    r.choice("on_stop", ON_STOP, "hold")
+    r.number("check_interval_s", BUS_BACKEND_DEFAULTS["check_interval_s"])
+    r.choice("on_stop", ON_STOP, BUS_BACKEND_DEFAULTS["on_stop"])
 
 
 @dataclass(frozen=True)

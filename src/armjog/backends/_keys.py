@@ -13,6 +13,16 @@ COMMON_BACKEND_KEYS = {
     "on_stop": '"hold" (keep the position) or "torque_off" (let the joints go limp)',
 }
 ON_STOP = ("hold", "torque_off")
+#: What each common key is when the table does not give it (the arm-file reference shows
+#: every backend's ``BACKEND_DEFAULTS``; a key in neither is required or off, as its
+#: meaning says).
+COMMON_BACKEND_DEFAULTS: dict[str, Any] = {"kind": "sim", "on_stop": "hold"}
+#: What a key with no value of its own means when it is not given.
+NOT_GIVEN = {
+    "port": "required, unless serial_number is given",
+    "serial_number": "none (the port is used as it is)",
+    "state_file": "none (no pulses are remembered)",
+}
 
 
 class KeyReader:

@@ -15,8 +15,9 @@ import logging
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
+from typing import Any
 
-from armjog.backends._keys import COMMON_BACKEND_KEYS, ON_STOP, KeyReader
+from armjog.backends._keys import COMMON_BACKEND_DEFAULTS, COMMON_BACKEND_KEYS, ON_STOP, KeyReader
 from armjog.backends.base import ConnectPendingError, DeviceFaultError, HardwareBackend
 from armjog.backends.calibration import Calibration
 from armjog.backends.pose_state import PoseStateFile
@@ -28,6 +29,8 @@ log = logging.getLogger(__name__)
 #: ramp resumes slowly instead of catching up in one step.
 MAX_RAMP_STEP_S = 0.05
 
+#: Defaults of :data:`PWM_BACKEND_KEYS`.
+PWM_BACKEND_DEFAULTS: dict[str, Any] = {**COMMON_BACKEND_DEFAULTS, "startup_speed_dps": 20.0}
 #: ``[backend]`` keys of both hobby-servo backends, besides the ones of their hardware.
 PWM_BACKEND_KEYS = {
     **COMMON_BACKEND_KEYS,
@@ -39,8 +42,8 @@ PWM_BACKEND_KEYS = {
 def check_pwm_keys(r: KeyReader) -> None:
     """Check a hobby-servo ``[backend]`` table's ``startup_speed_dps``, ``on_stop`` and
     ``state_file``."""
-    r.number("startup_speed_dps", 20.0)
-    r.choice("on_stop", ON_STOP, "hold")
+    r.number("startup_speed_dps", PWM_BACKEND_DEFAULTS["startup_speed_dps"])
+    r.choice("on_stop", ON_STOP, PWM_BACKEND_DEFAULTS["on_stop"])
     r.string("state_file")
 
 

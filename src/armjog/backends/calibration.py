@@ -86,6 +86,21 @@ BUS_KEYS = {
     "raw_zero": "ticks at motor angle 0 deg",
     "ticks_per_rev": "encoder ticks per turn",
 }
+#: What an optional joint key is when the joint does not give it.
+JOINT_KEY_DEFAULTS: dict[str, Any] = {
+    "us_per_deg": round(DEFAULT_US_PER_DEG, 4),
+    "ticks_per_rev": DEFAULT_TICKS_PER_REV,
+    "direction": 1,
+}
+#: What the other joint keys mean when not given.
+JOINT_KEY_NOT_GIVEN = {
+    **{
+        k: "required (armjog calibrate finds it)"
+        for k in ("pulse_min_us", "pulse_max_us", "pulse_zero_us", "raw_min", "raw_max", "raw_zero")
+    },
+    "motor_angle": "the arm's elbow convention (no coupling)",
+    "coupling": "none",
+}
 COMMON_KEYS = {
     "direction": "1 or -1",
     "motor_angle": '"absolute" or "relative" (the pair\'s beta joint only)',

@@ -17,7 +17,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from armjog.backends._bus import BUS_BACKEND_KEYS, BusServoBackend, BusSpec, check_bus_keys
+from armjog.backends._bus import (
+    BUS_BACKEND_DEFAULTS,
+    BUS_BACKEND_KEYS,
+    BusServoBackend,
+    BusSpec,
+    check_bus_keys,
+)
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
 from armjog.backends.calibration import BUS_KEYS, Calibration, pair_joints, read_calibration
 from armjog.errors import BackendError, BackendIOError
@@ -50,6 +56,8 @@ BACKEND_KEYS = {
     "port": "the U2D2 (or other adapter) serial port, e.g. /dev/ttyUSB0",
     "baud_rate": "the servos' baud rate (57600 as shipped)",
 }
+#: What each key is when the table does not give it.
+BACKEND_DEFAULTS = {**BUS_BACKEND_DEFAULTS, "baud_rate": 57600}
 JOINT_ADDRESS = ("id", 0, 252, "the servo's id on the bus (1 as shipped; give each its own)")
 
 
@@ -128,11 +136,11 @@ def from_config(
     ids, _ = read_addresses(config.joints, *JOINT_ADDRESS)
     return DynamixelBackend(
         str(b.get("port", "")),
-        int(b.get("baud_rate", 57600)),
+        int(b.get("baud_rate", BACKEND_DEFAULTS["baud_rate"])),
         ids,
         calibration,
         clock,
-        on_stop=str(b.get("on_stop", "hold")),
-        check_interval_s=float(b.get("check_interval_s", 0.1)),
+        on_stop=str(b.get("on_stop", BACKEND_DEFAULTS["on_stop"])),
+        check_interval_s=float(b.get("check_interval_s", BACKEND_DEFAULTS["check_interval_s"])),
         serial_number=b.get("serial_number"),
     )

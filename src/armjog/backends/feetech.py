@@ -21,7 +21,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from armjog.backends._bus import BUS_BACKEND_KEYS, BusServoBackend, BusSpec, check_bus_keys
+from armjog.backends._bus import (
+    BUS_BACKEND_DEFAULTS,
+    BUS_BACKEND_KEYS,
+    BusServoBackend,
+    BusSpec,
+    check_bus_keys,
+)
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
 from armjog.backends.calibration import BUS_KEYS, Calibration, pair_joints, read_calibration
 from armjog.errors import BackendError, BackendIOError
@@ -50,6 +56,8 @@ BACKEND_KEYS = {
     "port": "the bus adapter's serial port, e.g. /dev/ttyACM0",
     "baud_rate": "the servos' baud rate (1000000 as shipped)",
 }
+#: What each key is when the table does not give it.
+BACKEND_DEFAULTS = {**BUS_BACKEND_DEFAULTS, "baud_rate": 1_000_000}
 JOINT_ADDRESS = ("id", 0, 252, "the servo's id on the bus (1..6 on an SO-101)")
 EXTRA_JOINT_KEYS = {"homing_offset_raw": "Homing_Offset the servo must hold, ticks"}
 
@@ -182,12 +190,12 @@ def from_config(
     }
     return FeetechBackend(
         str(b.get("port", "")),
-        int(b.get("baud_rate", 1_000_000)),
+        int(b.get("baud_rate", BACKEND_DEFAULTS["baud_rate"])),
         ids,
         calibration,
         clock,
-        on_stop=str(b.get("on_stop", "hold")),
-        check_interval_s=float(b.get("check_interval_s", 0.1)),
+        on_stop=str(b.get("on_stop", BACKEND_DEFAULTS["on_stop"])),
+        check_interval_s=float(b.get("check_interval_s", BACKEND_DEFAULTS["check_interval_s"])),
         serial_number=b.get("serial_number"),
         homing_offsets=offsets,
     )

@@ -29,7 +29,12 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
-from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
+from armjog.backends._pwm import (
+    PWM_BACKEND_DEFAULTS,
+    PWM_BACKEND_KEYS,
+    PwmServoBackend,
+    check_pwm_keys,
+)
 from armjog.backends.base import (
     ConnectPendingError,
     DeviceFaultError,
@@ -127,6 +132,14 @@ BACKEND_KEYS = {
     "connect_timeout_s": "how long to wait for the board after opening the port, s",
     "io_timeout_s": "silence after a heartbeat that counts as a fault, s",
     "heartbeat_s": "how often to ask the board for its version, s",
+}
+#: What each key is when the table does not give it.
+BACKEND_DEFAULTS = {
+    **PWM_BACKEND_DEFAULTS,
+    "baud_rate": 57600,
+    "connect_timeout_s": 5.0,
+    "io_timeout_s": 1.0,
+    "heartbeat_s": 0.25,
 }
 JOINT_ADDRESS = ("pin", 2, 127, "the Arduino pin of the servo's signal wire, e.g. 9")
 
@@ -484,9 +497,9 @@ def problems(config: Any) -> list[tuple[str, str]]:
     r.unknown()
     serial_number = r.string("serial_number")
     r.string("port", required=serial_number is None and "serial_number" not in r.table)
-    r.integer("baud_rate", 57600, lo=300, hi=4_000_000)
+    r.integer("baud_rate", BACKEND_DEFAULTS["baud_rate"], lo=300, hi=4_000_000)
     for key in ("connect_timeout_s", "io_timeout_s", "heartbeat_s"):
-        r.number(key, 1.0)
+        r.number(key, BACKEND_DEFAULTS[key])
     check_pwm_keys(r)
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("pin", PWM_KEYS), "firmata")
@@ -512,12 +525,12 @@ def from_config(
         pins,
         calibration,
         clock,
-        baud_rate=int(b.get("baud_rate", 57600)),
-        connect_timeout_s=float(b.get("connect_timeout_s", 5.0)),
-        io_timeout_s=float(b.get("io_timeout_s", 1.0)),
-        heartbeat_s=float(b.get("heartbeat_s", 0.25)),
-        startup_speed_dps=float(b.get("startup_speed_dps", 20.0)),
-        on_stop=str(b.get("on_stop", "hold")),
+        baud_rate=int(b.get("baud_rate", BACKEND_DEFAULTS["baud_rate"])),
+        connect_timeout_s=float(b.get("connect_timeout_s", BACKEND_DEFAULTS["connect_timeout_s"])),
+        io_timeout_s=float(b.get("io_timeout_s", BACKEND_DEFAULTS["io_timeout_s"])),
+        heartbeat_s=float(b.get("heartbeat_s", BACKEND_DEFAULTS["heartbeat_s"])),
+        startup_speed_dps=float(b.get("startup_speed_dps", BACKEND_DEFAULTS["startup_speed_dps"])),
+        on_stop=str(b.get("on_stop", BACKEND_DEFAULTS["on_stop"])),
         state=state,
         serial_number=b.get("serial_number"),
     )

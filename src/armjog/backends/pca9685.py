@@ -23,7 +23,12 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from armjog.backends._keys import KeyReader, joint_known_keys, read_addresses, unknown_joint_keys
-from armjog.backends._pwm import PWM_BACKEND_KEYS, PwmServoBackend, check_pwm_keys
+from armjog.backends._pwm import (
+    PWM_BACKEND_DEFAULTS,
+    PWM_BACKEND_KEYS,
+    PwmServoBackend,
+    check_pwm_keys,
+)
 from armjog.backends.base import DeviceFaultError, describe_io_error, import_extra
 from armjog.backends.calibration import PWM_KEYS, Calibration, pair_joints, read_calibration
 from armjog.backends.pose_state import PoseStateFile
@@ -42,6 +47,13 @@ BACKEND_KEYS = {
     "i2c_address": "the board's I2C address (64 = 0x40 unless the A0..A5 pads are bridged)",
     "pwm_frequency_hz": "servo pulse frequency, Hz (50)",
     "reference_clock_hz": "the chip's oscillator, Hz (25000000 nominal)",
+}
+#: What each key is when the table does not give it.
+BACKEND_DEFAULTS = {
+    **PWM_BACKEND_DEFAULTS,
+    "i2c_address": 0x40,
+    "pwm_frequency_hz": 50.0,
+    "reference_clock_hz": 25_000_000,
 }
 JOINT_ADDRESS = ("channel", 0, 15, "the PCA9685 output 0..15 the servo is plugged into")
 
@@ -259,9 +271,11 @@ def problems(config: Any) -> list[tuple[str, str]]:
     """Problems of the ``[backend]`` table and the joints' keys for the PCA9685."""
     r = KeyReader(config.backend, "backend", BACKEND_KEYS)
     r.unknown()
-    r.integer("i2c_address", 0x40, lo=0x03, hi=0x77)
-    r.number("pwm_frequency_hz", 50.0, lo=24, hi=1526)
-    r.integer("reference_clock_hz", 25_000_000, lo=1_000_000, hi=50_000_000)
+    r.integer("i2c_address", BACKEND_DEFAULTS["i2c_address"], lo=0x03, hi=0x77)
+    r.number("pwm_frequency_hz", BACKEND_DEFAULTS["pwm_frequency_hz"], lo=24, hi=1526)
+    r.integer(
+        "reference_clock_hz", BACKEND_DEFAULTS["reference_clock_hz"], lo=1_000_000, hi=50_000_000
+    )
     check_pwm_keys(r)
     out = r.problems
     out += unknown_joint_keys(config.joints, joint_known_keys("channel", PWM_KEYS), "pca9685")
@@ -286,11 +300,11 @@ def from_config(
         channels,
         calibration,
         clock,
-        i2c_address=int(b.get("i2c_address", 0x40)),
-        pwm_frequency_hz=float(b.get("pwm_frequency_hz", 50.0)),
-        reference_clock_hz=int(b.get("reference_clock_hz", 25_000_000)),
+        i2c_address=int(b.get("i2c_address", BACKEND_DEFAULTS["i2c_address"])),
+        pwm_frequency_hz=float(b.get("pwm_frequency_hz", BACKEND_DEFAULTS["pwm_frequency_hz"])),
+        reference_clock_hz=int(b.get("reference_clock_hz", BACKEND_DEFAULTS["reference_clock_hz"])),
         i2c_factory=i2c_factory,
-        startup_speed_dps=float(b.get("startup_speed_dps", 20.0)),
-        on_stop=str(b.get("on_stop", "hold")),
+        startup_speed_dps=float(b.get("startup_speed_dps", BACKEND_DEFAULTS["startup_speed_dps"])),
+        on_stop=str(b.get("on_stop", BACKEND_DEFAULTS["on_stop"])),
         state=state,
     )

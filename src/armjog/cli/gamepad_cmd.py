@@ -16,7 +16,15 @@ from armjog.config import ArmConfig
 from armjog.control.clock import RateLimiter
 from armjog.control.loop import JogLoop, Telemetry
 from armjog.errors import ArmjogError, CommandError, ConfigError, InputError
-from armjog.input.gamepad import Action, Layout, Snapshot, Teleop, check_table, read_layout
+from armjog.input.gamepad import (
+    Action,
+    Layout,
+    Snapshot,
+    Teleop,
+    check_table,
+    read_layout,
+    unused_keys,
+)
 
 #: How often the pad is read and a held jog resent, s (well inside the watchdog's
 #: ``command_timeout_s``, 0.1 s by default).
@@ -45,7 +53,8 @@ def add_drive_argument(p: argparse.ArgumentParser) -> None:
         type=int,
         const=0,
         help="jog with a gamepad (the first, or the INDEX-th) instead of --commands: hold LB "
-        "to move, left stick x/y, B is STOP, Start goes home (the arm file's [gamepad] "
+        "to move, left stick x/y, on a spatial arm the triggers up/down (z) and the right "
+        "stick the tool's pitch; B is STOP, Start goes home (the arm file's [gamepad] "
         "table remaps them; needs armjog[gamepad])",
     )
 
@@ -97,7 +106,12 @@ class GamepadDriver:
         self.loop = loop
         self.layout = layout
         self.config: ArmConfig = loop.config
-        self.teleop = Teleop(layout, self.config.max_tip_speed)
+        spatial = self.config.spatial
+        self.has_z = spatial is not None
+        self.has_pitch = spatial is not None and spatial.tool == "wrist"
+        self.teleop = Teleop(
+            layout, self.config.max_tip_speed, has_z=self.has_z, has_pitch=self.has_pitch
+        )
         self.index = index
         self.pad: SdlGamepad | None = None
         self.finished = threading.Event()
@@ -136,9 +150,18 @@ class GamepadDriver:
             self.ready.set()
             return
         lay = self.layout
+        if self.has_z:
+            axes = (
+                f"axis {lay.axis_y} forward/back, axis {lay.axis_x} right/left, triggers "
+                f"{lay.axis_up}/{lay.axis_down} up/down"
+                + (f", axis {lay.axis_pitch} the tool's pitch" if self.has_pitch else "")
+            )
+        else:
+            axes = f"axis {lay.axis_x} x, axis {lay.axis_y} y"
         _say(
-            f"gamepad {self.pad.info}; hold button {lay.button_enable} (enable) to move, "
-            f"button {lay.button_stop} is STOP; centre the sticks to start. Ctrl-C quits"
+            f"gamepad {self.pad.info}; hold button {lay.button_enable} (enable) to move "
+            f"({axes}), button {lay.button_stop} is STOP; centre the sticks to start. "
+            "Ctrl-C quits"
         )
         self.ready.set()
         self.go.wait()
@@ -178,7 +201,10 @@ class GamepadDriver:
             _say(action.note)
         if action.kind == "jog":
             self._home_pending = False
-            self.loop.jog(action.vx, action.vy, source="gamepad")
+            velocity: tuple[float, ...] = (action.vx, action.vy)
+            if self.has_z:  # JogLoop.jog(vx, vy, vz, pitch_dps) on a spatial arm
+                velocity += (action.vz, action.pitch_dps)
+            self.loop.jog(*velocity, source="gamepad")
         elif action.kind == "stop":
             self._home_pending = False
             self.loop.stop(source="gamepad")
@@ -193,6 +219,12 @@ class GamepadDriver:
         from armjog.moves.service import go_to
 
         start = self.config.start
+        if self.config.spatial is not None:
+            _say(
+                "Start (home): going home on a spatial arm needs a 3D move, which this "
+                "version does not plan; jog there"
+            )
+            return
         x, y = self.config.arm.tip(start["alpha"], start["beta"])
         try:
             go_to(self.loop, float(x), float(y))
@@ -230,6 +262,19 @@ def drive(config: ArmConfig, args: argparse.Namespace, writer: Callable[[Telemet
     if problems:
         raise ConfigError(problems, config.source)
     layout, _ = read_layout(config.gamepad)
+    spatial = config.spatial
+    unused = unused_keys(
+        config.gamepad,
+        has_z=spatial is not None,
+        has_pitch=spatial is not None and spatial.tool == "wrist",
+    )
+    if unused:
+        what = (
+            "this arm is planar: it moves in x and y only"
+            if spatial is None
+            else "this arm has no wrist pitch joint"
+        )
+        _say(f"note: [gamepad] {', '.join(unused)} do nothing here: {what}")
     clock = RateLimiter(config.rate_hz)
     loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
     loop.add_listener(writer)

@@ -7,9 +7,13 @@ remaps every entry, see :data:`KEYS`):
 
 - **enable** (LB, held): nothing moves unless it (or turbo) is held; letting go stops;
 - **turbo** (RB, held): enables too, at the full ``max_tip_speed_mps``;
-- **left stick**: the tip in the horizontal plane — on a planar arm x (right) and y (up);
-- **triggers**: up (RT) and down (LT), and **right stick** (up/down): the tool's pitch,
-  both for arms that have them (a planar arm has neither);
+- **left stick**: the tip — on a planar arm x (right) and y (up), in the arm's plane; on
+  a spatial arm in the horizontal plane, seen from behind the arm: up is forward (+x),
+  right is to the right (−y);
+- **triggers**: the tip up (RT, +z) and down (LT, −z), on a spatial arm;
+- **right stick** (up/down): the tool's pitch (up = tool tip up), on a spatial arm with a
+  wrist pitch joint (``tool = "wrist"``); a planar arm has neither z nor a pitch, and
+  there the triggers and the right stick do nothing;
 - **D-pad** up/down: the speed, in steps of ``speed_step`` of ``max_tip_speed_mps``;
 - **A** closes the gripper, **X** opens it (enable held);
 - **B** is STOP: it stops the arm and stays latched until it is released and the sticks
@@ -35,13 +39,19 @@ KEYS: dict[str, tuple[str, Any]] = {
     "speed_fraction": ("starting speed, fraction of max_tip_speed_mps, 0.05..1", 0.5),
     "speed_step": ("D-pad speed step, fraction of max_tip_speed_mps", 0.1),
     "pitch_dps": ("tool pitch rate at full right stick, deg/s (arms with a pitch)", 45.0),
-    "axis_x": ("axis for x (left stick, right = +)", 0),
-    "axis_y": ("axis for y (left stick, up = +)", 1),
-    "axis_up": ("trigger axis for up (RT)", 5),
-    "axis_down": ("trigger axis for down (LT)", 2),
-    "axis_pitch": ("axis for the tool's pitch (right stick, up = +)", 4),
-    "invert_x": ("true if the x axis reads + to the left", False),
-    "invert_y": ("true if the y axis reads + upward (SDL reads - upward)", False),
+    "axis_x": (
+        "the left stick's right-left axis (right = +): x on a planar arm, -y on a spatial one",
+        0,
+    ),
+    "axis_y": (
+        "the left stick's up-down axis (up = +): y on a planar arm, x (forward) on a spatial one",
+        1,
+    ),
+    "axis_up": ("trigger axis for up, +z (RT; spatial arms)", 5),
+    "axis_down": ("trigger axis for down, -z (LT; spatial arms)", 2),
+    "axis_pitch": ("axis for the tool's pitch (right stick, up = +; arms with a wrist)", 4),
+    "invert_x": ("true if the right-left axis reads + to the left", False),
+    "invert_y": ("true if the up-down axis reads + upward (SDL reads - upward)", False),
     "invert_pitch": ("true if the pitch axis reads + upward", False),
     "button_enable": ("dead-man button, held for motion (LB)", 4),
     "button_turbo": ("held for motion at full speed (RB)", 5),
@@ -54,6 +64,10 @@ KEYS: dict[str, tuple[str, Any]] = {
     "open_deg": ("gripper angle when open, deg (default: the joint's max_deg)", None),
     "closed_deg": ("gripper angle when closed, deg (default: the joint's min_deg)", None),
 }
+
+#: The keys that only a spatial arm uses (z), and only one with a wrist pitch joint.
+Z_KEYS = ("axis_up", "axis_down")
+PITCH_KEYS = ("axis_pitch", "invert_pitch", "pitch_dps")
 
 #: An SDL trigger reads -1 at rest and +1 pressed.
 TRIGGER_REST = -1.0
@@ -219,7 +233,10 @@ class Teleop:
         layout: Which axis and button does what.
         max_tip_speed_mps: The arm's ``workspace.max_tip_speed_mps``; the stick's full
             deflection is this times the speed fraction (turbo: times 1).
-        has_z: The arm can move its tip up and down (the triggers do nothing otherwise).
+        has_z: The arm is spatial: its tip moves in x, y and z; the left stick is the
+            horizontal plane seen from behind the arm (up forward, right to the right),
+            the triggers up and down. Otherwise (a planar arm) the left stick is x
+            (right) and y (up) in the arm's plane, and the triggers do nothing.
         has_pitch: The arm has a tool pitch (the right stick does nothing otherwise).
     """
 
@@ -281,6 +298,8 @@ class Teleop:
         planar = math.hypot(x, y)
         if planar > 1.0:  # a stick's corner is no faster than its edge
             x, y = x / planar, y / planar
+        if self.has_z:  # seen from behind the arm: up is forward (+x), right is -y
+            x, y = y, -x
         speed = self.max_tip_speed_mps * (1.0 if turbo else self.speed_fraction)
         z = z if self.has_z else 0.0
         pitch = pitch if self.has_pitch else 0.0
@@ -339,6 +358,14 @@ class Teleop:
             actions.append(Action("stop"))
             self._moving = self._jogging = False
         return actions
+
+
+def unused_keys(table: Mapping[str, Any] | None, *, has_z: bool, has_pitch: bool) -> list[str]:
+    """The keys of a ``[gamepad]`` table that do nothing on this arm: the z triggers on a
+    planar arm, the pitch keys on an arm without a wrist pitch joint."""
+    unused = () if has_z else Z_KEYS
+    unused += () if has_pitch else PITCH_KEYS
+    return [k for k in (table or {}) if k in unused]
 
 
 def check_table(table: Any, joints: Mapping[str, Any]) -> list[tuple[str, str]]:
