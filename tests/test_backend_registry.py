@@ -266,7 +266,7 @@ def test_backend_defaults_are_what_a_table_without_them_gets_and_what_the_docs_s
     backend = registry.make_backend(cfg, lambda: 0.0, i2c_factory=lambda: None)
     checked = 0
     for key, value in module.BACKEND_DEFAULTS.items():
-        if hasattr(backend, key):
+        if hasattr(backend, key) and key != "kind":  # the table's kind is given
             assert getattr(backend, key) == value, key
             checked += 1
     assert checked >= 2

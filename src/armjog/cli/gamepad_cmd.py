@@ -11,6 +11,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from armjog.cli.common import open_backend, signals_as_interrupt
 from armjog.config import ArmConfig
 from armjog.control.clock import RateLimiter
@@ -219,19 +221,23 @@ class GamepadDriver:
         from armjog.moves.service import go_to
 
         start = self.config.start
-        if self.config.spatial is not None:
-            _say(
-                "Start (home): going home on a spatial arm needs a 3D move, which this "
-                "version does not plan; jog there"
-            )
-            return
-        x, y = self.config.arm.tip(start["alpha"], start["beta"])
+        model = self.config.spatial_model
         try:
-            go_to(self.loop, float(x), float(y))
+            if model is None:
+                x, y = self.config.arm.tip(start["alpha"], start["beta"])
+                go_to(self.loop, float(x), float(y))
+                where = f"({x:.3f}, {y:.3f}) m"
+            else:  # the start pose's tool point, and its pitch on an arm with a wrist
+                p = model.forward(np.array([start[n] for n in model.joint_names]))
+                pitch = math.degrees(float(p[3])) if len(p) > 3 else None
+                go_to(self.loop, float(p[0]), float(p[1]), float(p[2]), pitch_deg=pitch)
+                where = f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m" + (
+                    "" if pitch is None else f", pitch {pitch:.1f} deg"
+                )
         except ArmjogError as exc:
             _say(f"cannot go home: {exc}")
             return
-        _say(f"going home, to ({x:.3f}, {y:.3f}) m; let go of enable to stop")
+        _say(f"going home, to {where}; let go of enable to stop")
 
     def _gripper(self, which: str) -> None:
         name = self.layout.gripper_joint

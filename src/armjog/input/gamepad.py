@@ -363,7 +363,7 @@ class Teleop:
 def unused_keys(table: Mapping[str, Any] | None, *, has_z: bool, has_pitch: bool) -> list[str]:
     """The keys of a ``[gamepad]`` table that do nothing on this arm: the z triggers on a
     planar arm, the pitch keys on an arm without a wrist pitch joint."""
-    unused = () if has_z else Z_KEYS
+    unused: tuple[str, ...] = () if has_z else Z_KEYS
     unused += () if has_pitch else PITCH_KEYS
     return [k for k in (table or {}) if k in unused]
 
