@@ -110,7 +110,9 @@ def test_missing_matplotlib_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> 
     from armjog.plot import _mpl
 
     monkeypatch.setitem(sys.modules, "matplotlib", None)
-    with pytest.raises(MissingExtraError, match=r'pip install "armjog\[plot\]"'):
+    with pytest.raises(
+        MissingExtraError, match=r"armjog\[plot\]\); install it with: .*pip install "
+    ):
         _mpl.pyplot()
 
 
