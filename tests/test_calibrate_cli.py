@@ -686,3 +686,25 @@ def test_a_spatial_arms_yaw_and_wrist_are_calibrated_like_any_joint(
         assert (written[yaw]["raw_zero"], written[yaw]["direction"]) == (2000, yaw_dir)
         assert (written[pitch]["raw_zero"], written[pitch]["direction"]) == (2048, pitch_dir)
         assert registry.validate_backend(load_config(path)) == []
+
+
+def test_hobby_servo_ends_are_written_on_standardfirmatas_grid(tmp_path):
+    """Ends marked off StandardFirmata's 4 µs grid are written inward onto it (the min
+    up, the max down), said so, and check-config then has no grid note for them."""
+    with FirmataPeer() as peer:
+        path = tmp_path / "desk.toml"
+        path.write_text(FIRMATA_FILE.format(port=peer.path), encoding="utf-8")
+        script = "\ng 1001 us\nlow\ng 1999 us\nhigh\ndone\n"
+        args = ["--config", str(path), "--joint", "alpha", "--speed-dps", "400", "--yes"]
+        result = subprocess.run(
+            [sys.executable, PATIENT_CLI, "calibrate", *args],
+            input=script,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "pulse_min_us 1001 -> 1004 µs, inward onto StandardFirmata's 4 µs grid" in result.stdout
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert (alpha["pulse_min_us"], alpha["pulse_max_us"]) == (1004.0, 1996.0)
+    assert not [n for n in registry.notes(load_config(path)) if n[0].startswith("joints.alpha")]

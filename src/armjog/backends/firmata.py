@@ -93,6 +93,17 @@ def config_limit_us(calibrated_us: float, end: str) -> int:
     return min(max(value, lo), hi)
 
 
+def inward_on_grid_us(value_us: float, end: str) -> int:
+    """The nearest pulse on the Servo library's 4 µs grid inside a calibrated range
+    ending at ``value_us`` (at or above a "min", at or below a "max"): an end the board
+    keeps as it is (``armjog calibrate`` writes the ends so)."""
+    base = int(MIN_PULSE_US) if end == "min" else 2400
+    steps = (value_us - base) / SERVO_STEP_US
+    return base + SERVO_STEP_US * (
+        math.ceil(steps - 1e-9) if end == "min" else math.floor(steps + 1e-9)
+    )
+
+
 def grid_notes(joints: Mapping[str, Any]) -> list[tuple[str, str]]:
     """Calibrated pulse ends off the Servo library's 4 µs grid, one note each: the board
     then enforces a limit just outside the end (armjog keeps the pulses within it), and

@@ -285,6 +285,8 @@ def interactive(
                 return None, []
             if result in ("done", "write"):
                 keys, more = session.marks.keys()
+                if kind == "firmata":
+                    more += on_firmata_grid(name, keys)
                 if keys:
                     updates[name] = keys
                 notes += more
@@ -300,6 +302,27 @@ def interactive(
             console.say(f"warning: stop failed: {exc}")
         backend.close()
     return updates, notes
+
+
+def on_firmata_grid(name: str, keys: dict[str, Any]) -> list[str]:
+    """Move the marked pulse ends of joint ``name`` onto StandardFirmata's 4 µs grid,
+    inward (the min up, the max down), so that the board enforces the ends itself;
+    returns a note for each end moved."""
+    from armjog.backends.firmata import inward_on_grid_us
+
+    notes = []
+    for key, end in (("pulse_min_us", "min"), ("pulse_max_us", "max")):
+        value = keys.get(key)
+        if value is None:
+            continue
+        grid = inward_on_grid_us(float(value), end)
+        if grid != value:
+            keys[key] = float(grid)
+            notes.append(
+                f"{name}: {key} {value:g} -> {grid} µs, inward onto StandardFirmata's 4 µs grid "
+                "(its Servo library keeps limits in 4 µs steps: the board enforces this end too)"
+            )
+    return notes
 
 
 HELP = __doc__.split("::", 1)[1].split("A goal past", 1)[0].strip("\n") if __doc__ else ""
