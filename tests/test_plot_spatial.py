@@ -329,3 +329,17 @@ def test_a_log_of_the_other_kind_of_arm_is_refused(
     assert main(["animate", log, "-o", str(tmp_path / "a.gif")]) == 2
     assert "its records have z, so a cylindrical arm wrote it" in capsys.readouterr().err
     assert not (tmp_path / "a.png").exists() and not (tmp_path / "a.gif").exists()
+
+
+@pytest.mark.parametrize("config", [None, "mearm_pca9685"])
+def test_a_resolution_that_draws_nothing_is_refused(
+    config: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from armjog.cli.main import main
+
+    args = ["plot", "workspace", "--resolution", "1", "-o", str(tmp_path / "w.png")]
+    if config:
+        args += ["--config", str(ROOT / "examples" / f"{config}.toml")]
+    assert main(args) == 2
+    assert "--resolution must be 20 to 4000 grid points across, got 1" in capsys.readouterr().err
+    assert not (tmp_path / "w.png").exists()

@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from armjog.cli.common import load
+from armjog.cli.common import UsageError, load
 from armjog.config import ArmConfig, load_config
 
 
@@ -25,13 +25,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     w = kinds.add_parser(
         "workspace",
-        help="the reachable region under every limit, coloured by manipulability",
+        help="the reachable region under every limit, coloured by manipulability (a "
+        "cylindrical arm's in its plane and from above, swept by the yaw)",
     )
     _common(w, "workspace.png")
     w.add_argument("--resolution", type=int, default=400, help="grid points across (default 400)")
     w.set_defaults(func=_workspace)
 
-    lg = kinds.add_parser("log", help="joint angles, rates, tip path and status over time")
+    lg = kinds.add_parser(
+        "log",
+        help="joint angles, rates, tip path (in 3D for a cylindrical arm) and status over time",
+    )
     lg.add_argument("telemetry", metavar="TELEMETRY", help="JSON lines from armjog drive/run --log")
     _common(lg, None)
     lg.set_defaults(func=_log)
@@ -82,8 +86,18 @@ def _done(path: Path) -> int:
     return 0
 
 
+#: The grid points across a workspace picture: fewer draws nothing, more takes long.
+RESOLUTION_RANGE = (20, 4000)
+
+
 def _workspace(args: argparse.Namespace) -> int:
     from armjog.plot.workspace import plot_workspace
+
+    lo, hi = RESOLUTION_RANGE
+    if not lo <= args.resolution <= hi:
+        raise UsageError(
+            f"--resolution must be {lo} to {hi} grid points across, got {args.resolution}"
+        )
 
     return _done(plot_workspace(_config(args), _output(args, None), resolution=args.resolution))
 
