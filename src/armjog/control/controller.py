@@ -4,12 +4,15 @@ No clock, no I/O: :meth:`JogController.step` takes the command and the period Δ
 returns a :class:`Tick` saying what it did. The joints are a vector q (the model's
 order) and the tool a task point p = FK(q); each tick:
 
-1. **The command** v is capped at ``max_tip_speed_mps`` and, if a joint would exceed
-   its rate limit at this pose (ω = J⁺v from the core, exact or damped near a
-   singularity), scaled down uniformly: the tip keeps its direction.
+1. **The command** v (in task order: the tool point's x, y[, z] in m/s, and a wrist
+   arm's pitch in rad/s) is capped at ``max_tip_speed_mps`` (the tool point's speed)
+   and at the wrist joint's rate (the pitch's) and, if a joint would exceed its rate
+   limit at this pose (ω = J⁺v from the core, exact or damped near a singularity),
+   scaled down uniformly: the tip keeps its direction.
 2. **The commanded point** p_cmd ← p_cmd + v·Δt: the exact integral of the command.
 3. **The reference** moves toward p_cmd with |dv/dt| ≤ a_tip and at most the braking
-   speed for the distance left (:func:`~armjog.control.limits.braking_speed`), so it
+   speed for the distance left (a wrist arm's pitch likewise, with its own rate and
+   acceleration: a pure translation holds the pitch exactly) (:func:`~armjog.control.limits.braking_speed`), so it
    lands on p_cmd exactly when the command stops: commands that sum to zero bring the
    tip back where it started (no drift). Its next point, brought within the reach, is
    the tick's goal.
@@ -200,7 +203,19 @@ class JogController:
         self.a_tip = s.tip_accel
         self.max_rate, self.max_accel = s.max_rate, s.max_accel
         self._tip = list(self.model.tip_axes)
-        self._scale = np.ones(len(self.model.task_names))
+        #: A wrist arm's pitch: its task index, rate limit (rad/s) and the key naming it.
+        self._pitch = s.pitch_axis
+        self.w_max = s.max_pitch_rate or 0.0
+        # The metric's task rows: the tool point, and the pitch scaled by the reach.
+        self._rows = self._tip + ([] if self._pitch is None else [self._pitch])
+        self._row_scale = np.ones(len(self._rows))
+        # The reference's parts, each with its own speed and acceleration: the tool
+        # point (m), and the pitch (rad).
+        self._parts = [(self._tip, self.v_max, self.a_tip, SNAP * self.model.reach)]
+        if self._pitch is not None:
+            self._row_scale[-1] = self.model.reach
+            self._pitch_key = f"joints.{self.model.joint_names[-1]}.max_rate_dps"
+            self._parts.append(([self._pitch], self.w_max, s.pitch_accel or 0.0, SNAP))
         self._position = [
             lim for lim in self.limits if not isinstance(lim, (JointRate, JointAccel))
         ]
@@ -322,8 +337,12 @@ class JogController:
             v = v * (self.v_max / speed)
             caps.append("workspace.max_tip_speed_mps")
             speed = self.v_max
+        if self._pitch is not None and abs(v[self._pitch]) > self.w_max:
+            v = v * (self.w_max / abs(v[self._pitch]))
+            caps.append(self._pitch_key)
+            speed = _norm(v[self._tip])
         k, banded = 1.0, False
-        if speed > 0.0:
+        if v.any():
             omega, banded = self.model.rates(self.q, v)
             over = np.abs(omega) / (RATE_MARGIN * self.max_rate)
             # Not while sliding along a wall: the tip moves with the command's part
@@ -336,21 +355,24 @@ class JogController:
         # 2. The commanded point.
         if v.any():
             self.cmd = self.cmd + v * dt
-        # 3. The reference: bounded acceleration, braking speed toward the point.
+        # 3. The reference: bounded acceleration, braking speed toward the point (the
+        # tool point's and the pitch's each within their own).
         e = self.cmd - self.p
-        dist = _norm(e)
-        want = np.zeros_like(e)
-        if dist > SNAP * self.model.reach:
-            w = min(self.v_max, braking_speed(dist, self.a_tip, dt), dist / dt)
-            want = e * (w / dist)
-        dv = want - self.v
-        dv_norm = _norm(dv)
-        if dv_norm > self.a_tip * dt:
-            dv *= self.a_tip * dt / dv_norm
-        v_ref = self.v + dv
-        goal = self.p + v_ref * dt
-        if dist <= SNAP * self.model.reach and _norm(v_ref) * dt <= (SNAP * self.model.reach):
-            goal, v_ref = self.cmd, np.zeros_like(v_ref)
+        if len(self._parts) == 1:
+            v_ref, on = _reference(e, self.v, self.v_max, self.a_tip, dt, self._parts[0][3])
+            goal = self.p + v_ref * dt
+            if on:
+                goal, v_ref = self.cmd, np.zeros_like(v_ref)
+        else:
+            v_ref = np.zeros_like(e)
+            parts = []
+            for axes, top, accel, snap in self._parts:
+                v_ref[axes], on = _reference(e[axes], self.v[axes], top, accel, dt, snap)
+                parts.append((axes, on))
+            goal = self.p + v_ref * dt
+            for axes, on in parts:
+                if on:
+                    goal[axes], v_ref[axes] = self.cmd[axes], 0.0
         back: tuple[Limit, ...] = ()
         if speed > 0.0:
             u = v[self._tip] / _norm(v[self._tip])
@@ -398,7 +420,7 @@ class JogController:
         reached, target, followed = self._followable(reached, branch, dt, self._banded(q))
         ctx = StepContext(model, q, self.rate, dt, p, model.jacobian(q), branch)
         limits = (*self.limits, *extra)
-        problem = build(ctx, target, metric(ctx, self._tip, self._scale[self._tip]), limits)
+        problem = build(ctx, target, metric(ctx, self._rows, self._row_scale), limits)
         sol = solver.solve(problem)
         step, active, p_new = self._exact(ctx, problem, sol, limits)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)
@@ -431,10 +453,12 @@ class JogController:
             # keeps the command's part along it), and the commanded point is where it
             # would come to rest braking from there: nothing to catch up later.
             self.v = v_ref
-            speed = _norm(v_ref)
             self.cmd = p_new.copy()
-            if speed > 0.0:
-                self.cmd += v_ref * (stopping_distance(speed, self.a_tip, dt) / speed)
+            for axes, _, accel, _ in self._parts:
+                part = v_ref[axes]
+                speed = _norm(part)
+                if speed > 0.0:
+                    self.cmd[axes] += part * (stopping_distance(speed, accel, dt) / speed)
         else:
             self.v = v_ref  # the exact integral goes on
         if relaxed:
@@ -632,6 +656,26 @@ class JogController:
             p_new = None
             slowed = True
         return step, p_new, slowed
+
+
+def _reference(
+    e: Array, v: Array, top: float, accel: float, dt: float, snap: float
+) -> tuple[Array, bool]:
+    """The reference's next velocity for the error ``e`` to its commanded point and its
+    velocity ``v`` now: toward the point at most ``top`` and the braking speed for the
+    distance, changed by at most ``accel``·Δt; and whether it is on the point (within
+    ``snap``, and moving less)."""
+    dist = _norm(e)
+    want = np.zeros_like(e)
+    if dist > snap:
+        w = min(top, braking_speed(dist, accel, dt), dist / dt)
+        want = e * (w / dist)
+    dv = want - v
+    dv_norm = _norm(dv)
+    if dv_norm > accel * dt:
+        dv *= accel * dt / dv_norm
+    v_ref = v + dv
+    return v_ref, dist <= snap and _norm(v_ref) * dt <= snap
 
 
 def _norm(v: Array) -> float:

@@ -3,6 +3,12 @@
 :func:`jog_settings` reads an :class:`~armjog.config.ArmConfig` once; the layers below
 it (the controller, the planner) see only :class:`JogSettings`, not the file format.
 The default tip acceleration is worked out here and nowhere else.
+
+Both kinds of arm: the planar pair (:class:`~armjog.core.planar.PlanarModel`, task
+x, y) and a cylindrical arm (:class:`~armjog.core.spatial.CylindricalArm`, task x, y, z
+and, with a wrist pitch joint, the tool's pitch). Every joint of the model has its
+range, rate and acceleration limits; the floor bounds the model's vertical coordinate,
+the box each axis it gives, the keep-out radius the distance from the yaw axis.
 """
 
 from __future__ import annotations
@@ -19,12 +25,14 @@ from armjog.control.limits import (
     JointAccel,
     JointPosition,
     JointRate,
+    KeepOut,
     Limit,
     LinkAngle,
     Reach,
 )
 from armjog.core.model import ArmModel
 from armjog.core.planar import PlanarModel
+from armjog.core.spatial import CylindricalArm
 
 #: Default tip acceleration, as a share of what the weaker joint gives through the
 #: shorter link (so the joints can follow it everywhere but near a singularity).
@@ -44,6 +52,9 @@ class JogSettings:
         tip_accel: The reference's acceleration, m/s².
         elbow_preference: ``"up"`` or ``"down"``: the branch taken at a straight pose.
         singular_band: The core's damping band, in |sin d| (the pair's link angle d).
+        pitch_axis: The task index of the tool's pitch (a wrist arm), or None.
+        max_pitch_rate: The pitch's rate limit, rad/s: the wrist joint's (None: no pitch).
+        pitch_accel: The pitch reference's acceleration, rad/s² (None: no pitch).
     """
 
     model: ArmModel
@@ -54,6 +65,9 @@ class JogSettings:
     tip_accel: float
     elbow_preference: str
     singular_band: float
+    pitch_axis: int | None = None
+    max_pitch_rate: float | None = None
+    pitch_accel: float | None = None
 
 
 def default_tip_accel(max_accel: np.ndarray, pair: tuple[float, float]) -> float:
@@ -61,14 +75,20 @@ def default_tip_accel(max_accel: np.ndarray, pair: tuple[float, float]) -> float
     return TIP_ACCEL_SHARE * float(np.min(max_accel)) * min(pair)
 
 
+def jog_model(config: ArmConfig) -> ArmModel:
+    """The arm's model: the cylindrical arm's, or the planar pair's."""
+    spatial = config.spatial_model
+    return spatial if spatial is not None else PlanarModel(config.arm, ARM_JOINTS)
+
+
 def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
     """The model and every limit of ``config``, plus ``extra`` limits (a backend's
     calibrated motor ranges)."""
-    model = PlanarModel(config.arm, ARM_JOINTS)
+    model = jog_model(config)
     joints = [config.joints[name] for name in model.joint_names]
     max_rate = np.array([j.max_rate for j in joints])
     max_accel = np.array([j.max_accel for j in joints])
-    tip_accel = config.max_tip_accel or default_tip_accel(max_accel, model.pair)
+    tip_accel = config.max_tip_accel or default_tip_accel(max_accel, (model.l1, model.l2))
     lo = np.array([j.min_rad for j in joints])
     hi = np.array([j.max_rad for j in joints])
     limits: list[Limit] = [JointPosition(model.joint_names, lo, hi, max_accel, max_rate)]
@@ -78,23 +98,40 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
             LinkAngle(model.pair_angle, config.link_angle_min, config.link_angle_max, pair_accel)
         )
     limits.extend(extra)
+    speed = config.max_tip_speed
     if config.floor is not None:
-        limits.append(Floor(config.floor, tip_accel, config.max_tip_speed))
+        limits.append(Floor(config.floor, tip_accel, speed))
     if config.box is not None:
         b = config.box
-        limits.append(
-            Box([(0, b.x_min, b.x_max), (1, b.y_min, b.y_max)], tip_accel, config.max_tip_speed)
-        )
+        bounds = [(0, b.x_min, b.x_max), (1, b.y_min, b.y_max)]
+        if b.z_min is not None and b.z_max is not None and len(model.tip_axes) == 3:
+            bounds.append((model.up_axis, b.z_min, b.z_max))
+        limits.append(Box(bounds, tip_accel, speed))
+    if config.keep_out_radius is not None:
+        limits.append(KeepOut(config.keep_out_radius, tip_accel, speed))
     limits.append(Reach(pair_accel))
     limits.append(JointRate(model.joint_names, max_rate))
     limits.append(JointAccel(model.joint_names, max_accel))
+    pitch_axis = model.task_names.index("pitch") if "pitch" in model.task_names else None
+    pitch_rate = pitch_accel = None
+    if pitch_axis is not None and isinstance(model, CylindricalArm):
+        # The pitch's rate is the wrist joint's; its acceleration what the weaker joint
+        # gives when the pair carries the wrist point round the tool point as well.
+        pitch_rate = config.joints[model.joint_names[-1]].max_rate
+        shorter = min(model.l1, model.l2)
+        pitch_accel = (
+            TIP_ACCEL_SHARE * float(np.min(max_accel)) * shorter / (shorter + model.tool_length)
+        )
     return JogSettings(
         model,
         tuple(limits),
         max_rate,
         max_accel,
-        config.max_tip_speed,
+        speed,
         tip_accel,
         config.elbow_preference,
         config.singular_band,
+        pitch_axis,
+        pitch_rate,
+        pitch_accel,
     )

@@ -24,7 +24,7 @@ Every model gives, in closed form:
 - ``singularity(q)``: |sin(β_abs − α)|, 0 at the straight and folded poses;
 - ``project_reach(p) -> p``: the nearest point of the reachable set (the annulus of the
   pair, in the arm's plane);
-- ``pair``: (ℓ1, ℓ2), the in-plane pair's link lengths (m), and ``pair_angle``: the
+- ``l1``, ``l2``: the in-plane pair's link lengths (m), and ``pair_angle``: the
   coefficients c with d = β_abs − α = c·q, the angle between the links;
 - ``tip_axes``: the indices of the tool point's Cartesian coordinates in ``p`` (x, y
   for the planar arm, x, y, z for a spatial one), and ``up_axis``: the index of the
@@ -53,7 +53,8 @@ class ArmModel(Protocol):
     up_axis: int
     reach: float
     inner_reach: float
-    pair: tuple[float, float]
+    l1: float
+    l2: float
     pair_angle: Vector
 
     def forward(self, q: Vector) -> Vector: ...

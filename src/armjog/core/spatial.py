@@ -272,6 +272,9 @@ class CylindricalArm:
         self.up_axis = 2
         self.reach = self.pair.reach
         self.inner_reach = self.pair.inner_reach
+        # d = β_abs − α = c·q, the angle between the pair's links (q = ψ, α, β[, θ]).
+        c = (0.0, 0.0, 1.0) if self.elbow == "relative" else (0.0, -1.0, 1.0)
+        self.pair_angle = np.array(c + ((0.0,) if wrist else ()))
         # What the scalar path reads, in one attribute lookup.
         self._fast = (
             self.pair._fast,
@@ -391,6 +394,12 @@ class CylindricalArm:
             if self.has_wrist:
                 jac[..., 3, j] = cols_phi[j - 1]
         return jac
+
+    def rates(self, q: Any, v: Any) -> tuple[NDArray[np.float64], bool]:
+        """Joint rates (joint order) for task velocity v (task order) by the closed form
+        of :meth:`joint_rates`, and whether the pose is in the pair's band or the axis'."""
+        r = self.velocity(q, v)
+        return qdot(self, r), r.status != "ok" or r.axis_status != "ok"
 
     def singularity(self, q: Any) -> float:
         """|sin(β_abs − α)| of the pair: 0 at the straight and folded poses."""
@@ -514,6 +523,8 @@ class CylindricalArm:
         best: tuple[float, float, float, float] | None = None
         for side in (1.0, -1.0):  # the arm's plane in front of the axis, then behind it
             nu, nz = _nearest_in_annulus(side * u_abs, z, cu, cz, self.inner_reach, self.reach)
+            if nu == side * u_abs and nz == z:  # reachable: p itself, to the last bit
+                return np.array([x, y, z, phi] if self.has_wrist else [x, y, z])
             psi = theta - math.atan2(d, side * u_abs)
             px = nu * math.cos(psi) - d * math.sin(psi)
             py = nu * math.sin(psi) + d * math.cos(psi)

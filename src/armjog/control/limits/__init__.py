@@ -6,6 +6,7 @@ from armjog.control.limits.floor import Floor
 from armjog.control.limits.joint_accel import JointAccel
 from armjog.control.limits.joint_position import JointPosition
 from armjog.control.limits.joint_rate import JointRate
+from armjog.control.limits.keep_out import KeepOut
 from armjog.control.limits.limit import (
     TOL,
     Constraint,
@@ -26,6 +27,7 @@ __all__ = [
     "JointAccel",
     "JointPosition",
     "JointRate",
+    "KeepOut",
     "Limit",
     "LinkAngle",
     "MotorRange",

@@ -1,0 +1,55 @@
+"""The keep-out cylinder: the tool point's horizontal distance from the yaw axis
+≥ ``workspace.keep_out_radius_m`` (a cylindrical arm's base and shoulder motors)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from armjog.control.limits.limit import (
+    TOL,
+    Array,
+    Constraint,
+    Limit,
+    StepContext,
+    braking_speed,
+)
+from armjog.core.model import ArmModel
+
+
+class KeepOut(Limit):
+    """hypot(x, y) ≥ ``radius_m`` for the tool point (task axes 0 and 1 about the yaw
+    axis at x = y = 0), braking at ``accel`` m/s² toward it; ``speed`` is the tip's
+    speed limit, m/s (far from the cylinder the row cannot bind)."""
+
+    key = "workspace.keep_out_radius_m"
+    linear = False
+
+    def __init__(self, radius_m: float, accel: float, speed: float) -> None:
+        self.radius, self.accel, self.speed = radius_m, accel, speed
+
+    def constraint(self, ctx: StepContext) -> Constraint | None:
+        x, y = float(ctx.p[0]), float(ctx.p[1])
+        r = math.hypot(x, y)
+        if r == 0.0:  # on the axis: every step goes out (or stays)
+            return None
+        v = braking_speed(r - self.radius, self.accel, ctx.dt)
+        if v > 2.0 * self.speed:
+            return None
+        # The speed toward the axis, −(x, y)/r · ṗ, at most the braking speed.
+        g = -(x * ctx.jac[0] + y * ctx.jac[1]) / r
+        return Constraint(g[None, :], np.array((ctx.dt * v,)), (self.key,))
+
+    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+        return self.radius - math.hypot(float(p[0]), float(p[1]))
+
+    def describe(self, model: ArmModel, q: Array) -> str | None:
+        p = model.forward(q)
+        r = math.hypot(float(p[0]), float(p[1]))
+        if r >= self.radius - TOL:
+            return None
+        return (
+            f"the tip is {r * 1000:.1f} mm from the yaw axis, inside {self.key} = "
+            f"{self.radius * 1000:.1f} mm"
+        )
