@@ -11,10 +11,10 @@ order) and the tool a task point p = FK(q); each tick:
    scaled down uniformly: the tip keeps its direction.
 2. **The commanded point** p_cmd ← p_cmd + v·Δt: the exact integral of the command.
 3. **The reference** moves toward p_cmd with |dv/dt| ≤ a_tip and at most the braking
-   speed for the distance left (a wrist arm's pitch likewise, with its own rate and
-   acceleration: a pure translation holds the pitch exactly) (:func:`~armjog.control.limits.braking_speed`), so it
-   lands on p_cmd exactly when the command stops: commands that sum to zero bring the
-   tip back where it started (no drift). Its next point, brought within the reach, is
+   speed for the distance left (:func:`~armjog.control.limits.braking_speed`; a wrist
+   arm's pitch likewise, with its own rate and acceleration), so it lands on p_cmd
+   exactly when the command stops: commands that sum to zero bring the tip back where
+   it started (no drift). Its next point, brought within the reach, is
    the tick's goal.
 4. **The target** is the joint step Δq* to the exact inverse kinematics of the goal on
    the current elbow branch — the closed form, position-level. At a straight or folded
