@@ -170,9 +170,9 @@ def test_the_urdf_table_is_checked() -> None:
 
 
 def test_the_loop_commands_refuse_a_cylindrical_arm_clearly() -> None:
-    """Until the jog loop runs the spatial model, sim/drive/run say so (exit 2, no
-    traceback) instead of failing inside the loop."""
-    for cmd in (["drive"], ["sim"], ["run", str(EXAMPLES / "square.program.toml"), "--check"]):
+    """Until they run the spatial model, sim and run say so (exit 2, no traceback)
+    instead of failing inside the loop (drive runs it: tests/test_spatial_loop.py)."""
+    for cmd in (["sim"], ["run", str(EXAMPLES / "square.program.toml"), "--check"]):
         r = subprocess.run(
             [
                 sys.executable,

@@ -62,11 +62,18 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace) -> ArmConfig:
+    """The ``--config`` arm file, for a command that drives planar arms only so far."""
     return planar_only(load_config(args.config))
 
 
+def load_any(args: argparse.Namespace) -> ArmConfig:
+    """The ``--config`` arm file, of either kind (the built-in desk arm without one)."""
+    return load_config(args.config)
+
+
 def planar_only(config: ArmConfig) -> ArmConfig:
-    """``config``, if the jog loop can drive it: the loop runs planar arms only so far.
+    """``config``, if the command can drive it: a planar arm (``armjog drive`` takes
+    either kind; the others planar arms only so far).
 
     Raises:
         UsageError: for a cylindrical arm, naming the file.
@@ -74,7 +81,7 @@ def planar_only(config: ArmConfig) -> ArmConfig:
     if config.kind != "planar":
         raise UsageError(
             f"{config.source} is a {config.kind} arm (arm.kind = {config.kind!r}): its model "
-            "is in armjog.core.spatial and check-config checks it, but the jog loop drives "
+            "is in armjog.core.spatial and `armjog drive` jogs it, but this command drives "
             "planar arms only so far; use a planar arm file (e.g. "
             "examples/so101_planar_feetech.toml)"
         )

@@ -13,7 +13,7 @@ from typing import IO, Any
 from armjog.cli import gamepad_cmd
 from armjog.cli.common import (
     add_config_arguments,
-    load,
+    load_any,
     open_backend,
     open_log,
     signals_as_interrupt,
@@ -34,8 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "drive",
         help="run the jog loop on timed commands (JSON lines), write telemetry",
         description='Read commands as JSON lines ({"t": 0.5, "vx": 0.05, "vy": 0.0}, '
-        '{"t": 2.0, "stop": true}), run the jog loop and write one telemetry JSON line per '
-        "tick. Lines with t are a script: each holds until the next. Lines without t "
+        '{"t": 2.0, "stop": true}; a cylindrical arm also takes "vz" in m/s and "pitch_dps", '
+        "the tool's pitch rate in deg/s), run the jog loop and write one telemetry JSON line "
+        "per tick. Lines with t are a script: each holds until the next. Lines without t "
         "(real clock only) mean now, and the watchdog stops the arm if they go stale.",
     )
     add_config_arguments(p)
@@ -93,7 +94,7 @@ class _Writer:
 
 
 def run(args: argparse.Namespace) -> int:
-    config = load(args)
+    config = load_any(args)
     out: IO[str]
     with contextlib.ExitStack() as stack:
         out = stack.enter_context(open_log(args.log)) if args.log else sys.stdout
@@ -183,7 +184,12 @@ def _apply(loop: JogLoop, item: TimedCommand, hold: bool, at: float | None = Non
         if item.stop:
             loop.stop(source="commands", at=at)
         else:
-            loop.jog(item.vx, item.vy, source="commands", hold=hold, at=at)
+            try:
+                loop.jog(
+                    item.vx, item.vy, item.vz, item.pitch_dps, source="commands", hold=hold, at=at
+                )
+            except CommandError as exc:  # an axis the arm lacks: counted as rejected = stop
+                _report(CommandError(f"line {item.line}: {exc}"))
         return
     try:
         loop.set_joint(item.joint, item.angle_rad)

@@ -24,7 +24,7 @@ from armjog.config import ARM_JOINTS, ArmConfig
 from armjog.control.clock import Clock, RateLimiter, set_realtime_priority
 from armjog.control.controller import JogController, Tick
 from armjog.control.limits import Limit, MotorRange
-from armjog.control.settings import jog_settings
+from armjog.control.settings import jog_model, jog_settings
 from armjog.errors import BackendError, BackendIOError, CommandError
 
 log = logging.getLogger(__name__)
@@ -86,6 +86,14 @@ class Command:
     #: A scripted command holds until the next one; the watchdog ignores it.
     hold: bool = False
     source: str = ""
+    #: A cylindrical arm's vertical velocity, m/s, and the tool's pitch rate, rad/s.
+    vz: float = 0.0
+    pitch: float = 0.0
+
+    @property
+    def still(self) -> bool:
+        """No motion commanded (every component zero)."""
+        return self.vx == 0.0 and self.vy == 0.0 and self.vz == 0.0 and self.pitch == 0.0
 
 
 def check_velocity(vx: Any, vy: Any) -> tuple[float, float]:
@@ -101,17 +109,43 @@ def check_velocity(vx: Any, vy: Any) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def motor_limits(config: ArmConfig, backend: Backend) -> tuple[Limit, ...]:
+def check_axes(model_task: tuple[str, ...], vz: Any, pitch_dps: Any) -> tuple[float, float]:
+    """(vz m/s, pitch rate rad/s) as floats for an arm whose task is ``model_task``, or
+    :class:`CommandError` naming the field: not a finite number, or non-zero where the
+    arm lacks that axis (zero is accepted on every arm)."""
+    out = []
+    for name, value, units in (("vz", vz, "m/s"), ("pitch_dps", pitch_dps, "deg/s")):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise CommandError(f"{name} must be a number in {units}, got {value!r}")
+        number = float(value)
+        if not math.isfinite(number):
+            raise CommandError(f"{name} must be finite ({units}), got {value!r}")
+        out.append(number)
+    if out[0] != 0.0 and "z" not in model_task:
+        raise CommandError("vz: this arm is planar: it moves in x and y only; send vx, vy")
+    if out[1] != 0.0 and "z" not in model_task:
+        raise CommandError("pitch_dps: this arm is planar: it moves in x and y only; send vx, vy")
+    if out[1] != 0.0 and "pitch" not in model_task:
+        raise CommandError(
+            "pitch_dps: this arm has no wrist pitch joint (its tool is kept level by the "
+            "linkage); send vx, vy, vz"
+        )
+    return out[0], math.radians(out[1])
+
+
+def motor_limits(
+    config: ArmConfig, backend: Backend, joints: tuple[str, ...] = ARM_JOINTS
+) -> tuple[Limit, ...]:
     """The backend's calibrated motor ranges (where it has them) as limits on the
-    planar pair's joints: the motors whose angle depends on those joints only."""
+    model's ``joints``: the motors whose angle depends on those joints only."""
     ranges = getattr(backend, "motor_ranges", None)
     if ranges is None:
         return ()
     out: list[Limit] = []
     for label, keys, coefficients, lo, hi in ranges():
-        if not set(coefficients) <= set(ARM_JOINTS):
+        if not set(coefficients) <= set(joints):
             continue
-        c = np.array([coefficients.get(name, 0.0) for name in ARM_JOINTS])
+        c = np.array([coefficients.get(name, 0.0) for name in joints])
         accel = min(config.joints[name].max_accel for name in coefficients)
         out.append(MotorRange(label, keys, c, lo, hi, accel))
     return tuple(out)
@@ -135,7 +169,11 @@ class JogLoop:
         self.clock: Clock = clock or RateLimiter(config.rate_hz)
         self.backend = backend
         self.dt = self.clock.dt
-        self.settings = jog_settings(config, motor_limits(config, self.backend))
+        model = jog_model(config)
+        self.settings = jog_settings(config, motor_limits(config, self.backend, model.joint_names))
+        #: The task's names (x, y[, z[, pitch]]) and the pair's joints' places in q.
+        self._task = self.settings.model.task_names
+        self._pair = (0, 1) if len(self._task) == 2 else (1, 2)
         self._lock = threading.Lock()
         self._command = Command(0.0, 0.0, self.clock.now(), 0, "stop")
         self._seq = 0
@@ -170,19 +208,32 @@ class JogLoop:
 
     # ------------------------------------------------------------------ commands
     def jog(
-        self, vx: Any, vy: Any, *, source: str = "", hold: bool = False, at: float | None = None
+        self,
+        vx: Any,
+        vy: Any,
+        vz: Any = 0.0,
+        pitch_dps: Any = 0.0,
+        *,
+        source: str = "",
+        hold: bool = False,
+        at: float | None = None,
     ) -> int:
-        """Command tip velocity (vx, vy) in m/s; returns the command's sequence number.
+        """Command tip velocity (vx, vy[, vz]) in m/s and, on an arm with a wrist pitch
+        joint, the tool's pitch rate ``pitch_dps`` in deg/s (0: the pitch is held);
+        returns the command's sequence number.
 
-        A malformed velocity is rejected (counted, reported) and treated as a stop, and
-        :class:`CommandError` is raised to the caller.
+        A malformed velocity, or a non-zero ``vz`` on a planar arm or ``pitch_dps`` on
+        one without a wrist pitch joint, is rejected (counted, reported) and treated as
+        a stop, and :class:`CommandError` is raised to the caller.
         """
         try:
             fx, fy = check_velocity(vx, vy)
+            fz, fw = check_axes(self._task, vz, pitch_dps)
         except CommandError as exc:
-            self.reject(str(exc), source=source)
+            self.reject(str(exc), source=source, at=at)
             raise
-        return self._post(fx, fy, "jog", source, hold, at)
+        with self._lock:
+            return self._post_locked(fx, fy, "jog", source, hold, at, fz, fw)
 
     def stop(self, *, source: str = "", at: float | None = None) -> int:
         """Stop: decelerate to rest within the acceleration limits."""
@@ -213,10 +264,12 @@ class JogLoop:
             CommandError: for ``alpha``/``beta`` (jog those), an unknown joint, a
                 non-finite angle, or one outside the joint's limits (nothing moves).
         """
-        if name in ARM_JOINTS or name not in self.config.joints:
-            others = [n for n in self.config.joints if n not in ARM_JOINTS]
+        jogged = self.settings.model.joint_names
+        if name in jogged or name not in self.config.joints:
+            others = [n for n in self.config.joints if n not in jogged]
+            what = "the planar pair" if len(jogged) == 2 else "the jogged joints"
             raise CommandError(
-                f"joint {name!r} cannot be set directly; joints outside the planar pair: "
+                f"joint {name!r} cannot be set directly; joints outside {what}: "
                 + (", ".join(others) or "none in this config")
             )
         if not math.isfinite(angle_rad):
@@ -248,11 +301,19 @@ class JogLoop:
             return self._post_locked(vx, vy, kind, source, hold, at)
 
     def _post_locked(
-        self, vx: float, vy: float, kind: str, source: str, hold: bool, at: float | None
+        self,
+        vx: float,
+        vy: float,
+        kind: str,
+        source: str,
+        hold: bool,
+        at: float | None,
+        vz: float = 0.0,
+        pitch: float = 0.0,
     ) -> int:
         self._seq += 1
         received = self.clock.now() if at is None else at
-        self._command = Command(vx, vy, received, self._seq, kind, hold, source)
+        self._command = Command(vx, vy, received, self._seq, kind, hold, source, vz, pitch)
         return self._seq
 
     # ------------------------------------------------------------------ lifecycle
@@ -360,12 +421,7 @@ class JogLoop:
             moving_on_path = self._trajectory is not None
             extra = bool(self._extra_goals)
         stale = self._stale(cmd, self.clock.now())
-        return (
-            self._resting
-            and ((cmd.vx == 0.0 and cmd.vy == 0.0) or stale)
-            and not moving_on_path
-            and not extra
-        )
+        return self._resting and (cmd.still or stale) and not moving_on_path and not extra
 
     def shutdown(self, timeout_s: float = 2.0) -> None:
         """Stop the arm, decelerating to rest, end the loop, and leave the backend
@@ -458,13 +514,13 @@ class JogLoop:
             return self._faulted(now, cmd)
 
         status_override = None
-        vx, vy = cmd.vx, cmd.vy
+        vx, vy, vz, pitch = cmd.vx, cmd.vy, cmd.vz, cmd.pitch
         if cmd.kind in ("stop", "move"):
             status_override = "stopped" if cmd.kind == "stop" else None
         elif cmd.kind == "rejected":
             status_override = "rejected"
         elif self._stale(cmd, now):
-            vx = vy = 0.0
+            vx = vy = vz = pitch = 0.0
             status_override = "timeout"
 
         # Limp by the stop policy (on_stop = "torque_off" after a fault, and a reconnect
@@ -473,7 +529,7 @@ class JogLoop:
         # them), and its write takes them. Meanwhile the telemetry follows the hand.
         limp = self.backend.released
         if limp:
-            moving = trajectory is not None or vx != 0.0 or vy != 0.0 or bool(self._extra_goals)
+            moving = trajectory is not None or bool(self._extra_goals) or not cmd.still
             if moving or (self.backend.can_read and self.ticks % STATUS_EVERY_TICKS == 0):
                 try:
                     ctl = self._pose_from_backend()
@@ -490,12 +546,12 @@ class JogLoop:
                     self._trajectory = None
                     if self._command.seq == cmd.seq:
                         self._command = Command(0.0, 0.0, now, cmd.seq, "stop", True, "move")
-                vx = vy = 0.0
+                vx = vy = vz = pitch = 0.0
                 status_override = "stopped"
             if self.backend.settling:  # hobby servos still creeping to the start pose
-                vx = vy = 0.0
+                vx = vy = vz = pitch = 0.0
                 status_override = "starting"
-            t = ctl.step(vx, vy, self.dt)
+            t = ctl.step(*(vx, vy, vz, pitch)[: len(self._task)], dt=self.dt)
         self.targets.update(zip(ctl.model.joint_names, t.q.tolist(), strict=True))
         if self._extra_goals:
             self._step_extra_joints()
@@ -515,7 +571,7 @@ class JogLoop:
             status = status_override
         mode = "move" if trajectory is not None and point is not None else "jog"
         progress = trajectory.progress() if trajectory is not None else None
-        telemetry = self._telemetry(now, t, status, cmd, vx, vy, None, mode, progress)
+        telemetry = self._telemetry(now, t, status, cmd, (vx, vy, vz, pitch), None, mode, progress)
         if status_override == "starting":
             telemetry.update(self._driven_now())
         self._publish(telemetry)
@@ -525,17 +581,23 @@ class JogLoop:
         """During a slow start the targets are the start pose, but the servos are still
         being driven toward it: the telemetry's angles, tip and joints say where."""
         driven = self.backend.driven_positions()
-        if not driven or "alpha" not in driven or "beta" not in driven or self.controller is None:
+        model = self.settings.model
+        if not driven or self.controller is None or not set(model.joint_names) <= set(driven):
             return {}
-        model = self.controller.model
-        x, y = model.forward(np.array([driven[name] for name in model.joint_names])).tolist()
-        return {
-            "alpha": driven["alpha"],
-            "beta": driven["beta"],
-            "x": x,
-            "y": y,
+        q = [driven[name] for name in model.joint_names]
+        p = model.forward(np.array(q)).tolist()
+        out = {
+            "alpha": q[self._pair[0]],
+            "beta": q[self._pair[1]],
+            "x": p[0],
+            "y": p[1],
             "joints": {**self.targets, **driven},
         }
+        if len(p) > 2:
+            out.update(z=p[2], yaw=q[0])
+        if len(p) > 3:
+            out["pitch"] = p[3]
+        return out
 
     def _io_fault(self, now: float, cmd: Command, exc: BackendError) -> Telemetry:
         """Enter the fault state for a backend call that raised; that tick's telemetry."""
@@ -552,7 +614,7 @@ class JogLoop:
             measured = self.backend.read_positions()
             if measured:
                 self.targets.update({k: v for k, v in measured.items() if k in self.targets})
-        q = [self.targets[name] for name in ARM_JOINTS]
+        q = [self.targets[name] for name in self.settings.model.joint_names]
         self.controller = JogController(self.settings, q)
         self._resting = True
         return self.controller
@@ -563,27 +625,31 @@ class JogLoop:
         t: Tick,
         status: str,
         cmd: Command,
-        vx: float,
-        vy: float,
+        v: tuple[float, float, float, float],
         fault: str | None,
         mode: str,
         progress: float | None,
     ) -> Telemetry:
-        """One tick's telemetry: angles rad, rates rad/s, positions m, t in s."""
+        """One tick's telemetry: angles rad, rates rad/s, positions m, t in s; ``v`` the
+        command as applied (vx, vy, vz m/s, pitch rate rad/s). A cylindrical arm's has
+        ``z``, ``ref_z``, ``cmd_vz`` and ``yaw`` as well, and with a wrist pitch joint
+        ``pitch`` (the tool's, rad) and ``cmd_pitch_dps``; its ``alpha`` and ``beta``
+        are the pair's joints."""
         model = self.settings.model
-        return {
+        ia, ib = self._pair
+        out = {
             "t": now - self.t0,
             "tick": self.ticks,
-            "alpha": t.alpha,
-            "beta": t.beta,
-            "alpha_rate": t.alpha_rate,
-            "beta_rate": t.beta_rate,
+            "alpha": float(t.q[ia]),
+            "beta": float(t.q[ib]),
+            "alpha_rate": float(t.rate[ia]),
+            "beta_rate": float(t.rate[ib]),
             "x": t.x,
             "y": t.y,
             "ref_x": t.ref_x,
             "ref_y": t.ref_y,
-            "cmd_vx": vx,
-            "cmd_vy": vy,
+            "cmd_vx": v[0],
+            "cmd_vy": v[1],
             "status": status,
             "limit": t.limit,
             "limits": list(t.limits),
@@ -599,6 +665,11 @@ class JogLoop:
             "mode": mode,
             "progress": progress,
         }
+        if len(self._task) > 2:
+            out.update(z=float(t.p[2]), ref_z=float(t.ref[2]), cmd_vz=v[2], yaw=float(t.q[0]))
+            if len(self._task) > 3:
+                out.update(pitch=float(t.p[3]), cmd_pitch_dps=math.degrees(v[3]))
+        return out
 
     def _backend_status(self) -> dict[str, Any]:
         """The backend's own health (clamped joints, warnings, faults), refreshed ten
@@ -665,13 +736,14 @@ class JogLoop:
         assert ctl is not None
         still = ctl.held()
         status = "fault" if self.fault else "stopped"
-        telemetry = self._telemetry(now, still, status, cmd, 0.0, 0.0, self.fault, "jog", None)
+        zero = (0.0, 0.0, 0.0, 0.0)
+        telemetry = self._telemetry(now, still, status, cmd, zero, self.fault, "jog", None)
         self._publish(telemetry)
         return telemetry
 
     def _held(self, cmd: Command, now: float) -> bool:
         """Whether ``cmd`` is a motion someone is still commanding (not stale)."""
-        moving = cmd.kind == "jog" and (cmd.vx != 0.0 or cmd.vy != 0.0)
+        moving = cmd.kind == "jog" and not cmd.still
         return moving and not self._stale(cmd, now)
 
     def _stale(self, cmd: Command, now: float) -> bool:

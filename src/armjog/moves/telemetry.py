@@ -1,7 +1,10 @@
 """Reading telemetry logs: the JSON lines ``armjog drive --log`` and ``armjog run --log``
 write, one object per control tick (``t`` s, ``alpha``/``beta`` rad, ``alpha_rate``/
 ``beta_rate`` rad/s, ``x``/``y`` m, ``cmd_vx``/``cmd_vy`` m/s, ``status``, ..., and for
-arms with more joints ``joints``: every joint's target, {name: rad})."""
+arms with more joints ``joints``: every joint's target, {name: rad}). A cylindrical arm's
+lines also have ``z``, ``ref_z`` m, ``cmd_vz`` m/s and ``yaw`` rad, and with a wrist
+pitch joint ``pitch`` rad (the tool's) and ``cmd_pitch_dps`` deg/s; ``alpha``/``beta``
+are its pair's joints."""
 
 from __future__ import annotations
 
@@ -46,10 +49,20 @@ LOG_KEYS = (
 )
 
 
+#: A cylindrical arm's keys besides :data:`LOG_KEYS`, and its wrist's.
+SPATIAL_LOG_KEYS = ("z", "yaw", "ref_z", "cmd_vz")
+WRIST_LOG_KEYS = ("pitch", "cmd_pitch_dps")
+
+
 def log_keys(config: ArmConfig) -> tuple[str, ...]:
-    """The keys a log line has: :data:`LOG_KEYS`, and ``joints`` ({name: rad}, every
-    joint's target) when the arm has joints beyond the planar pair."""
-    return LOG_KEYS + (("joints",) if set(config.joints) - set(ARM_JOINTS) else ())
+    """The keys a log line has: :data:`LOG_KEYS`, a cylindrical arm's
+    :data:`SPATIAL_LOG_KEYS` (and :data:`WRIST_LOG_KEYS` with a wrist pitch joint), and
+    ``joints`` ({name: rad}, every joint's target) when the arm has joints beyond the
+    planar pair."""
+    keys: tuple[str, ...] = LOG_KEYS
+    if config.spatial is not None:
+        keys += SPATIAL_LOG_KEYS + (WRIST_LOG_KEYS if config.spatial.tool == "wrist" else ())
+    return keys + (("joints",) if set(config.joints) - set(ARM_JOINTS) else ())
 
 
 def log_line(telemetry: dict[str, Any], keys: tuple[str, ...]) -> str:
@@ -91,6 +104,17 @@ class Telemetry:
     def xy(self) -> NDArray[np.float64]:
         """Tip positions, shape (n, 2), m."""
         return np.stack([self.columns["x"], self.columns["y"]], axis=-1)
+
+    @property
+    def spatial(self) -> bool:
+        """True for a cylindrical arm's log (its records have ``z``)."""
+        return bool(np.isfinite(self.columns["z"]).any())
+
+    @property
+    def xyz(self) -> NDArray[np.float64]:
+        """A cylindrical arm's tool point positions, shape (n, 3), m (z NaN in a planar
+        arm's log)."""
+        return np.stack([self.columns["x"], self.columns["y"], self.columns["z"]], axis=-1)
 
 
 def parse_telemetry(lines: list[str], source: str = "telemetry") -> Telemetry:
