@@ -33,9 +33,19 @@ def planar_examples() -> list[Path]:
     return out
 
 
+def spatial_examples() -> list[Path]:
+    """Every example arm file with a cylindrical arm."""
+    out = []
+    for path in sorted(EXAMPLES.glob("*.toml")):
+        if not path.name.endswith(".program.toml") and load_config(path).kind == "cylindrical":
+            out.append(path)
+    return out
+
+
 @dataclass(frozen=True)
 class Segment:
-    """Hold (vx, vy) m/s — or stop, if ``stop`` — for ``seconds``."""
+    """Hold (vx, vy[, vz]) m/s and ``pitch_dps`` deg/s — or stop, if ``stop`` — for
+    ``seconds``."""
 
     vx: float
     vy: float
@@ -43,6 +53,8 @@ class Segment:
     stop: bool = False
     #: A label the test looks the segment up by.
     tag: str = ""
+    vz: float = 0.0
+    pitch_dps: float = 0.0
 
 
 def commands(segments: list[Segment]) -> tuple[str, list[tuple[float, float, Segment]]]:
@@ -53,7 +65,10 @@ def commands(segments: list[Segment]) -> tuple[str, list[tuple[float, float, Seg
         if seg.stop:
             lines.append(json.dumps({"t": round(t, 6), "stop": True}))
         else:
-            lines.append(json.dumps({"t": round(t, 6), "vx": seg.vx, "vy": seg.vy}))
+            line = {"t": round(t, 6), "vx": seg.vx, "vy": seg.vy}
+            if seg.vz or seg.pitch_dps:  # (a planar arm's lines as they always were)
+                line.update(vz=seg.vz, pitch_dps=seg.pitch_dps)
+            lines.append(json.dumps(line))
         spans.append((t, t + seg.seconds, seg))
         t = round(t + seg.seconds, 6)
     lines.append(json.dumps({"t": round(t, 6), "stop": True}))

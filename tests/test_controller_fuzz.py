@@ -1,4 +1,5 @@
-"""A million random ticks: every limit holds on every tick, on every example arm.
+"""A million random ticks: every limit holds on every tick, on every example arm (and
+:data:`SPATIAL_TICKS` on each cylindrical example).
 
 Seeded streams of random commands (any direction, speeds up to twice the tip speed
 limit, held 0.05 to 1.5 s, stops between) from random poses near the stretched and
@@ -19,7 +20,7 @@ import pytest
 from armjog.backends.calibration import read_calibration
 from armjog.config import ArmConfig, load_config
 from armjog.control.controller import JogController
-from family_support import planar_examples
+from family_support import planar_examples, spatial_examples
 from jog_support import BOXED, RELATIVE
 
 #: The long families run once, on the main Python (.ci/run).
@@ -145,3 +146,102 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
     # on the boxed test arm, 1 in 600 to 22,000 on the example arms).
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
     assert relaxed <= ticks // 150, (relaxed, ticks)
+
+
+SPATIAL = {p.stem: load_config(p) for p in spatial_examples()}
+
+#: Ticks per cylindrical example. A tick of the cylindrical model costs about 1.8 times
+#: the planar pair's (measured side by side: 660-800 µs against 380 µs of CPU on the
+#: loaded 2-vCPU machine; 0.77 ms each over this test at a load of about 15), so a
+#: million on each would add 17-38 min to CI; this many add about 3-6 min.
+SPATIAL_TICKS = 150_000
+
+
+def spatial_start(cfg: ArmConfig, ctl: JogController, rng: random.Random) -> np.ndarray:
+    """A random allowed pose: the pair near its stretched or folded pose or a joint
+    stop, the yaw and the wrist anywhere in their ranges."""
+    names = ctl.model.joint_names
+    joints = [cfg.joints[n] for n in names]
+    lo = np.array([j.min_rad for j in joints])
+    hi = np.array([j.max_rad for j in joints])
+    c = ctl.model.pair_angle
+    for _ in range(100_000):
+        q = np.array([rng.uniform(a, b) for a, b in zip(lo, hi, strict=True)])
+        kind = rng.randrange(4)
+        if kind < 2:  # the link angle d = c·q near 0 or π: move beta (index 2) to it
+            want = (0.0 if kind == 0 else math.pi) + rng.uniform(-0.1, 0.1)
+            q[2] += want - float(c @ q)
+            mid = 0.5 * (lo[2] + hi[2])
+            q[2] += 2.0 * math.pi * round((mid - q[2]) / (2 * math.pi))
+        elif kind == 2:
+            i = rng.randrange(len(q))
+            q[i] = rng.choice((lo[i] + rng.uniform(0, 0.05), hi[i] - rng.uniform(0, 0.05)))
+        if np.all(q >= lo) and np.all(q <= hi) and not ctl.broken(q):
+            return q
+    raise AssertionError("no allowed start pose")
+
+
+@pytest.mark.parametrize("name", list(SPATIAL))
+def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
+    cfg = SPATIAL[name]
+    rng = random.Random(f"fuzz-spatial-{name}")
+    model = cfg.spatial_model
+    assert model is not None
+    names = model.joint_names
+    joints = [cfg.joints[n] for n in names]
+    lo = np.array([j.min_rad for j in joints])
+    hi = np.array([j.max_rad for j in joints])
+    rate = np.array([j.max_rate for j in joints])
+    accel = np.array([j.max_accel for j in joints])
+    wrist = model.has_wrist
+    dt = cfg.dt
+    eps = 1e-12
+    b = cfg.box
+    ticks = relaxed = 0
+    while ticks < SPATIAL_TICKS:
+        ctl = JogController(cfg, [cfg.start[n] for n in names])
+        ctl.reset(spatial_start(cfg, ctl, rng))
+        prev_rate = np.zeros(len(names))
+        prev_tip = np.array(ctl.tip())
+        for _ in range(rng.randint(5, 30)):
+            v = np.zeros(4 if wrist else 3)
+            if rng.random() >= 0.2:
+                u = np.array([rng.gauss(0.0, 1.0) for _ in range(3)])
+                v[:3] = u / max(float(np.linalg.norm(u)), 1e-9)
+                v[:3] *= rng.uniform(0.0, 2.0) * cfg.max_tip_speed
+                if wrist and rng.random() < 0.5:
+                    v[3] = rng.uniform(-2.0, 2.0) * joints[3].max_rate
+            for _ in range(max(1, round(rng.uniform(0.05, 1.5) / dt))):
+                t = ctl.step(*v, dt=dt)
+                ticks += 1
+                q = t.q
+                assert np.all(q >= lo - eps) and np.all(q <= hi + eps), t
+                d = float(model.pair_angle @ q)
+                if cfg.link_angle_min is not None:
+                    assert d >= cfg.link_angle_min - eps, t
+                if cfg.link_angle_max is not None:
+                    assert d <= cfg.link_angle_max + eps, t
+                x, y, z = (float(c) for c in t.p[:3])
+                if cfg.floor is not None:
+                    assert z >= cfg.floor - eps, t
+                if b is not None:
+                    assert b.x_min - eps <= x <= b.x_max + eps, t
+                    assert b.y_min - eps <= y <= b.y_max + eps, t
+                    if b.z_min is not None and b.z_max is not None:
+                        assert b.z_min - eps <= z <= b.z_max + eps, t
+                if cfg.keep_out_radius is not None:
+                    assert math.hypot(x, y) >= cfg.keep_out_radius - eps, t
+                assert np.all(np.abs(t.rate) <= rate * (1 + 1e-9)), t
+                tip = t.p[:3]
+                speed = float(np.linalg.norm(tip - prev_tip)) / dt
+                assert speed <= cfg.max_tip_speed * (1 + 1e-6), (speed, t)
+                if np.any(np.abs(t.rate - prev_rate) > accel * dt * (1 + 1e-9)):
+                    assert t.relaxed, ("acceleration over its limit, not reported", t)
+                    relaxed += 1
+                prev_rate, prev_tip = t.rate, tip
+                assert np.all(np.isfinite(t.p)), t
+    # More often than on the planar arms (commands up to twice the speed limit and the
+    # wrist's rate, the yaw near its axis; measured over 20,000 ticks: 1 in 138 on the
+    # PincherX, 1 in 335 on the SO-101, 1 in 21,000 on the MeArm).
+    print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
+    assert relaxed <= ticks // 100, (relaxed, ticks)

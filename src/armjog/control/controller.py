@@ -513,7 +513,7 @@ class JogController:
         f_bad, f, found = 1.0, min(0.5, 4.0 * self._follow), None
         to_goal = goal - p
         for _ in range(FOLLOW_HALVINGS):
-            point = p + f * to_goal
+            point = model.project_reach(p + f * to_goal)  # (the reach is not convex)
             step = model.inverse(point, branch, q) - q
             if fits(step):
                 found = (f, point, step)
@@ -525,7 +525,7 @@ class JogController:
         f_ok, point, step = found
         for _ in range(FOLLOW_BISECTIONS):
             mid = 0.5 * (f_ok + f_bad)
-            mid_point = p + mid * to_goal
+            mid_point = model.project_reach(p + mid * to_goal)
             mid_step = model.inverse(mid_point, branch, q) - q
             if fits(mid_step):
                 f_ok, point, step = mid, mid_point, mid_step

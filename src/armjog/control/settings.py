@@ -13,6 +13,7 @@ the box each axis it gives, the keep-out radius the distance from the yaw axis.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -37,6 +38,10 @@ from armjog.core.spatial import CylindricalArm
 #: Default tip acceleration, as a share of what the weaker joint gives through the
 #: shorter link (so the joints can follow it everywhere but near a singularity).
 TIP_ACCEL_SHARE = 0.9
+
+#: A wrist arm's default pitch acceleration moves the wrist point round the tool point
+#: at this share of the tip's acceleration.
+PITCH_ACCEL_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -89,6 +94,10 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
     max_rate = np.array([j.max_rate for j in joints])
     max_accel = np.array([j.max_accel for j in joints])
     tip_accel = config.max_tip_accel or default_tip_accel(max_accel, (model.l1, model.l2))
+    if config.max_tip_accel is None and isinstance(model, CylindricalArm):
+        # A relative elbow turns by the sum of both links' motions: a diagonal push of
+        # the wrist point asks up to √2 of it (the planar default is kept as it was).
+        tip_accel /= math.sqrt(2.0) if model.elbow == "relative" else 1.0
     lo = np.array([j.min_rad for j in joints])
     hi = np.array([j.max_rad for j in joints])
     limits: list[Limit] = [JointPosition(model.joint_names, lo, hi, max_accel, max_rate)]
@@ -115,13 +124,11 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
     pitch_axis = model.task_names.index("pitch") if "pitch" in model.task_names else None
     pitch_rate = pitch_accel = None
     if pitch_axis is not None and isinstance(model, CylindricalArm):
-        # The pitch's rate is the wrist joint's; its acceleration what the weaker joint
-        # gives when the pair carries the wrist point round the tool point as well.
+        # The pitch's rate is the wrist joint's; its acceleration moves the wrist point
+        # round the tool point at a share of the tip's acceleration, so the pair can
+        # follow both at once.
         pitch_rate = config.joints[model.joint_names[-1]].max_rate
-        shorter = min(model.l1, model.l2)
-        pitch_accel = (
-            TIP_ACCEL_SHARE * float(np.min(max_accel)) * shorter / (shorter + model.tool_length)
-        )
+        pitch_accel = PITCH_ACCEL_SHARE * tip_accel / model.tool_length
     return JogSettings(
         model,
         tuple(limits),

@@ -516,14 +516,15 @@ class CylindricalArm:
         d = self.tool_lateral
         r = math.hypot(x, y)
         theta = math.atan2(y, x) if r > 0.0 else 0.0
-        u_abs = math.sqrt(max((r - d) * (r + d), 0.0))
+        excess = (r - d) * (r + d)  # r² − d² = u²: < 0 nearer the axis than |d|
+        u_abs = math.sqrt(max(excess, 0.0))
         tu, tz = self._tool_offset(phi)
         cu = self.shoulder_radial + float(tu)
         cz = self.shoulder_height + float(tz)
         best: tuple[float, float, float, float] | None = None
         for side in (1.0, -1.0):  # the arm's plane in front of the axis, then behind it
             nu, nz = _nearest_in_annulus(side * u_abs, z, cu, cz, self.inner_reach, self.reach)
-            if nu == side * u_abs and nz == z:  # reachable: p itself, to the last bit
+            if excess >= 0.0 and nu == side * u_abs and nz == z:  # p itself, to the bit
                 return np.array([x, y, z, phi] if self.has_wrist else [x, y, z])
             psi = theta - math.atan2(d, side * u_abs)
             px = nu * math.cos(psi) - d * math.sin(psi)
