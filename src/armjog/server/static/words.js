@@ -45,6 +45,8 @@ export function limitText(name, arm) {
       return `floor (the tip stays above ${mm(arm.floor_m || 0)})`;
     case "workspace.box":
       return "edge of the allowed box";
+    case "workspace.keep_out_radius_m":
+      return `keep-out: the tip stays ${mm(arm.keep_out_radius_m || 0)} from the base's axis`;
     case "workspace.max_tip_speed_mps":
       return `tip speed limit (${mm(arm.max_tip_speed_mps)}/s)`;
     case "workspace.max_tip_accel_mps2":
