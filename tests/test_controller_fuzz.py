@@ -151,10 +151,11 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
 SPATIAL = {p.stem: load_config(p) for p in spatial_examples()}
 
 #: Ticks per cylindrical example. A tick of the cylindrical model costs about 1.8 times
-#: the planar pair's (measured side by side: 660-800 µs against 380 µs of CPU on the
-#: loaded 2-vCPU machine; 0.77 ms each over this test at a load of about 15), so a
-#: million on each would add 17-38 min to CI; this many add about 3-6 min.
-SPATIAL_TICKS = 150_000
+#: the planar pair's (measured side by side for sizing this test: 660-800 µs against
+#: 380 µs of CPU on the loaded 2-vCPU machine), and this test took 128-152 s per arm for
+#: 150,000 ticks at a load of 3-6: a million on each would add about 48 min to CI; this
+#: many add about 6.
+SPATIAL_TICKS = 120_000
 
 
 def spatial_start(cfg: ArmConfig, ctl: JogController, rng: random.Random) -> np.ndarray:
@@ -235,13 +236,15 @@ def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
                 tip = t.p[:3]
                 speed = float(np.linalg.norm(tip - prev_tip)) / dt
                 assert speed <= cfg.max_tip_speed * (1 + 1e-6), (speed, t)
-                if np.any(np.abs(t.rate - prev_rate) > accel * dt * (1 + 1e-9)):
+                # (within the solve's own tolerance on a row, 1e-12 rad per tick: met
+                # once, an elbow braking onto the straight pose by 8.9e-13 rad)
+                if np.any(np.abs(t.rate - prev_rate) > accel * dt * (1 + 1e-9) + 1e-12 / dt):
                     assert t.relaxed, ("acceleration over its limit, not reported", t)
                     relaxed += 1
                 prev_rate, prev_tip = t.rate, tip
                 assert np.all(np.isfinite(t.p)), t
     # More often than on the planar arms (commands up to twice the speed limit and the
-    # wrist's rate, the yaw near its axis; measured over 20,000 ticks: 1 in 138 on the
-    # PincherX, 1 in 335 on the SO-101, 1 in 21,000 on the MeArm).
+    # wrist's rate, the yaw near its axis; measured over 150,000 ticks: 1 in 353 on the
+    # PincherX, 1 in 450 on the SO-101, 1 in 4,400 on the MeArm).
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
     assert relaxed <= ticks // 100, (relaxed, ticks)
