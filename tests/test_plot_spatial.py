@@ -343,3 +343,78 @@ def test_a_resolution_that_draws_nothing_is_refused(
     assert main(args) == 2
     assert "--resolution must be 20 to 4000 grid points across, got 1" in capsys.readouterr().err
     assert not (tmp_path / "w.png").exists()
+
+
+def _program_for(name: str) -> str:
+    """A 3D program from the arm's start: down, round the base by 30° along an arc in a
+    horizontal plane, up, with the gripper, for any of the examples."""
+    config = load_config(ROOT / "examples" / f"{name}.toml")
+    model = config.spatial_model
+    assert model is not None
+    p = model.forward(start_q(config, model))[:3]
+
+    def turned(deg: float, dz: float) -> str:
+        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+        x, y, z = c * p[0] - s * p[1], s * p[0] + c * p[1], p[2] + dz
+        return f"[{x:.5f}, {y:.5f}, {z:.5f}]"
+
+    gripper = config.spatial.roles.get("gripper") if config.spatial else None
+    head = (
+        f'[gripper]\njoint = "{gripper}"\nopen_deg = 40.0\nclosed_deg = 10.0\n\n' if gripper else ""
+    )
+    grip = '[[step]]\ngripper = "close"\n\n' if gripper else "[[step]]\nwait_s = 0.3\n\n"
+    return (
+        f'[program]\nname = "round the base"\nspeed_mps = 0.05\n\n{head}'
+        f"[[step]]\nline_to = {turned(0, -0.03)}\n\n{grip}"
+        f"[[step]]\narc = {{ via = {turned(15, -0.03)}, to = {turned(30, -0.03)} }}\n\n"
+        f"[[step]]\nline_to = {turned(30, 0.0)}\n\n[[step]]\nwait_s = 0.3\n"
+    )
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_plot_program_draws_the_planned_path(name: str, tmp_path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from armjog.moves.program import parse_program, plan_program
+    from armjog.plot.spatial_program import program_figure
+
+    config = load_config(ROOT / "examples" / f"{name}.toml")
+    model = config.spatial_model
+    assert model is not None
+    plan = plan_program(parse_program(_program_for(name), "p.toml"), config)
+    runs = [r for p in plan.plans() for r in p.runs if r.kind != "dwell"]
+    assert len(runs) >= 3
+    fig = program_figure(plan, config, resolution=120)
+    try:
+        axes = {ax.get_label(): ax for ax in fig.axes}
+        for k, run in enumerate(runs):
+            line = next(ln for ln in axes["3d"].lines if ln.get_gid() == f"run-{k}")
+            np.testing.assert_array_equal(np.stack(line.get_data_3d(), axis=-1), run.xy)
+            top = next(ln for ln in axes["top"].lines if ln.get_gid() == f"run-top-{k}")
+            np.testing.assert_array_equal(np.stack(top.get_data(), axis=-1), run.xy[:, :2])
+            side = next(ln for ln in axes["side"].lines if ln.get_gid() == f"run-side-{k}")
+            u, z = side.get_data()
+            # In the arm's plane: the distance from the yaw axis, the height as planned.
+            np.testing.assert_allclose(
+                np.hypot(u, model.tool_lateral), np.hypot(run.xy[:, 0], run.xy[:, 1]), atol=1e-9
+            )
+            np.testing.assert_array_equal(z, run.xy[:, 2])
+        # The arc turns the path by 30° round the yaw axis, as the program says.
+        xy = np.concatenate([r.xy for r in runs])
+        turn = np.degrees(np.arctan2(xy[-1, 1], xy[-1, 0]) - np.arctan2(xy[0, 1], xy[0, 0]))
+        assert turn == pytest.approx(30.0, abs=0.01)
+    finally:
+        plt.close(fig)
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_plot_program_cli_on_each_spatial_example(name: str, tmp_path: Path) -> None:
+    program = tmp_path / "round.program.toml"
+    program.write_text(_program_for(name))
+    config = ROOT / "examples" / f"{name}.toml"
+    run = _armjog("plot", "program", str(program), "--config", str(config), cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    with Image.open(tmp_path / "round.png") as im:
+        assert im.size[0] > 1200 and im.size[1] > 500
+        pixels = np.asarray(im.convert("RGB"), dtype=float)
+    assert pixels.std() > 20.0 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50

@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from armjog.cli.common import UsageError, load
+from armjog.cli.common import UsageError
 from armjog.config import ArmConfig, load_config
 
 
@@ -40,7 +40,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _common(lg, None)
     lg.set_defaults(func=_log)
 
-    pr = kinds.add_parser("program", help="a program's planned path on the workspace")
+    pr = kinds.add_parser(
+        "program", help="a program's planned path on the workspace (in 3D for a cylindrical arm)"
+    )
     pr.add_argument("program", metavar="PROGRAM", help="program file (TOML)")
     _common(pr, None)
     pr.set_defaults(func=_program)
@@ -114,7 +116,7 @@ def _program(args: argparse.Namespace) -> int:
     from armjog.moves.program import load_program, plan_program
     from armjog.plot.program import plot_program
 
-    config = load(args)
+    config = _config(args)
     plan = plan_program(load_program(args.program), config)
     name = Path(args.program).name.removesuffix(".toml").removesuffix(".program")
     return _done(plot_program(plan, config, _output(args, name)))

@@ -17,8 +17,14 @@ MAX_SEGMENTS = 150
 
 
 def plot_program(plan: ProgramPlan, config: ArmConfig, output: str | Path) -> Path:
-    """Draw the planned path of ``plan`` to ``output`` (.png or .svg)."""
+    """Draw the planned path of ``plan`` to ``output`` (.png or .svg); a cylindrical
+    arm's in 3D, from above and in its plane
+    (:func:`armjog.plot.spatial_program.plot_spatial_program`)."""
     path = check_output(output)
+    if config.spatial is not None:
+        from armjog.plot.spatial_program import plot_spatial_program
+
+        return plot_spatial_program(plan, config, path)
     plt = pyplot()
     from matplotlib.collections import LineCollection
 

@@ -23,9 +23,10 @@ one pitch: the start pose's, unless another is given.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +35,9 @@ from armjog.config import ArmConfig
 from armjog.core.spatial import CylindricalArm
 from armjog.errors import InputError
 from armjog.plot._mpl import check_output, pyplot, save
+
+if TYPE_CHECKING:
+    from armjog.control.limits import Limit
 
 TAU = 2.0 * math.pi
 
@@ -45,12 +49,14 @@ YAW = "#1f77b4"
 
 @dataclass(frozen=True)
 class SpatialLimits:
-    """The limits of a cylindrical arm that the workspace depends on (m, rad).
+    """The limits of a cylindrical arm that its workspace depends on (m, rad), read from
+    the controller's limit objects (:func:`armjog.control.settings.jog_settings`).
 
     Attributes:
         joints: (lo, hi) of each model joint, by name.
         yaw: The yaw joint's name.
-        link_angle: (lo, hi) of β_abs − α, either end None.
+        link_angle: (c_α, c_β, lo, hi): lo ≤ c_α·α + c_β·β ≤ hi (either end None), or
+            None without a link-angle limit.
         floor: The tool point's lowest z, or None.
         z_range: The box's (z_min, z_max), either None.
         box_xy: The box's (x_min, x_max, y_min, y_max), or None.
@@ -59,35 +65,67 @@ class SpatialLimits:
 
     joints: dict[str, tuple[float, float]]
     yaw: str
-    link_angle: tuple[float | None, float | None]
+    link_angle: tuple[float, float, float | None, float | None] | None
     floor: float | None
     z_range: tuple[float | None, float | None]
     box_xy: tuple[float, float, float, float] | None
     keep_out: float | None
 
     @classmethod
-    def from_config(cls, config: ArmConfig, model: CylindricalArm) -> SpatialLimits:
-        joints = {
-            n: (config.joints[n].min_rad, config.joints[n].max_rad) for n in model.joint_names
-        }
-        b = config.box
-        return cls(
-            joints,
-            model.joint_names[0],
-            (config.link_angle_min, config.link_angle_max),
-            config.floor,
-            (None, None) if b is None else (b.z_min, b.z_max),
-            None if b is None else (b.x_min, b.x_max, b.y_min, b.y_max),
-            config.keep_out_radius,
+    def from_settings(cls, model: CylindricalArm, limits: Sequence[Limit]) -> SpatialLimits:
+        """Read the pose limits of ``limits`` (the motion limits do not bound the region;
+        the reach is the inverse's own). A pose limit this picture does not know is an
+        error rather than left out."""
+        from armjog.control.limits import (
+            Box,
+            Floor,
+            JointAccel,
+            JointPosition,
+            JointRate,
+            KeepOut,
+            LinkAngle,
+            Reach,
         )
+
+        joints: dict[str, tuple[float, float]] = {}
+        link = None
+        floor = keep_out = None
+        z_range: tuple[float | None, float | None] = (None, None)
+        box_xy = None
+        for lim in limits:
+            if isinstance(lim, JointPosition):
+                for name, lo, hi in zip(lim.names, lim.lo, lim.hi, strict=True):
+                    joints[name] = (float(lo), float(hi))
+            elif isinstance(lim, LinkAngle):
+                c = [float(v) for v in lim.c]
+                if c[0] != 0.0 or any(v != 0.0 for v in c[3:]):
+                    raise ValueError(f"a link angle on the yaw or the wrist: {c}")
+                link = (c[1], c[2], lim.lo, lim.hi)
+            elif isinstance(lim, Floor):
+                floor = lim.floor_m
+            elif isinstance(lim, Box):
+                sides = {axis: (lo, hi) for axis, lo, hi in lim.bounds}
+                if model.up_axis in sides:
+                    z_range = sides[model.up_axis]
+                if 0 in sides and 1 in sides:
+                    box_xy = (*sides[0], *sides[1])
+            elif isinstance(lim, KeepOut):
+                keep_out = lim.radius
+            elif not isinstance(lim, (Reach, JointRate, JointAccel)):
+                raise ValueError(f"the workspace picture does not know the limit {lim.key}")
+        return cls(joints, model.joint_names[0], link, floor, z_range, box_xy, keep_out)
 
 
 def spatial_of(config: ArmConfig) -> tuple[CylindricalArm, SpatialLimits]:
     """The model and limits of a cylindrical arm file; :class:`InputError` if planar."""
-    model = config.spatial_model
-    if model is None:
+    from armjog.control.settings import jog_settings
+
+    if config.spatial is None:
         raise InputError(f"{config.source}: not a cylindrical arm", "config")
-    return model, SpatialLimits.from_config(config, model)
+    settings = jog_settings(config)
+    model = settings.model
+    assert isinstance(model, CylindricalArm)
+    return model, SpatialLimits.from_settings(model, settings.limits)
 
 
 def start_q(config: ArmConfig, model: CylindricalArm) -> NDArray[np.float64]:
@@ -191,7 +229,6 @@ def plane_region(
     names = model.joint_names
     a_lo, a_hi = lim.joints[names[1]]
     b_lo, b_hi = lim.joints[names[2]]
-    d_lo, d_hi = lim.link_angle
     relative = model.elbow == "relative"
     masks = []
     for sign in (1.0, -1.0):
@@ -208,11 +245,13 @@ def plane_region(
             for kb in (-1, 0, 1):
                 b = beta + TAU * kb
                 good = a_ok & (b >= b_lo) & (b <= b_hi)
-                link = b if relative else b - a
-                if d_lo is not None:
-                    good &= link >= d_lo
-                if d_hi is not None:
-                    good &= link <= d_hi
+                if lim.link_angle is not None:
+                    ca, cb, d_lo, d_hi = lim.link_angle
+                    link = ca * a + cb * b
+                    if d_lo is not None:
+                        good &= link >= d_lo
+                    if d_hi is not None:
+                        good &= link <= d_hi
                 if model.has_wrist:
                     w_lo, w_hi = lim.joints[names[3]]
                     good &= in_range(model.wrist_from_pitch(a, b, phi), w_lo, w_hi)
