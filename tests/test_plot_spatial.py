@@ -186,48 +186,38 @@ def test_plot_workspace_cli_on_each_spatial_example(name: str, tmp_path: Path) -
     assert pixels.std() > 20.0 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
 
 
-def _write_log(name: str, path: Path, seconds: float = 2.0) -> None:
-    """A log in `armjog drive --log`'s format for a cylindrical arm (the contract's keys),
-    of a joint trajectory from the start pose, the tool point by the model's forward."""
-    config = load_config(ROOT / "examples" / f"{name}.toml")
-    model = config.spatial_model
-    assert model is not None
-    q0 = start_q(config, model)
-    lines = []
-    for k in range(int(seconds * 100) + 1):
-        t = k * 0.01
-        q = q0.copy()
-        q[0] += 0.6 * math.sin(1.5 * t)
-        q[1] -= 0.25 * math.sin(1.2 * t)
-        q[2] += 0.35 * math.sin(1.2 * t)
-        if model.has_wrist:
-            q[3] = model.wrist_from_pitch(q[1], q[2], 0.2 * math.sin(t))
-        p = model.forward(q)
-        joints = {n: float(v) for n, v in zip(model.joint_names, q, strict=True)}
-        joints.update({n: config.start[n] for n in config.joints if n not in joints})
-        rec = {
-            "t": t,
-            "alpha": float(q[1]),
-            "beta": float(q[2]),
-            "x": float(p[0]),
-            "y": float(p[1]),
-            "z": float(p[2]),
-            "yaw": float(q[0]),
-            "status": "ok",
-            "joints": joints,
-        }
-        if model.has_wrist:
-            rec["pitch"] = float(p[3])
-        lines.append(json.dumps(rec))
-    path.write_text("\n".join(lines) + "\n")
+#: A jog in x, y and z, then back up and across, then stop (`armjog drive --commands`).
+COMMANDS = (
+    {"t": 0.0, "vx": -0.03, "vy": 0.04, "vz": -0.02},
+    {"t": 1.0, "vx": 0.0, "vy": -0.05, "vz": 0.03},
+    {"t": 2.0, "stop": True},
+)
 
 
 @pytest.fixture(scope="module")
 def spatial_logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A log of each example, written by the real `armjog drive` on the simulated arm."""
     d = tmp_path_factory.mktemp("logs3d")
+    commands = d / "jog.jsonl"
+    commands.write_text("".join(json.dumps(c) + "\n" for c in COMMANDS))
     out = {}
     for name in SPATIAL:
-        _write_log(name, d / f"{name}.jsonl")
+        config = ROOT / "examples" / f"{name}.toml"
+        run = _armjog(
+            "drive",
+            "--config",
+            str(config),
+            "--backend",
+            "sim",
+            "--clock",
+            "sim",
+            "--commands",
+            str(commands),
+            "--log",
+            f"{name}.jsonl",
+            cwd=d,
+        )
+        assert run.returncode == 0, run.stderr
         out[name] = d / f"{name}.jsonl"
     return out
 
@@ -294,6 +284,11 @@ def test_plot_log_cli_on_each_spatial_example(
     assert pixels.std() > 20.0 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
 
 
+def _duration(log: Path) -> float:
+    lines = log.read_text().splitlines()
+    return float(json.loads(lines[-1])["t"]) - float(json.loads(lines[0])["t"])
+
+
 def test_animate_cli_in_3d(spatial_logs: dict[str, Path], tmp_path: Path) -> None:
     config = ROOT / "examples" / "so101_feetech.toml"
     log = spatial_logs["so101_feetech"]
@@ -302,7 +297,8 @@ def test_animate_cli_in_3d(spatial_logs: dict[str, Path], tmp_path: Path) -> Non
     )
     assert run.returncode == 0, run.stderr
     with Image.open(tmp_path / "a.gif") as im:
-        assert im.format == "GIF" and im.n_frames == 11  # 2 s at 5 frames/s, both ends
+        # A frame every 0.2 s of the log, both ends included.
+        assert im.format == "GIF" and im.n_frames == round(_duration(log) * 5) + 1
         im.seek(0)
         first = np.asarray(im.convert("RGB"), dtype=float)
         im.seek(im.n_frames - 1)
