@@ -19,11 +19,11 @@ import pytest
 from armjog.config import ArmConfig, load_config
 from armjog.moves.program import load_program, plan_program
 from cli_support import armjog_command
-from family_support import planar_examples
+from family_support import EXAMPLES
 
 pytestmark = pytest.mark.families
 
-ARMS = planar_examples()
+ARMS = sorted(p for p in EXAMPLES.glob("*.toml") if not p.name.endswith(".program.toml"))
 
 #: Programs per arm.
 PROGRAMS = 4
@@ -150,6 +150,7 @@ def test_random_programs_run_on_their_path_or_are_refused_with_a_reason(
     rng = np.random.default_rng(sum(arm_file.stem.encode()))
     reach = cfg.l1 + cfg.l2
     ran = refused = 0
+    worst = 0.0
     for i in range(PROGRAMS):
         prog = tmp_path / f"p{i}.program.toml"
         prog.write_text(_program(cfg, rng))
@@ -190,10 +191,14 @@ def test_random_programs_run_on_their_path_or_are_refused_with_a_reason(
         poly = np.concatenate([p.polyline() for p in plan.plans()])
         error = _distance_to_polyline(tips, poly)
         assert error.max() <= 1e-3 * reach, (prog.read_text(), float(error.max()))
+        worst = max(worst, float(error.max()) / reach)
         end = plan.plans()[-1].end_tip
         assert np.linalg.norm(tips[-1] - np.asarray(end)) <= 1e-6 * reach
         _check_limits(cfg, ticks)
         if cfg.spatial is not None and cfg.spatial.tool == "wrist":
             pitch = np.array([k["pitch"] for k in ticks])
             assert np.all(np.isfinite(pitch))
+    print(
+        f"{arm_file.stem}: {ran} ran (path error up to {worst:.3g} of the reach), {refused} refused"
+    )
     assert ran + refused == PROGRAMS

@@ -13,12 +13,11 @@ from typing import IO, Any
 from armjog.cli.common import (
     add_config_arguments,
     check_log_writable,
-    load,
     open_backend,
     open_log,
     signals_as_interrupt,
 )
-from armjog.config import ArmConfig
+from armjog.config import ArmConfig, load_config
 from armjog.control.clock import Clock, RateLimiter, SimClock
 from armjog.control.loop import JogLoop, Telemetry
 from armjog.errors import ArmjogError
@@ -31,7 +30,8 @@ from armjog.moves.trajectory import Timeline
 SETTLE_S = 5.0
 
 EXAMPLE = """\
-example program (positions in m, speeds in m/s):
+example program (positions in m, speeds in m/s; [x, y] points for a planar arm, [x, y, z]
+for a spatial one, with pitch_deg = the tool's pitch at a step's end on a wrist arm):
 
   [program]
   speed_mps = 0.1
@@ -87,7 +87,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     t.add_argument("telemetry", metavar="TELEMETRY", help="telemetry JSON lines")
     t.add_argument("-o", "--output", metavar="PROGRAM", help="program file (default: stdout)")
-    t.add_argument("--config", metavar="FILE", help="arm TOML file (caps the taught speeds)")
+    t.add_argument(
+        "--config",
+        metavar="FILE",
+        help="the arm TOML file the log was recorded with (its model and speed limit; "
+        "default: the built-in desk arm)",
+    )
     t.add_argument(
         "--tolerance-mm",
         type=float,
@@ -112,7 +117,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 # ---------------------------------------------------------------------- teach
 def teach(args: argparse.Namespace) -> int:
     log = load_telemetry(args.telemetry)
-    config = load(args) if args.config else None
+    config = load_config(args.config) if args.config else None
     text = program_from_log(
         log,
         config=config,
@@ -153,7 +158,7 @@ def _summary(plan: ProgramPlan, out: IO[str]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    config = load(args)
+    config = load_config(args.config)  # either kind of arm
     program = load_program(args.program)
     if args.check:
         plan = plan_program(program, config)

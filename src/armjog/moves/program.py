@@ -744,7 +744,7 @@ def dimension_problems(program: Program, config: ArmConfig, dims: int) -> list[P
     arm, [x, y, z] for a spatial one), each with its line."""
     want = "[x, y]" if dims == 2 else "[x, y, z]"
     other = "[x, y, z]" if dims == 2 else "[x, y]"
-    kind = "planar" if dims == 2 else f"{config.kind} (it moves in x, y and z)"
+    kind = "planar arm" if dims == 2 else f"{config.kind} arm (its tip moves in x, y and z)"
     problems = []
     for step in program.steps:
         for key, p in _points(step):
@@ -753,8 +753,8 @@ def dimension_problems(program: Program, config: ArmConfig, dims: int) -> list[P
                     Problem(
                         step.line_of(step.kind),
                         f"step {step.index}: {key}",
-                        f"{list(p)} is a point {other} but {config.source} is a {kind} "
-                        f"arm: give its points as {want} in m",
+                        f"{list(p)} is a point {other} but {config.source} is a {kind}: "
+                        f"give its points as {want} in m",
                     )
                 )
     return problems
