@@ -5,6 +5,7 @@ strict: true
 exclude_docs: |
   hooks/
   make_figures.py
+  make_page_media.py
 theme:
   name: material
   features:

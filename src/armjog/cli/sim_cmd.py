@@ -28,9 +28,7 @@ from armjog.cli.common import (
     UsageError,
     add_config_arguments,
     cannot_write_log,
-    load,
     open_backend,
-    planar_only,
 )
 from armjog.config import ArmConfig, default_config, load_config
 
@@ -151,14 +149,14 @@ def _add_server_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    config = default_config() if args.config is None else planar_only(load_config(args.config))
+    config = default_config() if args.config is None else load_config(args.config)
     return _serve(args, config, "sim")
 
 
 def run_serve(args: argparse.Namespace) -> int:
     if args.config is None:
         raise UsageError("serve needs --config FILE (armjog sim runs the built-in desk arm)")
-    return _serve(args, load(args), args.backend)
+    return _serve(args, load_config(args.config), args.backend)
 
 
 def _token(args: argparse.Namespace) -> tuple[str | None, bool]:

@@ -114,7 +114,10 @@ class ArmServer:
     async def start(self) -> None:
         # The worker process starts beside the server; a program request waits for it.
         threading.Thread(target=self._start_worker, name="armjog-worker-start", daemon=True).start()
-        self.picture = await asyncio.to_thread(workspace_picture, self.loop.config)
+        # The flat drawing's picture of a planar arm's workspace; the 3D view of a
+        # spatial arm draws its floor, box and keep-out from the arm itself.
+        if self.loop.config.kind == "planar":
+            self.picture = await asyncio.to_thread(workspace_picture, self.loop.config)
         self.loop.start()
         self._broadcaster = asyncio.create_task(self._broadcast(), name="armjog-broadcast")
 
@@ -387,8 +390,15 @@ class ArmServer:
         try:
             self._command("a jog")
             self.joint_jogs.end()
-            self.loop.jog(message.vx, message.vy, source=client.source, at=self._jog_at())
-        except CommandError as exc:  # pragma: no cover - the schema checked the numbers
+            self.loop.jog(
+                message.vx,
+                message.vy,
+                message.vz,
+                message.pitch_dps,
+                source=client.source,
+                at=self._jog_at(),
+            )
+        except CommandError as exc:  # an axis this arm lacks: the loop rejected it (stop)
             client.outbox.put_notice(schema.error("invalid", str(exc), stopped=True))
 
     def _jog_at(self) -> float:

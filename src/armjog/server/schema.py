@@ -2,7 +2,10 @@
 
 Client → server (one JSON object per text frame, at most :data:`MAX_MESSAGE_BYTES`):
 
-- ``{"type": "jog", "vx": 0.05, "vy": 0.0}``: tip velocity in m/s. A jog from a socket
+- ``{"type": "jog", "vx": 0.05, "vy": 0.0, "vz": 0.0, "pitch_dps": 0.0}``: tip velocity
+  in m/s and the tool's pitch rate in deg/s (``vz`` and ``pitch_dps`` optional, default
+  0; non-zero only on an arm that has the axis: the loop refuses them otherwise, naming
+  the field, and the arm stops). A jog from a socket
   goes stale after ``jog_timeout_s`` (``GET /api/state``'s ``server`` block: the arm's
   ``command_timeout_s``, at least :data:`JOG_TIMEOUT_S`), so a client resends it at
   20 Hz or more while an input is held;
@@ -57,8 +60,8 @@ from armjog.errors import CommandError
 from armjog.moves import program
 
 #: Version of this protocol, sent in ``welcome``. 2: moves (``client_key``, ``move``,
-#: ``state.move``, the program and alive messages). 3: spatial arms (a target's ``z`` and
-#: ``pitch_deg``, the welcome's ``arm``).
+#: ``state.move``, the program and alive messages). 3: spatial arms (a jog's ``vz`` and
+#: ``pitch_dps``, a target's ``z`` and ``pitch_deg``, the welcome's ``arm``).
 PROTOCOL_VERSION = 3
 
 #: Largest client message, bytes of UTF-8. A jog message is about 50.
@@ -126,6 +129,20 @@ class JogMessage(_Message):
         ge=-MAX_JOG_MPS,
         le=MAX_JOG_MPS,
         description="tip velocity along y, m/s",
+    )
+    vz: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_JOG_MPS,
+        le=MAX_JOG_MPS,
+        description="tip velocity along z, m/s (a spatial arm's)",
+    )
+    pitch_dps: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_JOG_DPS,
+        le=MAX_JOG_DPS,
+        description="the tool's pitch rate, deg/s (an arm with a wrist pitch joint)",
     )
 
 
@@ -310,7 +327,8 @@ def _type_of(text: str) -> Any:
 
 def _keys_of(message_type: str) -> str:
     fields = {
-        "jog": '{"type": "jog", "vx": <m/s>, "vy": <m/s>}',
+        "jog": '{"type": "jog", "vx": <m/s>, "vy": <m/s>, "vz": <m/s, optional>, '
+        '"pitch_dps": <deg/s, optional>}',
         "stop": '{"type": "stop"}',
         "take_over": '{"type": "take_over"}',
         "release": '{"type": "release"}',

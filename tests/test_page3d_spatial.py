@@ -1,0 +1,242 @@
+"""A spatial arm's page in a real browser (Playwright, Debian's Chromium by path) against
+a real server running ``examples/so101_feetech.toml`` on the simulated backend: the 3D
+view draws the arm from its model where the loop says it is, the z and pitch keys, the
+z slider, the cylindrical frame and the gamepad's extra axes and buttons move it as
+they say, checked in the loop's own telemetry.
+
+Playwright cannot plug in a gamepad: the gamepad test replaces
+``navigator.getGamepads`` in the page with one pad whose axes and buttons the test sets
+(:data:`browser_support.FAKE_GAMEPAD_SCRIPT`); the page reads it as it reads a real one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from armjog.config import load_config
+from armjog.server.runner import BackgroundServer
+from browser_support import (
+    FAKE_GAMEPAD_SCRIPT,
+    BrowserPage,
+    new_page,
+    running_server,
+    wait_at_rest,
+    wait_until,
+)
+from page3d_support import drawn_tip, near, open_3d, pixels, snapshot
+
+SO101 = Path(__file__).resolve().parents[1] / "examples" / "so101_feetech.toml"
+
+
+@pytest.fixture
+def server() -> Iterator[BackgroundServer]:
+    with running_server(config=load_config(SO101)) as s:
+        yield s
+
+
+def tool(server: BackgroundServer) -> tuple[float, float, float]:
+    t = server.loop.telemetry
+    return t["x"], t["y"], t["z"]
+
+
+def stopped(server: BackgroundServer) -> dict[str, Any]:
+    """The telemetry once at rest, which the page's stop brought it to."""
+    rest = wait_at_rest(server)
+    assert rest["status"] == "stopped", rest["status"]
+    return rest
+
+
+def hold(p: Any, server: BackgroundServer, key: str, done: Any, what: str) -> dict[str, Any]:
+    """Hold ``key`` until ``done()``, let go; the telemetry at rest."""
+    p.keyboard.down(key)
+    try:
+        wait_until(done, what=what)
+    finally:
+        p.keyboard.up(key)
+    return stopped(server)
+
+
+def open_page(browser: Any, pages: list[BrowserPage], server: BackgroundServer) -> Any:
+    return new_page(browser, pages).open(server.url)
+
+
+def test_the_page_draws_a_spatial_arm_in_3d_from_its_model(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = open_page(browser, pages, server)
+    open_3d(p)  # the page opens in 3D: a spatial arm has no flat drawing
+    assert p.evaluate("() => document.body.dataset.view") == "3d"
+    assert p.is_hidden("#view-3d") and p.is_hidden("#workspace")
+    assert p.is_visible("#axis-row") and p.is_visible("#slider-pitch")
+    assert len(set(snapshot(p))) > 20
+    rest = wait_at_rest(server)
+    # The page's model of the arm (yaw, shoulder offset, pair, wrist, tool) puts the tool
+    # point where the loop's model says it is.
+    assert math.dist(drawn_tip(p)["world"], tool(server)) < 1e-6
+    assert p.text_content("#tip-z") == f"{rest['z'] * 1000:.1f}"
+    start = tool(server)
+    rest = hold(
+        p, server, "ArrowLeft", lambda: tool(server)[1] > start[1] + 0.03, "the tip to go left"
+    )
+    after = drawn_tip(p)
+    assert math.dist(after["world"], tool(server)) < 1e-6
+    assert rest["yaw"] > 0.05  # the base turned: the tip went left (+y) round it
+    assert near(pixels(p, [after["screen"]])[0], (0x94, 0xA3, 0xB8))
+
+
+def test_z_and_pitch_keys_move_the_tool_up_and_turn_its_pitch(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = open_page(browser, pages, server)
+    open_3d(p)
+    t0 = wait_at_rest(server)
+    for key, sign in (("KeyE", 1), ("PageDown", -1)):
+        start = wait_at_rest(server)
+        rest = hold(
+            p,
+            server,
+            key,
+            lambda s=start, k=sign: k * (server.loop.telemetry["z"] - s["z"]) > 0.02,
+            f"{key} to move z",
+        )
+        assert math.hypot(rest["x"] - start["x"], rest["y"] - start["y"]) < 0.002, key
+        assert abs(rest["pitch"] - t0["pitch"]) < math.radians(0.2), key
+    start = wait_at_rest(server)
+    rest = hold(
+        p,
+        server,
+        "KeyR",
+        lambda: server.loop.telemetry["pitch"] > start["pitch"] + math.radians(8),
+        "R to turn the pitch up",
+    )
+    assert math.dist(tool(server), (start["x"], start["y"], start["z"])) < 0.002
+    start = rest
+    hold(
+        p,
+        server,
+        "KeyF",
+        lambda: server.loop.telemetry["pitch"] < start["pitch"] - math.radians(8),
+        "F to turn it down",
+    )
+
+
+def test_the_cylindrical_frame_jogs_out_from_the_base(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = open_page(browser, pages, server)
+    open_3d(p)
+    hold(
+        p,
+        server,
+        "ArrowLeft",
+        lambda: math.atan2(tool(server)[1], tool(server)[0]) > math.radians(25),
+        "the arm to turn left",
+    )
+    p.keyboard.press("KeyT")
+    assert p.get_attribute("#frame-cylindrical", "aria-pressed") == "true"
+    a = tool(server)
+    psi = math.atan2(a[1], a[0])
+    assert psi > math.radians(15)
+    hold(
+        p, server, "ArrowUp", lambda: math.dist(tool(server)[:2], a[:2]) > 0.02, "the tip to go out"
+    )
+    b = tool(server)
+    d = (b[0] - a[0], b[1] - a[1])
+    radial = d[0] * math.cos(psi) + d[1] * math.sin(psi)
+    across = abs(-d[0] * math.sin(psi) + d[1] * math.cos(psi))
+    assert radial > 0.015 and across < 0.1 * radial, (d, psi)  # out along the radius, not x
+    # The base frame again: up is +x.
+    p.click("#frame-base")
+    hold(p, server, "ArrowUp", lambda: tool(server)[0] > b[0] + 0.02, "the tip to go forward")
+    c = tool(server)
+    assert abs(c[1] - b[1]) < 0.1 * (c[0] - b[0])
+
+
+def test_the_z_slider_moves_the_tool_down(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = open_page(browser, pages, server)
+    open_3d(p)
+    start = wait_at_rest(server)
+    box = p.locator("#slider-z").bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    p.mouse.move(cx, cy)
+    p.mouse.down()
+    p.mouse.move(cx, cy + box["height"] * 0.45, steps=4)  # down
+    wait_until(lambda: server.loop.telemetry["z"] < start["z"] - 0.015, what="the tool to go down")
+    p.mouse.up()
+    rest = stopped(server)
+    assert math.hypot(rest["x"] - start["x"], rest["y"] - start["y"]) < 0.002
+
+
+def test_a_gamepads_triggers_right_stick_and_buttons(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    page = new_page(browser, pages)
+    page.context.add_init_script(FAKE_GAMEPAD_SCRIPT)  # no real pad in a test: see above
+    p = page.open(server.url)
+    open_3d(p)
+
+    def set_pad(script: str) -> None:
+        p.evaluate(f"() => {{ const pad = window.__testPad; {script}; }}")
+
+    start = wait_at_rest(server)
+    set_pad("pad.buttons[7].value = 1; pad.buttons[7].pressed = true")  # RT: up
+    wait_until(lambda: server.loop.telemetry["z"] > start["z"] + 0.015, what="RT to raise it")
+    set_pad("pad.buttons[7].value = 0; pad.buttons[7].pressed = false")
+    stopped(server)
+    start = wait_at_rest(server)
+    set_pad("pad.axes[3] = -1")  # right stick up: pitch up
+    wait_until(
+        lambda: server.loop.telemetry["pitch"] > start["pitch"] + math.radians(5),
+        what="the right stick to turn the pitch",
+    )
+    set_pad("pad.axes[3] = 0")
+    stopped(server)
+
+    joints = lambda: server.loop.telemetry["joints"]  # noqa: E731
+    gripper = load_config(SO101).joints["gripper"]
+    for button, angle in ((0, gripper.min_rad), (2, gripper.max_rad)):  # A closes, X opens
+        set_pad(f"pad.buttons[{button}].pressed = true")
+        wait_until(
+            lambda a=angle: abs(joints()["gripper"] - a) < 1e-3, what=f"button {button}'s grip"
+        )
+        set_pad(f"pad.buttons[{button}].pressed = false")
+
+
+def test_a_gamepads_start_button_plans_the_move_home_and_goes(
+    browser: Any, pages: list[BrowserPage]
+) -> None:
+    """On the built-in (planar) desk arm, whose home move the server plans today."""
+    with running_server() as desk:
+        page = new_page(browser, pages)
+        page.context.add_init_script(FAKE_GAMEPAD_SCRIPT)  # no real pad in a test: see above
+        p = page.open(desk.url)
+        start = desk.loop.telemetry
+        p.keyboard.down("ArrowRight")
+        wait_until(lambda: desk.loop.telemetry["x"] > start["x"] + 0.03, what="a jog away")
+        p.keyboard.up("ArrowRight")
+        wait_at_rest(desk)
+
+        def press(button: int) -> None:
+            p.evaluate(f"() => {{ window.__testPad.buttons[{button}].pressed = true; }}")
+            p.wait_for_timeout(150)  # the page reads the pad every resend (25 ms)
+            p.evaluate(f"() => {{ window.__testPad.buttons[{button}].pressed = false; }}")
+
+        press(9)  # Start: the move home is planned and shown
+        p.wait_for_selector("#target-go:not([disabled])")
+        assert "Home" in (p.text_content("#target-text") or "")
+        press(9)  # again: it goes
+        home = desk.loop.config.start
+        wait_until(
+            lambda: (
+                abs(desk.loop.telemetry["alpha"] - home["alpha"]) < 1e-3
+                and abs(desk.loop.telemetry["beta"] - home["beta"]) < 1e-3
+            ),
+            what="the arm to arrive home",
+        )
