@@ -12,6 +12,7 @@ Playwright cannot plug in a gamepad: the gamepad test replaces
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -231,7 +232,18 @@ def test_a_gamepads_start_button_plans_the_move_home_and_goes(
         press(9)  # Start: the move home is planned and shown
         p.wait_for_selector("#target-go:not([disabled])")
         assert "Home" in (p.text_content("#target-text") or "")
-        press(9)  # again: it goes
+        # Again: it goes. (The page plans the move again when it sees the arm come to
+        # rest somewhere new, which can be just after; a press while it plans waits.)
+        for _ in range(3):
+            p.wait_for_function("() => window.armjog.target.ready")
+            press(9)
+            deadline = time.monotonic() + 3.0
+            while time.monotonic() < deadline and not p.evaluate(
+                "() => window.armjog.moveBar.active"
+            ):
+                p.wait_for_timeout(50)
+            if p.evaluate("() => window.armjog.moveBar.active"):
+                break
         home = desk.loop.config.start
         wait_until(
             lambda: (
