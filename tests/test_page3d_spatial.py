@@ -252,3 +252,28 @@ def test_a_gamepads_start_button_plans_the_move_home_and_goes(
             ),
             what="the arm to arrive home",
         )
+
+
+def test_a_typed_target_with_z_and_a_step_go_where_they_say(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = open_page(browser, pages, server)
+    open_3d(p)
+    rest = wait_at_rest(server)
+    goal = (rest["x"] - 0.02, rest["y"] + 0.03, rest["z"] + 0.02)
+    p.click("#tab-jog")
+    for field, value in zip(("#typed-x", "#typed-y", "#typed-z"), goal, strict=True):
+        p.fill(field, f"{value * 1000:.1f}")
+    p.click("#typed-preview")
+    p.wait_for_selector("#target-go:not([disabled])")
+    assert f"{round(goal[2] * 1000)}) mm" in (p.text_content("#target-text") or "")
+    p.click("#target-go")
+    wait_until(lambda: math.dist(tool(server), goal) < 5e-4, what="the tool at the target")
+    start = wait_at_rest(server)
+    # A 10 mm step forward (the up arrow: +x in the base frame) keeps the height.
+    p.click(".steps-seg [data-step='0.01']")
+    p.keyboard.press("ArrowUp")
+    wait_until(lambda: server.loop.telemetry["x"] > start["x"] + 0.0095, what="the step")
+    end = wait_at_rest(server)
+    assert abs(end["x"] - start["x"] - 0.01) < 2e-4
+    assert abs(end["y"] - start["y"]) < 2e-4 and abs(end["z"] - start["z"]) < 2e-4
