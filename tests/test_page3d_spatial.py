@@ -277,3 +277,18 @@ def test_a_typed_target_with_z_and_a_step_go_where_they_say(
     end = wait_at_rest(server)
     assert abs(end["x"] - start["x"] - 0.01) < 2e-4
     assert abs(end["y"] - start["y"]) < 2e-4 and abs(end["z"] - start["z"]) < 2e-4
+
+
+def test_the_example_program_of_a_spatial_arm_is_in_space_and_checks(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    p = open_page(browser, pages, server)
+    open_3d(p)
+    wait_at_rest(server)
+    p.click("#tab-program")
+    p.click("#program-example")
+    text = p.input_value("#program-text")
+    z = server.loop.telemetry["z"]
+    assert f", {round(z, 4)}]" in text  # [x, y, z] points at the tip's height
+    p.wait_for_selector("#program-summary[data-kind='ok']")
+    p.wait_for_selector("#program-run:not([disabled])")

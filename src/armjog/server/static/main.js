@@ -504,14 +504,17 @@ function refreshButtons() {
   run.title = why || busy || (editor.ready ? "run the program" : "the program has problems, or none yet");
 }
 
-/** A program around `centre` (m) that fits a small arm: a square, then a circle. */
+/** A program around `centre` (m) that fits a small arm: a square, then a circle (a
+ * spatial arm's at the tip's height, in the horizontal plane). */
 function exampleProgram(centre) {
   const reach = arm.l1 + arm.l2;
   const h = Math.round(reach * 0.06 * 1000) / 1000; // half the side, m
   const r4 = (v) => Math.round(v * 10000) / 10000;
   const [cx, cy] = [r4(centre.x), r4(centre.y - h)];
-  const p = (x, y) => `[${r4(x)}, ${r4(y)}]`;
-  return `# A square and a circle below where the tip was. Positions in m, speeds in m/s.
+  const z = spatial && centre.z !== undefined ? `, ${r4(centre.z)}` : "";
+  const p = (x, y) => `[${r4(x)}, ${r4(y)}${z}]`;
+  const where = spatial ? "to the right of where the tip was, at its height" : "below where the tip was";
+  return `# A square and a circle ${where}. Positions in m, speeds in m/s.
 [program]
 name = "example"
 speed_mps = ${r4(Math.min(0.1, arm.max_tip_speed_mps * 0.5))}
