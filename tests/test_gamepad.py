@@ -421,3 +421,123 @@ def test_drive_with_a_virtual_gamepad(
     rest = window("unplugged", 0.5)
     assert np.ptp(x[rest]) < 1e-9
     assert "gamepad back at t = " in err
+
+
+def test_drive_a_spatial_arm_with_a_virtual_gamepad(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The whole SO-101 (examples/so101_feetech.toml, simulated): the left stick pushed
+    up moves the tool point forward (+x), pushed right to the right (-y), RT up (+z),
+    each at the speed the layout gives (within 2 %) with the pitch held; the right stick
+    pushed up commands the tool's pitch up at pitch_dps, and the tool turns up about a
+    tool point that stays put."""
+    from sdl_virtual import AXIS_MAX, AXIS_MIN, VirtualPad
+
+    loops: list[JogLoop] = []
+
+    class SeenLoop(JogLoop):  # the real loop; the test counts its ticks
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            self.ticks_seen = 0
+            self.add_listener(self.count)
+            loops.append(self)
+
+        def count(self, telemetry: Any) -> None:
+            self.ticks_seen += 1
+
+    monkeypatch.setattr(gamepad_cmd, "JogLoop", SeenLoop)
+    example = Path(__file__).resolve().parents[1] / "examples" / "so101_feetech.toml"
+    arm = tmp_path / "so101.toml"
+    arm.write_text(example.read_text() + "\n[gamepad]\npitch_dps = 30.0\n")
+    log = tmp_path / "run.jsonl"
+    pad = VirtualPad()
+    rate_hz = 100  # the example's control.rate_hz
+    marks: dict[str, float] = {}
+    failure: list[BaseException] = []
+
+    def phase(name: str, seconds: float) -> None:
+        marks[name] = time.perf_counter()
+        end = loops[0].ticks_seen + round(seconds * rate_hz)
+        deadline = time.monotonic() + 20 * seconds
+        while loops[0].ticks_seen < end and time.monotonic() < deadline:
+            time.sleep(0.002)
+
+    def scenario() -> None:
+        try:
+            _wait_for_thread("armjog-gamepad")
+            while not loops or loops[0].ticks_seen < 50:
+                time.sleep(0.01)
+            pad.button(4, True)
+            phase("rest 0", 0.2)
+            pad.stick(y=-1.0)  # SDL: pushed up is negative
+            phase("forward", 0.8)
+            pad.stick()
+            phase("rest 1", 0.4)
+            pad.stick(x=1.0)
+            phase("right", 0.8)
+            pad.stick()
+            phase("rest 2", 0.4)
+            pad.set_axis(5, AXIS_MAX)  # RT
+            phase("up", 0.8)
+            pad.set_axis(5, AXIS_MIN)
+            phase("rest 3", 0.4)
+            pad.set_axis(4, AXIS_MIN)  # right stick up
+            phase("pitch up", 0.8)
+            pad.set_axis(4, 0)
+            pad.button(4, False)
+            phase("end", 0.3)
+        except BaseException as exc:  # pragma: no cover - reported below
+            failure.append(exc)
+        finally:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    thread = threading.Thread(target=scenario, daemon=True)
+    thread.start()
+    code = main(["drive", "--gamepad", "--config", str(arm), "--backend", "sim", "--log", str(log)])
+    thread.join(10)
+    pad.unplug()
+    assert not failure, failure
+    assert code == 0
+    err = capfd.readouterr().err
+    assert "triggers 5/2 up/down, axis 4 the tool's pitch" in err, err
+    rows = [json.loads(line) for line in log.read_text().splitlines()]
+    t = np.array([r["t"] for r in rows])
+    xyz = np.array([[r["x"], r["y"], r["z"]] for r in rows])
+    pitch = np.degrees([r["pitch"] for r in rows])
+    cmd_pitch = np.array([r["cmd_pitch_dps"] for r in rows])
+    (loop,) = loops
+    order = list(marks)
+
+    def window(name: str, skip_s: float = 0.25) -> np.ndarray:
+        start = marks[name] - loop.t0
+        end = marks[order[order.index(name) + 1]] - loop.t0 - 0.03
+        inside = np.flatnonzero((t >= start) & (t <= end))
+        keep = np.zeros(len(t), dtype=bool)
+        keep[inside[round(skip_s * rate_hz) :]] = True
+        return keep
+
+    def rates(name: str) -> np.ndarray:
+        """d(x, y, z, pitch)/dt per tick of loop time (m/s, deg/s)."""
+        w = window(name)
+        assert w.sum() > 20, name
+        ticks = np.flatnonzero(w) / rate_hz
+        values = np.column_stack([xyz[w], pitch[w]])
+        return np.array([np.polyfit(ticks, values[:, i], 1)[0] for i in range(4)])
+
+    speed = 0.5 * 0.10 * (32767 / 32768 - 0.1) / 0.9  # speed_fraction × max, full stick
+    for name, expected in [
+        ("forward", (speed, 0.0, 0.0, 0.0)),
+        ("right", (0.0, -speed, 0.0, 0.0)),
+        ("up", (0.0, 0.0, speed, 0.0)),
+    ]:
+        got = rates(name)
+        assert got[:3] == pytest.approx(expected[:3], abs=0.02 * speed), (name, got)
+        assert abs(got[3]) < 0.02, (name, got)  # the pitch held on a translation
+    # The right stick commands the pitch rate at pitch_dps; the tool turns up about the
+    # tool point, which stays put (the arm's joint rates then bound how fast: the SO-101's
+    # wrist point swings on the 0.159 m tool).
+    w = window("pitch up")
+    assert cmd_pitch[w] == pytest.approx(30.0, rel=0.02)
+    got = rates("pitch up")
+    assert got[3] > 5.0, got
+    assert np.ptp(xyz[w], axis=0).max() < 1e-3, np.ptp(xyz[w], axis=0)
