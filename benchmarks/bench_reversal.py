@@ -10,6 +10,10 @@ at a corner, but never goes back. A segment counts as a reversal when
 max over t of (max_{t' ≤ t} s(t') − s(t)) exceeds 0.1 mm; the worst such drop is
 printed too. ``--speed 0.05 --no-floor`` repeats it at a slow jog away from the floor.
 
+It also counts the ticks on which a joint's acceleration went over its limit (the
+controller gives the acceleration up where a position limit cannot be kept otherwise,
+and reports the tick ``relaxed``): the issue's target is fewer than 1 tick in 2,300.
+
 Deterministic (seeded); run: ``python benchmarks/bench_reversal.py``.
 """
 
@@ -76,16 +80,20 @@ def start_pose(cfg: ArmConfig, rng: random.Random) -> tuple[float, float]:
 
 def measure(
     cfg: ArmConfig, streams: int, segments: int, speed: float | None, settle_s: float, seed: int
-) -> tuple[int, int, float, int]:
-    """Returns (segments, reversals over the threshold, worst reversal m, ticks)."""
+) -> tuple[int, int, float, int, int]:
+    """Returns (segments, reversals over the threshold, worst reversal m, ticks, ticks
+    with an acceleration over its limit)."""
     rng = random.Random(seed)
     dt = cfg.dt
     settle = round(settle_s / dt)
     count = worst_n = 0
     worst = 0.0
-    ticks = 0
+    ticks = over = 0
+    accel_step = np.array([cfg.joints[j].max_accel for j in ("alpha", "beta")]) * dt
+    accel_step *= 1.0 + 1e-9
     for _ in range(streams):
         ctl = JogController(cfg, *start_pose(cfg, rng))
+        rate = np.zeros(2)
         for _ in range(segments):
             phi = rng.uniform(0.0, 2.0 * math.pi)
             v = speed if speed is not None else rng.uniform(0.2, 1.0) * cfg.max_tip_speed
@@ -97,6 +105,9 @@ def measure(
             for i in range(n):
                 t = ctl.step(v * ux, v * uy, dt)
                 ticks += 1
+                if np.any(np.abs(t.rate - rate) > accel_step):
+                    over += 1
+                rate = t.rate
                 if i + 1 == settle:
                     x0, y0 = t.x, t.y
                 if i + 1 >= settle:
@@ -107,7 +118,7 @@ def measure(
             if back > THRESHOLD_M:
                 worst_n += 1
             worst = max(worst, back)
-    return count, worst_n, worst, ticks
+    return count, worst_n, worst, ticks, over
 
 
 def main() -> None:
@@ -125,14 +136,21 @@ def main() -> None:
         f"{'random' if args.speed is None else f'{args.speed} m/s'}"
         f"{', no floor' if args.no_floor else ''}"
     )
-    print(f"{'arm':<10} {'segments':>8} {'> 0.1 mm':>9} {'worst mm':>9} {'us/tick':>8}")
+    print(
+        f"{'arm':<10} {'segments':>8} {'> 0.1 mm':>9} {'worst mm':>9} {'us/tick':>8} "
+        f"{'ticks':>8} {'accel over':>10} {'1 in':>8}"
+    )
     for i, (name, cfg) in enumerate(arms(args.no_floor).items()):
         t0 = time.process_time()
-        n, bad, worst, ticks = measure(
+        n, bad, worst, ticks, over = measure(
             cfg, args.streams, args.segments, args.speed, args.settle, args.seed + i
         )
         us = (time.process_time() - t0) / ticks * 1e6
-        print(f"{name:<10} {n:>8} {bad:>9} {worst * 1000:>9.2f} {us:>8.1f}")
+        one_in = f"{ticks // over:>8}" if over else f"{'-':>8}"
+        print(
+            f"{name:<10} {n:>8} {bad:>9} {worst * 1000:>9.2f} {us:>8.1f} "
+            f"{ticks:>8} {over:>10} {one_in}"
+        )
 
 
 if __name__ == "__main__":

@@ -141,11 +141,13 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
                     relaxed += 1
                 prev_rate, prev_tip = t.rate, tip
                 assert math.isfinite(t.x) and math.isfinite(t.y)
-    # The acceleration limit gives way on few ticks: a wall met at speed, mostly near the
-    # stretched pose under commands up to twice the speed limit (measured: 1 tick in 244
-    # on the boxed test arm, 1 in 600 to 22,000 on the example arms).
+    # The acceleration limit gives way on few ticks: where two limits braking at once
+    # (each at half its own deceleration) still ask the joints for more than they have,
+    # mostly the floor met while a joint brakes for its stop, under commands up to twice
+    # the speed limit. Measured: 1 tick in 1,250 on the boxed test arm, 1 in 4,500 or
+    # fewer on the others; the aim is fewer than 1 in 2,300 on every arm.
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
-    assert relaxed <= ticks // 150, (relaxed, ticks)
+    assert relaxed <= ticks // 1000, (relaxed, ticks)
 
 
 SPATIAL = {p.stem: load_config(p) for p in spatial_examples()}

@@ -509,6 +509,12 @@ class JogController:
         if fits(full_step):
             self._follow = 1.0
             return goal, full_step, True
+        # A joint on its stop (or braking from speed so that it cannot stay put) that
+        # the step drives on against it: no share of the step fits either (but one of
+        # a few ulps).
+        if _pushed(full_step, box) is not None:
+            self._follow = 1.0
+            return goal, full_step, True
         # From a little above the last tick's share (it changes slowly), then halving.
         f_bad, f, found = 1.0, min(0.5, 4.0 * self._follow), None
         to_goal = goal - p
@@ -676,6 +682,17 @@ def _reference(
         dv *= accel * dt / dv_norm
     v_ref = v + dv
     return v_ref, dist <= snap and _norm(v_ref) * dt <= snap
+
+
+def _pushed(step: Array, box: list[tuple[float, float]]) -> tuple[int, bool] | None:
+    """The first joint whose box (lo, hi) of steps ends at 0 or short of it on the side
+    the step goes past, and that side (True: the upper end), or None."""
+    for i, (s, (lo, hi)) in enumerate(zip(step.tolist(), box, strict=True)):
+        if hi <= 1e-15 and s > hi + 1e-15:
+            return i, True
+        if lo >= -1e-15 and s < lo - 1e-15:
+            return i, False
+    return None
 
 
 def _norm(v: Array) -> float:

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from armjog.control.limits.limit import (
+    BRAKE_SHARE,
     TOL,
     Array,
     Constraint,
@@ -19,8 +20,8 @@ from armjog.core.model import ArmModel
 
 
 class JointPosition(Limit):
-    """Each joint within [lo_i, hi_i] rad, braking at a_i rad/s² into either end, so it
-    arrives there at rest (arrays in joint order)."""
+    """Each joint within [lo_i, hi_i] rad, braking at :data:`BRAKE_SHARE` of a_i rad/s²
+    into either end, so it arrives there at rest (arrays in joint order)."""
 
     key = "joints"
 
@@ -37,7 +38,9 @@ class JointPosition(Limit):
         self._min = tuple(f"joints.{name}.min_deg" for name in names)
         self._keys = self._max + self._min
         self._bounds = list(
-            zip(self.lo.tolist(), self.hi.tolist(), self.accel.tolist(), strict=True)
+            zip(
+                self.lo.tolist(), self.hi.tolist(), (BRAKE_SHARE * self.accel).tolist(), strict=True
+            )
         )
 
     def constraint(self, ctx: StepContext) -> Constraint | None:

@@ -13,6 +13,10 @@ nothing moves without a command, and a jog may only bring it back in.
 
 **Braking.** Position limits cap the speed toward them by :func:`braking_speed` of the
 distance left, so the arm arrives at rest with every deceleration within its limit.
+Each brakes at :data:`BRAKE_SHARE` of the deceleration it is given: two limits braking
+at once (a corner of two walls, a wall met while a joint brakes for its stop, the
+floor along a joint stop) ask the joints for both decelerations together, and at the
+full deceleration each those would not fit in the joints' accelerations.
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ from numpy.typing import NDArray
 from armjog.core.model import ArmModel
 
 Array = NDArray[np.float64]
+
+#: The share of its deceleration a position limit brakes at (see the module).
+BRAKE_SHARE = 0.5
 
 #: Tolerance of the exact checks (rad or m): a pose this close to a limit is on it.
 TOL = 1e-12
@@ -156,10 +163,12 @@ def wall_rows(
     ctx: StepContext, axis: int, bound: float, side: float, accel: float, key: str, speed: float
 ) -> Constraint | None:
     """One row for a plane ``side·(p[axis] − bound) ≤ 0`` of the task space: the speed
-    toward it at most the braking speed for the distance left (0 once on or past it).
+    toward it at most the braking speed for the distance left (0 once on or past it),
+    braking at :data:`BRAKE_SHARE` of ``accel``.
     None where that speed is over twice ``speed`` (the tip's speed limit): the row
     cannot bind this tick."""
     distance = side * (bound - float(ctx.p[axis]))
+    accel = BRAKE_SHARE * accel
     if distance >= braking_distance(2.0 * speed, accel, ctx.dt):
         return None
     v = braking_speed(distance, accel, ctx.dt)

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from armjog.control.limits.limit import (
+    BRAKE_SHARE,
     TOL,
     Array,
     Constraint,
@@ -32,6 +33,7 @@ class LinkAngle(Limit):
     ) -> None:
         self.c = np.asarray(coefficients, dtype=float)
         self.lo, self.hi, self.accel = lo, hi, accel
+        self._brake = BRAKE_SHARE * accel
         rows = ([self.c] if hi is not None else []) + ([-self.c] if lo is not None else [])
         self._g = np.vstack(rows) if rows else np.zeros((0, len(self.c)))
 
@@ -42,10 +44,10 @@ class LinkAngle(Limit):
         d = self.value(ctx.q)
         h, keys = [], []
         if self.hi is not None:
-            h.append(ctx.dt * braking_speed(self.hi - d, self.accel, ctx.dt))
+            h.append(ctx.dt * braking_speed(self.hi - d, self._brake, ctx.dt))
             keys.append("arm.link_angle_max_deg")
         if self.lo is not None:
-            h.append(ctx.dt * braking_speed(d - self.lo, self.accel, ctx.dt))
+            h.append(ctx.dt * braking_speed(d - self.lo, self._brake, ctx.dt))
             keys.append("arm.link_angle_min_deg")
         return Constraint(self._g, np.array(h), tuple(keys))
 

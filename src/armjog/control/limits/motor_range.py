@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from armjog.control.limits.limit import (
+    BRAKE_SHARE,
     TOL,
     Array,
     Constraint,
@@ -41,13 +42,14 @@ class MotorRange(Limit):
         self.key = keys[0]
         self.c = np.asarray(coefficients, dtype=float)
         self.lo, self.hi, self.accel = lo, hi, accel
+        self._brake = BRAKE_SHARE * accel
         self._g = np.vstack((self.c, -self.c))
 
     def constraint(self, ctx: StepContext) -> Constraint:
         m = float(np.dot(self.c, ctx.q))
         h = (
-            ctx.dt * braking_speed(self.hi - m, self.accel, ctx.dt),
-            ctx.dt * braking_speed(m - self.lo, self.accel, ctx.dt),
+            ctx.dt * braking_speed(self.hi - m, self._brake, ctx.dt),
+            ctx.dt * braking_speed(m - self.lo, self._brake, ctx.dt),
         )
         return Constraint(self._g, np.array(h), (self.keys[1], self.keys[0]))
 

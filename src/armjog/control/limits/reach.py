@@ -26,6 +26,7 @@ class Reach(Limit):
 
     def __init__(self, accel: float) -> None:
         self.accel = accel
+        self._brake = accel  # the pair's own: the elbow alone straightens or folds
         self._g: dict[float, np.ndarray] = {}  # the rows' G by branch
 
     def constraint(self, ctx: StepContext) -> Constraint:
@@ -38,6 +39,6 @@ class Reach(Limit):
         if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
             sd = math.pi if sd < -0.5 * math.pi else 0.0
         dt = ctx.dt
-        to_straight = dt * braking_speed(sd, self.accel, dt)
-        to_folded = dt * braking_speed(math.pi - sd, self.accel, dt)
+        to_straight = dt * braking_speed(sd, self._brake, dt)
+        to_folded = dt * braking_speed(math.pi - sd, self._brake, dt)
         return Constraint(g, np.array((to_straight, to_folded)), (self.key, self.key))
