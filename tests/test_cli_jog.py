@@ -99,6 +99,9 @@ def test_drive_bad_lines_are_reported_with_line_numbers_and_stop() -> None:
     assert r.stderr.count("treated as stop") == 3
     ticks = telemetry(r.stdout)
     at = {round(t["t"], 3): t for t in ticks}
+    # A rejected line takes effect at its own t, not at the previous line's: line 1
+    # drives until 0.3 s.
+    assert at[0.295]["status"] == "ok" and at[0.295]["cmd_vx"] == 0.05
     assert at[0.305]["status"] == "rejected" and at[0.305]["cmd_vx"] == 0.0
     # Line 3 drives again but line 4 (no time of its own) stops it at once.
     assert at[0.605]["status"] == "rejected"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+import math
 import os
 import sys
 import threading
@@ -110,12 +112,34 @@ def run(args: argparse.Namespace) -> int:
             return 2
 
 
-def _parse(lines: Iterator[tuple[int, str]]) -> Iterator[TimedCommand | CommandError]:
+class _Rejected(CommandError):
+    """A line that cannot be carried out, and the time its ``t`` gives (None: none that
+    can be read): it is rejected then, not before."""
+
+    def __init__(self, message: str, t: float | None = None) -> None:
+        super().__init__(message)
+        self.t = t
+
+
+def _line_time(text: str) -> float | None:
+    """The ``t`` of a rejected line, if it has one that can be read (a finite number,
+    not negative); else None."""
+    try:
+        data = json.loads(text)
+    except ValueError:
+        return None
+    t = data.get("t") if isinstance(data, dict) else None
+    if isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t) and t >= 0:
+        return float(t)
+    return None
+
+
+def _parse(lines: Iterator[tuple[int, str]]) -> Iterator[TimedCommand | _Rejected]:
     for number, text in lines:
         try:
             yield parse_command(text, number)
         except CommandError as exc:
-            yield exc
+            yield _Rejected(str(exc), _line_time(text))
 
 
 def _report(exc: CommandError) -> None:
@@ -132,6 +156,11 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
     last_t = 0.0
     timeline: list[tuple[float, TimedCommand | CommandError]] = []
     for item in items:
+        if isinstance(item, _Rejected):  # at its own time, if it says one in order
+            if item.t is not None and item.t >= last_t:
+                last_t = item.t
+            timeline.append((last_t, item))
+            continue
         if isinstance(item, TimedCommand) and item.t is not None:
             if item.t < last_t:
                 _report(
@@ -239,14 +268,14 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
 
     def reader() -> None:
         for item in _parse(lines):
-            if isinstance(item, CommandError):
-                _report(item)
-                loop.reject(str(item), source="commands")
-                continue
-            if item.t is not None:  # scripted: wait for its time, then hold
+            if item.t is not None:  # scripted: wait for its time (a rejected line's too)
                 delay = start + item.t - clock.now()
                 if delay > 0 and finished.wait(delay):
                     return
+            if isinstance(item, _Rejected):
+                _report(item)
+                loop.reject(str(item), source="commands")
+                continue
             _apply(loop, item, hold=item.t is not None)
         loop.stop(source="end of commands")
         finished.set()
