@@ -242,6 +242,16 @@ def test_check_config_ok_for_the_shipped_examples() -> None:
         assert r.returncode == 0 and r.stdout.strip().endswith("ok"), (path, r.stdout)
 
 
+def test_check_config_takes_the_file_as_every_command_does_too() -> None:
+    """``--config FILE``, as drive, sim and run take it, or FILE; not both, not neither."""
+    arm = str(EXAMPLES / "so101_feetech.toml")
+    r = armjog("check-config", "--config", arm)
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr
+    for args in ((), (arm, "--config", arm)):
+        r = armjog("check-config", *args)
+        assert r.returncode == 2 and "FILE, or --config FILE" in r.stderr, r.stderr
+
+
 def test_check_config_bad_toml_and_missing_file(tmp_path: Path) -> None:
     bad = tmp_path / "broken.toml"
     bad.write_text("[arm\nl1 = 0.2\n")

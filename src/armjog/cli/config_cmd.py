@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from armjog.config import JOINT_KEYS, parse_config, read_arm_file
+from armjog.cli.common import UsageError
 from armjog.errors import ConfigError
 from armjog.input.gamepad import check_table
 
@@ -26,7 +27,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="check an arm file and list every problem",
         description="Check an arm TOML file; print every problem with its key and a hint.",
     )
-    p.add_argument("file", metavar="FILE", help="arm TOML file")
+    p.add_argument("file", metavar="FILE", nargs="?", help="arm TOML file")
+    p.add_argument(
+        "--config",
+        dest="config_file",
+        metavar="FILE",
+        help="the arm file, as other commands take it",
+    )
     p.set_defaults(func=run)
 
 
@@ -95,6 +102,10 @@ def arm_view(data: dict[str, Any], path: str, problems: list[tuple[str, str]]) -
 
 
 def run(args: argparse.Namespace) -> int:
+    if (args.file is None) == (args.config_file is None):
+        raise UsageError("check-config takes one arm file: FILE, or --config FILE")
+    if args.file is None:
+        args.file = args.config_file
     config: Any = None
     problems: list[tuple[str, str]] = []
     notes: list[tuple[str, str]] = []

@@ -344,9 +344,17 @@ def _final_report(telemetry: dict[str, Any]) -> str:
     rates = (telemetry.get("alpha_rate", 0.0), telemetry.get("beta_rate", 0.0))
     moving = any(abs(r) > 1e-9 for r in rates)
     what = "arm still moving (it did not come to rest in time)" if moving else "arm stopped"
-    return (
-        f"{what} at alpha = {math.degrees(telemetry['alpha']):.2f} deg, "
-        f"beta = {math.degrees(telemetry['beta']):.2f} deg "
-        f"(tip at x = {telemetry['x'] * 1e3:.1f} mm, y = {telemetry['y'] * 1e3:.1f} mm); "
-        "backend closed"
+    if "z" in telemetry:  # a cylindrical arm: the yaw and the tool point in space
+        angles = f"yaw = {math.degrees(telemetry['yaw']):.2f} deg, "
+    else:
+        angles = ""
+    angles += (
+        f"alpha = {math.degrees(telemetry['alpha']):.2f} deg, "
+        f"beta = {math.degrees(telemetry['beta']):.2f} deg"
     )
+    tip = f"x = {telemetry['x'] * 1e3:.1f} mm, y = {telemetry['y'] * 1e3:.1f} mm"
+    if "z" in telemetry:
+        tip += f", z = {telemetry['z'] * 1e3:.1f} mm"
+    if "pitch" in telemetry:
+        tip += f", pitch = {math.degrees(telemetry['pitch']):.2f} deg"
+    return f"{what} at {angles} (tip at {tip}); backend closed"

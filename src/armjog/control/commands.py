@@ -70,7 +70,10 @@ def parse_command(text: str, line: int) -> TimedCommand:
     if "stop" in data and data["stop"] is not False:
         raise CommandError(f"line {line}: stop must be true or false, got {data['stop']!r}")
     if "vx" not in data or "vy" not in data:
-        raise CommandError(f'line {line}: needs both vx and vy (m/s), or "stop": true')
+        raise CommandError(
+            f"line {line}: needs both vx and vy (m/s; 0 for none), with vz (m/s) and "
+            'pitch_dps (deg/s) where the arm has them, or "stop": true'
+        )
     try:
         vx, vy = check_velocity(data["vx"], data["vy"])
         extra = [_number(name, data.get(name, 0.0), units) for name, units in _EXTRA]

@@ -39,9 +39,10 @@ from armjog.core.spatial import CylindricalArm
 #: shorter link (so the joints can follow it everywhere but near a singularity).
 TIP_ACCEL_SHARE = 0.9
 
-#: A wrist arm's default pitch acceleration moves the wrist point round the tool point
-#: at this share of the tip's acceleration.
-PITCH_ACCEL_SHARE = 0.25
+#: A wrist arm's pitch turns the wrist point round the tool point: at most at the tip's
+#: speed limit, and with this share of the tip's acceleration (the pair follows a
+#: translation and a pitch ramp at once: more, and the joints' accelerations bind).
+PITCH_ACCEL_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -124,10 +125,11 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
     pitch_axis = model.task_names.index("pitch") if "pitch" in model.task_names else None
     pitch_rate = pitch_accel = None
     if pitch_axis is not None and isinstance(model, CylindricalArm):
-        # The pitch's rate is the wrist joint's; its acceleration moves the wrist point
-        # round the tool point at a share of the tip's acceleration, so the pair can
-        # follow both at once.
-        pitch_rate = config.joints[model.joint_names[-1]].max_rate
+        # The pitch turns the wrist point round the tool point at radius tool_length:
+        # its rate is the wrist joint's, and at most what moves the wrist point at the
+        # tip's speed limit; its acceleration a share of the tip's at that radius.
+        wrist_rate = config.joints[model.joint_names[-1]].max_rate
+        pitch_rate = min(wrist_rate, config.max_tip_speed / model.tool_length)
         pitch_accel = PITCH_ACCEL_SHARE * tip_accel / model.tool_length
     return JogSettings(
         model,
