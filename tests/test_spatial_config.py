@@ -169,23 +169,25 @@ def test_the_urdf_table_is_checked() -> None:
     assert "1 or -1" in got["arm.urdf.joints.x.sign"]
 
 
-def test_the_loop_commands_refuse_a_cylindrical_arm_clearly() -> None:
-    """Until they run the spatial model, sim and run say so (exit 2, no traceback)
-    instead of failing inside the loop (drive runs it: tests/test_spatial_loop.py)."""
-    for cmd in (["sim"], ["run", str(EXAMPLES / "square.program.toml"), "--check"]):
-        r = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "armjog",
-                *cmd,
-                "--config",
-                str(EXAMPLES / "so101_feetech.toml"),
-            ],
-            capture_output=True,
-            text=True,
-            timeout=60,
-            stdin=subprocess.DEVNULL,
-        )
-        assert r.returncode == 2, (cmd, r.stdout, r.stderr)
-        assert "cylindrical arm" in r.stderr and "Traceback" not in r.stderr
+def test_a_planar_program_on_a_cylindrical_arm_is_refused_naming_each_point() -> None:
+    """armjog run takes a cylindrical arm; a program of [x, y] points is refused on it,
+    each point named with the form the arm wants (exit 2, no traceback)."""
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armjog",
+            "run",
+            str(EXAMPLES / "square.program.toml"),
+            "--check",
+            "--config",
+            str(EXAMPLES / "so101_feetech.toml"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        stdin=subprocess.DEVNULL,
+    )
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "is a point [x, y] but" in r.stderr and "give its points as [x, y, z]" in r.stderr
+    assert "Traceback" not in r.stderr

@@ -58,7 +58,9 @@ def test_settings_hold_every_model_joint_and_the_3d_limits(name: str) -> None:
         assert [axis for axis, _, _ in boxes[0].bounds] == [0, 1, 2]
     if model.has_wrist:
         assert s.pitch_axis == 3
-        assert s.max_pitch_rate == cfg.joints[names[3]].max_rate
+        # the wrist's rate, and at most what turns the wrist point at the tip's speed
+        wrist = cfg.joints[names[3]].max_rate
+        assert s.max_pitch_rate == min(wrist, cfg.max_tip_speed / s.model.tool_length)
     else:
         assert s.pitch_axis is None and s.max_pitch_rate is None
 

@@ -15,8 +15,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from armjog.config import JOINT_KEYS, parse_config, read_arm_file
 from armjog.cli.common import UsageError
+from armjog.config import JOINT_KEYS, parse_config, read_arm_file
 from armjog.errors import ConfigError
 from armjog.input.gamepad import check_table
 

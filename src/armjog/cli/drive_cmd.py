@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
             return 2
 
 
-class _Rejected(CommandError):
+class _RejectedLineError(CommandError):
     """A line that cannot be carried out, and the time its ``t`` gives (None: none that
     can be read): it is rejected then, not before."""
 
@@ -134,12 +134,12 @@ def _line_time(text: str) -> float | None:
     return None
 
 
-def _parse(lines: Iterator[tuple[int, str]]) -> Iterator[TimedCommand | _Rejected]:
+def _parse(lines: Iterator[tuple[int, str]]) -> Iterator[TimedCommand | _RejectedLineError]:
     for number, text in lines:
         try:
             yield parse_command(text, number)
         except CommandError as exc:
-            yield _Rejected(str(exc), _line_time(text))
+            yield _RejectedLineError(str(exc), _line_time(text))
 
 
 def _report(exc: CommandError) -> None:
@@ -152,11 +152,11 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
     writer = _Writer(out, config)
     loop.add_listener(writer)
     loop.connect()
-    items = list(_parse(lines))
+    items: list[TimedCommand | CommandError] = list(_parse(lines))
     last_t = 0.0
     timeline: list[tuple[float, TimedCommand | CommandError]] = []
     for item in items:
-        if isinstance(item, _Rejected):  # at its own time, if it says one in order
+        if isinstance(item, _RejectedLineError):  # at its own time, if it says one in order
             if item.t is not None and item.t >= last_t:
                 last_t = item.t
             timeline.append((last_t, item))
@@ -272,7 +272,7 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
                 delay = start + item.t - clock.now()
                 if delay > 0 and finished.wait(delay):
                     return
-            if isinstance(item, _Rejected):
+            if isinstance(item, _RejectedLineError):
                 _report(item)
                 loop.reject(str(item), source="commands")
                 continue

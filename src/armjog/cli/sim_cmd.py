@@ -344,10 +344,8 @@ def _final_report(telemetry: dict[str, Any]) -> str:
     rates = (telemetry.get("alpha_rate", 0.0), telemetry.get("beta_rate", 0.0))
     moving = any(abs(r) > 1e-9 for r in rates)
     what = "arm still moving (it did not come to rest in time)" if moving else "arm stopped"
-    if "z" in telemetry:  # a cylindrical arm: the yaw and the tool point in space
-        angles = f"yaw = {math.degrees(telemetry['yaw']):.2f} deg, "
-    else:
-        angles = ""
+    spatial = "z" in telemetry  # a cylindrical arm: the yaw and the tool point in space
+    angles = f"yaw = {math.degrees(telemetry['yaw']):.2f} deg, " if spatial else ""
     angles += (
         f"alpha = {math.degrees(telemetry['alpha']):.2f} deg, "
         f"beta = {math.degrees(telemetry['beta']):.2f} deg"
