@@ -50,8 +50,9 @@ TOLERANCE_M = 0.0005
 #: Slowest and fastest taught speeds, m/s.
 MIN_SPEED_MPS = 0.005
 
-#: A motion's end pitch is written when it differs from the pitch before by more, deg.
-PITCH_STEP_DEG = 0.01
+#: A motion's end pitch is written when it differs from the pitch before by more, deg
+#: (where a wrist stop gave the pitch up, the replay must come to the same pose).
+PITCH_STEP_DEG = 1e-6
 
 
 # ---------------------------------------------------------------------- TOML writing
@@ -290,7 +291,7 @@ def program_from_log(
         first["elbow"] = sides[0]
     held = None
     if pitch is not None:
-        held = round(float(pitch[0]), 4)
+        held = round(float(pitch[0]), 7)
         first["pitch_deg"] = held
     steps: list[dict[str, Any]] = [first]
 
@@ -300,7 +301,7 @@ def program_from_log(
         if step is None:
             return
         if pitch is not None and held is not None:
-            end = round(float(pitch[j]), 4)
+            end = round(float(pitch[j]), 7)
             if abs(end - held) > PITCH_STEP_DEG:
                 step["pitch_deg"] = held = end
         steps.append(step)
