@@ -1,5 +1,5 @@
 """A million random ticks: every limit holds on every tick, on every example arm (and
-:data:`SPATIAL_TICKS` on each cylindrical example).
+a million more on each cylindrical example).
 
 Seeded streams of random commands (any direction, speeds up to twice the tip speed
 limit, held 0.05 to 1.5 s, stops between) from random poses near the stretched and
@@ -12,7 +12,10 @@ given it up (``Tick.relaxed``: a wall met at speed), and those ticks are counted
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import random
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -152,12 +155,14 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
 
 SPATIAL = {p.stem: load_config(p) for p in spatial_examples()}
 
-#: Ticks per cylindrical example. A tick of the cylindrical model costs about 1.8 times
-#: the planar pair's (measured side by side for sizing this test: 660-800 µs against
-#: 380 µs of CPU on the loaded 2-vCPU machine), and this test took 128-152 s per arm for
-#: 150,000 ticks at a load of 3-6: a million on each would add about 48 min to CI; this
-#: many add about 6.
-SPATIAL_TICKS = 120_000
+#: Ticks per cylindrical example: a million each, in :data:`WORKERS` processes at once
+#: (a tick of the cylindrical model costs about twice the planar pair's: about 500 µs
+#: of CPU on the 2-vCPU machine, so a million on each of the three takes about 13 min
+#: on its two cores).
+SPATIAL_TICKS = 1_000_000
+
+#: Processes the cylindrical fuzz runs in, each with a seed of its own.
+WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 
 def spatial_start(cfg: ArmConfig, ctl: JogController, rng: random.Random) -> np.ndarray:
@@ -184,10 +189,11 @@ def spatial_start(cfg: ArmConfig, ctl: JogController, rng: random.Random) -> np.
     raise AssertionError("no allowed start pose")
 
 
-@pytest.mark.parametrize("name", list(SPATIAL))
-def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
+def spatial_fuzz(name: str, part: int, n_ticks: int) -> tuple[int, int]:
+    """``n_ticks`` random ticks on cylindrical example ``name`` from seed ``part``,
+    asserting every limit on every tick; (ticks, ticks with the acceleration given up)."""
     cfg = SPATIAL[name]
-    rng = random.Random(f"fuzz-spatial-{name}")
+    rng = random.Random(f"fuzz-spatial-{name}-{part}")
     model = cfg.spatial_model
     assert model is not None
     names = model.joint_names
@@ -201,7 +207,7 @@ def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
     eps = 1e-12
     b = cfg.box
     ticks = relaxed = 0
-    while ticks < SPATIAL_TICKS:
+    while ticks < n_ticks:
         ctl = JogController(cfg, [cfg.start[n] for n in names])
         ctl.reset(spatial_start(cfg, ctl, rng))
         prev_rate = np.zeros(len(names))
@@ -245,8 +251,18 @@ def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
                     relaxed += 1
                 prev_rate, prev_tip = t.rate, tip
                 assert np.all(np.isfinite(t.p)), t
+    return ticks, relaxed
+
+
+@pytest.mark.parametrize("name", list(SPATIAL))
+def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
+    share = SPATIAL_TICKS // WORKERS + 1
+    with ProcessPoolExecutor(WORKERS, mp_context=multiprocessing.get_context("fork")) as pool:
+        parts = list(pool.map(spatial_fuzz, [name] * WORKERS, range(WORKERS), [share] * WORKERS))
+    ticks = sum(t for t, _ in parts)
+    relaxed = sum(r for _, r in parts)
+    assert ticks >= SPATIAL_TICKS
     # More often than on the planar arms (commands up to twice the speed limit and the
-    # wrist's rate, the yaw near its axis; measured over 150,000 ticks: 1 in 353 on the
-    # PincherX, 1 in 450 on the SO-101, 1 in 4,400 on the MeArm).
+    # wrist's rate, the yaw near its axis).
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
     assert relaxed <= ticks // 100, (relaxed, ticks)
