@@ -25,6 +25,7 @@ from browser_support import (
     FAKE_GAMEPAD_SCRIPT,
     BrowserPage,
     new_page,
+    phone_page,
     running_server,
     wait_at_rest,
     wait_until,
@@ -292,3 +293,71 @@ def test_the_example_program_of_a_spatial_arm_is_in_space_and_checks(
     assert f", {round(z, 4)}]" in text  # [x, y, z] points at the tip's height
     p.wait_for_selector("#program-summary[data-kind='ok']")
     p.wait_for_selector("#program-run:not([disabled])")
+
+
+def touch_drag(page: BrowserPage, p: Any, selector: str, dx: float, dy: float) -> Any:
+    """A finger on ``selector``'s centre (scrolled to the middle of the screen, clear of
+    the STOP bar pinned at its bottom), dragged by (dx, dy) CSS px in steps through the
+    DevTools protocol's real touch events, and held there; the function that lifts it."""
+    handle = p.locator(selector)
+    handle.evaluate("(e) => e.scrollIntoView({block: 'center'})")
+    box = handle.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    cdp = page.context.new_cdp_session(p)
+    cdp.send(
+        "Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": [{"x": cx, "y": cy}]}
+    )
+    for k in range(1, 7):
+        point = {"x": cx + dx * k / 6, "y": cy + dy * k / 6}
+        cdp.send("Input.dispatchTouchEvent", {"type": "touchMove", "touchPoints": [point]})
+
+    def lift() -> None:
+        cdp.send("Input.dispatchTouchEvent", {"type": "touchEnd", "touchPoints": []})
+
+    return lift
+
+
+@pytest.mark.parametrize("size", [(390, 844), (320, 568)], ids=["390x844", "320x568"])
+def test_on_a_phone_touch_moves_the_spatial_arm_in_z_pitch_and_the_plane(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage], size: tuple[int, int]
+) -> None:
+    """On a phone's screen, by touch alone: the z slider takes the tool down (x, y
+    held), the pitch slider turns it (the tool point held), the joystick moves it in
+    the horizontal plane (z held) — each checked in the loop's telemetry."""
+    page = phone_page(browser, pages, size)
+    p = page.open(server.url)
+    open_3d(p)
+    start = wait_at_rest(server)
+    lift = touch_drag(page, p, "#slider-z", 0.0, 60.0)  # down
+    try:
+        wait_until(lambda: server.loop.telemetry["z"] < start["z"] - 0.01, what="the tool down")
+    finally:
+        lift()
+    down = stopped(server)
+    assert math.hypot(down["x"] - start["x"], down["y"] - start["y"]) < 0.002, (start, down)
+    lift = touch_drag(page, p, "#slider-pitch", 0.0, -60.0)
+    try:
+        wait_until(
+            lambda: abs(server.loop.telemetry["pitch"] - down["pitch"]) > math.radians(5.0),
+            what="the pitch to turn",
+        )
+    finally:
+        lift()
+    turned = stopped(server)
+    assert math.dist(tool(server), (down["x"], down["y"], down["z"])) < 0.002, (down, turned)
+    lift = touch_drag(page, p, "#joystick", 0.0, -40.0)  # up the screen
+    try:
+        wait_until(
+            lambda: (
+                math.hypot(
+                    server.loop.telemetry["x"] - turned["x"],
+                    server.loop.telemetry["y"] - turned["y"],
+                )
+                > 0.01
+            ),
+            what="the tool to move in the plane",
+        )
+    finally:
+        lift()
+    moved = stopped(server)
+    assert abs(moved["z"] - turned["z"]) < 0.002, (turned, moved)
