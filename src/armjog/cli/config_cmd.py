@@ -102,10 +102,11 @@ def arm_view(data: dict[str, Any], path: str, problems: list[tuple[str, str]]) -
 
 
 def run(args: argparse.Namespace) -> int:
-    if (args.file is None) == (args.config_file is None):
+    given = getattr(args, "config_file", None)  # (a caller's namespace may lack it)
+    if (args.file is None) == (given is None):
         raise UsageError("check-config takes one arm file: FILE, or --config FILE")
     if args.file is None:
-        args.file = args.config_file
+        args.file = given
     config: Any = None
     problems: list[tuple[str, str]] = []
     notes: list[tuple[str, str]] = []
