@@ -131,9 +131,9 @@ def run(samples: int, seed: int) -> dict[str, Any]:
     at_backend: dict[float, float] = {}
 
     class TimedLoop(JogLoop):
-        def jog(self, vx: Any, vy: Any, **kwargs: Any) -> int:
+        def jog(self, vx: Any, vy: Any, *axes: Any, **kwargs: Any) -> int:
             arrivals[vx] = time.perf_counter()
-            return super().jog(vx, vy, **kwargs)
+            return super().jog(vx, vy, *axes, **kwargs)
 
     backend = TimedBackend(make_sim_backend(config, clock.now))
     loop = TimedLoop(config, backend, clock)
