@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from armjog.errors import InputError, MissingExtraError
 
 #: Output formats the picture commands write.
@@ -59,3 +61,24 @@ def save(fig: Any, path: Path, dpi: int = 120) -> Path:
     finally:
         plt.close(fig)
     return path
+
+
+def branch_edges(
+    ax: Any, x: Any, y: Any, masks: tuple[Any, Any], angle: str, width: float
+) -> list[Any]:
+    """Outline each elbow branch's region (``masks``: where sin(``angle``) > 0, < 0 is
+    reachable, on the grid ``x``, ``y``) where it has an edge; the legend handles."""
+    plt = pyplot()
+    gx, gy = np.meshgrid(x, y)
+    handles = []
+    for mask, style, colour, sign in zip(
+        masks, ("-", "--"), ("white", "#222222"), (">", "<"), strict=True
+    ):
+        if mask.any() and not mask.all():
+            ax.contour(
+                gx, gy, mask.astype(float), levels=[0.5], colors=colour,
+                linewidths=width, linestyles=style,
+            )  # fmt: skip
+            label = f"edge of the elbow branch sin({angle}) {sign} 0"
+            handles.append(plt.Line2D([], [], color=colour, lw=width, ls=style, label=label))
+    return handles

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from armjog.config import ArmConfig
 from armjog.core.spatial import CylindricalArm
 from armjog.errors import InputError
-from armjog.plot._mpl import check_output, pyplot, save
+from armjog.plot._mpl import branch_edges, check_output, pyplot, save
 
 if TYPE_CHECKING:
     from armjog.control.limits import Limit
@@ -373,23 +373,8 @@ def draw_side(
     if colorbar:
         cb = plt.colorbar(image, ax=ax, fraction=0.046, pad=0.03)
         cb.set_label("manipulability |sin(β_abs − α)|")
-    gu, gz = np.meshgrid(plane.u, plane.z)
-    handles = []
-    for mask, style, colour, label in (
-        (plane.branch_pos, "-", "white", "edge of the elbow branch sin(β_abs − α) > 0"),
-        (plane.branch_neg, "--", "#222222", "edge of the elbow branch sin(β_abs − α) < 0"),
-    ):
-        if mask.any() and not mask.all():
-            ax.contour(
-                gu,
-                gz,
-                mask.astype(float),
-                levels=[0.5],
-                colors=colour,
-                linewidths=1.1,
-                linestyles=style,
-            )
-            handles.append(plt.Line2D([], [], color=colour, lw=1.1, ls=style, label=label))
+    masks = (plane.branch_pos, plane.branch_neg)
+    handles = branch_edges(ax, plane.u, plane.z, masks, "β_abs − α", 1.1)
     th = np.linspace(0.0, TAU, 361)
     cu, cz = plane.centre
     for r in (model.reach, model.inner_reach):

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from armjog.config import ArmConfig
 from armjog.control.settings import jog_settings
 from armjog.moves.reach import pose_limits
-from armjog.plot._mpl import check_output, pyplot, save
+from armjog.plot._mpl import branch_edges, check_output, pyplot, save
 
 TAU = 2.0 * math.pi
 
@@ -132,22 +132,7 @@ def draw_workspace(
         cb = plt.colorbar(image, cax=cax)
         cb.set_label("manipulability |sin(β − α)|")
     gx, gy = np.meshgrid(grid.x, grid.y)
-    handles = []
-    for mask, style, colour, label in (
-        (grid.branch_pos, "-", "white", "edge of the elbow branch sin(β − α) > 0"),
-        (grid.branch_neg, "--", "#222222", "edge of the elbow branch sin(β − α) < 0"),
-    ):
-        if mask.any() and not mask.all():
-            ax.contour(
-                gx,
-                gy,
-                mask.astype(float),
-                levels=[0.5],
-                colors=colour,
-                linewidths=1.3,
-                linestyles=style,
-            )
-            handles.append(plt.Line2D([], [], color=colour, lw=1.3, ls=style, label=label))
+    handles = branch_edges(ax, grid.x, grid.y, (grid.branch_pos, grid.branch_neg), "β − α", 1.3)
     # Edges of the damping band near the singular circles.
     band = config.singular_band
     manip = np.where(np.isnan(grid.manipulability), 0.0, grid.manipulability)
