@@ -1,7 +1,8 @@
 """Seeded random programs through the real ``armjog run --clock sim`` on every example
 arm, planar and cylindrical: each is either refused before anything moves, with the
 step's line and the limit (by its config key) or the reach named, or it runs with the
-tip within 0.1 % of the reach of the planned path on every tick, ends where it was
+tip within 0.1 % of the reach of the planned path on every tick, no position limit of
+the controller's (nor its braking) holding it back on any tick, ends where it was
 planned to, and holds every joint range, the floor, the box and the keep-out radius on
 every tick (checked from the arm file's numbers, not through the planner's code)."""
 
@@ -32,8 +33,12 @@ PROGRAMS = 4
 REFUSAL = re.compile(
     r"joints\.\w+\.(?:min|max)_deg|arm\.link_angle_(?:min|max)_deg|workspace\.floor_m"
     r"|workspace\.box|workspace\.keep_out_radius_m|beyond the reach|inside the inner reach"
-    r"|singular pose|zero speed"
+    r"|singular pose|zero speed|this side of the base"
 )
+
+
+#: The keys of the limits on motion alone (joint rates and accelerations).
+MOTION_KEY = re.compile(r"\.max_(?:rate_dps|accel_dps2)$")
 
 
 def _model_joints(cfg: ArmConfig) -> tuple[str, ...]:
@@ -191,6 +196,14 @@ def test_random_programs_run_on_their_path_or_are_refused_with_a_reason(
         poly = np.concatenate([p.polyline() for p in plan.plans()])
         error = _distance_to_polyline(tips, poly)
         assert error.max() <= 1e-3 * reach, (prog.read_text(), float(error.max()))
+        # Planned within every position limit and its braking speed: none holds a tick
+        # back (the rates' and accelerations' rows may clip a tick at a sharp corner).
+        held = [
+            (k["t"], k["limits"])
+            for k in ticks
+            if any(not MOTION_KEY.search(key) for key in k.get("limits") or ())
+        ]
+        assert not held, (prog.read_text(), held[:3])
         worst = max(worst, float(error.max()) / reach)
         end = plan.plans()[-1].end_tip
         assert np.linalg.norm(tips[-1] - np.asarray(end)) <= 1e-6 * reach

@@ -169,3 +169,17 @@ def _distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
         t = np.clip(np.sum((p - a) * ab, axis=1) / length2, 0.0, 1.0)
         out[k] = np.min(np.linalg.norm(p - (a + t[:, None] * ab), axis=1))
     return out
+
+
+def test_a_point_reached_only_over_the_base_is_refused_not_jumped_to() -> None:
+    """The PincherX's tool at pitch 135°: along the move_to's line the point leaves the
+    reach from the front, and further on only the arm's plane turned half a turn
+    (reaching over the base from behind) gets there. The joints would jump between the
+    two (the run that was planned left the path by 0.18 m): refused, saying so."""
+    config = load_config(EXAMPLES / "pincherx100_dynamixel.toml")
+    text = program("move_to = [0.139, 0.1265, 0.3265]\npitch_deg = 135.46")
+    with pytest.raises(StepPathError) as info:
+        plan_program(parse_program(text, "p.toml"), config)
+    message = str(info.value)
+    assert "p.toml:2: step 1 (" in message, message
+    assert "out of reach there from this side of the base" in message, message

@@ -50,7 +50,7 @@ from armjog.control.settings import JogSettings, jog_settings
 from armjog.core.model import ArmModel
 from armjog.errors import InputError, PathError
 from armjog.moves.paths import Point, Segment, Still, smooth_join
-from armjog.moves.profile import Dwell, Limits, Profile, TimeLaw
+from armjog.moves.profile import ACCEL_MARGIN, Dwell, Limits, Profile, TimeLaw
 
 if TYPE_CHECKING:
     from armjog.moves.trajectory import MoveTrajectory
@@ -99,8 +99,9 @@ STILL_M_PER_RAD = 0.05
 
 #: Sample check results besides an index into the planner's limits: reachable and
 #: within every limit; out of the model's reach; a singular pose where the controller
-#: would take the other branch.
-OK, REACH, BRANCH_SWITCH = -1, -2, -3
+#: would take the other branch; reachable only with the arm's plane turned half a turn,
+#: reaching over the yaw axis from the other side than the move starts on.
+OK, REACH, BRANCH_SWITCH, OTHER_SIDE = -1, -2, -3, -4
 
 
 @dataclass(frozen=True)
@@ -387,6 +388,12 @@ class Planner:
         """What check result ``code`` means at pose q (task point p), in words."""
         if code == REACH:
             return self._describe_reach(p)
+        if code == OTHER_SIDE:
+            return (
+                "the tool point is out of reach there from this side of the base; only "
+                "reaching over the base from the other side (the arm's plane turned half "
+                "a turn) gets there, where the path cannot be followed"
+            )
         if code == BRANCH_SWITCH:
             return (
                 "the path passes through a singular pose (arm straight or folded) where "
@@ -530,6 +537,7 @@ class Planner:
         q, out = self._inverse(task, sign, q0)
         code = self._check(q, task, out)
         self._mark_branch_switches(code, q, task, sign)
+        self._mark_side_switches(code, q, q0)
         bad = code != OK
         bad[0] = False  # the present pose (checked above)
         if bad.any() and route == "cartesian":
@@ -649,6 +657,18 @@ class Planner:
             if self.model.preferred_branch(task[k], self.preference) != sign:
                 code[k] = BRANCH_SWITCH
 
+    def _mark_side_switches(self, code: NDArray[np.int_], q: Array, q0: Array) -> None:
+        """Samples the model's inverse reached from the other side of the yaw axis than
+        the start pose is on (a cylindrical arm: where the point is out of reach from
+        the front, the arm's plane turned half a turn reaches it over the top). The
+        joints jump there, so no Cartesian path passes it."""
+        radial = getattr(self.model, "radial", None)
+        if radial is None:
+            return
+        side0 = 1.0 if float(radial(q0)) >= 0.0 else -1.0
+        u = np.array([float(radial(row)) for row in q])
+        code[(code == OK) & (side0 * u < 0.0)] = OTHER_SIDE
+
     def _path_error(
         self,
         segs: Sequence[Segment],
@@ -749,7 +769,7 @@ class Planner:
         if len(ss) < 3:  # a sliver between a corner and a joint-space stretch
             ss, pts, qq = _refine(ss, pts, qq)
         tips = pts[:, list(self.tip_axes)]
-        profile = Profile(ss, tips, qq, self._limits(speed))
+        profile = Profile(ss, tips, qq, self._limits(speed), self._approach_caps(ss, qq, pts))
         offsets = np.concatenate([[0.0], np.cumsum([g.length_m for g in segs])]).tolist()
         final = len(segs) - 1
         pitch_axis = self.pitch_axis
@@ -796,7 +816,7 @@ class Planner:
                 where=f"joint-space route, point {at} m",
             )
         tips = task[:, list(self.tip_axes)]
-        profile = Profile(lam, tips, q, self._limits(speed))
+        profile = Profile(lam, tips, q, self._limits(speed), self._approach_caps(lam, q, task))
         model = self.model
 
         def point(param: float) -> Point:
@@ -930,6 +950,19 @@ class Planner:
             out += [(abs(deg), cross + math.radians(deg) * w) for deg in near]
         out.sort(key=lambda item: item[0])
         return [q for _, q in out]
+
+    def _approach_caps(self, s: Array, q: Array, task: Array) -> Array:
+        """The largest ṡ at each sample of a run at which no position limit brakes it:
+        the speed toward each within its braking speed at :data:`ACCEL_MARGIN` of the
+        deceleration the controller brakes at (so the controller follows the plan)."""
+        dq = np.gradient(q, s, axis=0, edge_order=2)
+        dp = np.gradient(task, s, axis=0, edge_order=2)
+        dt = self.config.dt
+        cap = np.full(len(s), np.inf)
+        for lim in self.checks:
+            caps = lim.approach_caps(self.model, q, task, dq, dp, dt, ACCEL_MARGIN)
+            cap = np.minimum(cap, caps)
+        return cap
 
     def _ramp_s(self, runs: Sequence[Run]) -> float:
         ramp = MIN_RAMP_S

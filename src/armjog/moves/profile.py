@@ -70,13 +70,22 @@ class Profile:
         tip: Tip positions at the samples, shape (n, 2) or (n, 3), m.
         joints: Joint angles at the samples, shape (n, k), rad.
         limits: The limits to respect.
+        speed_cap: The largest ṡ at each sample, shape (n,), or None (the position
+            limits' braking speeds, which the planner works out from the limits).
 
     Raises:
         PathError: if some interior sample needs zero speed (a joint would need an
             infinite rate there), so the move could never pass it.
     """
 
-    def __init__(self, s: Array, tip: Array, joints: Array, limits: Limits) -> None:
+    def __init__(
+        self,
+        s: Array,
+        tip: Array,
+        joints: Array,
+        limits: Limits,
+        speed_cap: Array | None = None,
+    ) -> None:
         s = np.asarray(s, dtype=float)
         if s.ndim != 1 or len(s) < 3 or np.any(np.diff(s) <= 0.0):
             raise ValueError("a profile needs at least 3 strictly increasing parameters")
@@ -102,6 +111,8 @@ class Profile:
                 cap = np.minimum(cap, (RATE_MARGIN * w / dq[:, i]) ** 2)
                 cap = np.minimum(cap, ha / np.abs(ddq[:, i]))
                 u_max = np.minimum(u_max, ha / np.abs(dq[:, i]))
+            if speed_cap is not None:
+                cap = np.minimum(cap, np.square(speed_cap))
         cap = np.nan_to_num(cap, nan=0.0, posinf=1e300)
         u_max = np.nan_to_num(u_max, nan=0.0, posinf=1e300)
         cap[0] = cap[-1] = 0.0

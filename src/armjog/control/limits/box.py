@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from armjog.control.limits.limit import TOL, Array, Constraint, Limit, StepContext, wall_rows
+from armjog.control.limits.limit import (
+    BRAKE_SHARE,
+    TOL,
+    Array,
+    Constraint,
+    Limit,
+    StepContext,
+    range_approach_caps,
+    wall_rows,
+)
 from armjog.core.model import ArmModel
 
 
@@ -43,6 +52,15 @@ class Box(Limit):
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
         return np.max([np.maximum(p[:, a] - hi, lo - p[:, a]) for a, lo, hi in self.bounds], axis=0)
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        accel = share * BRAKE_SHARE * self.accel
+        caps = np.full(len(q), np.inf)
+        for axis, lo, hi in self.bounds:
+            caps = np.minimum(caps, range_approach_caps(p[:, axis], dp[:, axis], lo, hi, accel, dt))
+        return caps
 
     def describe(self, model: ArmModel, q: Array) -> str | None:
         p = model.forward(q)

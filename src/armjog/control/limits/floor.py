@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from armjog.control.limits.limit import TOL, Array, Constraint, Limit, StepContext, wall_rows
+from armjog.control.limits.limit import (
+    BRAKE_SHARE,
+    TOL,
+    Array,
+    Constraint,
+    Limit,
+    StepContext,
+    range_approach_caps,
+    wall_rows,
+)
 from armjog.core.model import ArmModel
 
 
@@ -25,6 +34,13 @@ class Floor(Limit):
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
         return self.floor_m - p[:, model.up_axis]
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        axis = model.up_axis
+        accel = share * BRAKE_SHARE * self.accel
+        return range_approach_caps(p[:, axis], dp[:, axis], self.floor_m, None, accel, dt)
 
     def describe(self, model: ArmModel, q: Array) -> str | None:
         height = float(model.forward(q)[model.up_axis])

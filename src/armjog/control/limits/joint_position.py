@@ -15,6 +15,7 @@ from armjog.control.limits.limit import (
     StepContext,
     braking_distance,
     braking_speed,
+    range_approach_caps,
 )
 from armjog.core.model import ArmModel
 
@@ -72,6 +73,14 @@ class JointPosition(Limit):
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
         return np.max(np.maximum(q - self.hi, self.lo - q), axis=1)
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        caps = np.full(len(q), np.inf)
+        for i, (lo, hi, a) in enumerate(self._bounds):
+            caps = np.minimum(caps, range_approach_caps(q[:, i], dq[:, i], lo, hi, share * a, dt))
+        return caps
 
     def breach_key(self, model: ArmModel, q: Array) -> str:
         over = q - self.hi

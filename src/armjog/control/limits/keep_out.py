@@ -14,6 +14,7 @@ from armjog.control.limits.limit import (
     Limit,
     StepContext,
     braking_speed,
+    range_approach_caps,
 )
 from armjog.core.model import ArmModel
 
@@ -43,6 +44,14 @@ class KeepOut(Limit):
 
     def excess(self, model: ArmModel, q: Array, p: Array) -> float:
         return self.radius - math.hypot(float(p[0]), float(p[1]))
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        r = np.hypot(p[:, 0], p[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rate = np.where(r > 0.0, (p[:, 0] * dp[:, 0] + p[:, 1] * dp[:, 1]) / r, 0.0)
+        return range_approach_caps(r, rate, self.radius, None, share * self.accel, dt)
 
     def describe(self, model: ArmModel, q: Array) -> str | None:
         p = model.forward(q)

@@ -78,6 +78,41 @@ def stopping_distance(speed: float, accel: float, dt: float) -> float:
     return dt * (n * speed - u * n * (n + 1) / 2.0)
 
 
+def braking_speed_many(distance: Array, accel: float, dt: float) -> Array:
+    """:func:`braking_speed` of each of the distances (the same law, on arrays)."""
+    distance = np.asarray(distance, dtype=float)
+    u = accel * dt
+    d = np.maximum(distance, 0.0) / dt
+    n = np.maximum(0.0, np.floor(np.sqrt(2.0 * d / u + 0.25) - 0.5))
+    v = d
+    for _ in range(4):
+        v = (d + u * n * (n + 1.0) / 2.0) / (n + 1.0)
+        lower = (v < n * u) & (n > 0.0)
+        higher = v > (n + 1.0) * u
+        if not (lower.any() or higher.any()):
+            break
+        n = n - lower + higher
+    return np.where(distance > 0.0, v, 0.0)
+
+
+def range_approach_caps(
+    value: Array, rate: Array, lo: float | None, hi: float | None, accel: float, dt: float
+) -> Array:
+    """The largest path speeds ṡ at which a coordinate ``value`` (per sample, changing
+    by ``rate`` per unit of the path parameter) moves toward ``lo`` or ``hi`` no faster
+    than its braking speed at ``accel`` (inf where it moves toward neither)."""
+    caps = np.full(len(value), np.inf)
+    if hi is not None:
+        up = rate > 0.0
+        caps[up] = braking_speed_many(hi - value[up], accel, dt) / rate[up]
+    if lo is not None:
+        down = rate < 0.0
+        caps[down] = np.minimum(
+            caps[down], braking_speed_many(value[down] - lo, accel, dt) / -rate[down]
+        )
+    return caps
+
+
 @functools.lru_cache(maxsize=256)
 def braking_distance(speed: float, accel: float, dt: float) -> float:
     """A distance from which on :func:`braking_speed` is over ``speed``: a hair more
@@ -148,6 +183,16 @@ class Limit(ABC):
         exactly (≤ 0: it does not). For the limits that are not :attr:`linear`."""
         before = self.excess(ctx.model, ctx.q, ctx.p)
         return self.excess(ctx.model, q_new, p_new) - max(0.0, before)
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        """For a path through the poses q (n, joints) with task points p, moving dq and
+        dp per unit of its parameter s: the largest ṡ at each pose at which the speed
+        toward this limit is within the braking speed the tick allows at ``share`` of
+        its deceleration (inf where it cannot bind). A planned move kept under these
+        caps is never braked by the limit (the planner's speed profile)."""
+        return np.full(len(q), np.inf)
 
     def describe(self, model: ArmModel, q: Array) -> str | None:
         """The pose's breach of this limit in words with its key, or None if inside."""

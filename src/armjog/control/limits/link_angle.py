@@ -18,6 +18,7 @@ from armjog.control.limits.limit import (
     Limit,
     StepContext,
     braking_speed,
+    range_approach_caps,
 )
 from armjog.core.model import ArmModel
 
@@ -62,6 +63,13 @@ class LinkAngle(Limit):
         up = d - self.hi if self.hi is not None else np.full(len(d), -math.inf)
         down = self.lo - d if self.lo is not None else np.full(len(d), -math.inf)
         return np.maximum(up, down)
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        return range_approach_caps(
+            q @ self.c, dq @ self.c, self.lo, self.hi, share * self._brake, dt
+        )
 
     def breach_key(self, model: ArmModel, q: Array) -> str:
         d = self.value(q)

@@ -21,6 +21,7 @@ from armjog.control.limits.limit import (
     Limit,
     StepContext,
     braking_speed,
+    range_approach_caps,
 )
 from armjog.core.model import ArmModel
 
@@ -52,6 +53,13 @@ class MotorRange(Limit):
             ctx.dt * braking_speed(m - self.lo, self._brake, ctx.dt),
         )
         return Constraint(self._g, np.array(h), (self.keys[1], self.keys[0]))
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        return range_approach_caps(
+            q @ self.c, dq @ self.c, self.lo, self.hi, share * self._brake, dt
+        )
 
     def breach_key(self, model: ArmModel, q: Array) -> str:
         m = float(np.dot(self.c, q))

@@ -16,7 +16,15 @@ import math
 
 import numpy as np
 
-from armjog.control.limits.limit import Constraint, Limit, StepContext, braking_speed
+from armjog.control.limits.limit import (
+    Array,
+    Constraint,
+    Limit,
+    StepContext,
+    braking_speed,
+    range_approach_caps,
+)
+from armjog.core.model import ArmModel
 
 
 class Reach(Limit):
@@ -42,3 +50,13 @@ class Reach(Limit):
         to_straight = dt * braking_speed(sd, self._brake, dt)
         to_folded = dt * braking_speed(math.pi - sd, self._brake, dt)
         return Constraint(g, np.array((to_straight, to_folded)), (self.key, self.key))
+
+    def approach_caps(
+        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+    ) -> Array:
+        d = q @ model.pair_angle
+        s = np.where(np.sin(d) < 0.0, -1.0, 1.0)  # each pose's branch
+        sd = np.remainder(s * d + math.pi, 2.0 * math.pi) - math.pi
+        sd = np.where(sd < 0.0, np.where(sd < -0.5 * math.pi, math.pi, 0.0), sd)
+        rate = s * (dq @ model.pair_angle)
+        return range_approach_caps(sd, rate, 0.0, math.pi, share * self._brake, dt)
