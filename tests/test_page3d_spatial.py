@@ -12,6 +12,8 @@ Playwright cannot plug in a gamepad: the gamepad test replaces
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,6 +22,7 @@ from typing import Any
 import pytest
 
 from armjog.config import load_config
+from armjog.moves.program import parse_program
 from armjog.server.runner import BackgroundServer
 from browser_support import (
     FAKE_GAMEPAD_SCRIPT,
@@ -293,6 +296,73 @@ def test_the_example_program_of_a_spatial_arm_is_in_space_and_checks(
     assert f", {round(z, 4)}]" in text  # [x, y, z] points at the tip's height
     p.wait_for_selector("#program-summary[data-kind='ok']")
     p.wait_for_selector("#program-run:not([disabled])")
+
+
+def test_keyframes_taught_on_the_page_are_in_space_and_replay(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage], tmp_path: Path
+) -> None:
+    """Marks taught on the page while jogging in z and pitch keep the tool point's z and
+    its pitch; the program checks (``armjog run --check``, the real command line) and,
+    run from the page, brings the arm back to the last mark's tool point and pitch."""
+    p = open_page(browser, pages, server)
+    open_3d(p)
+    p.click("#tab-teach")
+    marks = [wait_at_rest(server)]
+    p.click("#mark")
+    start = marks[0]
+    hold(p, server, "KeyE", lambda: server.loop.telemetry["z"] > start["z"] + 0.03, "z up")
+    up = wait_at_rest(server)
+    hold(
+        p,
+        server,
+        "KeyR",
+        lambda: server.loop.telemetry["pitch"] > up["pitch"] + math.radians(10),
+        "the pitch up",
+    )
+    marks.append(wait_at_rest(server))
+    p.click("#mark")
+    turned = marks[-1]
+    hold(p, server, "ArrowLeft", lambda: tool(server)[1] > turned["y"] + 0.03, "the tip left")
+    left = wait_at_rest(server)
+    hold(p, server, "PageDown", lambda: tool(server)[2] < left["z"] - 0.02, "z down")
+    marks.append(wait_at_rest(server))
+    p.keyboard.press("KeyM")
+    items = p.locator("#keyframes li")
+    assert items.count() == 3
+    text = items.nth(1).text_content() or ""
+    assert f"{turned['z'] * 1000:.1f}) mm" in text, text
+    assert f"pitch {math.degrees(turned['pitch']):.1f}°" in text, text
+
+    p.fill("#teach-name", "taught in space")
+    p.click("#teach-edit")
+    p.wait_for_selector("#program-summary[data-kind=ok]")
+    taught = tmp_path / "taught.program.toml"
+    taught.write_text(p.input_value("#program-text"))
+    program = parse_program(taught.read_text(), str(taught))
+    moves = [s for s in program.steps if s.kind == "move_to"]
+    assert len(moves) == 3
+    for step, mark in zip(moves, marks, strict=True):
+        assert math.dist(step.value, (mark["x"], mark["y"], mark["z"])) < 2e-4, (step, mark)
+        assert step.options["pitch_deg"] == pytest.approx(math.degrees(mark["pitch"]), abs=0.01)
+    command = ["run", str(taught), "--config", str(SO101), "--check"]
+    check = subprocess.run(
+        [sys.executable, "-m", "armjog.cli.main", *command],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert check.returncode == 0, check.stdout + check.stderr
+    assert "nothing moved" in check.stdout
+
+    # Somewhere else first, then the program from the page: it ends at the last mark.
+    hold(p, server, "ArrowRight", lambda: tool(server)[1] < marks[-1]["y"] - 0.03, "away")
+    p.wait_for_selector("#program-run:not([disabled])")
+    p.click("#program-run")
+    p.wait_for_selector("body[data-move=finished]", timeout=30_000)
+    end = wait_at_rest(server)
+    last = marks[-1]
+    assert math.dist(tool(server), (last["x"], last["y"], last["z"])) < 2e-4
+    assert end["pitch"] == pytest.approx(last["pitch"], abs=math.radians(0.05))
 
 
 def touch_drag(page: BrowserPage, p: Any, selector: str, dx: float, dy: float) -> Any:

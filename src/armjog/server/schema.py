@@ -420,10 +420,15 @@ class ProgramRequest(_Body):
 
 
 class Keyframe(_Body):
-    """A marked tip position, m, with what to do there."""
+    """A marked tip position, m (z on a spatial arm, and the tool's pitch on one with a
+    wrist), with what to do there."""
 
     x: float = Field(allow_inf_nan=False, description="tip x, m")
     y: float = Field(allow_inf_nan=False, description="tip y, m")
+    z: float | None = Field(default=None, allow_inf_nan=False, description="tip z, m (spatial)")
+    pitch_deg: float | None = Field(
+        default=None, allow_inf_nan=False, description="the tool's pitch there, deg (a wrist)"
+    )
     gripper: Literal["open", "close"] | None = None
     wait_s: float | None = Field(default=None, ge=0.0, le=MAX_WAIT_S, allow_inf_nan=False)
     label: str | None = Field(default=None, max_length=MAX_NAME_CHARS)

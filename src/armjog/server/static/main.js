@@ -106,10 +106,13 @@ const refusalWords = (answer) => refusalText(answer.refusal, arm);
 
 let role = "none";
 let session = info.session;
+/** The latest telemetry, or null before the first. */
 let telemetry = info.telemetry && "x" in info.telemetry ? info.telemetry : null;
 /** The tip now, m: {x, y} (and z on a spatial arm). */
 const tipOf = (t) => (spatial ? { x: t.x, y: t.y, z: t.z } : { x: t.x, y: t.y });
 let tip = telemetry ? tipOf(telemetry) : null;
+/** The tool's pitch now, deg (an arm with a wrist), or null. */
+const pitchDegNow = () => (telemetry && Number.isFinite(telemetry.pitch) ? (telemetry.pitch * 180) / Math.PI : null);
 if (telemetry) {
   view.update(telemetry);
   panel.update(telemetry);
@@ -464,6 +467,8 @@ const teach = new Teach(
   },
   {
     tip: () => tip,
+    spatial,
+    pitch: hasPitch ? pitchDegNow : null,
     speed: () => drive.speed,
     hasGripper: "gripper" in arm.joints,
     maxKeyframes: limits.max_keyframes,
@@ -589,6 +594,7 @@ connection.addEventListener("move", ({ detail }) => {
 });
 connection.addEventListener("state", ({ detail }) => {
   const t = detail.telemetry;
+  telemetry = t;
   tip = tipOf(t);
   session = detail.session;
   view.update(t);

@@ -1,5 +1,6 @@
 // Teach: mark keyframes while jogging (the Mark button or M), each the tip's position
-// then, with an optional gripper action and wait; list them (drawn on the workspace as
+// then (x, y; on a spatial arm x, y, z, and the tool's pitch where it is on a wrist),
+// with an optional gripper action and wait; list them (drawn on the workspace as
 // dots), and turn them into a program (POST /api/program/from_keyframes): saved as a
 // .toml file, or put in the program editor to check and run. The list and the name are
 // kept in this browser (`saved`, see storage.js) and come back on a reload.
@@ -11,12 +12,15 @@ const mm = (v) => (v * 1000).toFixed(1);
 export class Teach {
   constructor(api, view, els, options) {
     const { tip, speed, hasGripper, reach, toast, onProgram, saved = null } = options;
+    const { spatial = false, pitch = null } = options;
     // the server's limits (/api/state's server block), not copies of them
     const { maxKeyframes, maxWaitS, maxNameChars } = options;
     this.api = api;
     this.view = view;
     this.els = els; // {mark, gripper, gripperRow, wait, list, count, clear, name, save, edit}
-    this.tip = tip; // () => {x, y} or null
+    this.tip = tip; // () => {x, y} (and z on a spatial arm) or null
+    this.spatial = spatial; // keyframes have z
+    this.pitch = pitch; // () => the tool's pitch now, deg (an arm with a wrist), or null
     this.speed = speed; // () => m/s for the program
     this.maxKeyframes = maxKeyframes;
     this.maxWaitS = maxWaitS; // longest wait at a keyframe, s
@@ -68,10 +72,20 @@ export class Teach {
     const out = [];
     for (const k of list) {
       if (k === null || typeof k !== "object") return null;
-      const { x, y, gripper, wait_s: wait } = k;
+      const { x, y, z, pitch_deg: pitch, gripper, wait_s: wait } = k;
       const sound = (v) => typeof v === "number" && Number.isFinite(v) && Math.abs(v) <= far;
       if (!sound(x) || !sound(y)) return null;
       const keyframe = { x, y };
+      // A spatial arm's keyframes are in space; another arm's (or a planar one's) are not this arm's.
+      if (this.spatial !== (z !== undefined) || (pitch !== undefined && !this.pitch)) return null;
+      if (this.spatial) {
+        if (!sound(z)) return null;
+        keyframe.z = z;
+      }
+      if (pitch !== undefined) {
+        if (typeof pitch !== "number" || !(Math.abs(pitch) <= 360)) return null;
+        keyframe.pitch_deg = pitch;
+      }
       if (gripper !== undefined) {
         if (!this.hasGripper || (gripper !== "open" && gripper !== "close")) return null;
         keyframe.gripper = gripper;
@@ -101,6 +115,9 @@ export class Teach {
       return false;
     }
     const keyframe = { x: round(tip.x), y: round(tip.y) };
+    if (this.spatial) keyframe.z = round(tip.z);
+    const pitch = this.pitch ? this.pitch() : null;
+    if (pitch !== null && Number.isFinite(pitch)) keyframe.pitch_deg = Math.round(pitch * 100) / 100;
     const gripper = this.els.gripperRow.hidden ? "" : this.els.gripper.value;
     if (gripper) keyframe.gripper = gripper;
     const wait = Number(this.els.wait.value);
@@ -136,7 +153,9 @@ export class Teach {
     list.replaceChildren(
       ...this.keyframes.map((k, i) => {
         const li = document.createElement("li");
-        const what = [`(${mm(k.x)}, ${mm(k.y)}) mm`];
+        const xyz = k.z === undefined ? [k.x, k.y] : [k.x, k.y, k.z];
+        const what = [`(${xyz.map(mm).join(", ")}) mm`];
+        if (k.pitch_deg !== undefined) what.push(`pitch ${k.pitch_deg.toFixed(1)}°`);
         if (k.gripper) what.push(`gripper ${k.gripper}`);
         if (k.wait_s) what.push(`wait ${k.wait_s} s`);
         const text = document.createElement("span");
@@ -155,7 +174,7 @@ export class Teach {
     const n = this.keyframes.length;
     count.textContent = n ? `${n} keyframe${n === 1 ? "" : "s"}` : "no keyframes yet";
     save.disabled = edit.disabled = clear.disabled = n === 0;
-    const points = this.keyframes.map((k) => [k.x, k.y]);
+    const points = this.keyframes.map((k) => (k.z === undefined ? [k.x, k.y] : [k.x, k.y, k.z]));
     this.view.setOverlay("marks", n ? { points, dots: points } : null);
     this.persist();
   }
