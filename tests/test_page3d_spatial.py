@@ -281,6 +281,27 @@ def test_a_typed_target_with_z_and_a_step_go_where_they_say(
     end = wait_at_rest(server)
     assert abs(end["x"] - start["x"] - 0.01) < 2e-4
     assert abs(end["y"] - start["y"]) < 2e-4 and abs(end["z"] - start["z"]) < 2e-4
+    # The up and down keys step too (x, y held), and the pitch keys 10° (the tool held).
+    for key, dz in (("KeyE", 0.01), ("PageDown", -0.01)):
+        start = end
+        p.keyboard.press(key)
+        wait_until(
+            lambda s=start, d=dz: abs(server.loop.telemetry["z"] - s["z"]) > 0.95 * abs(d),
+            what=f"{key}'s step",
+        )
+        end = wait_at_rest(server)
+        assert abs(end["z"] - start["z"] - dz) < 2e-4, key
+        assert math.hypot(end["x"] - start["x"], end["y"] - start["y"]) < 2e-4, key
+        assert abs(end["pitch"] - start["pitch"]) < math.radians(0.05), key
+    start = end
+    p.keyboard.press("KeyR")
+    wait_until(
+        lambda: server.loop.telemetry["pitch"] > start["pitch"] + math.radians(9.5),
+        what="R's step",
+    )
+    end = wait_at_rest(server)
+    assert end["pitch"] - start["pitch"] == pytest.approx(math.radians(10), abs=math.radians(0.05))
+    assert math.dist(tool(server), (start["x"], start["y"], start["z"])) < 2e-4
 
 
 def test_the_example_program_of_a_spatial_arm_is_in_space_and_checks(

@@ -1,6 +1,6 @@
 // Arrow keys and WASD move the tip (while held, or one step a press when a step size is
 // chosen); on a spatial arm E or PageUp move it up and Q or PageDown down, R and F
-// turn the tool's pitch up and down (while held), and T switches the jog frame between
+// turn the tool's pitch up and down (while held, or a step a press as the arrows), and T switches the jog frame between
 // the base's x, y, z and the cylinder's out, round, up; Shift for fine moves; Space or Escape = STOP; [ and ] change the speed; M
 // marks a keyframe, G switches the workspace between "Hold to jog" and "Click to go", V
 // between the flat drawing and the 3D view,
@@ -50,7 +50,7 @@ export class Keyboard {
     this.axes = axes; // () => {z, pitch}: which of the extra keys this arm takes
     const { stepping = () => false, onStep = () => {}, onHome = () => {}, onGripper = () => {} } = options;
     this.stepping = stepping; // () => true when a press is one step
-    this.onStep = onStep; // (dx, dy)
+    this.onStep = onStep; // (dx, dy, dz, dpitch)
     this.onHome = onHome;
     this.onGripper = onGripper; // ("open" | "close")
     this.drive = drive;
@@ -86,6 +86,10 @@ export class Keyboard {
       if ((dz && !axes.z) || (dp && !axes.pitch)) return; // not this arm's: the key is free
       event.preventDefault();
       this.drive.fineKey = event.shiftKey;
+      if (this.stepping()) {
+        if (!event.repeat) this.onStep(0, 0, dz, dp);
+        return;
+      }
       if (!this.held.has(code)) {
         this.held.add(code);
         this.drive.update();

@@ -238,6 +238,7 @@ const steps = new StepJog(api, {
   describe: (answer) => refusalWords(answer) || answer.error,
   // A spatial arm's keys are forward (up) and left (left), in the jog frame chosen.
   toBase: (dx, dy) => (spatial ? drive.toBase(dy, -dx) : [dx, dy]),
+  pitch: pitchDegNow,
 });
 function setStep(size) {
   steps.size = size;
@@ -312,7 +313,7 @@ drive.add(
     axes,
     onGo: () => goToTarget(),
     stepping: () => steps.active,
-    onStep: (dx, dy) => steps.press(dx, dy),
+    onStep: (dx, dy, dz, dpitch) => steps.press(dx, dy, dz, dpitch),
     onHome: () => target.home(),
     onGripper: gripper,
   }),
