@@ -270,3 +270,45 @@ def collected_pages() -> Iterator[list[BrowserPage]]:
     for p in opened:
         p.close()
     assert not errors, errors
+
+
+#: The controls shown that STOP (pinned over a phone's screen) covers now, at the
+#: page's scroll: their ids (or the start of their HTML).
+UNDER_STOP = """() => {
+  const stop = document.getElementById('stop').getBoundingClientRect();
+  const selector = 'button, input, select, textarea, [role=tab], #joystick, .slider';
+  const under = [];
+  for (const e of document.querySelectorAll(selector)) {
+    if (e.id === 'stop' || e.closest('[hidden]') || e.getClientRects().length === 0) continue;
+    const r = e.getBoundingClientRect();
+    if (r.width === 0 || r.height === 0) continue;
+    const across = Math.min(r.right, stop.right) - Math.max(r.left, stop.left);
+    const down = Math.min(r.bottom, stop.bottom) - Math.max(r.top, stop.top);
+    if (across > 0.5 && down > 0.5) under.push(e.id ? '#' + e.id : e.outerHTML.slice(0, 60));
+  }
+  return under;
+}"""
+
+
+def under_stop(page: Any) -> list[str]:
+    """The controls STOP covers at the page's scroll now (:data:`UNDER_STOP`)."""
+    under: list[str] = page.evaluate(UNDER_STOP)
+    return under
+
+
+#: The controls with an id that STOP covers once each is scrolled to (as little as it
+#: takes to show it) from the page's top (``where`` 'top') or its end ('end').
+SCROLLED_UNDER_STOP = """(where) => {
+  const covered = [];
+  const root = document.scrollingElement;
+  for (const e of document.querySelectorAll('button, input, select, #joystick, .slider')) {
+    if (!e.id || e.id === 'stop' || e.closest('[hidden]') || !e.getClientRects().length) continue;
+    window.scrollTo(0, where === 'top' ? 0 : root.scrollHeight);
+    e.scrollIntoView({ block: 'nearest' });
+    const stop = document.getElementById('stop').getBoundingClientRect();
+    const r = e.getBoundingClientRect();
+    if (r.bottom > stop.top + 0.5 && r.top < stop.bottom - 0.5) covered.push(e.id);
+  }
+  window.scrollTo(0, 0);
+  return covered;
+}"""

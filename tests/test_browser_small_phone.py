@@ -1,8 +1,8 @@
 """STOP on the smallest phone (Playwright, Debian's Chromium by path), 320×568 with
 touch: always on the screen without scrolling, in the states that used to push it below
 the fold (a long refused target's reason, a watcher's taller header), and covering none
-of the other controls: each, scrolled to, is reached by a tap at its centre, and with
-the page scrolled to its end nothing is left under STOP."""
+of the other controls: none on the first screen, each, scrolled to, is reached by a tap
+at its centre, and with the page scrolled to its end nothing is left under STOP."""
 
 from __future__ import annotations
 
@@ -67,10 +67,10 @@ def overlap(a: list[float], b: list[float]) -> bool:
     return min(a[2], b[2]) - max(a[0], b[0]) > 0.5 and min(a[3], b[3]) - max(a[1], b[1]) > 0.5
 
 
-def assert_stop_pinned(p: Any, state: str) -> None:
+def assert_stop_pinned(p: Any, state: str, first_screen: bool = False) -> None:
     """STOP wholly on the screen, at the page's top and at its end, reached by a tap;
-    no other control under it at the end, and each control reached by a tap once
-    scrolled to."""
+    no other control under it at the end (and with ``first_screen``, the page as it
+    opened, at its top), and each control reached by a tap once scrolled to."""
     width, height = SIZE
     names: set[str] = set()
     for where in ("top", "end"):
@@ -82,6 +82,9 @@ def assert_stop_pinned(p: Any, state: str) -> None:
             f"{[round(v) for v in m['stop']]}"
         )
         assert m["stopHit"], f"{state}, page at its {where}: a tap on STOP lands elsewhere"
+        if where == "top" and first_screen:
+            under = [c["name"] for c in m["controls"] if overlap(c["box"], m["stop"])]
+            assert not under, f"{state}: on the first screen STOP covers {under}"
         if where == "end":
             assert m["scrolled"] > 0, f"{state}: the page did not scroll (nothing tested)"
             under = [c["name"] for c in m["controls"] if overlap(c["box"], m["stop"])]
@@ -98,7 +101,7 @@ def test_stop_is_pinned_with_a_long_refused_target(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:
     p = small_phone(browser, pages).open(server.url)
-    assert_stop_pinned(p, "idle")
+    assert_stop_pinned(p, "idle", first_screen=True)
     p.click("#mode-go")
     p.wait_for_selector("body[data-mode=go]")
     p.mouse.click(*screen_point(p, 0.2, -0.02))  # below the floor
@@ -118,4 +121,4 @@ def test_stop_is_pinned_for_a_watcher(
     watcher = small_phone(browser, pages).open(server.url, role="viewer")
     watcher.wait_for_selector("#take-over:not([hidden])")
     watcher.wait_for_selector("#viewing:not([hidden])")
-    assert_stop_pinned(watcher, "watching")
+    assert_stop_pinned(watcher, "watching", first_screen=True)

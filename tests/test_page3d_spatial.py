@@ -26,10 +26,12 @@ from armjog.moves.program import parse_program
 from armjog.server.runner import BackgroundServer
 from browser_support import (
     FAKE_GAMEPAD_SCRIPT,
+    SCROLLED_UNDER_STOP,
     BrowserPage,
     new_page,
     phone_page,
     running_server,
+    under_stop,
     wait_at_rest,
     wait_until,
 )
@@ -387,11 +389,13 @@ def test_keyframes_taught_on_the_page_are_in_space_and_replay(
 
 
 def touch_drag(page: BrowserPage, p: Any, selector: str, dx: float, dy: float) -> Any:
-    """A finger on ``selector``'s centre (scrolled to the middle of the screen, clear of
-    the STOP bar pinned at its bottom), dragged by (dx, dy) CSS px in steps through the
-    DevTools protocol's real touch events, and held there; the function that lifts it."""
+    """A finger on ``selector``'s centre (scrolled to as little as it takes to show it,
+    which must leave it clear of the STOP bar pinned over the screen's bottom), dragged
+    by (dx, dy) CSS px in steps through the DevTools protocol's real touch events, and
+    held there; the function that lifts it."""
     handle = p.locator(selector)
-    handle.evaluate("(e) => e.scrollIntoView({block: 'center'})")
+    handle.evaluate("(e) => e.scrollIntoView({block: 'nearest'})")
+    assert selector not in under_stop(p), f"{selector}, scrolled to, is under STOP"
     box = handle.bounding_box()
     cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     cdp = page.context.new_cdp_session(p)
@@ -418,6 +422,12 @@ def test_on_a_phone_touch_moves_the_spatial_arm_in_z_pitch_and_the_plane(
     page = phone_page(browser, pages, size)
     p = page.open(server.url)
     open_3d(p)
+    # The first screen: STOP, pinned over its bottom, covers no control; and every
+    # control, scrolled to from the top or the end, is clear of it.
+    assert p.evaluate("window.scrollY") == 0
+    assert under_stop(p) == [], "at the first screen"
+    for where in ("top", "end"):
+        assert p.evaluate(SCROLLED_UNDER_STOP, where) == [], f"scrolled to from the {where}"
     start = wait_at_rest(server)
     lift = touch_drag(page, p, "#slider-z", 0.0, 60.0)  # down
     try:

@@ -11,6 +11,7 @@ import { Keyboard } from "./input_keyboard.js";
 import { Slider } from "./input_slider.js";
 import { TargetTool } from "./input_target.js";
 import { JointPanel } from "./joints.js";
+import { keepFirstScreenFitted } from "./layout.js";
 import { FINAL, MoveBar } from "./moves.js";
 import { Panel } from "./panel.js";
 import { ProgramEditor } from "./program.js";
@@ -637,3 +638,5 @@ window.armjog = {
   connection, drive, view: flatView, views: view, view3d: null, setView, panel, api, target, editor, teach, moveBar, setMode, selectTab, saved, steps, joints, tab,
 };
 if (spatial) setView("3d");
+// On a phone, STOP pinned at the bottom covers no control of the first screen.
+keepFirstScreenFitted({ flat: !spatial });
