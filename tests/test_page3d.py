@@ -3,17 +3,18 @@
 
 A planar arm's page draws it flat and, on V or the 3D button, in 3D in its plane; what
 is checked is that the view draws the arm where the loop says it is, that its pixels
-move with the arm, that orbiting and the view buttons move the camera, and the view's
-frame rate while jogging.
+move with the arm, that it outlines the reachable region, that orbiting and the view
+buttons move the camera, and the view's frame rate while jogging.
 """
 
 from __future__ import annotations
 
+import base64
 import math
 from typing import Any
 
 from armjog.server.runner import BackgroundServer
-from browser_support import BrowserPage, new_page, tip, wait_at_rest, wait_until
+from browser_support import BrowserPage, api_state, new_page, tip, wait_at_rest, wait_until
 from page3d_support import (
     MEASURE_FRAMES,
     STOPPED_RGB,
@@ -134,3 +135,44 @@ def test_the_3d_view_keeps_50_frames_a_second_while_jogging(
     print(f"3D view while jogging, 1280x800: {result}")
     assert result["drawn"] > 50, result  # it drew (the telemetry comes at up to 50 Hz)
     assert result["work"]["p95"] < FRAME_BUDGET_MS, result
+
+
+def test_the_3d_view_outlines_the_reachable_region_of_a_planar_arm(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    """The outline is the flat drawing's region (``/api/state``'s grid), in the arm's
+    plane: every vertex halfway between a reachable cell and an unreachable one, and
+    the outer edge out at the reach; the view draws it."""
+    p = new_page(browser, pages).open(server.url)
+    open_3d(p)
+    assert p.is_visible("#legend-region-3d")
+    grid = api_state(server)["workspace"]["grid"]
+    bits = base64.b64decode(grid["bits"])
+    cols, rows, cell = grid["cols"], grid["rows"], grid["cell"]
+
+    def reachable(i: int, j: int) -> bool:
+        k = j * cols + i
+        return 0 <= i < cols and 0 <= j < rows and bool(bits[k >> 3] & (0x80 >> (k & 7)))
+
+    points = p.evaluate("() => window.armjog.view3d.regionPoints()")
+    assert len(points) > 200 and len(points) % 2 == 0
+    for x, y, z in points:
+        assert abs(y) < 1e-9  # in the arm's plane (the world's x-z)
+        # (x, z) lies on a line between cell centres: across two cells, one reachable
+        fx, fz = (x - grid["x_min"]) / cell - 0.5, (z - grid["y_min"]) / cell - 0.5
+        if abs(fx - round(fx)) < 1e-3:  # at a centre in x: between two cells in z
+            i, j = round(fx), math.floor(fz)
+            pair = reachable(i, j), reachable(i, j + 1)
+        else:
+            i, j = math.floor(fx), round(fz)
+            assert abs(fz - j) < 1e-3, (x, z)
+            pair = reachable(i, j), reachable(i + 1, j)
+        assert pair[0] != pair[1], (x, z)
+    reach = server.loop.config.l1 + server.loop.config.l2
+    farthest = max(math.hypot(x, z) for x, _, z in points)
+    assert reach - 2 * cell < farthest <= reach + cell
+    # Drawn: hidden, the picture changes.
+    shot = snapshot(p, step=3)
+    p.evaluate("() => { const v = window.armjog.view3d; v.region.visible = false; v.dirty = 1; }")
+    changed = sum(a != b for a, b in zip(shot, snapshot(p, step=3), strict=True))
+    assert changed > 100, changed

@@ -12,6 +12,7 @@ Playwright cannot plug in a gamepad: the gamepad test replaces
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 import time
@@ -329,6 +330,17 @@ def test_keyframes_taught_on_the_page_are_in_space_and_replay(
     run from the page, brings the arm back to the last mark's tool point and pitch."""
     p = open_page(browser, pages, server)
     open_3d(p)
+
+    def hold(p: Any, server: BackgroundServer, key: str, done: Any, what: str) -> Any:
+        # As the module's hold, but at rest after a stop or after the watchdog's (on a
+        # loaded machine a resend may come late: test_browser_tripped is about that).
+        p.keyboard.down(key)
+        try:
+            wait_until(done, what=what)
+        finally:
+            p.keyboard.up(key)
+        return wait_at_rest(server)
+
     p.click("#tab-teach")
     marks = [wait_at_rest(server)]
     p.click("#mark")
@@ -353,8 +365,13 @@ def test_keyframes_taught_on_the_page_are_in_space_and_replay(
     items = p.locator("#keyframes li")
     assert items.count() == 3
     text = items.nth(1).text_content() or ""
-    assert f"{turned['z'] * 1000:.1f}) mm" in text, text
-    assert f"pitch {math.degrees(turned['pitch']):.1f}°" in text, text
+    shown = re.search(r"\(([-\d.]+), ([-\d.]+), ([-\d.]+)\) mm · pitch ([-\d.]+)°", text)
+    assert shown, text
+    for value, expected in zip(
+        shown.groups(), (turned["x"], turned["y"], turned["z"], turned["pitch"]), strict=True
+    ):
+        scale = 1000 if expected is not turned["pitch"] else 180 / math.pi
+        assert abs(float(value) - expected * scale) <= 0.11, text
 
     p.fill("#teach-name", "taught in space")
     p.click("#teach-edit")

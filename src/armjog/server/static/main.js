@@ -202,6 +202,7 @@ async function setView(next) {
   drive.update();
 }
 $("view-3d").hidden = spatial; // a spatial arm is always in 3D
+$("legend-region-3d").hidden = spatial; // the 3D view outlines a planar arm's region only
 $("view-3d").addEventListener("click", () => toggleView());
 for (const b of document.querySelectorAll("#camera .seg")) {
   b.addEventListener("click", () => view.deep && view.deep.setView(b.dataset.camera));

@@ -32,6 +32,7 @@ const COLORS = {
   command: 0x22d3ee,
   target: 0xa7f3d0,
   refused: 0xf87171,
+  region: 0x22d3ee,
 };
 
 /** Overlay colours by name, as the 2D view's. */
@@ -65,6 +66,48 @@ const MAX_FPS = 58;
 const MIN_RESOLUTION = 0.5;
 /** Frames whose work time `frameStats` keeps. */
 const FRAME_SAMPLES = 600;
+
+/** Marching squares: for each case (bit 1 the lower-left cell, 2 the lower-right, 4 the
+ * upper-right, 8 the upper-left), the square's edges (0 bottom, 1 right, 2 top, 3 left)
+ * each outline segment joins. */
+const SQUARES = [
+  [], [[3, 0]], [[0, 1]], [[3, 1]], [[1, 2]], [[3, 0], [1, 2]], [[0, 2]], [[3, 2]],
+  [[2, 3]], [[0, 2]], [[0, 1], [2, 3]], [[1, 2]], [[3, 1]], [[0, 1]], [[3, 0]], [],
+];
+
+/**
+ * The outline of a region grid's set cells (/api/state's `workspace.grid`: a bitmask,
+ * row-major from the bottom row, bit 7 of each byte first): marching squares through
+ * the cells' centres, each vertex halfway between a set cell and an unset neighbour
+ * (cells beyond the grid are unset). Segments [[u0, v0], [u1, v1]] in the grid's
+ * coordinates, m.
+ */
+export function regionOutline(grid) {
+  const bits = Uint8Array.from(atob(grid.bits), (c) => c.charCodeAt(0));
+  const { cols, rows, cell } = grid;
+  const on = (i, j) => {
+    if (i < 0 || j < 0 || i >= cols || j >= rows) return 0;
+    const k = j * cols + i;
+    return bits[k >> 3] & (0x80 >> (k & 7)) ? 1 : 0;
+  };
+  const segments = [];
+  for (let j = -1; j < rows; j += 1) {
+    for (let i = -1; i < cols; i += 1) {
+      const index = on(i, j) | (on(i + 1, j) << 1) | (on(i + 1, j + 1) << 2) | (on(i, j + 1) << 3);
+      if (index === 0 || index === 15) continue;
+      const u = grid.x_min + (i + 0.5) * cell; // the lower-left cell's centre
+      const v = grid.y_min + (j + 0.5) * cell;
+      const edge = [
+        [u + cell / 2, v],
+        [u + cell, v + cell / 2],
+        [u + cell / 2, v + cell],
+        [u, v + cell / 2],
+      ];
+      for (const [a, b] of SQUARES[index]) segments.push([edge[a], edge[b]]);
+    }
+  }
+  return segments;
+}
 
 /** Whether this browser can draw WebGL (the 3D view needs it). */
 export function webglAvailable() {
@@ -223,6 +266,7 @@ export class WorkspaceView3D {
     this.scene.add(sun);
 
     this.buildSurroundings();
+    this.buildRegion(info.workspace ? info.workspace.grid : null);
     this.buildArm();
     this.buildDynamic();
     this.setView("perspective");
@@ -338,6 +382,34 @@ export class WorkspaceView3D {
       edges.position.copy(mesh.position);
       this.scene.add(edges);
     }
+  }
+
+  /** A planar arm's reachable region (the flat drawing's), outlined in its plane. (A
+   * spatial arm's page has no region from the server.) */
+  buildRegion(grid) {
+    this.region = null;
+    if (!grid || this.shape.spatial) return;
+    const segments = regionOutline(grid);
+    const positions = new Float32Array(segments.length * 6);
+    segments.forEach(([[u0, v0], [u1, v1]], k) => positions.set([u0, 0, v0, u1, 0, v1], k * 6));
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute("position", new THREE.BufferAttribute(positions, 3));
+    const material = new THREE.LineBasicMaterial({ color: COLORS.region, transparent: true, opacity: 0.75 });
+    this.region = new THREE.LineSegments(geometry, material);
+    this.region.name = "region";
+    this.scene.add(this.region);
+  }
+
+  /** The region outline's vertices in the world, m (pairs make segments): for tests. */
+  regionPoints() {
+    if (!this.region) return [];
+    const position = this.region.geometry.getAttribute("position");
+    const out = [];
+    for (let k = 0; k < position.count; k += 1) {
+      const v = new THREE.Vector3().fromBufferAttribute(position, k).applyMatrix4(this.region.matrixWorld);
+      out.push([v.x, v.y, v.z]);
+    }
+    return out;
   }
 
   buildArm() {
