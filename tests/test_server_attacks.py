@@ -4,10 +4,24 @@ sockets, deep nesting, huge integers) are each answered or refused at once while
 state stream keeps its 50 Hz, and a STOP on the driver's socket stops a running program
 within 100 ms (plus braking) while the attack runs, measured from the loop's telemetry.
 
-Timings excuse the time this process's threads waited for a CPU (the server, its loop
-and these clients share one process on a loaded two-core machine), as the stream-rate
-tests in test_server_app.py do; the stalls these tests catch are the server's own work,
-which is CPU time, not waiting.
+Two things are checked of every interval that matters (the time from a STOP's send to
+the tick that acted on it, an attack request's answer, the longest gap between two
+states the server put out for the driver):
+
+- its length, within 100 ms but for the time this process's threads waited for a CPU
+  *during that interval* (the server, its loop and these clients share one process on
+  a loaded two-core machine);
+- the CPU time the server's event-loop thread ran during it, within 100 ms. A stall is
+  the event loop's own work, which is CPU time whatever the machine's load; waiting for
+  a CPU is not. On a machine loaded enough that the waits excuse a stall's length (one
+  at a load of 12 made a 4 s stall of the old code's cookie parsing look excused), its
+  CPU time still shows it.
+
+The states' arrival at the driver's socket is checked for its length only: a long gap
+there can be this client's own thread waiting while the server works on. An attack
+pauses :data:`ATTACK_PAUSE_S` between requests, so the event loop's legitimate work on
+them stays a small share of any interval (a request that stalls the loop stalls it
+whatever comes after it).
 """
 
 from __future__ import annotations
@@ -30,7 +44,7 @@ from websockets.sync.client import ClientConnection, connect
 from armjog.server import schema
 from armjog.server.runner import BackgroundServer
 from browser_support import TIMEOUT_S, recv_until, running_server, wait_at_rest, wait_until
-from peers.machine import process_thread_ids, run_queue_wait_s
+from peers.machine import cpu_time_s, process_thread_ids, run_queue_wait_s
 
 TOKEN = "attack-test-token-0123456789abcdef"
 
@@ -44,15 +58,22 @@ speed_mps = 0.08
 move_to = [-0.10, 0.25]
 """ + "".join(f"\n[[step]]\nline_to = [-0.10, {y}]\n" for y in (0.15, 0.25, 0.15, 0.25, 0.15, 0.25))
 
-#: The issue's attacks, each as bytes or text.
+#: The issue's attacks, each as bytes or text (and the token percent-encoded).
 BACKSLASH_COOKIE = b'x="' + b"\\" * 45_000 + b'"'
 MANY_COOKIES = b"; ".join(b"c%d=v" % i for i in range(100_000))  # about 1 MB
 DOTTED_PROGRAM = "[[step]]\n" + "a" + ".a" * 32_700 + " = 1"  # 64 KiB
 DEEP_PROGRAM = "[[step]]\nmove_to = " + "[" * 1000 + "]" * 1000
 HUGE_INT_PROGRAM = "[[step]]\nwait_s = " + "9" * 5000
+ENCODED_TOKEN_QUERY = b"%74oken=" + "".join(f"%{ord(c):02x}" for c in TOKEN).encode()
 
 #: A request is answered, or a STOP takes effect, within this, s (plus CPU waits).
 WITHIN_S = 0.1
+
+#: An attack's pause between two requests, s.
+ATTACK_PAUSE_S = 0.01
+
+#: The sampler's period, s.
+SAMPLE_EVERY_S = 0.01
 
 
 @pytest.fixture(scope="module")
@@ -66,6 +87,60 @@ def rss_bytes() -> int:
         return int(f.read().split()[1]) * 4096
 
 
+class Sampler:
+    """Every :data:`SAMPLE_EVERY_S`, in a thread: the time, the CPU time the server's
+    event-loop thread has run and the time this process's threads have waited for a
+    CPU (both cumulative), so that any interval's share of each can be read after."""
+
+    def __init__(self, server: BackgroundServer) -> None:
+        assert server.thread_id is not None
+        self._event_loop = server.thread_id
+        #: (time, the event loop's CPU time, each thread's wait for a CPU), s.
+        self.samples: list[tuple[float, float, dict[int, float]]] = []
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _sample(self) -> None:
+        cpu = cpu_time_s([self._event_loop])
+        waited = {tid: run_queue_wait_s([tid]) for tid in process_thread_ids()}
+        self.samples.append((time.monotonic(), cpu, waited))
+
+    def _run(self) -> None:
+        while not self._done.wait(SAMPLE_EVERY_S):
+            self._sample()
+
+    def __enter__(self) -> Sampler:
+        self._sample()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._done.set()
+        self._thread.join(TIMEOUT_S)
+        self._sample()
+
+    def during(self, start: float, end: float) -> tuple[float, float]:
+        """(the event loop's CPU time, the threads' waits for a CPU) from the last sample
+        at or before ``start`` to the first at or after ``end``, s."""
+        before = max((s for s in self.samples if s[0] <= start), default=self.samples[0])
+        after = min((s for s in self.samples if s[0] >= end), default=self.samples[-1])
+        waited = sum(w - before[2].get(tid, 0.0) for tid, w in after[2].items())
+        return after[1] - before[1], waited
+
+
+def check_interval(sampler: Sampler, what: str, start: float, end: float) -> None:
+    """``what`` lasted from ``start`` to ``end`` (monotonic s): within :data:`WITHIN_S`
+    but for the CPU waits meanwhile, and the event loop ran at most WITHIN_S of it."""
+    cpu, waited = sampler.during(start, end)
+    took = end - start
+    excuse = f"(this process's threads waited {waited:.2f} s for a CPU meanwhile)"
+    assert took <= WITHIN_S + waited, f"{what} took {took * 1e3:.0f} ms {excuse}"
+    assert cpu <= WITHIN_S, (
+        f"the event loop ran for {cpu * 1e3:.0f} ms of CPU during the {took * 1e3:.0f} ms "
+        f"{what} took"
+    )
+
+
 # ---------------------------------------------------------------------- the driver
 class Driver:
     """The driver's socket: a thread reads every message (arrival times of the states)
@@ -73,6 +148,8 @@ class Driver:
 
     def __init__(self, server: BackgroundServer) -> None:
         self.server = server
+        #: When the server's broadcaster put each state out for this socket (monotonic s).
+        self.put: list[float] = []
         self._stack = contextlib.ExitStack()
         self.ws: ClientConnection = self._stack.enter_context(
             connect(
@@ -84,6 +161,15 @@ class Driver:
         hello = recv_until(self.ws, lambda m: m["type"] == "welcome")
         assert hello["role"] == "driver", "another client drives"
         self.key = recv_until(self.ws, lambda m: m["type"] == "client_key")["key"]
+        client = server.arm_server.session.by_key(self.key)
+        assert client is not None
+        put_state = client.outbox.put_state
+
+        def noting_put_state(text: str) -> None:  # in the event loop, as the server runs it
+            self.put.append(time.monotonic())
+            put_state(text)
+
+        client.outbox.put_state = noting_put_state  # type: ignore[method-assign]
         self.states: list[float] = []
         self.notices: list[dict[str, Any]] = []
         self.ticks: list[dict[str, Any]] = []
@@ -130,11 +216,13 @@ class Driver:
             what="the program to move the arm",
         )
 
-    def stop_latency_s(self) -> tuple[float, float]:
-        """Send STOP; (the time until the loop's telemetry shows it acted on it, the
-        time until the arm was at rest after that), s."""
+    def stop_latency_s(self) -> tuple[float, float, float]:
+        """Send STOP; (when it was sent, monotonic s; the time until the loop's
+        telemetry shows it acted on it; the time until the arm was at rest after that,
+        s)."""
         loop = self.server.loop
         sent = loop.clock.now()
+        sent_monotonic = time.monotonic()
         self.ws.send('{"type": "stop"}')
         acted = wait_until(
             lambda: next(
@@ -154,7 +242,7 @@ class Driver:
             ),
             what="the arm to come to rest",
         )
-        return acted["t"] + loop.t0 - sent, rest["t"] - acted["t"]
+        return sent_monotonic, acted["t"] + loop.t0 - sent, rest["t"] - acted["t"]
 
 
 @contextlib.contextmanager
@@ -167,10 +255,11 @@ def driving(server: BackgroundServer) -> Iterator[Driver]:
         driver.close()
 
 
-def longest_gap_s(arrivals: list[float], start: float, end: float) -> float:
+def longest_gap(arrivals: list[float], start: float, end: float) -> tuple[float, float]:
+    """The longest interval between two arrivals (or ``start``, ``end``): its ends."""
     inside = [t for t in arrivals if start <= t <= end]
     edges = [start, *inside, end]
-    return max(b - a for a, b in itertools.pairwise(edges))
+    return max(itertools.pairwise(edges), key=lambda pair: pair[1] - pair[0])
 
 
 # ---------------------------------------------------------------------- the attacks
@@ -208,7 +297,8 @@ class Attack:
 
     def __init__(self, once: Callable[[], Any]) -> None:
         self.once = once
-        self.runs: list[tuple[float, Any]] = []
+        #: (started, monotonic s; how long it took, s; its result) of each run.
+        self.runs: list[tuple[float, float, Any]] = []
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -216,7 +306,8 @@ class Attack:
         while not self._done.is_set():
             start = time.monotonic()
             result = self.once()
-            self.runs.append((time.monotonic() - start, result))
+            self.runs.append((start, time.monotonic() - start, result))
+            self._done.wait(ATTACK_PAUSE_S)
 
     def __enter__(self) -> Attack:
         self._thread.start()
@@ -238,6 +329,10 @@ def attack_of(name: str, server: BackgroundServer) -> Callable[[], Any]:
         return lambda: preview(server, DEEP_PROGRAM).status_code
     if name == "huge integer":
         return lambda: preview(server, HUGE_INT_PROGRAM).status_code
+    if name == "percent-encoded token":
+        host = b"Host: 127.0.0.1:%d\r\nConnection: close\r\n\r\n" % server.port
+        head = b"GET /api/state?" + ENCODED_TOKEN_QUERY + b" HTTP/1.1\r\n" + host
+        return lambda: raw_request(server, head)
     raise ValueError(name)
 
 
@@ -247,6 +342,7 @@ ATTACKS = [
     "dotted-key program",
     "deep nesting",
     "huge integer",
+    "percent-encoded token",
 ]
 
 
@@ -256,30 +352,37 @@ def test_stop_gets_through_and_the_stream_keeps_its_rate_under_attack(
 ) -> None:
     with driving(server) as driver:
         driver.start_program()
-        threads = process_thread_ids()
-        waited0 = run_queue_wait_s(threads)
         rss0 = rss_bytes()
-        start = time.monotonic()
-        with Attack(attack_of(name, server)) as attack:
-            wait_until(lambda: attack.runs, what="the attack's first answer")
-            time.sleep(0.2)
-            acted_s, braking_s = driver.stop_latency_s()
-            rss1 = rss_bytes()
-            time.sleep(0.2)
-        end = time.monotonic()
-        waited = run_queue_wait_s(threads) - waited0
-        gap = longest_gap_s(driver.states, start, end)
-    excuse = f"(this process's threads waited {waited:.2f} s for a CPU meanwhile)"
-    assert acted_s <= WITHIN_S + waited, f"STOP took {acted_s * 1e3:.0f} ms to act {excuse}"
+        with Sampler(server) as sampler:
+            start = time.monotonic()
+            with Attack(attack_of(name, server)) as attack:
+                wait_until(lambda: attack.runs, what="the attack's first answer")
+                time.sleep(0.2)
+                sent, acted_s, braking_s = driver.stop_latency_s()
+                rss1 = rss_bytes()
+                time.sleep(0.2)
+            end = time.monotonic()
+        put_gap = longest_gap(driver.put, start, end)
+        arrival_gap = longest_gap(driver.states, start, end)
+    check_interval(sampler, "the STOP to act", sent, sent + acted_s)
     assert braking_s < 1.0, f"the arm braked for {braking_s:.2f} s"
-    assert gap <= WITHIN_S + waited, f"the state stream stopped for {gap:.2f} s {excuse}"
-    slowest = max(run for run, _result in attack.runs)
-    if name in ("backslash cookie", "1 MB of cookies"):
-        assert slowest <= WITHIN_S + waited, f"a request took {slowest:.2f} s {excuse}"
-        answers = {result[1][:12] for _run, result in attack.runs}
-        assert answers <= {b"HTTP/1.1 401", b"HTTP/1.1 431", b""}, answers
+    check_interval(sampler, "the longest gap between states put out", *put_gap)
+    _cpu, waited = sampler.during(*arrival_gap)
+    took = arrival_gap[1] - arrival_gap[0]
+    assert took <= WITHIN_S + waited, (
+        f"no state arrived for {took * 1e3:.0f} ms (this process's threads waited "
+        f"{waited:.2f} s for a CPU meanwhile)"
+    )
+    if name in ("backslash cookie", "1 MB of cookies", "percent-encoded token"):
+        for started, took, _result in attack.runs:
+            check_interval(sampler, "a request", started, started + took)
+        answers = {result[1][:12] for _started, _took, result in attack.runs}
+        if name == "percent-encoded token":
+            assert answers == {b"HTTP/1.1 200"}, answers
+        else:
+            assert answers <= {b"HTTP/1.1 401", b"HTTP/1.1 431", b""}, answers
     else:
-        assert {result for _run, result in attack.runs} == {422}
+        assert {result for _started, _took, result in attack.runs} == {422}
     assert rss1 - rss0 < 100 * 2**20, f"the server grew by {(rss1 - rss0) / 2**20:.0f} MB"
 
 
@@ -292,26 +395,25 @@ def test_silent_sockets_do_not_lock_out_a_new_client(server: BackgroundServer) -
         ]
         try:
             time.sleep(0.2)  # all of them accepted
-            threads = process_thread_ids()
-            waited0 = run_queue_wait_s(threads)
-            start = time.monotonic()
-            page = httpx.get(f"{server.base}/?token={TOKEN}", timeout=TIMEOUT_S)
-            loaded_s = time.monotonic() - start
-            state = httpx.get(
-                server.base + "/api/state",
-                headers={"authorization": f"Bearer {TOKEN}"},
-                timeout=TIMEOUT_S,
-            )
-            acted_s, braking_s = driver.stop_latency_s()
-            waited = run_queue_wait_s(threads) - waited0
+            with Sampler(server) as sampler:
+                start = time.monotonic()
+                page = httpx.get(f"{server.base}/?token={TOKEN}", timeout=TIMEOUT_S)
+                loaded = time.monotonic()
+                state = httpx.get(
+                    server.base + "/api/state",
+                    headers={"authorization": f"Bearer {TOKEN}"},
+                    timeout=TIMEOUT_S,
+                )
+                sent, acted_s, braking_s = driver.stop_latency_s()
         finally:
             for s in silent:
                 s.close()
     assert page.status_code == 200 and "<html" in page.text.lower()
     assert state.status_code == 200
+    _cpu, waited = sampler.during(start, loaded)
     excuse = f"(this process's threads waited {waited:.2f} s for a CPU meanwhile)"
-    assert loaded_s <= 1.0 + waited, f"the page took {loaded_s:.2f} s {excuse}"
-    assert acted_s <= WITHIN_S + waited, f"STOP took {acted_s * 1e3:.0f} ms to act {excuse}"
+    assert loaded - start <= 1.0 + waited, f"the page took {loaded - start:.2f} s {excuse}"
+    check_interval(sampler, "the STOP to act", sent, sent + acted_s)
     assert braking_s < 1.0
 
 

@@ -1,5 +1,5 @@
-"""The latency benchmark runs and measures what it says (a short run; the budget is
-checked by running the benchmark itself on a quiet machine)."""
+"""The latency and soak benchmarks run and measure what they say (short runs; the
+budgets are checked by running the benchmarks themselves on a quiet machine)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_latency.py"
+SOAK = BENCH.with_name("bench_soak.py")
 
 
 def test_latency_benchmark_runs_and_matches_every_message() -> None:
@@ -35,3 +36,20 @@ def test_latency_benchmark_runs_and_matches_every_message() -> None:
     # latest one period later, plus scheduling noise.
     assert min(result["server_ms"]) >= 0.0
     assert sorted(result["server_ms"])[len(result["server_ms"]) // 2] < 3 * result["period_ms"]
+
+
+def test_soak_benchmark_runs_armjog_sim_and_reads_its_memory() -> None:
+    done = subprocess.run(
+        [sys.executable, str(SOAK), "--seconds", "3", "--no-check", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert 3.0 <= result["seconds"] < 10.0
+    assert result["states"] >= 30  # 150 at 50 Hz; a loaded machine delays some
+    assert 0.0 < result["longest_gap_ms"] < 3000.0
+    samples = result["rss_mib"]
+    assert len(samples) >= 2 and all(20.0 < mib < 2000.0 for _t, mib in samples)
+    assert result["rss_last_mib"] == samples[-1][1]

@@ -450,6 +450,11 @@ class BackgroundServer:
         return server
 
     @property
+    def thread_id(self) -> int | None:
+        """The native id of the thread that runs the event loop, once started."""
+        return self._thread.native_id
+
+    @property
     def url(self) -> str:
         return page_url(self.host, self.port, self.token, https=self.tls is not None)
 
