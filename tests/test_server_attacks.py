@@ -41,6 +41,7 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
+from armjog.control.loop import MOVE_HEARTBEAT_TIMEOUT_S
 from armjog.server import schema
 from armjog.server.runner import BackgroundServer
 from browser_support import TIMEOUT_S, recv_until, running_server, wait_at_rest, wait_until
@@ -480,3 +481,55 @@ def test_every_socket_gets_a_close_frame_on_shutdown() -> None:
             assert closed.value.rcvd is not None, "no close frame came"
             assert closed.value.rcvd.code == 1001
             assert closed.value.rcvd.reason == "the armjog server is shutting down"
+
+
+def test_a_running_program_stops_by_itself_when_the_event_loop_stalls(
+    server: BackgroundServer, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The path nothing on the event loop can block: a stall of the event loop (here a
+    callback that sleeps 1.5 s, standing for any work that should not be there) stops
+    the server's heartbeat to the jog loop, and the jog loop stops the running program
+    by itself, within its heartbeat timeout, while the stall still lasts."""
+    stall_s = 1.5
+    caplog.set_level(logging.WARNING, logger="armjog.control.loop")
+    with driving(server) as driver:
+        driver.start_program()
+        event_loop = server.arm_server._broadcaster.get_loop()  # type: ignore[union-attr]
+        loop = server.loop
+        with Sampler(server) as sampler:
+            stalled = time.monotonic()
+            stalled_clock = loop.clock.now()
+            event_loop.call_soon_threadsafe(time.sleep, stall_s)
+            acted = wait_until(
+                lambda: next(
+                    (
+                        t
+                        for t in list(driver.ticks)
+                        if t["t"] + loop.t0 > stalled_clock and t["mode"] != "move"
+                    ),
+                    None,
+                ),
+                what="the program to stop",
+            )
+            acted_s = acted["t"] + loop.t0 - stalled_clock
+            rest = wait_until(
+                lambda: next(
+                    (
+                        t
+                        for t in list(driver.ticks)
+                        if t["tick"] > acted["tick"] and t["alpha_rate"] == t["beta_rate"] == 0.0
+                    ),
+                    None,
+                ),
+                what="the arm to come to rest",
+            )
+        _cpu, waited = sampler.during(stalled, stalled + acted_s)
+    # The last heartbeat came up to one state period before the stall began.
+    bound_s = MOVE_HEARTBEAT_TIMEOUT_S + 1.0 / schema.STATE_HZ + WITHIN_S
+    excuse = f"(this process's threads waited {waited:.2f} s for a CPU meanwhile)"
+    assert acted_s <= min(bound_s + waited, stall_s), (
+        f"the program went on {acted_s * 1e3:.0f} ms into a {stall_s:g} s stall {excuse}"
+    )
+    said = [r.getMessage() for r in caplog.records if r.name == "armjog.control.loop"]
+    assert any("no heartbeat" in m and "during a move: stopping it" in m for m in said), said
+    assert rest["t"] - acted["t"] < 1.0, f"the arm braked for {rest['t'] - acted['t']:.2f} s"
