@@ -42,7 +42,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from armjog.control.loop import MOVE_HEARTBEAT_TIMEOUT_S
-from armjog.server import schema
+from armjog.server import connections, schema
 from armjog.server.runner import BackgroundServer
 from browser_support import TIMEOUT_S, recv_until, running_server, wait_at_rest, wait_until
 from peers.machine import cpu_time_s, process_thread_ids, run_queue_wait_s
@@ -533,3 +533,73 @@ def test_a_running_program_stops_by_itself_when_the_event_loop_stalls(
     said = [r.getMessage() for r in caplog.records if r.name == "armjog.control.loop"]
     assert any("no heartbeat" in m and "during a move: stopping it" in m for m in said), said
     assert rest["t"] - acted["t"] < 1.0, f"the arm braked for {rest['t'] - acted['t']:.2f} s"
+
+
+def closed_within(s: socket.socket, timeout_s: float) -> tuple[bool, bytes]:
+    """(whether the peer closed ``s`` within ``timeout_s``, what it sent before)."""
+    s.settimeout(timeout_s)
+    got = b""
+    try:
+        while chunk := s.recv(4096):
+            got += chunk
+    except TimeoutError:
+        return False, got
+    except OSError:
+        pass
+    return True, got
+
+
+def test_a_head_not_sent_in_time_is_answered_408_and_closed(
+    server: BackgroundServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(connections, "HEAD_TIMEOUT_S", 0.5)
+    with (
+        socket.create_connection(("127.0.0.1", server.port), timeout=TIMEOUT_S) as silent,
+        socket.create_connection(("127.0.0.1", server.port), timeout=TIMEOUT_S) as trickle,
+    ):
+        start = time.monotonic()
+        # A byte every 50 ms, for up to 3 s: a deadline renewed by each byte would never
+        # come; the head's deadline closes it.
+        trickle.settimeout(0.05)
+        closed_after = None
+        for byte in itertools.islice(itertools.cycle(b"GET /api/state HTTP/1.1\r\n"), 60):
+            try:
+                trickle.sendall(bytes([byte]))
+                if trickle.recv(4096) == b"":
+                    closed_after = time.monotonic() - start
+                    break
+            except TimeoutError:
+                continue
+            except OSError:  # closed, answered (a 408) or reset
+                closed_after = time.monotonic() - start
+                break
+        closed, answer = closed_within(silent, TIMEOUT_S)
+    assert closed and answer.startswith(b"HTTP/1.1 408"), answer
+    assert b"no complete request within 0.5 s" in answer
+    assert closed_after is not None and closed_after < 2.0, closed_after
+
+
+def test_a_head_over_32_kib_is_refused_431(server: BackgroundServer) -> None:
+    pad = b"X-Pad: " + b"a" * connections.MAX_HEAD_BYTES + b"\r\n"
+    _took, answer = raw_request(server, get_with(server, pad))
+    assert answer.startswith(b"HTTP/1.1 431"), answer
+    small = b"X-Pad: " + b"a" * (connections.MAX_HEAD_BYTES // 2)
+    assert raw_request(server, get_with(server, small))[1].startswith(b"HTTP/1.1 401")
+
+
+def test_an_address_over_its_limit_closes_its_own_oldest_silent_socket(
+    server: BackgroundServer,
+) -> None:
+    extra = 5
+    count = connections.MAX_PER_ADDRESS + extra
+    sockets = []
+    try:
+        for _ in range(count):
+            sockets.append(socket.create_connection(("127.0.0.1", server.port), TIMEOUT_S))
+            time.sleep(0.01)  # accepted in this order
+        time.sleep(0.3)
+        closed = [closed_within(s, 0.05)[0] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+    assert closed == [True] * extra + [False] * connections.MAX_PER_ADDRESS, closed
