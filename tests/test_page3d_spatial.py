@@ -53,7 +53,10 @@ def tool(server: BackgroundServer) -> tuple[float, float, float]:
 
 
 def stopped(server: BackgroundServer) -> dict[str, Any]:
-    """The telemetry once at rest, which the page's stop brought it to."""
+    """The telemetry once the page's stop has come and the arm is at rest. (On a loaded
+    machine the page may pause past the jog's timeout just as the key is let go: the
+    watchdog stops the arm first, "timeout", and the page's stop comes after.)"""
+    wait_until(lambda: server.loop.telemetry["status"] == "stopped", what="the page's stop")
     rest = wait_at_rest(server)
     assert rest["status"] == "stopped", rest["status"]
     return rest
@@ -322,6 +325,19 @@ def test_the_example_program_of_a_spatial_arm_is_in_space_and_checks(
     p.wait_for_selector("#program-run:not([disabled])")
 
 
+def page_at_rest(p: Any, server: BackgroundServer) -> dict[str, Any]:
+    """The telemetry at rest, once the page has had it too (its state stream may lag)."""
+    rest = wait_at_rest(server)
+    p.wait_for_function(
+        """([x, y, z]) => {
+            const t = window.armjog.views.telemetry;
+            return t && Math.max(Math.abs(t.x - x), Math.abs(t.y - y), Math.abs(t.z - z)) < 1e-9;
+        }""",
+        arg=[rest["x"], rest["y"], rest["z"]],
+    )
+    return rest
+
+
 def test_keyframes_taught_on_the_page_are_in_space_and_replay(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage], tmp_path: Path
 ) -> None:
@@ -331,18 +347,8 @@ def test_keyframes_taught_on_the_page_are_in_space_and_replay(
     p = open_page(browser, pages, server)
     open_3d(p)
 
-    def hold(p: Any, server: BackgroundServer, key: str, done: Any, what: str) -> Any:
-        # As the module's hold, but at rest after a stop or after the watchdog's (on a
-        # loaded machine a resend may come late: test_browser_tripped is about that).
-        p.keyboard.down(key)
-        try:
-            wait_until(done, what=what)
-        finally:
-            p.keyboard.up(key)
-        return wait_at_rest(server)
-
     p.click("#tab-teach")
-    marks = [wait_at_rest(server)]
+    marks = [page_at_rest(p, server)]
     p.click("#mark")
     start = marks[0]
     hold(p, server, "KeyE", lambda: server.loop.telemetry["z"] > start["z"] + 0.03, "z up")
@@ -354,13 +360,13 @@ def test_keyframes_taught_on_the_page_are_in_space_and_replay(
         lambda: server.loop.telemetry["pitch"] > up["pitch"] + math.radians(10),
         "the pitch up",
     )
-    marks.append(wait_at_rest(server))
+    marks.append(page_at_rest(p, server))
     p.click("#mark")
     turned = marks[-1]
     hold(p, server, "ArrowLeft", lambda: tool(server)[1] > turned["y"] + 0.03, "the tip left")
     left = wait_at_rest(server)
     hold(p, server, "PageDown", lambda: tool(server)[2] < left["z"] - 0.02, "z down")
-    marks.append(wait_at_rest(server))
+    marks.append(page_at_rest(p, server))
     p.keyboard.press("KeyM")
     items = p.locator("#keyframes li")
     assert items.count() == 3
@@ -395,8 +401,16 @@ def test_keyframes_taught_on_the_page_are_in_space_and_replay(
     assert "nothing moved" in check.stdout
 
     # Somewhere else first, then the program from the page: it ends at the last mark.
-    hold(p, server, "ArrowRight", lambda: tool(server)[1] < marks[-1]["y"] - 0.03, "away")
-    p.wait_for_selector("#program-run:not([disabled])")
+    away = hold(p, server, "ArrowRight", lambda: tool(server)[1] < marks[-1]["y"] - 0.03, "away")
+    # (Run is taken once the page has checked the program again from there.)
+    p.wait_for_function(
+        """([x, y]) => {
+            const e = window.armjog.editor;
+            const from = e.previewTip;
+            return e.ready && from && Math.hypot(from.x - x, from.y - y) < 1e-3;
+        }""",
+        arg=[away["x"], away["y"]],
+    )
     p.click("#program-run")
     p.wait_for_selector("body[data-move=finished]", timeout=30_000)
     end = wait_at_rest(server)

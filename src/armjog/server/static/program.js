@@ -131,6 +131,7 @@ export class ProgramEditor {
       return;
     }
     this.els.summary.textContent = "checking…";
+    this.onChange(); // Run waits for the check
     const tip = this.tip();
     const answer = await this.api.post("/api/program/preview", { text, source: this.source });
     if (seq !== this.seq) return;
