@@ -379,6 +379,13 @@ def test_keyframes_taught_on_the_page_are_in_space_and_replay(
         scale = 1000 if expected is not turned["pitch"] else 180 / math.pi
         assert abs(float(value) - expected * scale) <= 0.11, text
 
+    # Kept in the browser: a reload brings the marks back, in space.
+    before = p.evaluate("() => window.armjog.teach.keyframes")
+    p.reload()
+    open_3d(p)
+    assert p.evaluate("() => window.armjog.teach.keyframes") == before
+    assert all("z" in k and "pitch_deg" in k for k in before)
+    p.click("#tab-teach")
     p.fill("#teach-name", "taught in space")
     p.click("#teach-edit")
     p.wait_for_selector("#program-summary[data-kind=ok]")
