@@ -394,7 +394,10 @@ def test_a_file_with_new_problems_is_not_written(tmp_path):
     assert not (tmp_path / "so101.toml.bak").exists()
 
 
-def test_a_range_narrower_than_the_jog_limits_is_written_with_a_warning(tmp_path):
+def test_a_range_narrower_than_the_jog_limits_brings_them_in_and_the_file_passes(tmp_path):
+    """A new range, 1500..3000 ticks = 41.84..173.67 deg, inside the jog limits 0..180
+    deg: the limits are written as the range's ends (to 0.1 deg, inward), said so, and
+    the file written passes check-config."""
     with FeetechPeer([2, 3], {2: 1500, 3: 1000}) as peer:
         path = arm_file(tmp_path, peer.path, alpha_range=True)
         with PtyCli("--config", str(path), "--joint", "alpha", "--yes") as cli:
@@ -410,9 +413,18 @@ def test_a_range_narrower_than_the_jog_limits_is_written_with_a_warning(tmp_path
             cli.send("done")
             cli.expect("wrote ")
             assert cli.finish() == 0, cli.out
-    assert "still has problems" in cli.out
-    assert "Set joints.alpha.min_deg = 41.9" in cli.out, cli.out
-    assert tomllib.loads(path.read_text())["joints"]["alpha"]["raw_min"] == 1500
+    assert "joints.alpha.min_deg = 41.9 (it was 0): the jog limit reached past" in cli.out
+    assert "still has problems" not in cli.out, cli.out
+    alpha = tomllib.loads(path.read_text())["joints"]["alpha"]
+    assert (alpha["raw_min"], alpha["min_deg"]) == (1500, 41.9)
+    assert (alpha["raw_max"], alpha["max_deg"]) == (3000, 173.6)  # 173.67 deg: in too
+    check = subprocess.run(
+        [sys.executable, "-m", "armjog.cli.main", "check-config", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert check.returncode == 0, check.stdout + check.stderr
 
 
 def test_sweep_records_the_extremes_a_hand_move_reached(tmp_path):

@@ -544,8 +544,46 @@ def limit_problems(
     calibration is not given, or whose limits are not known (``min_rad``/``max_rad``
     None: the arm file has a problem there), is left out.
     """
+    return [
+        (
+            past.key,
+            f"{past.key} = {past.limit_deg:g} is past the calibrated range of {past.motor}, "
+            f"which ends at {past.range_end_deg:.4g} deg ({past.covers}): "
+            "a jog there would drive the motor into a clamp and the arm off the model. "
+            f"Set {past.key} = {past.edge_deg:.1f} (or {past.better}), or recalibrate "
+            "(armjog calibrate)",
+        )
+        for past in limits_past_range(calibration, joints, units)
+    ]
+
+
+@dataclass(frozen=True)
+class LimitPastRange:
+    """A jog limit end past its motor's calibrated range (see :func:`limit_problems`)."""
+
+    joint: str
+    end: str  # "min" or "max"
+    limit_deg: float  # the jog limit as the file has it
+    range_end_deg: float  # where the calibrated range ends, as the joint's angle
+    edge_deg: float  # the value to set: to 0.1 deg, inward, as far as the check lets it go
+    motor: str  # the motor, in words
+    covers: str  # the range in the motor's units and in degrees, in words
+    better: str  # "higher" or "lower": the way a value that passes lies from edge_deg
+
+    @property
+    def key(self) -> str:
+        return f"joints.{self.joint}.{self.end}_deg"
+
+
+def limits_past_range(
+    calibration: Calibration | Mapping[str, JointCalibration],
+    joints: Mapping[str, Any],
+    units: Units,
+) -> list[LimitPastRange]:
+    """The uncoupled joints' jog limit ends past their calibrated range, each with the
+    value that would fit (what :func:`limit_problems` reports)."""
     maps = calibration.joints if isinstance(calibration, Calibration) else calibration
-    problems: list[tuple[str, str]] = []
+    found: list[LimitPastRange] = []
     word = "µs" if units == "us" else "ticks"
     lo_key, hi_key = ("pulse_min_us", "pulse_max_us") if units == "us" else ("raw_min", "raw_max")
     for name, jc in joints.items():
@@ -556,35 +594,40 @@ def limit_problems(
         cal_lo, cal_hi = sorted(j.motor_angle_from_units(u) for u in (j.lower, j.upper))
         tol_rad = 1e-6 * max(1.0, abs(j.upper)) / j.units_per_rad
         lo_deg, hi_deg = math.degrees(cal_lo), math.degrees(cal_hi)
-        # the value to set: to 0.1 deg, inward, as far as the check lets it go
         slack_deg = math.degrees(tol_rad)
-        motor = motor_label(name, jc.hardware)
         covers = (
             f"joints.{name}.{lo_key}..{hi_key} = [{j.lower:g}, {j.upper:g}] {word} "
             f"is [{lo_deg:.4g}, {hi_deg:.4g}] deg"
         )
-        ends = (
-            ("min", jc.min_rad, jc.min_rad < cal_lo - tol_rad, lo_deg, "higher"),
-            ("max", jc.max_rad, jc.max_rad > cal_hi + tol_rad, hi_deg, "lower"),
-        )
-        for end, limit, bad, range_end_deg, better in ends:
-            if not bad:
-                continue
-            key = f"joints.{name}.{end}_deg"
-            if end == "min":
-                edge = math.ceil((range_end_deg - slack_deg) * 10) / 10
-            else:
-                edge = math.floor((range_end_deg + slack_deg) * 10) / 10
-            problems.append(
-                (
-                    key,
-                    f"{key} = {math.degrees(limit):g} is past the calibrated range of {motor}, "
-                    f"which ends at {range_end_deg:.4g} deg ({covers}): "
-                    "a jog there would drive the motor into a clamp and the arm off the model. "
-                    f"Set {key} = {edge:.1f} (or {better}), or recalibrate (armjog calibrate)",
+        if jc.min_rad < cal_lo - tol_rad:
+            edge = math.ceil((lo_deg - slack_deg) * 10) / 10
+            found.append(
+                LimitPastRange(
+                    name,
+                    "min",
+                    math.degrees(jc.min_rad),
+                    lo_deg,
+                    edge,
+                    motor_label(name, jc.hardware),
+                    covers,
+                    "higher",
                 )
             )
-    return problems
+        if jc.max_rad > cal_hi + tol_rad:
+            edge = math.floor((hi_deg + slack_deg) * 10) / 10
+            found.append(
+                LimitPastRange(
+                    name,
+                    "max",
+                    math.degrees(jc.max_rad),
+                    hi_deg,
+                    edge,
+                    motor_label(name, jc.hardware),
+                    covers,
+                    "lower",
+                )
+            )
+    return found
 
 
 def _clip(

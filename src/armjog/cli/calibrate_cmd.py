@@ -126,10 +126,21 @@ def run(args: argparse.Namespace) -> int:
     if not updates:
         print("nothing to write")
         return 0
+    text = render_updates(path, updates)
+    fitted = jog_limits_to_fit(text, str(path), kind, set(updates))
+    if fitted:
+        # the jog limits brought in to the new range, unless that gives the file problems
+        # of its own (the start pose outside them): then they are warned of, as is
+        trial = {name: dict(keys) for name, keys in updates.items()}
+        for name, key, value, _ in fitted:
+            trial[name][key] = value
+        trial_text = render_updates(path, trial)
+        if not new_problems(path, trial_text, kind)[0]:
+            updates, text = trial, trial_text
+            notes += [note for *_, note in fitted]
     print(summary(updates))
     for note in notes:
         print(note)
-    text = render_updates(path, updates)
     blocking, warnings = new_problems(path, text, kind)
     if blocking:
         print(f"not written: with these values {path} would have new problems:")
@@ -205,6 +216,41 @@ def _problems_of(text: str, source: str, kind: str) -> tuple[list[tuple[str, str
     limits = limit_problems(maps, config.joints, units)  # type: ignore[arg-type]
     limits += registry._coupled_problems(maps, config, kind)
     return found, {key for key, _ in limits}
+
+
+def jog_limits_to_fit(
+    text: str, source: str, kind: str, joints: set[str]
+) -> list[tuple[str, str, float, str]]:
+    """The jog limits of ``joints`` that reach past the calibrated range in ``text``
+    (which check-config would refuse), each brought in to the range: ``(joint, key,
+    value in deg, what to say)``."""
+    from armjog.backends import registry
+    from armjog.backends.calibration import limits_past_range, pair_joints, read_joint_calibrations
+
+    if kind not in registry.UNITS:
+        return []
+    try:
+        config = parse_config(tomllib.loads(text), source)
+    except (ConfigError, tomllib.TOMLDecodeError):
+        return []  # new_problems names what is wrong
+    units = registry.UNITS[kind]
+    maps, _ = read_joint_calibrations(
+        config.joints,
+        units,  # type: ignore[arg-type]
+        config.elbow,
+        pair=pair_joints(config),
+    )
+    return [
+        (
+            past.joint,
+            f"{past.end}_deg",
+            past.edge_deg,
+            f"{past.key} = {past.edge_deg:.1f} (it was {past.limit_deg:g}): the jog limit "
+            f"reached past the new range, which ends at {past.range_end_deg:.4g} deg",
+        )
+        for past in limits_past_range(maps, config.joints, units)  # type: ignore[arg-type]
+        if past.joint in joints
+    ]
 
 
 def new_problems(
