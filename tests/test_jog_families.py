@@ -91,13 +91,18 @@ def _history(p: Planner, rng: random.Random, kind: str) -> None:
     p.add(Segment(*toward(cfg, judge, rng.uniform(0.5, 1.0)), 2.0, tag=f"judge-{pose}"))
 
 
+@pytest.mark.parametrize("family", ["stuck-{}", "stuck-{}-sweepA"])
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
-def test_never_stuck_at_the_stretched_or_folded_pose(arm_file: Path, tmp_path: Path) -> None:
+def test_never_stuck_at_the_stretched_or_folded_pose(
+    arm_file: Path, family: str, tmp_path: Path
+) -> None:
     """From the stretched and the folded pose, reached by any history (pushed out along
     any direction, slid along the reach circle, a joint stop or the floor, stopped or
     not), a command inward within 40° of the base (outward from the folded pose) moves
-    the tip at least 20 mm in 2 s — at least 5 mm where a joint stop binds as well."""
-    rng = random.Random(f"stuck-{arm_file.stem}")
+    the tip at least 20 mm in 2 s — at least 5 mm where a joint stop binds as well.
+    Two families of histories, each from a seed of its own (the second found a tip
+    held by a joint a few ulps short of its stop at the folded pose)."""
+    rng = random.Random(family.format(arm_file.stem))
     p = Planner(arm_file)
     for i in range(2 * HISTORIES):
         _history(p, rng, "stretched" if i % 2 == 0 else "folded")

@@ -537,6 +537,11 @@ class JogController:
                 f_ok, point, step = mid, mid_point, mid_step
             else:
                 f_bad = mid
+        if f_ok * _norm(to_goal) <= SNAP * model.reach:
+            # A share that moves the tip by rounding only (a joint a few ulps short of
+            # its stop lets that much through) is no share: the solve slides instead.
+            self._follow = 1.0
+            return goal, full_step, True
         self._follow = f_ok
         return point, step, False
 
@@ -685,12 +690,13 @@ def _reference(
 
 
 def _pushed(step: Array, box: list[tuple[float, float]]) -> tuple[int, bool] | None:
-    """The first joint whose box (lo, hi) of steps ends at 0 or short of it on the side
-    the step goes past, and that side (True: the upper end), or None."""
+    """The first joint whose box (lo, hi) of steps ends at 0 (within :data:`JOINT_EPS`:
+    on its stop) or short of it on the side the step goes past, and that side (True:
+    the upper end), or None."""
     for i, (s, (lo, hi)) in enumerate(zip(step.tolist(), box, strict=True)):
-        if hi <= 1e-15 and s > hi + 1e-15:
+        if hi <= JOINT_EPS and s > hi + 1e-15:
             return i, True
-        if lo >= -1e-15 and s < lo - 1e-15:
+        if lo >= -JOINT_EPS and s < lo - 1e-15:
             return i, False
     return None
 
