@@ -148,6 +148,10 @@ def run(samples: int, seed: int) -> dict[str, Any]:
 
     loop.add_listener(listener)
     with BackgroundServer(config, loop) as server:
+        # The program worker starts beside the server (a fresh interpreter importing
+        # numpy and planning once): wait for it, or its start-up shares the CPUs with
+        # the first seconds of the measurement.
+        server.arm_server.moves.worker.start()
         url = server.base.replace("http://", "ws://", 1) + "/ws"
         child = subprocess.run(
             [
