@@ -44,6 +44,7 @@ reports ``at_limit`` naming the broken limit until the pose is inside.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -62,7 +63,7 @@ from armjog.control.limits import (
     braking_speed,
     stopping_distance,
 )
-from armjog.control.limits.limit import Array
+from armjog.control.limits.limit import Array, Vec, dot
 from armjog.control.limits.no_going_back import NoGoingBack
 from armjog.control.settings import JogSettings, jog_settings
 from armjog.control.step import Problem, build, metric
@@ -208,7 +209,7 @@ class JogController:
         self.w_max = s.max_pitch_rate or 0.0
         # The metric's task rows: the tool point, and the pitch scaled by the reach.
         self._rows = self._tip + ([] if self._pitch is None else [self._pitch])
-        self._row_scale = np.ones(len(self._rows))
+        self._row_scale = [1.0] * len(self._rows)
         # The reference's parts, each with its own speed and acceleration: the tool
         # point (m), and the pitch (rad).
         self._parts = [(self._tip, self.v_max, self.a_tip, SNAP * self.model.reach)]
@@ -236,17 +237,50 @@ class JogController:
         self.reset(np.asarray(start, dtype=float))
 
     # ------------------------------------------------------------------ state
+    # The tick works on plain floats (tuples): the pose _q, rates _rate, task point _p,
+    # commanded point _cmd, the reference's velocity _v and its last step _last. The
+    # public attributes of the same names give them as arrays.
     def reset(self, q: Sequence[float] | Array) -> None:
         """Start from pose q (rad) at rest, with the reference on the tip."""
-        self.q = np.array(q, dtype=float)
-        self.rate = np.zeros(len(self.q))
-        self.p = self.model.forward(self.q)
-        self.cmd = self.p.copy()
-        self.v = np.zeros(len(self.p))
-        self.last_step = np.zeros(len(self.p))
+        self._q: Vec = tuple(float(x) for x in q)
+        self._rate: Vec = (0.0,) * len(self._q)
+        self._p: Vec = self.model.forward_floats(self._q)
+        self._cmd: Vec = self._p
+        self._v: Vec = (0.0,) * len(self._p)
+        self._last: Vec = self._v
         #: The pose started outside a limit and has not come back inside yet (a pose
         #: inside never leaves: every step keeps every limit).
         self._was_outside = bool(self.broken())
+
+    @property
+    def q(self) -> Array:
+        """Joint angles now, rad (model order)."""
+        return np.array(self._q)
+
+    @property
+    def rate(self) -> Array:
+        """Joint rates of the last tick, rad/s."""
+        return np.array(self._rate)
+
+    @property
+    def p(self) -> Array:
+        """The task point now."""
+        return np.array(self._p)
+
+    @property
+    def cmd(self) -> Array:
+        """The commanded point."""
+        return np.array(self._cmd)
+
+    @property
+    def v(self) -> Array:
+        """The reference's velocity (task units per s)."""
+        return np.array(self._v)
+
+    @property
+    def last_step(self) -> Array:
+        """The task point's step in the last tick."""
+        return np.array(self._last)
 
     @property
     def arm(self) -> TwoLinkArm:
@@ -258,15 +292,19 @@ class JogController:
 
     @property
     def alpha(self) -> float:
-        return float(self.q[0])
+        return self._q[0]
 
     @property
     def beta(self) -> float:
-        return float(self.q[1])
+        return self._q[1]
 
-    def broken(self, q: Array | None = None) -> list[Limit]:
+    def broken(self, q: Sequence[float] | Array | None = None) -> list[Limit]:
         """The limits the pose (default: now) is past, in the order they are reported."""
-        pose, p = (self.q, self.p) if q is None else (q, self.model.forward(q))
+        if q is None:
+            pose, p = self._q, self._p
+        else:
+            pose = tuple(float(x) for x in q)
+            p = self.model.forward_floats(pose)
         return [lim for lim in self._position if lim.excess(self.model, pose, p) > TOL]
 
     @property
@@ -294,11 +332,11 @@ class JogController:
 
     def at_rest(self) -> bool:
         """True when nothing moves: rates zero and the reference on the commanded point."""
-        return not self.rate.any() and not self.v.any() and bool(np.all(self.cmd == self.p))
+        return not any(self._rate) and not any(self._v) and self._cmd == self._p
 
     def tip(self) -> tuple[float, ...]:
         """The tool point of the current pose, m (the task point's Cartesian part)."""
-        return tuple(float(self.p[i]) for i in self._tip)
+        return tuple(self._p[i] for i in self._tip)
 
     # ------------------------------------------------------------------ ticks
     def step(self, *command: float, dt: float | None = None) -> Tick:
@@ -308,9 +346,9 @@ class JogController:
             *vel, dt = command
         else:
             vel = list(command)
-        v = np.zeros(len(self.p))
-        v[: len(vel)] = vel
-        return self._jog(v, float(dt))
+        v = [0.0] * len(self._p)
+        v[: len(vel)] = [float(x) for x in vel]
+        return self._jog(tuple(v), float(dt))
 
     def track(self, *point: float, dt: float | None = None) -> Tick:
         """Advance one tick with the reference placed at ``point`` directly:
@@ -320,64 +358,73 @@ class JogController:
             *xy, dt = point
         else:
             xy = list(point)
-        goal = self.p.copy()
-        goal[: len(xy)] = xy
-        return self._advance(goal, float(dt), None, (), False, 1.0, np.zeros(len(self.p)))
+        goal = list(self._p)
+        goal[: len(xy)] = [float(x) for x in xy]
+        zero = (0.0,) * len(self._p)
+        return self._advance(tuple(goal), float(dt), None, (), False, 1.0, zero)
 
-    def _jog(self, v: Array, dt: float) -> Tick:
-        if not v.any() and self.at_rest():
+    def _jog(self, v: Vec, dt: float) -> Tick:
+        if not any(v) and self.at_rest():
             broken = self.broken() if self._was_outside else []
             if broken:
                 return self._rest(Status.AT_LIMIT, (broken[0].breach_key(self.model, self.q),))
             return self._rest(Status.STOPPED, ())
         # 1. The command: speed cap, then the joints' rate limits, direction kept.
         caps: list[str] = []
-        speed = _norm(v[self._tip])
+        speed = _norm(_pick(v, self._tip))
         if speed > self.v_max:
-            v = v * (self.v_max / speed)
+            v = _scale(v, self.v_max / speed)
             caps.append("workspace.max_tip_speed_mps")
             speed = self.v_max
         if self._pitch is not None and abs(v[self._pitch]) > self.w_max:
-            v = v * (self.w_max / abs(v[self._pitch]))
+            v = _scale(v, self.w_max / abs(v[self._pitch]))
             caps.append(self._pitch_key)
-            speed = _norm(v[self._tip])
+            speed = _norm(_pick(v, self._tip))
         k, banded = 1.0, False
-        if v.any():
-            omega, banded = self.model.rates(self.q, v)
-            over = np.abs(omega) / (RATE_MARGIN * self.max_rate)
+        if any(v):
+            omega, banded = self.model.rates_floats(self._q, v)
+            over = max(
+                abs(w) / (RATE_MARGIN * m) for w, m in zip(omega, self._rate_list, strict=True)
+            )
             # Not while sliding along a wall: the tip moves with the command's part
             # along it, whose joint rates the solve keeps within their limits; the full
             # command's rates (into the wall) would slow it for nothing.
-            if over.max() > 1.0 and not self._sliding:
-                k = 1.0 / float(over.max())
-                v = v * k
+            if over > 1.0 and not self._sliding:
+                k = 1.0 / over
+                v = _scale(v, k)
                 caps.append("joint_rate")
         # 2. The commanded point.
-        if v.any():
-            self.cmd = self.cmd + v * dt
+        if any(v):
+            self._cmd = tuple(c + x * dt for c, x in zip(self._cmd, v, strict=True))
         # 3. The reference: bounded acceleration, braking speed toward the point (the
         # tool point's and the pitch's each within their own).
-        e = self.cmd - self.p
+        p = self._p
+        e = _sub(self._cmd, p)
         if len(self._parts) == 1:
-            v_ref, on = _reference(e, self.v, self.v_max, self.a_tip, dt, self._parts[0][3])
-            goal = self.p + v_ref * dt
+            v_ref, on = _reference(e, self._v, self.v_max, self.a_tip, dt, self._parts[0][3])
+            goal = tuple(a + b * dt for a, b in zip(p, v_ref, strict=True))
             if on:
-                goal, v_ref = self.cmd, np.zeros_like(v_ref)
+                goal, v_ref = self._cmd, (0.0,) * len(v_ref)
         else:
-            v_ref = np.zeros_like(e)
+            ref = [0.0] * len(e)
             parts = []
             for axes, top, accel, snap in self._parts:
-                v_ref[axes], on = _reference(e[axes], self.v[axes], top, accel, dt, snap)
+                part, on = _reference(_pick(e, axes), _pick(self._v, axes), top, accel, dt, snap)
+                for i, x in zip(axes, part, strict=True):
+                    ref[i] = x
                 parts.append((axes, on))
-            goal = self.p + v_ref * dt
+            target = [a + b * dt for a, b in zip(p, ref, strict=True)]
             for axes, on in parts:
                 if on:
-                    goal[axes], v_ref[axes] = self.cmd[axes], 0.0
+                    for i in axes:
+                        target[i], ref[i] = self._cmd[i], 0.0
+            goal, v_ref = tuple(target), tuple(ref)
         back: tuple[Limit, ...] = ()
         if speed > 0.0:
-            u = v[self._tip] / _norm(v[self._tip])
+            tip_v = _pick(v, self._tip)
+            u = _div(tip_v, _norm(tip_v))
             # not while the tip is already moving back (braking after a change)
-            if float(np.dot(u, self.last_step[self._tip])) >= -SNAP * self.model.reach:
+            if dot(u, _pick(self._last, self._tip)) >= -SNAP * self.model.reach:
                 back = (NoGoingBack(self.model.tip_axes, u),)
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
@@ -386,39 +433,31 @@ class JogController:
         return self._rest(Status.STOPPED, ())
 
     def _rest(self, status: Status, limits: tuple[str, ...]) -> Tick:
-        self.last_step = np.zeros(len(self.p))
-        z = np.zeros(len(self.q))
-        return Tick(
-            self.q.copy(),
-            z,
-            self.p.copy(),
-            self.p.copy(),
-            np.zeros(len(self.p)),
-            status.value,
-            limits,
-            1.0,
-        )
+        self._last = (0.0,) * len(self._p)
+        z = np.zeros(len(self._q))
+        p = np.array(self._p)
+        return Tick(np.array(self._q), z, p, p.copy(), np.zeros(len(p)), status.value, limits, 1.0)
 
     def _advance(
         self,
-        goal: Array,
+        goal: Vec,
         dt: float,
-        v_ref: Array | None,
+        v_ref: Vec | None,
         extra: tuple[Limit, ...],
         banded: bool,
         k: float,
-        v: Array,
+        v: Vec,
         caps: tuple[str, ...] = (),
     ) -> Tick:
         """Steps 4–6: the target to the goal, the solve, the reference after it.
         ``v_ref`` is the reference's velocity (None for a planned move)."""
         model = self.model
-        q, p = self.q, self.p
-        reached = model.project_reach(goal)
-        hit_reach = reached.tolist() != goal.tolist()
+        q, p = self._q, self._p
+        reached = model.project_reach_floats(goal)
+        hit_reach = reached != goal
         branch = model.branch(q) or self._singular_branch(reached, q)
         reached, target, followed = self._followable(reached, branch, dt, self._banded(q))
-        ctx = StepContext(model, q, self.rate, dt, p, model.jacobian(q), branch)
+        ctx = StepContext(model, q, self._rate, dt, p, model.jacobian_floats(q), branch)
         limits = (*self.limits, *extra)
         problem = build(ctx, target, metric(ctx, self._rows, self._row_scale), limits)
         sol = solver.solve(problem)
@@ -428,52 +467,58 @@ class JogController:
             active.append("workspace.max_tip_speed_mps")
         if hit_reach and "reach" not in active:
             active.append("reach")
-        if max(max(map(abs, step.tolist())), max(map(abs, self.rate.tolist())) * dt) < JOINT_EPS:
-            step = np.zeros_like(step)  # arrived: hold exactly instead of dithering by ulps
+        if max(max(map(abs, step)), max(map(abs, self._rate)) * dt) < JOINT_EPS:
+            step = (0.0,) * len(step)  # arrived: hold exactly instead of dithering by ulps
             p_new = None
         # The re-solves and the bisection for exactness, and the speed cut, put position
         # first: say so when the step they leave breaks an acceleration row. (The target
         # itself, taken as it is, keeps every row.)
         relaxed = sol.relaxed
         if not relaxed and (sol.solved or step is not sol.step):
-            soft = ~problem.hard
-            relaxed = bool((np.dot(problem.G[soft], step) > problem.h[soft] + 1e-12).any())
-        q_new = q + step
+            relaxed = any(
+                not hard and dot(g, step) > h + 1e-12
+                for g, h, hard in zip(problem.G, problem.h, problem.hard, strict=True)
+            )
+        q_new = _add(q, step)
         if p_new is None:
-            p_new = model.forward(q_new)
-        self.last_step = p_new - p
+            p_new = model.forward_floats(q_new)
+        self._last = _sub(p_new, p)
         if not followed:
             active.append("joint_rate")
         if v_ref is None:  # a planned move: its next point is its own
-            self.v = self.last_step / dt
-            self.cmd = p_new.copy()
+            self._v = _div(self._last, dt)
+            self._cmd = p_new
         elif active or not _close(p_new, goal, model.reach):
             # A limit changed the step: the reference is where the joints went; its
             # velocity goes on (a wall takes what it cannot give, so sliding along it
             # keeps the command's part along it), and the commanded point is where it
             # would come to rest braking from there: nothing to catch up later.
-            self.v = v_ref
-            self.cmd = p_new.copy()
+            self._v = v_ref
+            cmd = list(p_new)
             for axes, _, accel, _ in self._parts:
-                part = v_ref[axes]
+                part = _pick(v_ref, axes)
                 speed = _norm(part)
                 if speed > 0.0:
-                    self.cmd[axes] += part * (stopping_distance(speed, accel, dt) / speed)
+                    ahead = stopping_distance(speed, accel, dt) / speed
+                    for i, x in zip(axes, part, strict=True):
+                        cmd[i] += x * ahead
+            self._cmd = tuple(cmd)
         else:
-            self.v = v_ref  # the exact integral goes on
+            self._v = v_ref  # the exact integral goes on
         if relaxed:
             self.relaxed_ticks += 1
-        self.q, self.p, self.rate = q_new, p_new, step / dt
-        if not self.rate.any() and not self.v.any() and _close(self.cmd, p_new, model.reach):
-            self.cmd = p_new.copy()
-        status, reported = self._status(active, caps, banded, bool(step.any() or v.any()))
+        rate = _div(step, dt)
+        self._q, self._p, self._rate = q_new, p_new, rate
+        if not any(rate) and not any(self._v) and _close(self._cmd, p_new, model.reach):
+            self._cmd = p_new
+        status, reported = self._status(active, caps, banded, any(step) or any(v))
         self._sliding = status is Status.AT_LIMIT
         return Tick(
-            q_new.copy(),
-            self.rate,
-            p_new.copy(),
-            reached,
-            v,
+            np.array(q_new),
+            np.array(rate),
+            np.array(p_new),
+            np.array(reached),
+            np.array(v),
             status.value,
             reported,
             k,
@@ -481,8 +526,8 @@ class JogController:
         )
 
     def _followable(
-        self, goal: Array, branch: float, dt: float, banded: bool
-    ) -> tuple[Array, Array, bool]:
+        self, goal: Vec, branch: float, dt: float, banded: bool
+    ) -> tuple[Vec, Vec, bool]:
         """The reference's next point as far toward ``goal`` as the joints can follow.
 
         The target is the exact inverse kinematics of p + f·(goal − p); f = 1 unless
@@ -496,14 +541,18 @@ class JogController:
         braking from speed) the full target goes to the solve. Returns the point, the
         target step and whether f = 1.
         """
-        model, q, p = self.model, self.q, self.p
-        full_step = model.inverse(goal, branch, q) - q
+        model, q, p = self.model, self._q, self._p
+
+        def step_to(point: Vec) -> Vec:
+            return _sub(model.inverse_floats(point, branch, q), q)
+
+        full_step = step_to(goal)
         if not banded:
             return goal, full_step, True
         box = self._step_box(dt)
 
-        def fits(step: Array) -> bool:
-            pairs = zip(step.tolist(), box, strict=True)
+        def fits(step: Vec) -> bool:
+            pairs = zip(step, box, strict=True)
             return all(lo - 1e-15 <= s <= hi + 1e-15 for s, (lo, hi) in pairs)
 
         if fits(full_step):
@@ -517,10 +566,15 @@ class JogController:
             return goal, full_step, True
         # From a little above the last tick's share (it changes slowly), then halving.
         f_bad, f, found = 1.0, min(0.5, 4.0 * self._follow), None
-        to_goal = goal - p
+        to_goal = _sub(goal, p)
+
+        def along(f: float) -> Vec:  # (the reach is not convex)
+            point = tuple(a + f * b for a, b in zip(p, to_goal, strict=True))
+            return model.project_reach_floats(point)
+
         for _ in range(FOLLOW_HALVINGS):
-            point = model.project_reach(p + f * to_goal)  # (the reach is not convex)
-            step = model.inverse(point, branch, q) - q
+            point = along(f)
+            step = step_to(point)
             if fits(step):
                 found = (f, point, step)
                 break
@@ -531,8 +585,8 @@ class JogController:
         f_ok, point, step = found
         for _ in range(FOLLOW_BISECTIONS):
             mid = 0.5 * (f_ok + f_bad)
-            mid_point = model.project_reach(p + mid * to_goal)
-            mid_step = model.inverse(mid_point, branch, q) - q
+            mid_point = along(mid)
+            mid_step = step_to(mid_point)
             if fits(mid_step):
                 f_ok, point, step = mid, mid_point, mid_step
             else:
@@ -548,40 +602,40 @@ class JogController:
     def _step_box(self, dt: float) -> list[tuple[float, float]]:
         """Each joint's (lo, hi) step this tick (rad) within its rate, acceleration and
         range: what the joints can follow."""
-        rates = self.rate.tolist()
         boxes = []
-        for i, (m, a, r) in enumerate(zip(self._rate_list, self._accel_list, rates, strict=True)):
+        for i, (m, a, r) in enumerate(
+            zip(self._rate_list, self._accel_list, self._rate, strict=True)
+        ):
             lo = max(-m * dt, (r - a * dt) * dt)
             hi = min(m * dt, (r + a * dt) * dt)
             if self._range is not None:
-                q = float(self.q[i])
+                q = self._q[i]
                 lo = max(lo, self._range[0][i] - q)
                 hi = min(hi, self._range[1][i] - q)
             boxes.append((lo, hi))
         return boxes
 
-    def _singular_branch(self, goal: Array, q: Array) -> float:
+    def _singular_branch(self, goal: Vec, q: Vec) -> float:
         """The branch to leave a straight or folded pose on: the arm file's
         ``elbow_preference``, unless a joint on its stop keeps the elbow from bending
         that way and the other way is free."""
-        preferred = self.model.preferred_branch(goal, self.settings.elbow_preference)
+        preferred = self.model.preferred_branch(np.array(goal), self.settings.elbow_preference)
         if self._range is None:
             return preferred
         lo, hi = self._range
-        now = q.tolist()
 
         def blocked(branch: float) -> bool:
-            step = (self.model.inverse(goal, branch, q) - q).tolist()
+            step = _sub(self.model.inverse_floats(goal, branch, q), q)
             return any(
                 (v >= h - 1e-9 and s > 0.0) or (v <= low + 1e-9 and s < 0.0)
-                for v, s, low, h in zip(now, step, lo, hi, strict=True)
+                for v, s, low, h in zip(q, step, lo, hi, strict=True)
             )
 
         if blocked(preferred) and not blocked(-preferred):
             return -preferred
         return preferred
 
-    def _banded(self, q: Array) -> bool:
+    def _banded(self, q: Vec) -> bool:
         """Whether the pose is in the singular band (stretched or folded, nearly)."""
         return self.model.singularity(q) < self.band
 
@@ -612,7 +666,7 @@ class JogController:
         problem: Problem,
         sol: solver.Solution,
         limits: Sequence[Limit],
-    ) -> tuple[Array, list[str], Array | None]:
+    ) -> tuple[Vec, list[str], Vec | None]:
         """The solution's step, solved again with tightened rows while it breaks a limit
         exactly (the Cartesian rows are first-order: the pose may dip past by the
         second-order term); shortened by bisection toward 0 if that does not settle.
@@ -624,76 +678,76 @@ class JogController:
         if not checked:
             return step, active, None
         for _ in range(RESOLVES):
-            q_new = ctx.q + step
-            p_new = model.forward(q_new)
+            q_new = _add(ctx.q, step)
+            p_new = model.forward_floats(q_new)
             bad = [(i, lim.step_excess(ctx, q_new, p_new)) for i, lim in checked]
             bad = [(i, ex) for i, ex in bad if ex > 0.0]
             if not bad:
                 return step, active, p_new
-            h = problem.h.copy()
+            h = list(problem.h)
             for i, ex in bad:
                 # the row's first-order motion must make up what the pose overshot
-                for r in np.flatnonzero(problem.owner == i):
-                    h[r] = min(h[r], float(np.dot(problem.G[r], step)) - 1.5 * ex - TOL)
+                for r in (r for r, owner in enumerate(problem.owner) if owner == i):
+                    h[r] = min(h[r], dot(problem.G[r], step) - 1.5 * ex - TOL)
                     if problem.keys[r] not in active:
                         active.append(problem.keys[r])
-            problem = problem.with_h(h)
+            problem = problem.with_h(tuple(h))
             step = solver.solve(problem).step
         lo, hi = 0.0, 1.0
         for _ in range(30):
             mid = 0.5 * (lo + hi)
-            q_mid = ctx.q + mid * step
-            p_mid = model.forward(q_mid)
+            q_mid = tuple(a + mid * b for a, b in zip(ctx.q, step, strict=True))
+            p_mid = model.forward_floats(q_mid)
             if all(lim.step_excess(ctx, q_mid, p_mid) <= 0.0 for _, lim in checked):
                 lo = mid
             else:
                 hi = mid
-        return lo * step, active, None
+        return _scale(step, lo), active, None
 
     def _tip_speed(
-        self, ctx: StepContext, step: Array, p_new: Array | None
-    ) -> tuple[Array, Array | None, bool]:
+        self, ctx: StepContext, step: Vec, p_new: Vec | None
+    ) -> tuple[Vec, Vec | None, bool]:
         """The step shortened until the tool point's chord is within the speed limit;
         the task point it reaches (``p_new``: that of ``step``, if known)."""
         limit = self.v_max * ctx.dt * (1.0 + 1e-9)
         slowed = False
         for _ in range(3):
             if p_new is None:
-                p_new = self.model.forward(ctx.q + step)
-            chord = _norm((p_new - ctx.p)[self._tip])
+                p_new = self.model.forward_floats(_add(ctx.q, step))
+            chord = _norm(_pick(_sub(p_new, ctx.p), self._tip))
             if chord <= limit:
                 break
-            step = step * (self.v_max * ctx.dt / chord)
+            step = _scale(step, self.v_max * ctx.dt / chord)
             p_new = None
             slowed = True
         return step, p_new, slowed
 
 
 def _reference(
-    e: Array, v: Array, top: float, accel: float, dt: float, snap: float
-) -> tuple[Array, bool]:
+    e: Vec, v: Vec, top: float, accel: float, dt: float, snap: float
+) -> tuple[Vec, bool]:
     """The reference's next velocity for the error ``e`` to its commanded point and its
     velocity ``v`` now: toward the point at most ``top`` and the braking speed for the
     distance, changed by at most ``accel``·Δt; and whether it is on the point (within
     ``snap``, and moving less)."""
     dist = _norm(e)
-    want = np.zeros_like(e)
+    want = (0.0,) * len(e)
     if dist > snap:
         w = min(top, braking_speed(dist, accel, dt), dist / dt)
-        want = e * (w / dist)
-    dv = want - v
+        want = _scale(e, w / dist)
+    dv = _sub(want, v)
     dv_norm = _norm(dv)
     if dv_norm > accel * dt:
-        dv *= accel * dt / dv_norm
-    v_ref = v + dv
+        dv = _scale(dv, accel * dt / dv_norm)
+    v_ref = _add(v, dv)
     return v_ref, dist <= snap and _norm(v_ref) * dt <= snap
 
 
-def _pushed(step: Array, box: list[tuple[float, float]]) -> tuple[int, bool] | None:
+def _pushed(step: Vec, box: list[tuple[float, float]]) -> tuple[int, bool] | None:
     """The first joint whose box (lo, hi) of steps ends at 0 (within :data:`JOINT_EPS`:
     on its stop) or short of it on the side the step goes past, and that side (True:
     the upper end), or None."""
-    for i, (s, (lo, hi)) in enumerate(zip(step.tolist(), box, strict=True)):
+    for i, (s, (lo, hi)) in enumerate(zip(step, box, strict=True)):
         if hi <= JOINT_EPS and s > hi + 1e-15:
             return i, True
         if lo >= -JOINT_EPS and s < lo - 1e-15:
@@ -701,12 +755,33 @@ def _pushed(step: Array, box: list[tuple[float, float]]) -> tuple[int, bool] | N
     return None
 
 
-def _norm(v: Array) -> float:
-    return math.hypot(*v.tolist())
+# Vectors of plain floats (tuples, of one length).
+def _add(a: Sequence[float], b: Sequence[float]) -> Vec:
+    return tuple(map(operator.add, a, b))
 
 
-def _close(a: Array, b: Array, reach: float) -> bool:
-    return _norm(a - b) <= SNAP * 1e3 * reach
+def _sub(a: Sequence[float], b: Sequence[float]) -> Vec:
+    return tuple(map(operator.sub, a, b))
+
+
+def _scale(a: Sequence[float], f: float) -> Vec:
+    return tuple(map(f.__mul__, a))
+
+
+def _div(a: Sequence[float], d: float) -> Vec:
+    return tuple(map(d.__rtruediv__, a))
+
+
+def _pick(a: Sequence[float], axes: Sequence[int]) -> Vec:
+    return tuple(a[i] for i in axes)
+
+
+def _norm(v: Sequence[float]) -> float:
+    return math.hypot(*v)
+
+
+def _close(a: Sequence[float], b: Sequence[float], reach: float) -> bool:
+    return _norm(_sub(a, b)) <= SNAP * 1e3 * reach
 
 
 __all__ = ["TICK_STATUSES", "JogController", "Status", "Tick", "braking_speed"]

@@ -1,21 +1,42 @@
 r"""Solve one tick's :class:`~armjog.control.step.Problem`.
 
-When the target step keeps every row it is the answer, exactly (the closed form: the
-exact inverse kinematics of the reference, no solver). Otherwise the small QP goes to
-DAQP, a dual active-set solver for dense problems of this size; if the hard rows and
-the soft ones (accelerations) cannot all hold, it is solved again with the hard rows
-alone, and the result says so (``relaxed``). The rows at their bounds in the answer
-(non-zero multipliers) are the active limits.
+The step is the unique minimiser of the strictly convex ½(Δq − Δq*)ᵀW(Δq − Δq*) over
+the rows G·Δq ≤ h. Most ticks it is found in closed form:
+
+- **nothing binds:** the target Δq* keeps every row, and is the answer exactly (the
+  exact inverse kinematics of the reference, no solver);
+- **one or two rows bind:** the W-closest point to Δq* on the plane of one row, or on
+  the intersection of two, x = Δq* − W⁻¹Gₐᵀλ with (GₐW⁻¹Gₐᵀ)λ = Gₐ·Δq* − hₐ. It is the
+  answer when it keeps every row and λ ≥ 0 (the KKT conditions, which for a convex
+  problem make it the minimiser). The candidates tried are each row the target breaks,
+  then each such row paired with a row its projection breaks: one of the rows of an
+  answer with two active rows is broken by the target (⟨Δq* − x, Δq* − x⟩_W =
+  Σλᵢ(gᵢ·Δq* − hᵢ) > 0), and the other by the projection on it (or that projection
+  would be the answer). On two joints every answer has at most two active rows, so
+  this finds it whenever the rows can all hold. The rows that bound one joint (its
+  range, rate, acceleration) are checked as a box: per joint the tightest of them. A
+  row holds here within DAQP's own tolerance, as it would in DAQP's answer.
+
+Otherwise (three or more rows active on a longer arm, or rows that cannot all hold)
+the small QP goes to DAQP, a dual active-set solver for dense problems of this size;
+if the hard rows and the soft ones (accelerations) cannot all hold, it is solved again
+with the hard rows alone, and the result says so (``relaxed``). The rows at their
+bounds in the answer (non-zero multipliers) are the active limits.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
+import operator
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import daqp
 import numpy as np
 
-from armjog.control.limits.limit import Array
+from armjog.control.limits.limit import Rows, Vec, dot
 from armjog.control.step import Problem
 
 #: A row holds when G·Δq ≤ h + ROW_TOL (rad or m per tick).
@@ -23,6 +44,11 @@ ROW_TOL = 1e-13
 
 #: DAQP's tolerance on the rows, rad or m per tick.
 PRIMAL_TOL = 1e-12
+
+#: Two rows whose Gram determinant (in W⁻¹) is below this share of the product of
+#: their squared norms are nearly parallel: their intersection, far off and ill
+#: conditioned, is left to DAQP (which may find the rows cannot all hold).
+PARALLEL = 1e-8
 
 _NO_LOWER = -1e30
 
@@ -32,45 +58,178 @@ class Solution:
     """The step to take, rad; the keys of the rows active in it (in row order, each
     once); whether the soft rows were given up; whether a QP was solved at all."""
 
-    step: Array
+    step: Vec
     active: tuple[str, ...]
     relaxed: bool
     solved: bool
 
 
-def keeps(problem: Problem, step: Array, tol: float = ROW_TOL) -> bool:
+def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool:
     """Whether ``step`` keeps every row of the problem."""
-    return bool((np.dot(problem.G, step) <= problem.h + tol).all())
+    return all(dot(g, step) <= h + tol for g, h in zip(problem.G, problem.h, strict=True))
 
 
 def solve(problem: Problem) -> Solution:
     """The step closest to the target in the problem's metric that keeps its rows."""
-    if keeps(problem, problem.target):
-        return Solution(problem.target, (), False, False)
+    target = problem.target
+    box = _box(problem)
+    if not _broken_by(problem, box, target, ROW_TOL):
+        return Solution(target, (), False, False)
+    closed = _closed_form(problem, box)
+    if closed is not None:
+        return Solution(closed[0], _names(problem, closed[1]), False, True)
     step, lam = _qp(problem, None)
     relaxed = False
     if step is None:
         relaxed = True
         step, lam = _qp(problem, problem.hard)
     if step is None:  # the hard rows keep Δq = 0 feasible; only rounding gets here
-        return Solution(np.zeros_like(problem.target), _names(problem, problem.hard), True, True)
-    return Solution(step, _names(problem, lam > 0.0), relaxed, True)
+        zero = (0.0,) * len(target)
+        return Solution(zero, _names(problem, _rows(problem.hard)), True, True)
+    return Solution(step, _names(problem, _rows(lam > 0.0)), relaxed, True)
 
 
-def _qp(problem: Problem, rows: np.ndarray | None) -> tuple[Array | None, np.ndarray]:
+def _closed_form(problem: Problem, box: _Box) -> tuple[Vec, list[int]] | None:
+    """The answer with no, one or two active rows (see the module), and those rows;
+    None when there is none. Rows hold within DAQP's own tolerance here."""
+    t, G, h = problem.target, problem.G, problem.h
+    winv = _inverse(problem.W)
+    wg: dict[int, Vec] = {}
+
+    def w(r: int) -> Vec:  # W⁻¹gᵣ
+        if r not in wg:
+            wg[r] = _matvec(winv, G[r])
+        return wg[r]
+
+    pairs = []
+
+    def furthest_first(rows: list[int], x: Vec) -> list[int]:
+        # in W's distance from x to each row's plane: the order DAQP takes rows in,
+        # which names the rows where more of them meet at the answer than are needed
+        return sorted(rows, key=lambda r: (h[r] - dot(G[r], x)) / math.sqrt(dot(G[r], w(r))))
+
+    broken = furthest_first(_broken_by(problem, box, t), t)
+    if not broken:
+        return t, []
+    for i in broken:
+        wi = w(i)
+        a = dot(G[i], wi)
+        x = _along(t, wi, (dot(G[i], t) - h[i]) / a)
+        # once more from there: a target far past the row leaves a rounding error
+        x = _along(x, wi, (dot(G[i], x) - h[i]) / a)
+        past = _broken_by(problem, box, x, PRIMAL_TOL, i)
+        if not past:
+            return x, [i]
+        pairs += [(i, j) for j in furthest_first(past, x)]
+    for i, j in pairs:
+        wi, wj = w(i), w(j)
+        a, b, c = dot(G[i], wi), dot(G[i], wj), dot(G[j], wj)
+        det = a * c - b * b
+        if det <= PARALLEL * a * c:
+            continue
+        ri, rj = dot(G[i], t) - h[i], dot(G[j], t) - h[j]
+        li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
+        if li < 0.0 or lj < 0.0:
+            continue
+        x = _along(_along(t, wi, li), wj, lj)
+        ri, rj = dot(G[i], x) - h[i], dot(G[j], x) - h[j]
+        x = _along(_along(x, wi, (c * ri - b * rj) / det), wj, (a * rj - b * ri) / det)
+        if not _broken_by(problem, box, x, PRIMAL_TOL, i, j):
+            return x, sorted((i, j))
+    return None
+
+
+def _along(x: Vec, d: Vec, lam: float) -> Vec:
+    """x − λ·d."""
+    return tuple(map(operator.sub, x, map(lam.__mul__, d)))
+
+
+class _Box(NamedTuple):
+    """A problem's rows as the closed form checks them: for each joint the tightest
+    upper and lower bound on its step among the rows that bound one joint, each with
+    the row giving it (None: no such row); and the numbers of the other rows. (A bound
+    row that is not the tightest cannot be broken alone, nor be active but in a tie.)"""
+
+    upper: list[tuple[float, int] | None]
+    lower: list[tuple[float, int] | None]
+    other: list[int]
+
+
+def _box(problem: Problem) -> _Box:
+    n = len(problem.target)
+    upper: list[tuple[float, int] | None] = [None] * n
+    lower: list[tuple[float, int] | None] = [None] * n
+    other = []
+    for r, side, h in zip(itertools.count(), problem.bounds, problem.h):
+        if side is None:
+            other.append(r)
+            continue
+        j, sign = side
+        if sign > 0.0:
+            up = upper[j]
+            if up is None or h < up[0]:
+                upper[j] = (h, r)
+        else:
+            lo = lower[j]
+            if lo is None or -h > lo[0]:
+                lower[j] = (-h, r)
+    return _Box(upper, lower, other)
+
+
+def _broken_by(problem: Problem, box: _Box, x: Vec, tol: float = PRIMAL_TOL, *on: int) -> list[int]:
+    """The rows that ``x`` breaks by more than ``tol``, but for those it was put on
+    (``on``); of the rows that bound one joint, the tightest."""
+    G, h = problem.G, problem.h
+    past = [r for r in box.other if dot(G[r], x) > h[r] + tol]
+    for v, up, lo in zip(x, box.upper, box.lower, strict=True):
+        if up is not None and v > up[0] + tol:
+            past.append(up[1])
+        if lo is not None and v < lo[0] - tol:
+            past.append(lo[1])
+    return sorted(r for r in past if r not in on)  # in row order: ties go to the first
+
+
+def _inverse(W: Rows) -> Rows:
+    """W⁻¹ of a small symmetric positive definite matrix, by Gauss–Jordan elimination
+    (no pivoting is needed for one that is positive definite)."""
+    n = len(W)
+    if n == 2:
+        (a, b), (c, d) = W
+        det = a * d - b * c
+        return ((d / det, -b / det), (-c / det, a / det))
+    m = [list(row) + [1.0 if j == i else 0.0 for j in range(n)] for i, row in enumerate(W)]
+    for k in range(n):
+        pivot = m[k][k]
+        m[k] = [v / pivot for v in m[k]]
+        for i in range(n):
+            if i != k and m[i][k] != 0.0:
+                f = m[i][k]
+                m[i] = [v - f * w for v, w in zip(m[i], m[k], strict=True)]
+    return tuple(tuple(row[n:]) for row in m)
+
+
+def _matvec(M: Rows, v: Sequence[float]) -> Vec:
+    return tuple(dot(row, v) for row in M)
+
+
+def _qp(problem: Problem, rows: Sequence[bool] | None) -> tuple[Vec | None, np.ndarray]:
     """DAQP on the problem's rows (``rows``: a mask of those to keep; None: all)."""
-    W = problem.W
-    G, h = (problem.G, problem.h) if rows is None else (problem.G[rows], problem.h[rows])
+    W = np.array(problem.W)
+    G, h = np.array(problem.G), np.array(problem.h)
+    if rows is not None:
+        mask = np.array(rows, dtype=bool)
+        G, h = G[mask], h[mask]
     x, _, exitflag, info = daqp.solve(
         W, -np.dot(W, problem.target), G, h, _no_lower(len(h)), primal_tol=PRIMAL_TOL
     )
     if exitflag < 1:
         return None, np.zeros(len(problem.h))
+    step = tuple(np.asarray(x, dtype=float).tolist())
     if rows is None:
-        return np.asarray(x, dtype=float), np.asarray(info["lam"])
+        return step, np.asarray(info["lam"])
     lam = np.zeros(len(problem.h))
-    lam[np.flatnonzero(rows)] = info["lam"]
-    return np.asarray(x, dtype=float), lam
+    lam[np.flatnonzero(mask)] = info["lam"]
+    return step, lam
 
 
 _LOWER: dict[int, np.ndarray] = {}
@@ -84,6 +243,10 @@ def _no_lower(m: int) -> np.ndarray:
     return lower
 
 
-def _names(problem: Problem, mask: np.ndarray) -> tuple[str, ...]:
-    """The keys of the rows in ``mask``, in row order, each once."""
-    return tuple(dict.fromkeys(k for k, on in zip(problem.keys, mask.tolist(), strict=True) if on))
+def _rows(mask: Sequence[bool] | np.ndarray) -> list[int]:
+    return [r for r, on in enumerate(list(mask)) if on]
+
+
+def _names(problem: Problem, rows: Sequence[int]) -> tuple[str, ...]:
+    """The keys of the rows ``rows`` (in row order), each once."""
+    return tuple(dict.fromkeys(problem.keys[r] for r in rows))

@@ -18,13 +18,10 @@ back against the target to first order: ⟨Δq, Δq*⟩_W ≥ ‖Δq‖²_W.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
-from armjog.control.limits.limit import Array, Limit, StepContext
+from armjog.control.limits.limit import Bound, Limit, Rows, StepContext, Vec, dot
 
 #: μ = (NULL_WEIGHT · reach)² (m²): the weight of joint motion the tip does not see.
 NULL_WEIGHT = 1e-3
@@ -32,69 +29,55 @@ NULL_WEIGHT = 1e-3
 
 @dataclass(frozen=True)
 class Problem:
-    """One tick's step problem (see the module). Rows ``G·Δq ≤ h``; ``keys[i]`` names
-    row i's limit, ``owner[i]`` is the index of the limit that made it, and ``hard[i]``
-    says whether the solve may give it up."""
+    """One tick's step problem (see the module), in plain floats. Rows ``G·Δq ≤ h``;
+    ``keys[i]`` names row i's limit, ``owner[i]`` is the index of the limit that made
+    it, ``hard[i]`` says whether the solve may give it up, and ``bounds[i]`` is the box
+    side it is, for a row that bounds one joint (else None)."""
 
-    target: Array
-    W: Array
-    G: Array
-    h: Array
+    target: Vec
+    W: Rows
+    G: Rows
+    h: Vec
     keys: tuple[str, ...]
-    owner: np.ndarray
-    hard: np.ndarray
+    owner: tuple[int, ...]
+    hard: tuple[bool, ...]
+    bounds: tuple[Bound | None, ...]
 
-    def with_h(self, h: Array) -> Problem:
+    def with_h(self, h: Vec) -> Problem:
         """The same problem with other bounds."""
-        return Problem(self.target, self.W, self.G, h, self.keys, self.owner, self.hard)
+        return Problem(
+            self.target, self.W, self.G, h, self.keys, self.owner, self.hard, self.bounds
+        )
 
 
-def metric(ctx: StepContext, task_rows: Sequence[int], scale: Array) -> Array:
+def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -> Rows:
     """W = JₜᵀJₜ + μ·I for the task rows ``task_rows`` (each scaled by ``scale``)."""
-    jt = ctx.jac[list(task_rows)] * scale[:, None]
-    w = np.dot(jt.T, jt)
-    w += _null_weight(len(ctx.q), ctx.model.reach)
-    return w
+    jt = [[s * x for x in ctx.jac[r]] for r, s in zip(task_rows, scale, strict=True)]
+    columns = list(zip(*jt, strict=True))
+    mu = (NULL_WEIGHT * ctx.model.reach) ** 2
+    w = [[dot(a, b) for b in columns] for a in columns]
+    for i, row in enumerate(w):
+        row[i] += mu
+    return tuple(map(tuple, w))
 
 
-@functools.lru_cache(maxsize=16)
-def _null_weight(n: int, reach: float) -> Array:
-    """μ·I (n × n), read-only."""
-    mu = np.eye(n) * (NULL_WEIGHT * reach) ** 2
-    mu.flags.writeable = False
-    return mu
-
-
-def build(ctx: StepContext, target: Array, W: Array, limits: Sequence[Limit]) -> Problem:
+def build(ctx: StepContext, target: Vec, W: Rows, limits: Sequence[Limit]) -> Problem:
     """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q + target``."""
-    gs: list[Array] = []
-    hs: list[Array] = []
+    G: Rows = ()
+    h: Vec = ()
     keys: tuple[str, ...] = ()
-    owner: list[int] = []
-    hard: list[bool] = []
+    owner: tuple[int, ...] = ()
+    hard: tuple[bool, ...] = ()
+    bounds: tuple[Bound | None, ...] = ()
     for i, limit in enumerate(limits):
         c = limit.constraint(ctx)
         if c is None:
             continue
-        gs.append(c.G)
-        hs.append(c.h)
+        G += c.G
+        h += c.h
         keys += c.keys
         m = len(c.keys)
-        owner += [i] * m
-        hard += [limit.hard] * m
-    if not gs:
-        n = len(ctx.q)
-        return Problem(target, W, np.zeros((0, n)), np.zeros(0), (), _EMPTY_INT, _EMPTY_BOOL)
-    return Problem(
-        target,
-        W,
-        np.concatenate(gs),
-        np.concatenate(hs),
-        keys,
-        np.array(owner),
-        np.array(hard),
-    )
-
-
-_EMPTY_INT = np.zeros(0, dtype=int)
-_EMPTY_BOOL = np.zeros(0, dtype=bool)
+        owner += (i,) * m
+        hard += (limit.hard,) * m
+        bounds += c.bounds or (None,) * m
+    return Problem(target, W, G, h, keys, owner, hard, bounds)

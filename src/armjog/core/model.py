@@ -26,6 +26,10 @@ Every model gives, in closed form:
   pair, in the arm's plane);
 - ``l1``, ``l2``: the in-plane pair's link lengths (m), and ``pair_angle``: the
   coefficients c with d = β_abs − α = c·q, the angle between the links;
+- ``forward_floats``, ``jacobian_floats`` (by rows), ``inverse_floats``,
+  ``project_reach_floats`` and ``rates_floats``: the same maps on plain floats (tuples
+  in, tuples out), for the controller's tick, where a tiny numpy array costs more than
+  the arithmetic; ``branch`` and ``singularity`` take either;
 - ``tip_axes``: the indices of the tool point's Cartesian coordinates in ``p`` (x, y
   for the planar arm, x, y, z for a spatial one), and ``up_axis``: the index of the
   vertical one (the floor's coordinate).
@@ -33,6 +37,7 @@ Every model gives, in closed form:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
@@ -42,6 +47,9 @@ from numpy.typing import NDArray
 BRANCH_EPS = 1e-6
 
 Vector = NDArray[np.float64]
+
+#: A pose or task point as plain floats, or as an array.
+Floats = Sequence[float] | Vector
 
 
 class ArmModel(Protocol):
@@ -63,12 +71,26 @@ class ArmModel(Protocol):
 
     def inverse(self, p: Vector, branch: float, near: Vector) -> Vector: ...
 
-    def branch(self, q: Vector) -> float: ...
+    def branch(self, q: Floats) -> float: ...
 
     def preferred_branch(self, p: Vector, preference: str) -> float: ...
 
-    def singularity(self, q: Vector) -> float: ...
+    def singularity(self, q: Floats) -> float: ...
 
     def rates(self, q: Vector, v: Vector) -> tuple[Vector, bool]: ...
 
     def project_reach(self, p: Vector) -> Vector: ...
+
+    def forward_floats(self, q: Sequence[float]) -> tuple[float, ...]: ...
+
+    def jacobian_floats(self, q: Sequence[float]) -> tuple[tuple[float, ...], ...]: ...
+
+    def inverse_floats(
+        self, p: Sequence[float], branch: float, near: Sequence[float]
+    ) -> tuple[float, ...]: ...
+
+    def project_reach_floats(self, p: Sequence[float]) -> tuple[float, ...]: ...
+
+    def rates_floats(
+        self, q: Sequence[float], v: Sequence[float]
+    ) -> tuple[tuple[float, ...], bool]: ...

@@ -8,12 +8,13 @@ inputs are the controller's own (the public, checked API is :class:`TwoLinkArm`)
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armjog.core.kinematics import STATUS_OK, TwoLinkArm
-from armjog.core.model import BRANCH_EPS, Vector
+from armjog.core.model import BRANCH_EPS, Floats, Vector
 
 TAU = 2.0 * math.pi
 
@@ -47,46 +48,59 @@ class PlanarModel:
         self.pair_angle = np.array((0.0, 1.0) if self.relative else (-1.0, 1.0))
 
     # ------------------------------------------------------------------ positions
-    def beta_abs(self, q: Vector) -> float:
+    def beta_abs(self, q: Floats) -> float:
         """Link 2's angle from the horizontal, rad."""
         return float(q[0] + q[1]) if self.relative else float(q[1])
 
     def forward(self, q: Vector) -> Vector:
         """(x, y) = (ℓ1 cos α + ℓ2 cos β_abs, ℓ1 sin α + ℓ2 sin β_abs), m."""
-        a, b = q.tolist()
+        return np.array(self.forward_floats(q.tolist()))
+
+    def forward_floats(self, q: Sequence[float]) -> tuple[float, float]:
+        """:meth:`forward` on plain floats."""
+        a, b = q
         if self.relative:
             b = a + b
-        return np.array(
-            (
-                self.l1 * math.cos(a) + self.l2 * math.cos(b),
-                self.l1 * math.sin(a) + self.l2 * math.sin(b),
-            )
+        return (
+            self.l1 * math.cos(a) + self.l2 * math.cos(b),
+            self.l1 * math.sin(a) + self.l2 * math.sin(b),
         )
 
     def jacobian(self, q: Vector) -> Vector:
         """∂(x, y)/∂(α, β): [[−ℓ1 sin α, −ℓ2 sin β], [ℓ1 cos α, ℓ2 cos β]] (absolute),
         times [[1, 0], [1, 1]] for a relative elbow."""
-        a, b = q.tolist()
+        return np.array(self.jacobian_floats(q.tolist()))
+
+    def jacobian_floats(self, q: Sequence[float]) -> tuple[tuple[float, float], ...]:
+        """:meth:`jacobian` on plain floats, by rows."""
+        a, b = q
         if self.relative:
             b = a + b
         j01, j11 = -self.l2 * math.sin(b), self.l2 * math.cos(b)
         j00, j10 = -self.l1 * math.sin(a), self.l1 * math.cos(a)
         if self.relative:
             j00, j10 = j00 + j01, j10 + j11
-        return np.array(((j00, j01), (j10, j11)))
+        return ((j00, j01), (j10, j11))
 
-    def singularity(self, q: Vector) -> float:
+    def singularity(self, q: Floats) -> float:
         """|sin(β_abs − α)|: 0 with the links in line (stretched or folded)."""
         return abs(math.sin(self.beta_abs(q) - float(q[0])))
 
     def rates(self, q: Vector, v: Vector) -> tuple[Vector, bool]:
         """Joint rates for tip velocity v (m/s) by the core's map (exact, or damped in
         the singular band), and whether the pose is in the band."""
-        r = self.arm.joint_rates(float(q[0]), float(q[1]), float(v[0]), float(v[1]))
-        return np.array((r.alpha_rate, r.beta_rate)), r.status != STATUS_OK
+        rates, banded = self.rates_floats(q.tolist(), v.tolist())
+        return np.array(rates), banded
+
+    def rates_floats(
+        self, q: Sequence[float], v: Sequence[float]
+    ) -> tuple[tuple[float, float], bool]:
+        """:meth:`rates` on plain floats."""
+        r = self.arm.joint_rates(q[0], q[1], v[0], v[1])
+        return (r.alpha_rate, r.beta_rate), r.status != STATUS_OK
 
     # ------------------------------------------------------------------ branches
-    def branch(self, q: Vector) -> float:
+    def branch(self, q: Floats) -> float:
         """The sign of sin(β_abs − α), or 0 within BRANCH_EPS of a straight pose."""
         s = math.sin(self.beta_abs(q) - float(q[0]))
         if abs(s) < BRANCH_EPS:
@@ -112,6 +126,10 @@ class PlanarModel:
         nx, ny = self._project(x, y)
         return p if nx == x and ny == y else np.array((nx, ny))
 
+    def project_reach_floats(self, p: Sequence[float]) -> tuple[float, ...]:
+        """:meth:`project_reach` on plain floats (``p`` itself, as a tuple, inside)."""
+        return self._project(*p)
+
     def _project(self, x: float, y: float) -> tuple[float, float]:
         r = math.hypot(x, y)
         if r > self.reach:
@@ -126,10 +144,16 @@ class PlanarModel:
         """(α, β) putting the tip at p on elbow branch ``branch`` (the sign of
         sin(β_abs − α)), each angle unwrapped to lie closest to ``near``; a p outside
         the annulus is taken at its nearest point of it (:meth:`project_reach`)."""
-        x, y = self._project(*p.tolist())
+        return np.array(self.inverse_floats(p.tolist(), branch, near.tolist()))
+
+    def inverse_floats(
+        self, p: Sequence[float], branch: float, near: Sequence[float]
+    ) -> tuple[float, float]:
+        """:meth:`inverse` on plain floats."""
+        x, y = self._project(*p)
         a, b = self.arm.inverse(x, y, branch if branch != 0.0 else -1.0)
-        a0, b0 = near.tolist()
-        return np.array((a + TAU * round((a0 - a) / TAU), b + TAU * round((b0 - b) / TAU)))
+        a0, b0 = near
+        return (a + TAU * round((a0 - a) / TAU), b + TAU * round((b0 - b) / TAU))
 
     def inverse_many(self, p: NDArray[np.float64], branch: float) -> NDArray[np.float64]:
         """:meth:`inverse` of many points at once, p of shape (n, 2): (α, β) per row on

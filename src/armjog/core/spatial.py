@@ -56,6 +56,7 @@ band (:data:`~armjog.core.kinematics.STATUSES`), ``axis_status`` the axis band
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, Literal, NamedTuple
@@ -537,6 +538,27 @@ class CylindricalArm:
         if self.has_wrist:
             out.append(phi)
         return np.array(out)
+
+    # The same maps on plain floats (the controller's tick; see armjog.core.model).
+    def forward_floats(self, q: Sequence[float]) -> tuple[float, ...]:
+        return tuple(self.forward(q).tolist())
+
+    def jacobian_floats(self, q: Sequence[float]) -> tuple[tuple[float, ...], ...]:
+        return tuple(map(tuple, self.jacobian(q).tolist()))
+
+    def inverse_floats(
+        self, p: Sequence[float], branch: float, near: Sequence[float]
+    ) -> tuple[float, ...]:
+        return tuple(self.inverse(p, branch, near).tolist())
+
+    def project_reach_floats(self, p: Sequence[float]) -> tuple[float, ...]:
+        return tuple(self.project_reach(p).tolist())
+
+    def rates_floats(
+        self, q: Sequence[float], v: Sequence[float]
+    ) -> tuple[tuple[float, ...], bool]:
+        rates, banded = self.rates(q, v)
+        return tuple(rates.tolist()), banded
 
     # ------------------------------------------------------------------ velocities
     def joint_rates(

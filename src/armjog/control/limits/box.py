@@ -14,7 +14,7 @@ from armjog.control.limits.limit import (
     range_approach_caps,
     wall_rows,
 )
-from armjog.core.model import ArmModel
+from armjog.core.model import ArmModel, Floats
 
 
 class Box(Limit):
@@ -42,12 +42,10 @@ class Box(Limit):
         if not rows:
             return None
         return Constraint(
-            np.concatenate([r.G for r in rows], axis=0),
-            np.concatenate([r.h for r in rows]),
-            (self.key,) * len(rows),
+            tuple(r.G[0] for r in rows), tuple(r.h[0] for r in rows), (self.key,) * len(rows)
         )
 
-    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+    def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return max(max(float(p[a]) - hi, lo - float(p[a])) for a, lo, hi in self.bounds)
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:

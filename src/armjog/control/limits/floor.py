@@ -12,7 +12,7 @@ from armjog.control.limits.limit import (
     range_approach_caps,
     wall_rows,
 )
-from armjog.core.model import ArmModel
+from armjog.core.model import ArmModel, Floats
 
 
 class Floor(Limit):
@@ -29,7 +29,7 @@ class Floor(Limit):
         axis = ctx.model.up_axis
         return wall_rows(ctx, axis, self.floor_m, -1.0, self.accel, self.key, self.speed)
 
-    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+    def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.floor_m - float(p[model.up_axis])
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:

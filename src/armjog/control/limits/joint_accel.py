@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from armjog.control.limits.limit import Constraint, Limit, StepContext
+from armjog.control.limits.limit import Constraint, Limit, StepContext, box_rows
 
 
 class JointAccel(Limit):
@@ -20,15 +20,16 @@ class JointAccel(Limit):
         self.max_accel = np.asarray(max_accel, dtype=float)
         self.key = "joint_accel"
         self._keys = tuple(f"joints.{n}.max_accel_dps2" for n in names) * 2
-        n = len(names)
-        self._g = np.vstack((np.eye(n), -np.eye(n)))
-        self._room: dict[float, np.ndarray] = {}  # by Δt: a_i·Δt², twice
+        self._g, self._sides = box_rows(len(names))
+        self._room: dict[float, list[float]] = {}  # by Δt: a_i·Δt²
 
     def constraint(self, ctx: StepContext) -> Constraint:
         dt = ctx.dt
         room = self._room.get(dt)
         if room is None:
-            one = self.max_accel * dt * dt
-            room = self._room[dt] = np.concatenate((one, one))
+            room = self._room[dt] = (self.max_accel * dt * dt).tolist()
         # (now + room, room − now) with now = q̇·Δt, the last step
-        return Constraint(self._g, np.dot(self._g, ctx.rate * dt) + room, self._keys)
+        now = [r * dt for r in ctx.rate]
+        h = [x + a for x, a in zip(now, room, strict=True)]
+        h += [-x + a for x, a in zip(now, room, strict=True)]
+        return Constraint(self._g, tuple(h), self._keys, self._sides)

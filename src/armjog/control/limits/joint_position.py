@@ -13,11 +13,12 @@ from armjog.control.limits.limit import (
     Constraint,
     Limit,
     StepContext,
+    box_rows,
     braking_distance,
     braking_speed,
     range_approach_caps,
 )
-from armjog.core.model import ArmModel
+from armjog.core.model import ArmModel, Floats
 
 
 class JointPosition(Limit):
@@ -34,7 +35,8 @@ class JointPosition(Limit):
         self.lo, self.hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         self.accel = np.asarray(accel, dtype=float)
         n = len(names)
-        self._g = np.vstack((np.eye(n), -np.eye(n)))
+        #: Row i bounds joint i's step from above, row n + i from below.
+        self._g, self._sides = box_rows(n)
         self._max = tuple(f"joints.{name}.max_deg" for name in names)
         self._min = tuple(f"joints.{name}.min_deg" for name in names)
         self._keys = self._max + self._min
@@ -51,7 +53,7 @@ class JointPosition(Limit):
         n = len(self.names)
         rows, h = [], []
         for i, (v, (lo, hi, a), m) in enumerate(
-            zip(ctx.q.tolist(), self._bounds, self.max_rate, strict=True)
+            zip(ctx.q, self._bounds, self.max_rate, strict=True)
         ):
             far = braking_distance(m, a, dt)  # from here on the braking speed is over m
             if hi - v < far:
@@ -66,9 +68,15 @@ class JointPosition(Limit):
                     h.append(dt * down)
         if not rows:
             return None
-        return Constraint(self._g[rows], np.array(h), tuple(self._keys[r] for r in rows))
+        g, keys, sides = self._g, self._keys, self._sides
+        return Constraint(
+            tuple(g[r] for r in rows),
+            tuple(h),
+            tuple(keys[r] for r in rows),
+            tuple(sides[r] for r in rows),
+        )
 
-    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+    def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return float(np.max(np.maximum(q - self.hi, self.lo - q)))
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:

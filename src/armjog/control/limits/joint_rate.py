@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from armjog.control.limits.limit import Constraint, Limit, StepContext
+from armjog.control.limits.limit import Constraint, Limit, StepContext, box_rows
 
 
 class JointRate(Limit):
@@ -14,13 +14,12 @@ class JointRate(Limit):
         self.max_rate = np.asarray(max_rate, dtype=float)
         self.key = "joint_rate"
         self._keys = tuple(f"joints.{n}.max_rate_dps" for n in names) * 2
-        n = len(names)
-        self._g = np.vstack((np.eye(n), -np.eye(n)))
+        self._g, self._sides = box_rows(len(names))
         self._rows: dict[float, Constraint] = {}  # by Δt: the rows do not change
 
     def constraint(self, ctx: StepContext) -> Constraint:
         rows = self._rows.get(ctx.dt)
         if rows is None:
-            h = ctx.dt * self.max_rate
-            rows = self._rows[ctx.dt] = Constraint(self._g, np.concatenate((h, h)), self._keys)
+            h = (ctx.dt * self.max_rate).tolist()
+            rows = self._rows[ctx.dt] = Constraint(self._g, tuple(h + h), self._keys, self._sides)
         return rows

@@ -16,7 +16,7 @@ from armjog.control.limits.limit import (
     braking_speed,
     range_approach_caps,
 )
-from armjog.core.model import ArmModel
+from armjog.core.model import ArmModel, Floats
 
 
 class KeepOut(Limit):
@@ -31,7 +31,7 @@ class KeepOut(Limit):
         self.radius, self.accel, self.speed = radius_m, accel, speed
 
     def constraint(self, ctx: StepContext) -> Constraint | None:
-        x, y = float(ctx.p[0]), float(ctx.p[1])
+        x, y = ctx.p[0], ctx.p[1]
         r = math.hypot(x, y)
         if r == 0.0:  # on the axis: every step goes out (or stays)
             return None
@@ -39,10 +39,10 @@ class KeepOut(Limit):
         if v > 2.0 * self.speed:
             return None
         # The speed toward the axis, −(x, y)/r · ṗ, at most the braking speed.
-        g = -(x * ctx.jac[0] + y * ctx.jac[1]) / r
-        return Constraint(g[None, :], np.array((ctx.dt * v,)), (self.key,))
+        g = tuple(-(x * jx + y * jy) / r for jx, jy in zip(ctx.jac[0], ctx.jac[1], strict=True))
+        return Constraint((g,), (ctx.dt * v,), (self.key,))
 
-    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+    def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.radius - math.hypot(float(p[0]), float(p[1]))
 
     def approach_caps(

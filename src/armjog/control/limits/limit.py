@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -30,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from armjog.core.model import ArmModel
+from armjog.core.model import ArmModel, Floats
 
 Array = NDArray[np.float64]
 
@@ -122,8 +123,19 @@ def braking_distance(speed: float, accel: float, dt: float) -> float:
     return (stopping_distance(speed, accel, dt) + speed * dt) * (1.0 + 1e-9) + 1e-300
 
 
+#: A vector of plain floats (a tick works on these: a tiny numpy array costs more than
+#: its arithmetic), and a matrix as a tuple of its rows.
+Vec = tuple[float, ...]
+Rows = tuple[Vec, ...]
+
+
+def dot(a: Floats, b: Floats) -> float:
+    """a·b of two vectors of floats (of one length)."""
+    return sum(map(operator.mul, a, b))
+
+
 class StepContext(NamedTuple):
-    """What the limits read to build a tick's constraints.
+    """What the limits read to build a tick's constraints (plain floats).
 
     Attributes:
         model: The arm model.
@@ -131,26 +143,41 @@ class StepContext(NamedTuple):
         rate: Joint rates of the last tick, rad/s.
         dt: The period, s.
         p: The task point now (``model.forward(q)``).
-        jac: ``model.jacobian(q)``.
+        jac: ``model.jacobian(q)``, by rows.
         branch: The elbow branch the tick's target is on, ±1 (the sign of sin d).
     """
 
     model: ArmModel
-    q: Array
-    rate: Array
+    q: Vec
+    rate: Vec
     dt: float
-    p: Array
-    jac: Array
+    p: Vec
+    jac: Rows
     branch: float
+
+
+#: Row k of a box on the joints' steps bounds one joint: ``(joint, ±1.0)`` for
+#: ±Δq_joint ≤ h_k.
+Bound = tuple[int, float]
 
 
 @dataclass(frozen=True)
 class Constraint:
-    """Rows ``G·Δq ≤ h`` on the tick's joint step; ``keys[i]`` names row i's limit."""
+    """Rows ``G·Δq ≤ h`` on the tick's joint step (G by rows, plain floats);
+    ``keys[i]`` names row i's limit. ``bounds`` is given when every row bounds one
+    joint (the joint's range, rate, acceleration): row k is the box side ``bounds[k]``."""
 
-    G: Array
-    h: Array
+    G: Rows
+    h: Vec
     keys: tuple[str, ...]
+    bounds: tuple[Bound, ...] | None = None
+
+
+def box_rows(n: int) -> tuple[Rows, tuple[Bound, ...]]:
+    """The rows Δq_i ≤ ·, then −Δq_i ≤ ·, for n joints, and their box sides."""
+    eye = tuple(tuple(1.0 if j == i else 0.0 for j in range(n)) for i in range(n))
+    rows = eye + tuple(tuple(-x for x in row) for row in eye)
+    return rows, tuple((i, 1.0) for i in range(n)) + tuple((i, -1.0) for i in range(n))
 
 
 class Limit(ABC):
@@ -168,7 +195,7 @@ class Limit(ABC):
     def constraint(self, ctx: StepContext) -> Constraint | None:
         """The rows this limit puts on the next step, or None when it cannot bind."""
 
-    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+    def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         """How far the pose q (task point p) is past this limit (m or rad; ≤ 0: inside).
         Limits on motion alone (rates, accelerations) are never "past" at a pose."""
         return -math.inf
@@ -178,7 +205,7 @@ class Limit(ABC):
         For checking a planned path along its samples; limits vectorise it."""
         return np.array([self.excess(model, qi, pi) for qi, pi in zip(q, p, strict=True)])
 
-    def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
+    def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
         """By how much the step to q_new (task point p_new) breaks g(q′) ≤ max(0, g(q))
         exactly (≤ 0: it does not). For the limits that are not :attr:`linear`."""
         before = self.excess(ctx.model, ctx.q, ctx.p)
@@ -219,4 +246,4 @@ def wall_rows(
     v = braking_speed(distance, accel, ctx.dt)
     if v > 2.0 * speed:
         return None
-    return Constraint(side * ctx.jac[axis : axis + 1], np.array((ctx.dt * v,)), (key,))
+    return Constraint((tuple(side * j for j in ctx.jac[axis]),), (ctx.dt * v,), (key,))

@@ -18,9 +18,10 @@ from armjog.control.limits.limit import (
     Limit,
     StepContext,
     braking_speed,
+    dot,
     range_approach_caps,
 )
-from armjog.core.model import ArmModel
+from armjog.core.model import ArmModel, Floats
 
 
 class LinkAngle(Limit):
@@ -35,11 +36,13 @@ class LinkAngle(Limit):
         self.c = np.asarray(coefficients, dtype=float)
         self.lo, self.hi, self.accel = lo, hi, accel
         self._brake = BRAKE_SHARE * accel
-        rows = ([self.c] if hi is not None else []) + ([-self.c] if lo is not None else [])
-        self._g = np.vstack(rows) if rows else np.zeros((0, len(self.c)))
+        c = tuple(self.c.tolist())
+        up = (c,) if hi is not None else ()
+        down = (tuple(-x for x in c),) if lo is not None else ()
+        self._c, self._g = c, up + down
 
-    def value(self, q: Array) -> float:
-        return float(np.dot(self.c, q))
+    def value(self, q: Floats) -> float:
+        return dot(self._c, q)
 
     def constraint(self, ctx: StepContext) -> Constraint:
         d = self.value(ctx.q)
@@ -50,9 +53,9 @@ class LinkAngle(Limit):
         if self.lo is not None:
             h.append(ctx.dt * braking_speed(d - self.lo, self._brake, ctx.dt))
             keys.append("arm.link_angle_min_deg")
-        return Constraint(self._g, np.array(h), tuple(keys))
+        return Constraint(self._g, tuple(h), tuple(keys))
 
-    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
+    def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         d = self.value(q)
         up = d - self.hi if self.hi is not None else -math.inf
         down = self.lo - d if self.lo is not None else -math.inf

@@ -21,9 +21,10 @@ from armjog.control.limits.limit import (
     Limit,
     StepContext,
     braking_speed,
+    dot,
     range_approach_caps,
 )
-from armjog.core.model import ArmModel
+from armjog.core.model import ArmModel, Floats
 
 
 class MotorRange(Limit):
@@ -44,15 +45,16 @@ class MotorRange(Limit):
         self.c = np.asarray(coefficients, dtype=float)
         self.lo, self.hi, self.accel = lo, hi, accel
         self._brake = BRAKE_SHARE * accel
-        self._g = np.vstack((self.c, -self.c))
+        self._c = tuple(self.c.tolist())
+        self._g = (self._c, tuple(-x for x in self._c))
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        m = float(np.dot(self.c, ctx.q))
+        m = dot(self._c, ctx.q)
         h = (
             ctx.dt * braking_speed(self.hi - m, self._brake, ctx.dt),
             ctx.dt * braking_speed(m - self.lo, self._brake, ctx.dt),
         )
-        return Constraint(self._g, np.array(h), (self.keys[1], self.keys[0]))
+        return Constraint(self._g, h, (self.keys[1], self.keys[0]))
 
     def approach_caps(
         self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
@@ -65,8 +67,8 @@ class MotorRange(Limit):
         m = float(np.dot(self.c, q))
         return self.keys[1] if m - self.hi > self.lo - m else self.keys[0]
 
-    def excess(self, model: ArmModel, q: Array, p: Array) -> float:
-        m = float(np.dot(self.c, q))
+    def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
+        m = dot(self._c, q)
         return max(m - self.hi, self.lo - m)
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:

@@ -10,9 +10,10 @@ Not a key of the arm file: a rule of jogging.
 
 from __future__ import annotations
 
-import numpy as np
+from collections.abc import Sequence
+from typing import TypeVar
 
-from armjog.control.limits.limit import Array, Constraint, Limit, StepContext
+from armjog.control.limits.limit import Constraint, Limit, StepContext, Vec, dot
 
 #: How far back one step may go exactly, as a share of the reach: the second-order term
 #: of a step along a wall at right angles to the command (straight down onto the floor,
@@ -22,6 +23,8 @@ SLACK = 1e-7
 
 _LEADING = tuple(range(8))
 
+_T = TypeVar("_T")
+
 
 class NoGoingBack(Limit):
     """The tip's step along the unit command direction ``direction`` (task axes
@@ -30,18 +33,23 @@ class NoGoingBack(Limit):
     key = "no_going_back"
     linear = False
 
-    def __init__(self, axes: tuple[int, ...], direction: Array) -> None:
-        """``direction``: a unit float array over ``axes`` (not copied)."""
+    def __init__(self, axes: tuple[int, ...], direction: Sequence[float]) -> None:
+        """``direction``: a unit vector of floats over ``axes`` (not copied)."""
         self.axes = list(axes)
         self.u = direction
         # the tip's rows: a slice when they lead the task point (they do on every model)
         lead = tuple(axes) == _LEADING[: len(axes)]
         self._rows: slice | list[int] = slice(0, len(axes)) if lead else self.axes
 
-    def constraint(self, ctx: StepContext) -> Constraint:
-        g = -np.dot(self.u, ctx.jac[self._rows])
-        return Constraint(g[None, :], np.zeros(1), (self.key,))
+    def _tip(self, values: Sequence[_T]) -> Sequence[_T]:
+        rows = self._rows
+        return values[rows] if isinstance(rows, slice) else [values[i] for i in rows]
 
-    def step_excess(self, ctx: StepContext, q_new: Array, p_new: Array) -> float:
-        back = -float(np.dot(self.u, p_new[self._rows] - ctx.p[self._rows]))
+    def constraint(self, ctx: StepContext) -> Constraint:
+        g = tuple(-dot(self.u, column) for column in zip(*self._tip(ctx.jac), strict=True))
+        return Constraint((g,), (0.0,), (self.key,))
+
+    def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
+        moved = [a - b for a, b in zip(self._tip(p_new), self._tip(ctx.p), strict=True)]
+        back = -dot(self.u, moved)
         return back - SLACK * ctx.model.reach

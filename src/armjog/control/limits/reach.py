@@ -20,8 +20,11 @@ from armjog.control.limits.limit import (
     Array,
     Constraint,
     Limit,
+    Rows,
     StepContext,
+    Vec,
     braking_speed,
+    dot,
     range_approach_caps,
 )
 from armjog.core.model import ArmModel
@@ -35,21 +38,24 @@ class Reach(Limit):
     def __init__(self, accel: float) -> None:
         self.accel = accel
         self._brake = accel  # the pair's own: the elbow alone straightens or folds
-        self._g: dict[float, np.ndarray] = {}  # the rows' G by branch
+        self._g: dict[float, Rows] = {}  # the rows' G by branch
+        self._c: Vec | None = None  # the model's pair_angle
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        c = ctx.model.pair_angle
+        c = self._c
+        if c is None:
+            c = self._c = tuple(ctx.model.pair_angle.tolist())
         s = ctx.branch
         g = self._g.get(s)
         if g is None:
-            g = self._g[s] = np.vstack((-s * c, s * c))
-        sd = math.remainder(s * float(np.dot(c, ctx.q)), 2.0 * math.pi)  # s·d in [−π, π]
+            g = self._g[s] = (tuple(-s * x for x in c), tuple(s * x for x in c))
+        sd = math.remainder(s * dot(c, ctx.q), 2.0 * math.pi)  # s·d in [−π, π]
         if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
             sd = math.pi if sd < -0.5 * math.pi else 0.0
         dt = ctx.dt
         to_straight = dt * braking_speed(sd, self._brake, dt)
         to_folded = dt * braking_speed(math.pi - sd, self._brake, dt)
-        return Constraint(g, np.array((to_straight, to_folded)), (self.key, self.key))
+        return Constraint(g, (to_straight, to_folded), (self.key, self.key))
 
     def approach_caps(
         self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
