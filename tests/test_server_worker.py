@@ -1,5 +1,5 @@
 """The program worker: a real child process (a fresh interpreter) whose calls are
-bounded in time and memory, at a lower priority than the server."""
+bounded in time and memory."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from armjog.server.worker import NICENESS, Worker, WorkerError
+from armjog.server.worker import Worker, WorkerError
 
 
 @pytest.fixture
@@ -22,12 +22,11 @@ def worker() -> Iterator[Worker]:
         w.close()
 
 
-def test_a_call_runs_in_another_process_at_a_lower_priority(worker: Worker) -> None:
+def test_a_call_runs_in_another_process(worker: Worker) -> None:
     assert worker.call(math.sqrt, 16.0) == 4.0
     pid = worker.pid
     assert pid is not None and pid != os.getpid()
     assert worker.call(os.getpid) == pid
-    assert worker.call(os.nice, 0) >= min(19, os.nice(0) + NICENESS)
 
 
 def test_a_call_past_its_time_ends_the_child_and_the_next_call_gets_a_new_one(

@@ -8,10 +8,7 @@ limits its own address space (``RLIMIT_AS``, where the system has it) to what it
 after start-up plus ``memory_bytes``, and the parent gives each call ``time_limit_s``:
 a call past its time is ended by killing the child, a call that runs out of memory
 fails with ``MemoryError`` in the child, and either way the input cost that process,
-not the server. The child runs :data:`NICENESS` steps below the server's scheduling
-priority, so that while it works (or starts: a fresh interpreter importing numpy) the
-server and its jog loop get the CPUs first. A child that died is started again on the
-next call.
+not the server. A child that died is started again on the next call.
 
 Calls are blocking and thread-safe (one at a time): the server makes them from a worker
 thread (``asyncio.to_thread``), never from its event loop. What is called must be a
@@ -43,9 +40,6 @@ MEMORY_BYTES = 512 * 1024 * 1024
 
 #: How long a child may take to start (a fresh interpreter importing numpy), s.
 START_TIMEOUT_S = 60.0
-
-#: How much nicer (lower in priority) than the server the child runs.
-NICENESS = 10
 
 
 class WorkerError(Exception):
@@ -85,10 +79,8 @@ def _limit_memory(memory_bytes: int) -> None:
 
 
 def _child(conn: Connection, memory_bytes: int, warm_up: str) -> None:
-    """The child's main loop: lower its priority, warm up, set the memory limit, then
-    answer calls until told to stop."""
-    with contextlib.suppress(AttributeError, OSError):  # no os.nice: the limits still hold
-        os.nice(NICENESS)
+    """The child's main loop: warm up, set the memory limit, then answer calls until
+    told to stop."""
     if warm_up:
         module, _, name = warm_up.partition(":")
         getattr(importlib.import_module(module), name)()
