@@ -393,9 +393,20 @@ class JogController:
                 k = 1.0 / over
                 v = _scale(v, k)
                 caps.append("joint_rate")
-        # 2. The commanded point.
+        # 2. The commanded point, no further ahead of the tip than the reference, from
+        # its speed now, can still land on within its braking time from top speed
+        # (:func:`_lead_within_braking`): a lag it could make up only later (after a
+        # turn at full speed) would be made up after STOP.
         if any(v):
-            self._cmd = tuple(c + x * dt for c, x in zip(self._cmd, v, strict=True))
+            cmd = [c + x * dt for c, x in zip(self._cmd, v, strict=True)]
+            for axes, top, accel, _ in self._parts:
+                lag = [cmd[i] - self._p[i] for i in axes]
+                dist = _norm(lag)
+                most = _lead_within_braking(_norm(_pick(self._v, axes)), top, accel, dt)
+                if dist > most:
+                    for i, x in zip(axes, lag, strict=True):
+                        cmd[i] = self._p[i] + x * (most / dist)
+            self._cmd = tuple(cmd)
         # 3. The reference: bounded acceleration, braking speed toward the point (the
         # tool point's and the pitch's each within their own).
         p = self._p
@@ -741,6 +752,19 @@ def _reference(
         dv = _scale(dv, accel * dt / dv_norm)
     v_ref = _add(v, dv)
     return v_ref, dist <= snap and _norm(v_ref) * dt <= snap
+
+
+def _lead_within_braking(speed: float, top: float, accel: float, dt: float) -> float:
+    """The farthest a reference moving at ``speed`` toward its point can be from it and
+    still come to rest on it within ``top``/``accel``, the time braking from its top
+    speed takes: speeding up to a peak p at ``accel`` then braking takes (2p − speed)/a,
+    at most top/a for p = (top + speed)/2, and covers (p² − speed²)/(2a) and then the
+    braking distance from p (the discrete ticks': :func:`stopping_distance` + p·Δt).
+    At ``speed`` = ``top`` it is that braking distance: the steady lag of a jog at top
+    speed, which the bound leaves as it is."""
+    peak = 0.5 * (top + min(speed, top))
+    ramp = max(0.0, peak * peak - speed * speed) / (2.0 * accel)
+    return ramp + stopping_distance(peak, accel, dt) + peak * dt
 
 
 def _pushed(step: Vec, box: list[tuple[float, float]]) -> tuple[int, bool] | None:
