@@ -225,3 +225,32 @@ def test_zero_command_brings_rest_along_the_folded_pose(direction_deg: float) ->
             break
     assert ctl.at_rest(), (ctl.cmd, ctl.p)
     assert ctl.step(0.0, 0.0, cfg.dt).status == "stopped"
+
+
+def test_stop_after_a_full_speed_reversal_rests_within_the_braking_time() -> None:
+    """Reversed at full speed, the reference lags the command's integral by more than it
+    can make up at the speed limit; after STOP it still comes to rest within the time
+    braking from the speed limit takes, moving only onward along its last motion."""
+    cfg = DESK_CFG
+    ctl = JogController(cfg, math.radians(80.0), math.radians(10.0))
+    top = cfg.max_tip_speed
+    for vx, n in ((top, 40), (-top, 60)):  # 0.2 s out along +x, 0.3 s back
+        for _ in range(n):
+            t = ctl.step(vx, 0.0, cfg.dt)
+            assert t.status != "at_limit", t  # clear of every wall: the reference's own doing
+    motion = (ctl.last_step[0], ctl.last_step[1])
+    moving = 0
+    for i in range(round(1.0 / cfg.dt)):
+        x0, y0 = ctl.tip()
+        ctl.step(0.0, 0.0, cfg.dt)
+        x1, y1 = ctl.tip()
+        onward = (x1 - x0) * motion[0] + (y1 - y0) * motion[1]
+        assert onward >= -1e-12 * math.hypot(*motion), i  # only onward (but for ulps)
+        if math.hypot(x1 - x0, y1 - y0) > 1e-12:
+            moving = i + 1
+    assert (
+        max(abs(t.alpha_rate), abs(t.beta_rate))
+        / min(cfg.joints[n].max_accel for n in ("alpha", "beta"))
+        <= top / ctl.a_tip
+    )  # the tip's braking is the longer
+    assert moving * cfg.dt <= top / ctl.a_tip + 3 * cfg.dt, moving

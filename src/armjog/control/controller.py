@@ -9,7 +9,10 @@ order) and the tool a task point p = FK(q); each tick:
    and at the wrist joint's rate (the pitch's) and, if a joint would exceed its rate
    limit at this pose (ω = J⁺v from the core, exact or damped near a singularity),
    scaled down uniformly: the tip keeps its direction.
-2. **The commanded point** p_cmd ← p_cmd + v·Δt: the exact integral of the command.
+2. **The commanded point** p_cmd ← p_cmd + v·Δt: the exact integral of the command,
+   but never further ahead than the reference can land on within its braking time
+   from top speed (a lag made after a turn at full speed is given up, not made up
+   after STOP).
 3. **The reference** moves toward p_cmd with |dv/dt| ≤ a_tip and at most the braking
    speed for the distance left (:func:`~armjog.control.limits.braking_speed`; a wrist
    arm's pitch likewise, with its own rate and acceleration), so it lands on p_cmd
