@@ -226,6 +226,48 @@ def test_after_stop_the_arm_rests_onward_within_its_braking(arm_file: Path, tmp_
             assert brake_s <= 0.6  # the defaults' promise
 
 
+#: Zero-sum histories per arm (short ones: a joint's acceleration binds on some turns,
+#: on the SO-101's relative elbow on most).
+ZERO_SUM_HISTORIES = 16
+
+
+@pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
+def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path: Path) -> None:
+    """Random commands in whole ticks, one straight after the other (each change a
+    direct turn, with no stop between), then the same in reverse order and sign: the
+    tip comes back within 1e-6 of the reach wherever no limit bound on the way. The jog
+    rule (no going back) is not such a limit: the reference turning round into a new
+    command is not going back, and the rule must never give up the exact integral."""
+    rng = random.Random(f"zero-{arm_file.stem}")
+    p = Planner(arm_file)
+    cfg = p.cfg
+    p.add(Segment(0.0, 0.0, 0.1, stop=True, tag="back"))
+    for _ in range(ZERO_SUM_HISTORIES):
+        segs = [
+            Segment(
+                *toward(cfg, rng.uniform(0, 2 * math.pi), rng.uniform(0.05, 0.3)),
+                rng.randint(10, 40) * cfg.dt,
+            )
+            for _ in range(rng.randint(1, 3))
+        ]
+        for seg in segs + [Segment(-s.vx, -s.vy, s.seconds) for s in reversed(segs)]:
+            p.add(seg)
+        p.add(Segment(0.0, 0.0, 0.7, stop=True, tag="back"))
+    ticks, spans = drive(arm_file, p.segments, tmp_path)
+    ends = [t1 for t0, t1, seg in spans if seg.tag == "back"]
+    judged = 0
+    for a, b in itertools.pairwise(ends):
+        w = window(ticks, a, b)
+        if any(key != "no_going_back" for k in w for key in k["limits"]):
+            continue  # a limit bound (a joint's acceleration): the exact integral is given up
+        judged += 1
+        before = [k for k in ticks if k["t"] <= a + 1e-9][-1]
+        assert before["status"] == "stopped" and w[-1]["status"] == "stopped", (before, w[-1])
+        back = float(np.linalg.norm(tip(w[-1]) - tip(before)))
+        assert back <= 1e-6 * cfg.arm.reach, (a, back, w[-1])
+    assert judged >= ZERO_SUM_HISTORIES // 5, judged
+
+
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
 def test_telemetry_times_strictly_increase(arm_file: Path, tmp_path: Path) -> None:
     """A 20 s random stream ending in a stop: no two ticks share a time stamp."""

@@ -34,6 +34,9 @@ IDS = [p.stem for p in ARMS]
 #: Histories per arm.
 HISTORIES = 6
 
+#: Zero-sum histories per arm.
+ZERO_SUM_HISTORIES = 12
+
 EPS = 1e-12
 
 
@@ -157,16 +160,18 @@ def test_a_constant_command_moves_on_a_straight_line_and_holds_the_pitch(
 
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
 def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path: Path) -> None:
-    """Random commands (pitch rates too, on a wrist arm) in whole ticks, each followed
-    by a short stop, then the same in reverse order and sign: where no limit bound on
-    the way, the tool point comes back within 1e-6 of the reach, the pitch within
-    1e-6 rad."""
+    """Random commands (pitch rates too, on a wrist arm) in whole ticks, one straight
+    after the other (each change a direct turn, with no stop between), then the same in
+    reverse order and sign: the tool point comes back within 1e-6 of the reach, the
+    pitch within 1e-6 rad — wherever no limit bound on the way. The jog rule (no going
+    back) is not such a limit: the reference turning round into a new command is not
+    going back, and the rule must never give up the exact integral."""
     rng = random.Random(f"zero-{arm_file.stem}")
     p = Planner(arm_file)
     reach = p.loop.settings.model.reach
     dt = p.cfg.dt
     p.add(Segment(0.0, 0.0, 0.1, stop=True, tag="back"))
-    for _ in range(HISTORIES):
+    for _ in range(ZERO_SUM_HISTORIES):
         segs = []
         for _ in range(rng.randint(3, 6)):
             seg = line(p.cfg, direction(rng), rng.uniform(0.05, 0.3), rng.randint(10, 40) * dt)
@@ -179,14 +184,13 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
         ]
         for seg in segs + back:
             p.add(seg)
-            p.add(Segment(0.0, 0.0, 0.3, stop=True))
         p.add(Segment(0.0, 0.0, 0.7, stop=True, tag="back"))
     ticks, spans = p.run(tmp_path)
     ends = [t1 for t0, t1, seg in spans if seg.tag == "back"]
     judged = 0
     for a, b in itertools.pairwise(ends):
         w = window(ticks, a, b)
-        if any(k["limits"] for k in w):
+        if any(key != "no_going_back" for k in w for key in k["limits"]):
             continue  # a limit bound (a joint's acceleration): the exact integral is given up
         judged += 1
         first, last = w[0], w[-1]
@@ -195,7 +199,7 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
         assert float(np.linalg.norm(xyz(last) - xyz(before))) <= 1e-6 * reach, (first, last)
         if p.wrist:
             assert abs(last["pitch"] - before["pitch"]) <= 1e-6, (before, last)
-    assert judged >= HISTORIES // 2, judged
+    assert judged >= ZERO_SUM_HISTORIES // 2, judged
 
 
 def _no_keep_out(arm_file: Path, tmp: Path) -> Path:

@@ -472,6 +472,9 @@ class JogController:
         branch = model.branch(q) or self._singular_branch(reached, q)
         reached, target, followed = self._followable(reached, branch, dt, self._banded(q))
         ctx = StepContext(model, q, self._rate, dt, p, model.jacobian_floats(q), branch)
+        for rule in extra:  # the jog rule admits the reference's own step
+            if isinstance(rule, NoGoingBack):
+                rule.follow(_sub(reached, p), target)
         limits = (*self.limits, *extra)
         problem = build(ctx, target, metric(ctx, self._rows, self._row_scale), limits)
         sol = solver.solve(problem)

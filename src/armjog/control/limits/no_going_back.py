@@ -2,10 +2,16 @@
 
 Sliding along a limit never includes moving backwards. Once the tip is not already
 moving back (as it does, braking, just after a change of command), each step's tip
-displacement has no negative component along the command direction û:
-−ûᵀ·Jₜ·Δq ≤ 0, and exactly, û·(tip(q′) − tip(q)) ≥ 0. Where the only motion left would
-go back (a joint on its stop, the elbow kept on its branch), the tip stops instead.
-Not a key of the arm file: a rule of jogging.
+displacement goes back along the command direction û no further than the reference's
+own next point p_ref does, b = max(0, −û·(p_ref − p)): the reference turning round
+into a new command under its acceleration limit (it follows the commanded point, the
+exact integral of the command) is not going back; anything a limit adds to it is.
+Exactly, −û·(tip(q′) − tip(q)) ≤ b; the row, −ûᵀ·Jₜ·Δq ≤ max(b, −ûᵀ·Jₜ·Δq*), admits
+the tick's target Δq* (the exact inverse kinematics of p_ref, whose first-order step
+differs from the exact one by the second-order term), so the rule alone never changes
+the target. Where the only motion left would go back (a joint on its stop, the elbow
+kept on its branch), the tip stops instead. Not a key of the arm file: a rule of
+jogging.
 """
 
 from __future__ import annotations
@@ -40,6 +46,15 @@ class NoGoingBack(Limit):
         # the tip's rows: a slice when they lead the task point (they do on every model)
         lead = tuple(axes) == _LEADING[: len(axes)]
         self._rows: slice | list[int] = slice(0, len(axes)) if lead else self.axes
+        #: How far back the step may go along the command, m (≥ 0): see :meth:`follow`.
+        self.allowed = 0.0
+        self._target: Sequence[float] | None = None
+
+    def follow(self, reference: Sequence[float], target: Sequence[float]) -> None:
+        """The tick's task step to the reference's next point, and its joint step
+        (the target) to it: the step may go back as far as the reference does."""
+        self.allowed = max(0.0, -dot(self.u, self._tip(reference)))
+        self._target = target
 
     def _tip(self, values: Sequence[_T]) -> Sequence[_T]:
         rows = self._rows
@@ -47,9 +62,10 @@ class NoGoingBack(Limit):
 
     def constraint(self, ctx: StepContext) -> Constraint:
         g = tuple(-dot(self.u, column) for column in zip(*self._tip(ctx.jac), strict=True))
-        return Constraint((g,), (0.0,), (self.key,))
+        h = self.allowed if self._target is None else max(self.allowed, dot(g, self._target))
+        return Constraint((g,), (h,), (self.key,))
 
     def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
         moved = [a - b for a, b in zip(self._tip(p_new), self._tip(ctx.p), strict=True)]
         back = -dot(self.u, moved)
-        return back - SLACK * ctx.model.reach
+        return back - self.allowed - SLACK * ctx.model.reach
