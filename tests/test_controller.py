@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from armjog.config import ArmConfig, default_config
-from armjog.control.controller import JogController, braking_speed
+from armjog.config import ArmConfig, default_config, load_config
+from armjog.control.controller import JogController, Tick, braking_speed
 from jog_support import BOXED, DESK, RELATIVE, InvariantChecker, config_from
 
 DESK_CFG = config_from(DESK)
@@ -254,3 +256,40 @@ def test_stop_after_a_full_speed_reversal_rests_within_the_braking_time() -> Non
         <= top / ctl.a_tip
     )  # the tip's braking is the longer
     assert moving * cfg.dt <= top / ctl.a_tip + 3 * cfg.dt, moving
+
+
+def test_stop_while_sliding_along_a_wall_brakes_from_the_tips_own_motion() -> None:
+    """Sliding along the dynamixel arm's link-angle stop, the reference's velocity runs
+    on into the wall (three times the tip's speed here). After STOP the tip brakes from
+    its own motion, at the tip's acceleration or its joints' (whichever takes longer),
+    onward: it does not wait for the reference to brake from its speed into the wall."""
+    cfg = load_config(Path(__file__).resolve().parents[1] / "examples" / "dynamixel_arm.toml")
+    names = ("alpha", "beta")
+    ctl = JogController(cfg, *[cfg.start[n] for n in names])
+    dt = cfg.dt
+
+    def hold(vx: float, vy: float, seconds: float) -> Tick:
+        for _ in range(round(seconds / dt)):
+            t = ctl.step(vx, vy, dt)
+        return t
+
+    hold(-0.116, 0.0426, 0.4)
+    hold(-0.113, 0.0489, 0.4)
+    hold(0.108, 0.0075, 0.6)
+    hold(0.0, 0.0, 1.5)
+    t = hold(0.0433, 0.1308, 0.6)  # up along the link-angle stop
+    assert t.limits == ("arm.link_angle_max_deg",), t
+    tip_speed = float(np.linalg.norm(ctl.last_step)) / dt
+    assert float(np.linalg.norm(ctl.v)) > 2.0 * tip_speed  # the reference runs on into it
+    accel = np.array([cfg.joints[n].max_accel for n in names])
+    brake_s = max(tip_speed / ctl.a_tip, float(np.max(np.abs(t.rate) / accel)))
+    motion = ctl.last_step.copy()
+    moving = 0
+    for i in range(round(1.0 / dt)):
+        before = ctl.p.copy()
+        ctl.step(0.0, 0.0, dt)
+        step = ctl.p - before
+        assert float(step @ motion) >= -1e-12 * float(np.linalg.norm(motion)), i  # onward
+        if float(np.linalg.norm(step)) > 1e-12:
+            moving = i + 1
+    assert moving * dt <= brake_s + 3 * dt, (moving, brake_s)

@@ -410,6 +410,18 @@ class JogController:
                     for i, x in zip(axes, lag, strict=True):
                         cmd[i] = self._p[i] + x * (most / dist)
             self._cmd = tuple(cmd)
+        elif self._sliding:
+            # STOP along a wall: the reference's velocity into it (kept for the slide)
+            # is nothing to brake from; it brakes from the tip's own motion, onward.
+            self._v = _div(self._last, dt)
+            cmd = list(self._p)
+            for axes, _, accel, _ in self._parts:
+                part = _pick(self._v, axes)
+                moving = _norm(part)
+                if moving > 0.0:
+                    for i, x in zip(axes, part, strict=True):
+                        cmd[i] += x * (stopping_distance(moving, accel, dt) / moving)
+            self._cmd = tuple(cmd)
         # 3. The reference: bounded acceleration, braking speed toward the point (the
         # tool point's and the pitch's each within their own).
         p = self._p
