@@ -45,6 +45,7 @@ import armjog
 from armjog import TwoLinkArm
 from armjog.core import _batch
 from armjog.core.spatial import CylindricalArm
+from machine_info import cpu_name
 
 L1, L2 = 0.2, 0.15
 
@@ -331,17 +332,8 @@ def report(title: str, samples: dict[str, list[float]], reference: str, per: int
 
 
 def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
     return (
-        f"{cpu}, {os.cpu_count()} logical CPUs; Python {platform.python_version()}, "
+        f"{cpu_name()}, {os.cpu_count()} logical CPUs; Python {platform.python_version()}, "
         f"numpy {np.__version__}, armjog {armjog.__version__}"
     )
 

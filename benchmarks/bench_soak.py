@@ -26,7 +26,6 @@ import contextlib
 import itertools
 import json
 import os
-import platform
 import re
 import subprocess
 import sys
@@ -34,6 +33,8 @@ import threading
 import time
 from pathlib import Path
 from typing import Any
+
+from machine_info import describe, load_average
 
 #: RSS samples are this far apart, s.
 SAMPLE_EVERY_S = 10.0
@@ -49,25 +50,6 @@ TURN_EVERY_S = 2.0
 MAX_GROWTH_MIB = 4.0
 MIN_STATES_PER_S = 49.5
 MAX_GAP_S = 0.1
-
-
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (
-        f"{cpu}, {os.cpu_count()} CPUs, {platform.system()} {platform.release()}, "
-        f"Python {platform.python_version()}"
-    )
-
-
-def _load() -> str:
-    return "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg()) if hasattr(os, "getloadavg") else "?"
 
 
 def rss_mib(pid: int) -> float:
@@ -157,7 +139,7 @@ def run(seconds: float) -> dict[str, Any]:
     process, url = _start_sim()
     ws_url = url.replace("http://", "ws://", 1).rstrip("/") + "/ws"
     rss: list[tuple[float, float]] = []
-    load_start = _load()
+    load_start = load_average()
     try:
         driver = _Socket(ws_url)
         deadline = time.monotonic() + 30.0
@@ -208,9 +190,9 @@ def run(seconds: float) -> dict[str, Any]:
         "rss_max_mib": max(v for _, v in rss),
         "growth_after_warm_up_mib": warm[-1][1] - warm[0][1],
         "slope_mib_per_min": _slope_mib_per_min(warm),
-        "machine": _machine(),
+        "machine": describe(),
         "load_start": load_start,
-        "load_end": _load(),
+        "load_end": load_average(),
     }
 
 
