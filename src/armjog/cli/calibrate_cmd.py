@@ -42,7 +42,7 @@ from armjog.cli.calibrate.console import Console
 from armjog.cli.calibrate.lerobot import import_lerobot, joint_roles
 from armjog.cli.calibrate.marks import JointMarks, unit_keys
 from armjog.cli.calibrate.motion import JointMotor, MoveResult
-from armjog.config import load_config, parse_config
+from armjog.config import ArmConfig, load_config, parse_config
 from armjog.errors import ArmjogError, BackendError, BackendIOError, ConfigError, MissingExtraError
 
 if sys.version_info >= (3, 11):
@@ -191,11 +191,28 @@ def render_updates(path: Path, updates: dict[str, dict[str, Any]]) -> str:
     return str(tomlkit.dumps(doc))
 
 
+def _joint_maps(config: ArmConfig, kind: str) -> dict[str, Any] | None:
+    """The joints' calibration maps that ``config`` gives backend ``kind`` (each joint whose
+    keys have no problem), or None for a backend without calibrated units."""
+    from armjog.backends import registry
+    from armjog.backends.calibration import pair_joints, read_joint_calibrations
+
+    if kind not in registry.UNITS:
+        return None
+    maps, _ = read_joint_calibrations(
+        config.joints,
+        registry.UNITS[kind],  # type: ignore[arg-type]
+        config.elbow,
+        pair=pair_joints(config),
+    )
+    return maps
+
+
 def _problems_of(text: str, source: str, kind: str) -> tuple[list[tuple[str, str]], set[str]]:
     """check-config's problems of an arm file's text for backend ``kind``, and which of
     them are jog limits reaching past a calibrated range."""
     from armjog.backends import registry
-    from armjog.backends.calibration import limit_problems, pair_joints, read_joint_calibrations
+    from armjog.backends.calibration import limit_problems
 
     try:
         config = parse_config(tomllib.loads(text), source)
@@ -204,16 +221,10 @@ def _problems_of(text: str, source: str, kind: str) -> tuple[list[tuple[str, str
     except tomllib.TOMLDecodeError as exc:
         return [("toml", str(exc))], set()
     found = registry.validate_backend(config, kind)
-    if kind not in registry.UNITS:
+    maps = _joint_maps(config, kind)
+    if maps is None:
         return found, set()
-    units = registry.UNITS[kind]
-    maps, _ = read_joint_calibrations(
-        config.joints,
-        units,  # type: ignore[arg-type]
-        config.elbow,
-        pair=pair_joints(config),
-    )
-    limits = limit_problems(maps, config.joints, units)  # type: ignore[arg-type]
+    limits = limit_problems(maps, config.joints, registry.UNITS[kind])  # type: ignore[arg-type]
     limits += registry._coupled_problems(maps, config, kind)
     return found, {key for key, _ in limits}
 
@@ -225,21 +236,16 @@ def jog_limits_to_fit(
     (which check-config would refuse), each brought in to the range: ``(joint, key,
     value in deg, what to say)``."""
     from armjog.backends import registry
-    from armjog.backends.calibration import limits_past_range, pair_joints, read_joint_calibrations
+    from armjog.backends.calibration import limits_past_range
 
-    if kind not in registry.UNITS:
-        return []
     try:
         config = parse_config(tomllib.loads(text), source)
     except (ConfigError, tomllib.TOMLDecodeError):
         return []  # new_problems names what is wrong
+    maps = _joint_maps(config, kind)
+    if maps is None:
+        return []
     units = registry.UNITS[kind]
-    maps, _ = read_joint_calibrations(
-        config.joints,
-        units,  # type: ignore[arg-type]
-        config.elbow,
-        pair=pair_joints(config),
-    )
     return [
         (
             past.joint,
