@@ -82,3 +82,31 @@ def branch_edges(
             label = f"edge of the elbow branch sin({angle}) {sign} 0"
             handles.append(plt.Line2D([], [], color=colour, lw=width, ls=style, label=label))
     return handles
+
+
+def finish_map(
+    ax: Any,
+    extent: tuple[float, float, float, float],
+    labels: tuple[str, str],
+    handles: list[Any],
+    legend: bool,
+    below: float = -0.12,
+) -> None:
+    """A workspace map's axes: ``extent`` (x0, x1, y0, y1), equal scales, the axis
+    ``labels``, and (if ``legend``) the legend of ``handles`` in two columns under it,
+    ``below`` (axes fraction) down, on grey so the light and dark lines both show."""
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    if legend:
+        ax.legend(
+            handles=handles,
+            loc="upper center",
+            bbox_to_anchor=(0.5, below),
+            ncol=2,
+            fontsize=7.5,
+            facecolor="#b0b0b0",
+            framealpha=1.0,
+        )

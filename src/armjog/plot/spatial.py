@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from armjog.config import ArmConfig
 from armjog.core.spatial import CylindricalArm
 from armjog.errors import InputError
-from armjog.plot._mpl import branch_edges, check_output, pyplot, save
+from armjog.plot._mpl import branch_edges, check_output, finish_map, pyplot, save
 
 if TYPE_CHECKING:
     from armjog.control.limits import Limit
@@ -401,21 +401,7 @@ def draw_side(
     if q is not None:
         draw_arm_plane(ax, model, q)
         handles.append(plt.Line2D([], [], color="black", lw=3, label="arm at the start pose"))
-    ax.set_xlim(u0, u1)
-    ax.set_ylim(z0, z1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("u: out from the yaw axis (m)")
-    ax.set_ylabel("z (m)")
-    if legend:
-        ax.legend(
-            handles=handles,
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.12),
-            ncol=2,
-            fontsize=7.5,
-            facecolor="#b0b0b0",
-            framealpha=1.0,
-        )
+    finish_map(ax, (u0, u1, z0, z1), ("u: out from the yaw axis (m)", "z (m)"), handles, legend)
     return image
 
 
@@ -499,22 +485,7 @@ def draw_top(
         draw_arm_top(ax, model, q)
         handles.append(plt.Line2D([], [], color="black", lw=3, label="arm at the start pose"))
     ax.plot([0], [0], "k+", ms=8, zorder=5)
-    e = top.extent
-    ax.set_xlim(e[0], e[1])
-    ax.set_ylim(e[2], e[3])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    if legend:
-        ax.legend(
-            handles=handles,
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.12),
-            ncol=2,
-            fontsize=7.5,
-            facecolor="#b0b0b0",
-            framealpha=1.0,
-        )
+    finish_map(ax, top.extent, ("x (m)", "y (m)"), handles, legend)
     return image
 
 

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from armjog.config import ArmConfig
 from armjog.control.settings import jog_settings
 from armjog.moves.reach import pose_limits
-from armjog.plot._mpl import branch_edges, check_output, pyplot, save
+from armjog.plot._mpl import branch_edges, check_output, finish_map, pyplot, save
 
 TAU = 2.0 * math.pi
 
@@ -175,21 +175,7 @@ def draw_workspace(
         draw_arm(ax, config, pose)
         handles.append(plt.Line2D([], [], color="black", lw=3, label="arm at the start pose"))
     ax.plot([0], [0], "ko", ms=6, zorder=5)
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    if legend:
-        ax.legend(
-            handles=handles,
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.13),
-            ncol=2,
-            fontsize=7.5,
-            facecolor="#b0b0b0",
-            framealpha=1.0,
-        )
+    finish_map(ax, (x0, x1, y0, y1), ("x (m)", "y (m)"), handles, legend, below=-0.13)
     return image
 
 
