@@ -92,7 +92,9 @@ def test_drive_bad_lines_are_reported_with_line_numbers_and_stop() -> None:
         ]
     )
     r = armjog("drive", "--clock", "sim", "--commands", "-", stdin=script)
-    assert r.returncode == 0
+    # the run goes on (each bad line a stop), and its exit status says input was bad
+    assert r.returncode == 1
+    assert "3 command lines were rejected" in r.stderr.splitlines()[-1]
     assert "line 2: vx must be finite" in r.stderr
     assert "line 4: not JSON" in r.stderr
     assert "line 5: unknown key(s) speed" in r.stderr
@@ -128,7 +130,8 @@ def test_drive_moves_extra_joints_and_logs_every_joint() -> None:
         "drive", "--config", config, "--backend", "sim", "--clock", "sim", "--commands", "-",
         stdin=script,
     )  # fmt: skip
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 1, r.stderr  # four lines rejected
+    assert "4 command lines were rejected" in r.stderr
     assert "line 3: joint 'gripper': 500 deg is outside joints.gripper limits [0, 90]" in r.stderr
     assert "line 4: joint 'elbow' cannot be set directly" in r.stderr
     assert "line 5: a joint line takes only t, joint and deg" in r.stderr

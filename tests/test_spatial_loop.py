@@ -164,7 +164,9 @@ def test_command_lines_take_vz_and_pitch_dps() -> None:
         parse_command('{"vx": 0, "vy": 0, "vzz": 0.1}', 7)
 
 
-def _drive(tmp_path, config: str | None, lines: list[dict]) -> tuple[list[dict], str]:
+def _drive(
+    tmp_path, config: str | None, lines: list[dict], status: int = 0
+) -> tuple[list[dict], str]:
     cmd = tmp_path / "c.jsonl"
     cmd.write_text("".join(json.dumps(x) + "\n" for x in lines))
     log = tmp_path / "log.jsonl"
@@ -177,7 +179,7 @@ def _drive(tmp_path, config: str | None, lines: list[dict]) -> tuple[list[dict],
         text=True,
         timeout=120,
     )
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == status, r.stderr  # 1: a line was rejected
     return [json.loads(x) for x in log.read_text().splitlines()], r.stderr
 
 
@@ -206,6 +208,7 @@ def test_drive_rejects_vz_on_a_planar_arm_and_its_log_keeps_its_keys(tmp_path) -
             {"t": 0.3, "vx": 0.02, "vy": 0, "vz": 0.01},
             {"t": 1.0, "stop": True},
         ],
+        status=1,
     )
     assert "rejected line 2: vz: this arm is planar" in stderr
     assert all(tuple(t) == LOG_KEYS for t in ticks)

@@ -142,13 +142,34 @@ def _parse(lines: Iterator[tuple[int, str]]) -> Iterator[TimedCommand | _Rejecte
             yield _RejectedLineError(str(exc), _line_time(text))
 
 
-def _report(exc: CommandError) -> None:
-    print(f"armjog drive: rejected {exc}; treated as stop", file=sys.stderr)
+class _Rejections:
+    """Counts the command lines rejected (each said on stderr as it happens, and treated
+    as stop): a run with any ends with exit status 1 and says how many."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self, exc: CommandError) -> None:
+        self.count += 1
+        print(f"armjog drive: rejected {exc}; treated as stop", file=sys.stderr)
+
+    def status(self) -> int:
+        """The exit status: 0, or 1 (with a line saying why) if any line was rejected."""
+        if not self.count:
+            return 0
+        lines = "line was" if self.count == 1 else "lines were"
+        print(
+            f"armjog drive: {self.count} command {lines} rejected (each one a stop, see "
+            "above); exit status 1",
+            file=sys.stderr,
+        )
+        return 1
 
 
 def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
     clock = SimClock(config.rate_hz)
     loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
+    report = _Rejections()
     writer = _Writer(out, config)
     loop.add_listener(writer)
     loop.connect()
@@ -163,7 +184,7 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
             continue
         if isinstance(item, TimedCommand) and item.t is not None:
             if item.t < last_t:
-                _report(
+                report(
                     CommandError(
                         f"line {item.line}: t = {item.t} goes back in time (after {last_t})"
                     )
@@ -178,10 +199,10 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
         if writer.broken:
             break
         if isinstance(item, CommandError):
-            _report(item)
+            report(item)
             loop.reject(str(item), source="commands", at=t)
         else:
-            _apply(loop, item, hold=True, at=t)
+            _apply(loop, item, report, hold=True, at=t)
     # Then until the arm is at rest (a last command that keeps moving is stopped).
     tip_commands = [item for _, item in timeline if not _is_joint(item)]
     if not loop.at_rest() and tip_commands and not _is_stop(tip_commands[-1]):
@@ -195,7 +216,7 @@ def _run_sim(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) ->
             break
     progress.done()
     loop.shutdown()
-    return 0
+    return report.status()
 
 
 def _is_stop(item: TimedCommand | CommandError) -> bool:
@@ -206,7 +227,13 @@ def _is_joint(item: TimedCommand | CommandError) -> bool:
     return isinstance(item, TimedCommand) and item.joint is not None
 
 
-def _apply(loop: JogLoop, item: TimedCommand, hold: bool, at: float | None = None) -> None:
+def _apply(
+    loop: JogLoop,
+    item: TimedCommand,
+    report: _Rejections,
+    hold: bool,
+    at: float | None = None,
+) -> None:
     """Give the loop one parsed line: a jog, a stop, or a joint's new angle (a bad one,
     e.g. outside that joint's limits, is reported and treated as stop)."""
     if item.joint is None:
@@ -218,13 +245,13 @@ def _apply(loop: JogLoop, item: TimedCommand, hold: bool, at: float | None = Non
                     item.vx, item.vy, item.vz, item.pitch_dps, source="commands", hold=hold, at=at
                 )
             except CommandError as exc:  # an axis the arm lacks: counted as rejected = stop
-                _report(CommandError(f"line {item.line}: {exc}"))
+                report(CommandError(f"line {item.line}: {exc}"))
         return
     try:
         loop.set_joint(item.joint, item.angle_rad)
     except CommandError as exc:
         error = CommandError(f"line {item.line}: {exc}")
-        _report(error)
+        report(error)
         loop.reject(str(error), source="commands", at=at)
 
 
@@ -260,6 +287,7 @@ class _Progress:
 def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -> int:
     clock = RateLimiter(config.rate_hz)
     loop = JogLoop(config, open_backend(config, clock, args.backend), clock)
+    report = _Rejections()
     writer = _Writer(out, config)
     loop.add_listener(writer)
     loop.connect()
@@ -273,10 +301,10 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
                 if delay > 0 and finished.wait(delay):
                     return
             if isinstance(item, _RejectedLineError):
-                _report(item)
+                report(item)
                 loop.reject(str(item), source="commands")
                 continue
-            _apply(loop, item, hold=item.t is not None)
+            _apply(loop, item, report, hold=item.t is not None)
         loop.stop(source="end of commands")
         finished.set()
 
@@ -300,4 +328,4 @@ def _run_real(config: Any, args: argparse.Namespace, lines: Any, out: IO[str]) -
             loop.tick()
     finally:
         loop.shutdown()
-    return 0
+    return report.status()
