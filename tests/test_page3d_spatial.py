@@ -310,6 +310,28 @@ def test_a_typed_target_with_z_and_a_step_go_where_they_say(
     assert math.dist(tool(server), (start["x"], start["y"], start["z"])) < 2e-4
 
 
+def test_a_typed_target_out_of_reach_is_refused_in_the_arms_own_words(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    """High above the shoulder: the card says how far the nearest reachable point is and
+    where, in millimetres (the server answered 500 to a spatial target it refused)."""
+    p = open_page(browser, pages, server)
+    open_3d(p)
+    wait_at_rest(server)
+    p.click("#tab-jog")
+    for field, value in zip(("#typed-x", "#typed-y", "#typed-z"), (100, 50, 600), strict=True):
+        p.fill(field, str(value))
+    p.click("#typed-preview")
+    p.wait_for_function(
+        "() => /too far from the shoulder/.test(document.querySelector('#target-text').textContent)"
+    )
+    text = p.text_content("#target-text") or ""
+    assert re.search(
+        r"nearest point the tip reaches is \d+ mm away, at \(-?\d+, -?\d+, \d+\) mm", text
+    ), text
+    assert p.is_disabled("#target-go")
+
+
 def test_the_example_program_of_a_spatial_arm_is_in_space_and_checks(
     browser: Any, server: BackgroundServer, pages: list[BrowserPage]
 ) -> None:

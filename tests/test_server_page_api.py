@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 from websockets.sync.client import connect
 
@@ -126,22 +127,22 @@ def test_home_previews_then_goes_to_the_start_pose() -> None:
 
 def test_a_refused_target_names_the_limit_that_keeps_the_tip_from_it() -> None:
     desk = default_config()
-    far = refusal(desk, 0.3, 0.25)
+    far = refusal(desk, (0.3, 0.25))
     assert far["limit"] == "reach" and far["side"] == "max"
     assert far["bound_m"] == pytest.approx(0.35) and far["distance_m"] == pytest.approx(
         0.3905, 1e-3
     )
-    near = refusal(desk, 0.01, 0.01)
+    near = refusal(desk, (0.01, 0.01))
     assert near["limit"] == "reach" and near["side"] == "min"
-    assert refusal(desk, 0.2, -0.02)["limit"] == "workspace.floor_m"
-    joint = refusal(desk, -0.2, 0.0)
+    assert refusal(desk, (0.2, -0.02))["limit"] == "workspace.floor_m"
+    joint = refusal(desk, (-0.2, 0.0))
     assert joint["limit"] == "joints.beta.max_deg"
     assert joint["would_deg"] == pytest.approx(247.98, abs=0.01) and joint[
         "bound_deg"
     ] == pytest.approx(210)
     serial = arm(SERIAL_ARM)
     assert serial.box is not None
-    assert refusal(serial, serial.box.x_max + 0.01, 0.1)["limit"] in ("workspace.box", "reach")
+    assert refusal(serial, (serial.box.x_max + 0.01, 0.1))["limit"] in ("workspace.box", "reach")
     with running_server() as server:
         answer = httpx.post(
             server.base + "/api/target/preview", json={"x": 0.3, "y": 0.25}, timeout=TIMEOUT_S
@@ -157,19 +158,53 @@ def test_a_tabs_name_is_in_its_label() -> None:
 
 
 def test_every_example_arm_gets_a_refusal_for_any_point_without_raising() -> None:
+    """On every example arm, planar and spatial, a grid of points each gets an answer
+    that names a limit the page has words for (or says the way there is blocked), and
+    the spatial arms' reach refusals name the nearest point the tip reaches."""
     examples = Path(__file__).resolve().parents[1] / "examples"
     known = re.compile(
-        r"reach|workspace\.floor_m|workspace\.box|joints\.\w+\.(min|max)_deg"
-        r"|arm\.link_angle_(min|max)_deg"
+        r"reach|workspace\.floor_m|workspace\.box|workspace\.keep_out_radius_m"
+        r"|joints\.\w+\.(min|max)_deg|arm\.link_angle_(min|max)_deg"
     )
     for path in sorted(examples.glob("*.toml")):
         if path.name.endswith(".program.toml"):
             continue
         config = load_config(path)
-        if config.kind != "planar":  # the page and its refusals drive planar arms so far
-            continue
+        spatial = config.spatial is not None
+        model = config.spatial_model
+        heights = (-0.05, 0.02, 0.1, 0.25, 0.5) if spatial else (None,)
         for x in (-0.5, -0.2, -0.05, 0.0, 0.03, 0.15, 0.3, 0.5):
             for y in (-0.2, -0.01, 0.0, 0.05, 0.2, 0.4):
-                out = refusal(config, x, y, "")
-                assert out["limit"] is None or known.fullmatch(out["limit"]), (path.name, out)
-                assert out.get("on_the_way") or out["limit"], (path.name, x, y, out)
+                for z in heights:
+                    point = (x, y) if z is None else (x, y, z)
+                    out = refusal(config, point, "", 0.0)
+                    assert out["limit"] is None or known.fullmatch(out["limit"]), (path, out)
+                    assert out.get("on_the_way") or out["limit"], (path.name, point, out)
+                    if out["limit"] == "reach" and model is not None:
+                        # the nearest point is reachable, and no nearer than the gap
+                        near = np.array([*out["nearest_m"], 0.0][: len(model.task_names)])
+                        assert np.allclose(model.project_reach(near), near, atol=1e-9)
+                        gap = float(np.linalg.norm(near[:3] - np.array(point)))
+                        assert gap == pytest.approx(out["gap_m"], abs=1e-9)
+
+
+def test_a_spatial_arms_refused_target_is_answered_in_its_own_geometry() -> None:
+    """A target the SO-101 cannot reach gets a refusal on its own model (the server
+    took the planar pair's x and y and failed with a server error on a spatial arm)."""
+    config = load_config(Path(__file__).resolve().parents[1] / "examples" / "so101_feetech.toml")
+    with running_server(config=config) as server:
+        cases = [
+            ({"x": 0.1, "y": 0.05, "z": 0.6}, "reach"),  # high above the shoulder's reach
+            ({"x": 0.2, "y": 0.0, "z": 0.005}, "workspace.floor_m"),
+            ({"x": 0.15, "y": 0.1, "z": 0.15}, "joints.shoulder_lift.max_deg"),
+        ]
+        for target, limit in cases:
+            r = httpx.post(server.base + "/api/target/preview", json=target, timeout=TIMEOUT_S)
+            assert r.status_code == 200, (target, r.status_code, r.text)
+            answer = r.json()
+            assert not answer["ok"] and answer["refusal"]["limit"] == limit, (target, answer)
+        far = httpx.post(
+            server.base + "/api/target/preview", json=cases[0][0], timeout=TIMEOUT_S
+        ).json()["refusal"]
+        assert far["side"] == "max" and far["from"] == "shoulder"
+        assert far["gap_m"] == pytest.approx(0.236, abs=0.002)

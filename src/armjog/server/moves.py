@@ -485,6 +485,19 @@ class Moves:
     def _tip(self) -> Point:
         return self._tip_of(self._pose())
 
+    def _refusal(
+        self, point: Point, error: str, pitch_deg: float | None = None, pose: Any = None
+    ) -> dict[str, Any]:
+        """Why the tip cannot go to ``point`` (:func:`refusal`), a wrist arm's tool at
+        ``pitch_deg`` or else at the pitch of ``pose`` (default: the arm's now), which a
+        move holds."""
+        planner = self._planner_()
+        pitch = None if pitch_deg is None else math.radians(pitch_deg)
+        if pitch is None and planner.pitch_axis is not None:
+            task = planner.model.forward(pose_vector(planner, pose or self._pose()))
+            pitch = float(task[planner.pitch_axis])
+        return refusal(self.config, point, error, pitch)
+
     async def preview_target(self, request: schema.TargetRequest) -> dict[str, Any]:
         """The move to the target from where the arm is: ``preview_target``'s answer,
         with ``start`` (the tip now, m)."""
@@ -494,7 +507,7 @@ class Moves:
         point = (x, y) if z is None else (x, y, z)
         why = outside(self.config, point)
         if why is not None:
-            refused = refusal(self.config, x, y, why)
+            refused = self._refusal(point, why, pitch)
             out = {"ok": False, "error": why, "where": "target", "refusal": refused}
             return {**out, "start": start}
         pose = self._pose()
@@ -504,7 +517,7 @@ class Moves:
             )
         )
         if not out["ok"]:
-            out["refusal"] = refusal(self.config, x, y, str(out["error"]))
+            out["refusal"] = self._refusal(point, str(out["error"]), pitch)
         return {**out, "start": start}
 
     # ------------------------------------------------------------------ home
@@ -535,7 +548,7 @@ class Moves:
         try:
             plan = await self._in_thread(lambda: self._home_plan(pose, request.speed_mps))
         except PathError as exc:
-            refused = refusal(self.config, home[0], home[1], str(exc))
+            refused = self._refusal(home, str(exc), pose=dict(self.config.start))
             return {"ok": False, "error": str(exc), "start": start, "refusal": refused}
         return {
             "ok": True,
@@ -676,7 +689,8 @@ class Moves:
         point = (x, y) if z is None else (x, y, z)
         why = outside(self.config, point)
         if why is not None:
-            raise MoveRequestError(422, "unreachable", why, refused=refusal(self.config, x, y, why))
+            refused = self._refusal(point, why, pitch)
+            raise MoveRequestError(422, "unreachable", why, refused=refused)
         at = ", ".join(f"{v * 1000:.0f}" for v in point)
         try:
             move = await self._start(
@@ -687,7 +701,7 @@ class Moves:
                 1,
             )
         except PathError as exc:
-            refused = refusal(self.config, x, y, str(exc))
+            refused = self._refusal(point, str(exc), pitch)
             raise MoveRequestError(422, "unreachable", str(exc), refused=refused) from None
         move.target = list(point)
         return move

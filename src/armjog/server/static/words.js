@@ -80,6 +80,12 @@ export function refusalText(refusal, arm) {
     const what = limit ? limitText(limit, arm) : "a limit";
     return `the point is allowed, but the straight way there is blocked (${what}); try a point in between`;
   }
+  if (limit === "reach" && refusal.from === "shoulder") {
+    // a spatial arm: its reach is about the shoulder, swept round the base
+    const at = (refusal.nearest_m || []).map((v) => Math.round(v * 1000)).join(", ");
+    const where = refusal.side === "max" ? "too far from the shoulder" : "too close to the shoulder";
+    return `${where}: the nearest point the tip reaches is ${mm(refusal.gap_m)} away, at (${at}) mm`;
+  }
   if (limit === "reach" && refusal.side === "max") {
     return `too far: the arm reaches ${mm(refusal.bound_m)} from its base (this point: ${mm(refusal.distance_m)})`;
   }
@@ -89,7 +95,8 @@ export function refusalText(refusal, arm) {
   if (limit === "workspace.floor_m") return `below the floor: the tip stays above ${mm(refusal.bound_m)}`;
   if (limit === "workspace.box" && refusal.box) {
     const b = refusal.box;
-    return `outside the allowed box (x ${mm(b.x_min_m)} to ${mm(b.x_max_m)}, y ${mm(b.y_min_m)} to ${mm(b.y_max_m)})`;
+    const z = b.z_min_m == null ? "" : `, z ${mm(b.z_min_m)} to ${mm(b.z_max_m)}`;
+    return `outside the allowed box (x ${mm(b.x_min_m)} to ${mm(b.x_max_m)}, y ${mm(b.y_min_m)} to ${mm(b.y_max_m)}${z})`;
   }
   const joint = /^joints\.(\w+)\.(min|max)_deg$/.exec(limit || "");
   if (joint) {
