@@ -455,16 +455,19 @@ class CylindricalArm:
         up = -1.0 if c > 1e-9 else 1.0 if c < -1e-9 else (1.0 if math.sin(ang) > 0 else -1.0)
         return up if preference == "up" else -up
 
-    def inverse(self, p: Any, branch: float, near: Any) -> NDArray[np.float64]:
+    def inverse(
+        self, p: Any, branch: float, near: Any, side: float | None = None
+    ) -> NDArray[np.float64]:
         """The joint angles that put the tool at p, on elbow branch ``branch`` (±1; 0 is
         taken as −1): ψ, α and β each within π of ``near``'s; the wrist angle θ is the
         one whose pitch is p's own φ (not reduced mod 2π), so forward(q) = p.
 
         The tool point is reached from the side of the yaw axis ``near`` is on (u ≥ 0
-        in front, u < 0 over the axis), or from the other side if only that one reaches.
+        in front, u < 0 over the axis), or from the other side if only that one reaches;
+        with ``side`` (+1 in front, −1 over the axis) from that side only.
 
         Raises:
-            InputError: if p cannot be reached from either side.
+            InputError: if p cannot be reached from either side (from ``side``).
         """
         x, y, z, phi = self._task(p)
         qn = self._q(near).reshape(-1)
@@ -481,18 +484,21 @@ class CylindricalArm:
                 "p",
             )
         u_abs = math.sqrt(max(excess, 0.0))
-        near_u = float(self.radial(qn))
-        sides = (1.0, -1.0) if near_u >= 0.0 else (-1.0, 1.0)
+        sides: tuple[float, ...]
+        if side is None:
+            sides = (1.0, -1.0) if float(self.radial(qn)) >= 0.0 else (-1.0, 1.0)
+        else:
+            sides = (-1.0,) if side < 0.0 else (1.0,)
         sign = -1.0 if branch == 0 else math.copysign(1.0, branch)
         error: InputError | None = None
-        for side in sides:
-            wu, wz = self._pair_target(side * u_abs, z, phi)
+        for s_ in sides:
+            wu, wz = self._pair_target(s_ * u_abs, z, phi)
             try:
                 a, b = self.pair.inverse(wu, wz, sign)
             except InputError as e:
                 error = error or e
                 continue
-            psi = theta - math.atan2(d, side * u_abs)  # (x, y) = R(ψ)·(u, d)
+            psi = theta - math.atan2(d, s_ * u_abs)  # (x, y) = R(ψ)·(u, d)
             a = _unwrap(a, float(qn[1]))
             b = _unwrap(b, float(qn[2]))
             q = [_unwrap(psi, float(qn[0])), a, b]
@@ -507,6 +513,76 @@ class CylindricalArm:
             " of the shoulder axis",
             "p",
         )
+
+    def inverse_many(
+        self, p: NDArray[np.float64], branch: float, side: Any = None
+    ) -> NDArray[np.float64]:
+        """:meth:`inverse` of many task points at once, p of shape (n, task): the joint
+        angles per row on elbow branch ``branch`` (0 taken as −1), not unwrapped (ψ and
+        α within 2π of 0, β and θ as the arm's convention makes them of those); a row
+        of NaN where p cannot be reached.
+
+        The tool point is reached from in front of the yaw axis (u ≥ 0) where it can
+        be, else from over it (as :meth:`inverse` with a ``near`` in front); with
+        ``side`` (+1 in front, −1 over the axis; one value, or one per row) from that
+        side only. A point on the yaw axis itself takes ψ = atan2(d, 1) (d the lateral
+        offset), as :meth:`inverse` with ``near``'s ψ = 0.
+        """
+        pa = np.asarray(p, dtype=np.float64)
+        m = len(self.task_names)
+        if pa.ndim != 2 or pa.shape[1] != m:
+            raise InputError(
+                f"p must have shape (n, {m}) (rows of {self.task_names}), got {pa.shape}", "p"
+            )
+        x, y, z = pa[:, 0], pa[:, 1], pa[:, 2]
+        phi = pa[:, 3] if m == 4 else np.zeros(len(pa))
+        d = self.tool_lateral
+        r = np.hypot(x, y)
+        theta = np.where(r > 0.0, np.arctan2(y, x), math.atan2(d, 1.0))
+        excess = (r - d) * (r + d)
+        off_axis = excess >= -1e-12 * np.maximum(r * r, 1e-300)
+        u_abs = np.sqrt(np.maximum(excess, 0.0))
+        tu, tz = self._tool_offset(phi)
+        cu = self.shoulder_radial + tu
+        wz = z - self.shoulder_height - tz
+        sign = -1.0 if branch == 0 else math.copysign(1.0, branch)
+        l1, l2 = self.l1, self.l2
+        unit = max(l1, l2)  # as TwoLinkArm.inverse: in units of the longer link
+        a_, b_ = l1 / unit, l2 / unit
+        zs = wz / unit
+
+        F = NDArray[np.float64]
+
+        def solve(s: F) -> tuple[NDArray[np.bool_], F, F, F]:
+            wu = s * u_abs - cu
+            xs = wu / unit
+            cos_d = (xs * xs + zs * zs - a_ * a_ - b_ * b_) / (2.0 * a_ * b_)
+            ok = off_axis & (np.abs(cos_d) <= 1.0 + 1e-12)
+            dd = sign * np.arccos(np.clip(cos_d, -1.0, 1.0))
+            alpha = np.arctan2(wz, wu) - np.arctan2(l2 * np.sin(dd), l1 + l2 * np.cos(dd))
+            psi = theta - np.arctan2(d, s * u_abs)
+            return ok, psi, alpha, alpha + dd
+
+        if side is None:
+            ok, psi, alpha, beta_abs = solve(np.ones(len(pa)))
+            ok_back, psi_back, alpha_back, beta_back = solve(np.full(len(pa), -1.0))
+            use = ~ok & ok_back
+            ok = ok | use
+            psi = np.where(use, psi_back, psi)
+            alpha = np.where(use, alpha_back, alpha)
+            beta_abs = np.where(use, beta_back, beta_abs)
+        else:
+            s = np.where(
+                np.broadcast_to(np.asarray(side, dtype=np.float64), (len(pa),)) < 0.0, -1.0, 1.0
+            )
+            ok, psi, alpha, beta_abs = solve(s)
+        beta = self.pair.from_absolute(alpha, beta_abs)
+        cols = [psi, alpha, beta]
+        if self.has_wrist:
+            cols.append(self.wrist_from_pitch(alpha, beta, phi))
+        q = np.stack(cols, axis=-1)
+        q[~ok] = np.nan
+        return q
 
     def project_reach(self, p: Any) -> NDArray[np.float64]:
         """A nearest point of the reachable set, the pitch held: the pair's annulus about

@@ -27,8 +27,10 @@ def pose_limits(settings: JogSettings) -> list[Limit]:
     return [lim for lim in settings.limits if type(lim).excess is not Limit.excess]
 
 
-def allowed(settings: JogSettings, p: Any) -> bool:
-    """Whether the arm may be at the task point ``p`` on some elbow branch."""
+def allowed(settings: JogSettings, p: Any, side: float | None = None) -> bool:
+    """Whether the arm may be at the task point ``p`` on some elbow branch; a
+    cylindrical arm reaches it from the side of the yaw axis its inverse picks, or
+    with ``side`` (+1 in front of the axis, −1 over it) from that side only."""
     model = settings.model
     point = np.asarray(p, dtype=float)
     if float(np.max(np.abs(model.project_reach(point) - point))) > 1e-9 * model.reach:
@@ -40,7 +42,10 @@ def allowed(settings: JogSettings, p: Any) -> bool:
     limits = pose_limits(settings)
     for branch in (1.0, -1.0):
         try:
-            q = model.inverse(point, branch, near)
+            if side is None:
+                q = model.inverse(point, branch, near)
+            else:
+                q = model.inverse(point, branch, near, side)  # type: ignore[call-arg]
         except InputError:
             continue
         if ranges is not None:
@@ -56,20 +61,28 @@ def allowed(settings: JogSettings, p: Any) -> bool:
     return False
 
 
-def allowed_many(settings: JogSettings, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+def allowed_many(
+    settings: JogSettings, points: NDArray[np.float64], side: Any = None
+) -> NDArray[np.bool_]:
     """:func:`allowed` for many task points (n, task) at once, for a model with a
-    vectorised inverse (``inverse_many``)."""
+    vectorised inverse (``inverse_many``); ``side`` (a cylindrical arm's: one value or
+    one per point) as :func:`allowed`'s. Where the inverse's own side is used, it is the
+    one a ``near`` in front of the yaw axis picks."""
     model = settings.model
     ranges = next((lim for lim in settings.limits if isinstance(lim, JointPosition)), None)
     limits = pose_limits(settings)
     out = np.zeros(len(points), dtype=bool)
     for branch in (1.0, -1.0):
-        q = model.inverse_many(points, branch)  # type: ignore[attr-defined]
+        if side is None:
+            q = model.inverse_many(points, branch)  # type: ignore[attr-defined]
+        else:
+            q = model.inverse_many(points, branch, side)  # type: ignore[attr-defined]
         ok = np.isfinite(q).all(axis=1)
         q = np.where(ok[:, None], q, 0.0)
         if ranges is not None:  # shift by whole turns into the range where that fits
             shifted = q + _TAU * np.ceil((ranges.lo - q) / _TAU - 1e-12)
-            fits = (q < ranges.lo) & (shifted <= ranges.hi + 1e-12)
+            inside = (ranges.lo <= q) & (q <= ranges.hi)
+            fits = ~inside & (shifted <= ranges.hi + 1e-12)
             q = np.where(fits, shifted, q)
         for lim in limits:  # where the inverse reached it, the pose's task point is p
             ok &= lim.excess_many(model, q, points) <= TOL

@@ -114,10 +114,10 @@ class ArmServer:
     async def start(self) -> None:
         # The worker process starts beside the server; a program request waits for it.
         threading.Thread(target=self._start_worker, name="armjog-worker-start", daemon=True).start()
-        # The flat drawing's picture of a planar arm's workspace; the 3D view of a
-        # spatial arm draws its floor, box and keep-out from the arm itself.
-        if self.loop.config.kind == "planar":
-            self.picture = await asyncio.to_thread(workspace_picture, self.loop.config)
+        # The picture of the workspace: the flat drawing's region of a planar arm, the
+        # region in a spatial arm's plane (the 3D view draws its floor, box and
+        # keep-out from the arm itself).
+        self.picture = await asyncio.to_thread(workspace_picture, self.loop.config)
         self.loop.start()
         self._broadcaster = asyncio.create_task(self._broadcast(), name="armjog-broadcast")
 

@@ -8,10 +8,17 @@ kinematics gives (each angle shifted by whole turns into its joint's range where
 fits) is within every limit (:meth:`~armjog.control.limits.Limit.excess` ≤ 0).
 
 The reachable region is sampled on a grid — over the bounding box of the reach, the
-floor and the box for a planar arm (x, y); in the arm's vertical plane at the start
-pose's yaw and pitch (u, the distance out from the yaw axis, and z) for a cylindrical
-one — and goes to the client as a bitmask (row-major from the bottom row, bit 7 of each
-byte first), base64-encoded.
+floor and the box for a planar arm (x, y); in the arm's own vertical plane at the start
+pose's yaw and pitch for a cylindrical one (u, the signed distance out from the yaw
+axis, and z: the tool point at R(ψ)·(u, d) + z, d its lateral offset) — and goes to
+the client as a bitmask (row-major from the bottom row, bit 7 of each byte first),
+base64-encoded.
+
+A cylindrical arm's plane region is where the tool point may be with the base's yaw
+held (u ≥ 0 in front of the yaw axis, u < 0 reaching over it), within every limit but
+the box: each of those is the same about the yaw axis, so the region is the same plane
+region at any yaw the arm turns to (the page turns it with the arm). The box does not
+turn with the arm: the page draws it on its own.
 
 Near-singular poses are where the manipulability |sin d| (d the pair's link angle) is
 below the singular band b. r² = ℓ1² + ℓ2² + 2ℓ1ℓ2 cos d for the pair's end at r from the
@@ -23,13 +30,15 @@ from __future__ import annotations
 
 import base64
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from armjog.config import ArmConfig
-from armjog.control.settings import jog_settings
-from armjog.moves.reach import allowed, allowed_many
+from armjog.control.limits import Box
+from armjog.control.settings import JogSettings, jog_settings
+from armjog.moves.reach import allowed, allowed_many  # noqa: F401 (allowed: re-exported)
 
 #: Cells along the longer side of the grid (a planar arm's; a spatial arm's plane has
 #: :data:`PLANE_CELLS`).
@@ -56,14 +65,14 @@ def _tool_extent(config: ArmConfig) -> float:
     return math.hypot(g.tool_radial, g.tool_height) + abs(g.tool_lateral)
 
 
-def region_bounds(config: ArmConfig) -> tuple[float, ...]:
+def region_bounds(config: ArmConfig, with_box: bool = True) -> tuple[float, ...]:
     """The tip's bounding box, m: (x_min, x_max, y_min, y_max) for a planar arm — the
     reach square cut by the floor and the box — and (x_min, x_max, y_min, y_max, z_min,
     z_max) for a spatial one (the reach about the shoulder, swept round the yaw axis,
-    with the tool's extent, cut by the floor and the box)."""
+    with the tool's extent, cut by the floor and, ``with_box``, the box)."""
     reach = config.l1 + config.l2
     g = config.spatial
-    box = config.box
+    box = config.box if with_box or g is None else None
     if g is None:
         x0, x1, y0, y1 = -reach, reach, -reach, reach
         if config.floor is not None:
@@ -99,67 +108,81 @@ def _bits(mask: list[bool]) -> str:
     return base64.b64encode(bytes(bits)).decode("ascii")
 
 
+def plane_settings(config: ArmConfig) -> JogSettings:
+    """The limits a cylindrical arm's plane region is checked against: the arm's own,
+    but the box (see the module)."""
+    settings = jog_settings(config)
+    return replace(settings, limits=tuple(x for x in settings.limits if not isinstance(x, Box)))
+
+
 def reachable_grid(config: ArmConfig, cells: int | None = None) -> dict[str, Any]:
     """The reachable region as a bitmask grid, for JSON.
 
     Returns:
         ``{"x_min", "y_min", "cell" (m), "cols", "rows", "bits" (base64)}``; for a
-        spatial arm the grid's axes are u (out from the yaw axis, along the start
-        pose's yaw) and z, and ``"axes": ["u", "z"]``, ``"yaw"`` (rad) and ``"pitch"``
-        (rad, with a wrist) say the plane and the pitch it holds.
+        spatial arm the grid's axes are u (signed, out from the yaw axis in the arm's
+        plane) and z, with ``"axes": ["u", "z"]``, ``"yaw"`` (rad: the start pose's yaw
+        joint, the plane sampled), ``"lateral"`` (m: the tool point's offset d from the
+        plane through the yaw axis) and ``"pitch"`` (rad, with a wrist: the pitch held).
     """
-    settings = jog_settings(config)
-    model = settings.model
+    model = jog_settings(config).model
     if config.spatial is None:
+        settings = jog_settings(config)
         x0, x1, y0, y1 = region_bounds(config)
         n = cells or GRID_CELLS
-        extra: dict[str, Any] = {}
-
-        def task(u: float, v: float) -> np.ndarray:
-            return np.array((u, v))
-
     else:
-        b = region_bounds(config)
+        settings = plane_settings(config)
+        b = region_bounds(config, with_box=False)
         r = max(abs(b[0]), abs(b[1]), abs(b[2]), abs(b[3]))
         x0, x1, y0, y1 = -r, r, b[4], b[5]
         n = cells or PLANE_CELLS
-        q0 = np.array([config.start.get(name, 0.0) for name in model.joint_names])
-        p0 = model.forward(q0)
-        yaw = float(q0[0]) if len(q0) else 0.0
-        yaw = math.atan2(float(p0[1]), float(p0[0])) if math.hypot(p0[0], p0[1]) > 0 else yaw
-        pitch = float(p0[3]) if len(p0) > 3 else None
-        c, s = math.cos(yaw), math.sin(yaw)
-        extra = {"axes": ["u", "z"], "yaw": yaw}
-        if pitch is not None:
-            extra["pitch"] = pitch
-
-        def task(u: float, v: float) -> np.ndarray:
-            return np.array((u * c, u * s, v) + (() if pitch is None else (pitch,)))
-
     cell = max(x1 - x0, y1 - y0) / n
     cols = max(1, math.ceil((x1 - x0) / cell - 1e-9))
     rows = max(1, math.ceil((y1 - y0) / cell - 1e-9))
-    many = getattr(model, "inverse_many", None)
-    if many is not None and config.spatial is None:
-        gx, gy = np.meshgrid(
-            x0 + (np.arange(cols) + 0.5) * cell, y0 + (np.arange(rows) + 0.5) * cell
-        )
-        mask = allowed_many(settings, np.stack((gx.ravel(), gy.ravel()), axis=-1)).tolist()
+    gu, gv = np.meshgrid(x0 + (np.arange(cols) + 0.5) * cell, y0 + (np.arange(rows) + 0.5) * cell)
+    u, v = gu.ravel(), gv.ravel()
+    extra: dict[str, Any] = {}
+    if config.spatial is None:
+        mask = allowed_many(settings, np.stack((u, v), axis=-1))
     else:
-        mask = [
-            allowed(settings, task(x0 + (i + 0.5) * cell, y0 + (j + 0.5) * cell))
-            for j in range(rows)
-            for i in range(cols)
-        ]
+        points, side, extra = _plane_points(config, model, u, v)
+        mask = allowed_many(settings, points, side)
     return {
         "x_min": x0,
         "y_min": y0,
         "cell": cell,
         "cols": cols,
         "rows": rows,
-        "bits": _bits(mask),
+        "bits": _bits(mask.tolist()),
         **extra,
     }
+
+
+def _plane_points(
+    config: ArmConfig, model: Any, u: np.ndarray, z: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """The task points of plane points (u, z) at the start pose's yaw and pitch, the
+    side of the yaw axis each is reached from, and the grid's words on the plane."""
+    q0 = np.array([config.start.get(name, 0.0) for name in model.joint_names])
+    yaw = float(q0[0])
+    d = model.tool_lateral
+    c, s = math.cos(yaw), math.sin(yaw)
+    cols = [u * c - d * s, u * s + d * c, z]
+    extra: dict[str, Any] = {"axes": ["u", "z"], "yaw": yaw, "lateral": d}
+    if model.has_wrist:
+        pitch = float(model.forward(q0)[3])
+        cols.append(np.full(len(u), pitch))
+        extra["pitch"] = pitch
+    return np.stack(cols, axis=-1), np.where(u < 0.0, -1.0, 1.0), extra
+
+
+def plane_point(grid: dict[str, Any], u: float, z: float, yaw: float | None = None) -> np.ndarray:
+    """The task point of a spatial grid's plane point (u, z), at the grid's yaw (or
+    ``yaw``) and pitch."""
+    psi = grid["yaw"] if yaw is None else yaw
+    c, s, d = math.cos(psi), math.sin(psi), grid["lateral"]
+    p = (u * c - d * s, u * s + d * c, z)
+    return np.array(p + ((grid["pitch"],) if "pitch" in grid else ()))
 
 
 def workspace_picture(config: ArmConfig) -> dict[str, Any]:

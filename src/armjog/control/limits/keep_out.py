@@ -45,6 +45,9 @@ class KeepOut(Limit):
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.radius - math.hypot(float(p[0]), float(p[1]))
 
+    def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
+        return self.radius - np.hypot(p[:, 0], p[:, 1])
+
     def approach_caps(
         self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
     ) -> Array:

@@ -1,0 +1,68 @@
+"""The reachable region of each spatial example arm's plane, measured side by side in one
+run: the page's vectorised grid (``reachable_grid``: ``allowed_many`` through
+``CylindricalArm.inverse_many``) against the per-point check (``allowed`` on each cell's
+centre, the scalar inverse), at the page's resolution (``PLANE_CELLS``).
+
+    python benchmarks/bench_region.py [--rounds 3]
+
+Rounds are interleaved (vectorised, per point, vectorised, …); the report gives the best
+round of each, their ratio, and that both give the same cells.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from armjog.config import load_config
+from armjog.moves.reach import allowed
+from armjog.server.region import plane_point, plane_settings, reachable_grid
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SPATIAL = ("so101_feetech.toml", "mearm_pca9685.toml", "pincherx100_dynamixel.toml")
+
+
+def per_point(config, grid) -> list[bool]:  # type: ignore[no-untyped-def]
+    settings = plane_settings(config)
+    out = []
+    for j in range(grid["rows"]):
+        for i in range(grid["cols"]):
+            u = grid["x_min"] + (i + 0.5) * grid["cell"]
+            z = grid["y_min"] + (j + 0.5) * grid["cell"]
+            out.append(allowed(settings, plane_point(grid, u, z), -1.0 if u < 0.0 else 1.0))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
+    for name in SPATIAL:
+        config = load_config(EXAMPLES / name)
+        fast, slow = [], []
+        grid = reachable_grid(config)
+        cells = grid["cols"] * grid["rows"]
+        for _ in range(args.rounds):
+            t = time.perf_counter()
+            grid = reachable_grid(config)
+            fast.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            mask = per_point(config, grid)
+            slow.append(time.perf_counter() - t)
+        bits = np.unpackbits(np.frombuffer(base64.b64decode(grid["bits"]), dtype=np.uint8))
+        same = bits[:cells].astype(bool).tolist() == mask
+        print(
+            f"{name:28s} {grid['cols']}x{grid['rows']} cells: vectorised {min(fast) * 1e3:7.1f} ms"
+            f"  per point {min(slow) * 1e3:8.1f} ms  ratio {min(slow) / min(fast):6.1f}x"
+            f"  same cells: {same}"
+        )
+
+
+if __name__ == "__main__":
+    main()
