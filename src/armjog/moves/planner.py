@@ -48,6 +48,7 @@ from armjog.config import ArmConfig
 from armjog.control.limits import JointPosition, Limit
 from armjog.control.settings import JogSettings, jog_settings
 from armjog.core.model import ArmModel
+from armjog.core.spatial import CylindricalArm
 from armjog.errors import InputError, PathError
 from armjog.moves.paths import Point, Segment, Still, smooth_join
 from armjog.moves.profile import ACCEL_MARGIN, Dwell, Limits, Profile, TimeLaw
@@ -348,8 +349,10 @@ class Planner:
         (those get the angles of the nearest reachable point)."""
         model = self.model
         tol = 1e-8 * self.reach
-        many = getattr(model, "inverse_many", None)
-        if many is not None:  # the model's closed form on the whole path at once
+        # The planar model's closed form on the whole path at once; a cylindrical arm's
+        # path keeps the side of the yaw axis it is on from sample to sample (below).
+        many = None if isinstance(model, CylindricalArm) else getattr(model, "inverse_many", None)
+        if many is not None:
             q = many(points, branch)
             out = ~np.isfinite(q).all(axis=1)
             for bad in np.flatnonzero(out).tolist():
@@ -666,7 +669,7 @@ class Planner:
         if radial is None:
             return
         side0 = 1.0 if float(radial(q0)) >= 0.0 else -1.0
-        u = np.array([float(radial(row)) for row in q])
+        u = np.asarray(radial(q), dtype=float)  # every sample's at once
         code[(code == OK) & (side0 * u < 0.0)] = OTHER_SIDE
 
     def _path_error(

@@ -202,7 +202,15 @@ async function setView(next) {
   drive.update();
 }
 $("view-3d").hidden = spatial; // a spatial arm is always in 3D
-$("legend-region-3d").hidden = spatial; // the 3D view outlines a planar arm's region only
+if (spatial && info.workspace) {
+  // The 3D view outlines the region of the arm's plane, turning with the base.
+  const g = info.workspace.grid;
+  const pitch = typeof g.pitch === "number" ? ` at pitch ${((g.pitch * 180) / Math.PI).toFixed(0)}°` : "";
+  $("legend-region-3d-words").textContent = `reachable in the arm's plane${pitch}`;
+  $("legend-region-3d").title =
+    "Where the tool point can go in the arm's vertical plane; it turns with the base. The faint arcs sweep it round the base's range.";
+}
+$("legend-region-3d").hidden = !info.workspace;
 $("view-3d").addEventListener("click", () => toggleView());
 for (const b of document.querySelectorAll("#camera .seg")) {
   b.addEventListener("click", () => view.deep && view.deep.setView(b.dataset.camera));

@@ -64,6 +64,8 @@ const TRAIL_STEP_M = 0.0005;
 const MIN_FPS = 50;
 const MAX_FPS = 58;
 const MIN_RESOLUTION = 0.5;
+/** Heights at which a spatial arm's plane region is swept round the yaw's range. */
+const REGION_LEVELS = 5;
 /** Frames whose work time `frameStats` keeps. */
 const FRAME_SAMPLES = 600;
 
@@ -384,25 +386,89 @@ export class WorkspaceView3D {
     }
   }
 
-  /** A planar arm's reachable region (the flat drawing's), outlined in its plane. (A
-   * spatial arm's page has no region from the server.) */
+  /**
+   * The reachable region (/api/state's `workspace.grid`), outlined. A planar arm's is
+   * the flat drawing's, in its plane. A spatial arm's is the region of the arm's own
+   * vertical plane (u out from the yaw axis, z; the start pose's pitch held), the same
+   * at every yaw: drawn in the arm's plane, it turns with the base (see place), and its
+   * sections at a few heights are swept round the yaw joint's range as faint arcs.
+   */
   buildRegion(grid) {
     this.region = null;
-    if (!grid || this.shape.spatial) return;
+    this.regionSweep = null;
+    if (!grid) return;
     const segments = regionOutline(grid);
+    const spatial = Boolean(this.shape.spatial);
+    const d = spatial ? grid.lateral || 0 : 0;
     const positions = new Float32Array(segments.length * 6);
-    segments.forEach(([[u0, v0], [u1, v1]], k) => positions.set([u0, 0, v0, u1, 0, v1], k * 6));
+    segments.forEach(([[u0, v0], [u1, v1]], k) => positions.set([u0, d, v0, u1, d, v1], k * 6));
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute("position", new THREE.BufferAttribute(positions, 3));
     const material = new THREE.LineBasicMaterial({ color: COLORS.region, transparent: true, opacity: 0.75 });
     this.region = new THREE.LineSegments(geometry, material);
     this.region.name = "region";
+    this.region.frustumCulled = false;
     this.scene.add(this.region);
+    if (!spatial) return;
+    this.region.rotation.z = grid.yaw || 0;
+    this.regionSweep = this.sweptSections(grid);
+    if (this.regionSweep) this.scene.add(this.regionSweep);
+  }
+
+  /** Faint arcs: the plane region's edges in u at a few heights (REGION_LEVELS rows),
+   * swept round the yaw joint's range; null for a yaw without a range. */
+  sweptSections(grid) {
+    const joint = this.arm.joints ? this.arm.joints[this.shape.roles.yaw] : null;
+    if (!joint || typeof joint.min_deg !== "number" || typeof joint.max_deg !== "number") return null;
+    const lo = THREE.MathUtils.degToRad(joint.min_deg);
+    const hi = THREE.MathUtils.degToRad(Math.min(joint.max_deg, joint.min_deg + 360));
+    const bits = Uint8Array.from(atob(grid.bits), (c) => c.charCodeAt(0));
+    const { cols, rows, cell } = grid;
+    const on = (i, j) => {
+      if (i < 0 || i >= cols) return false;
+      const k = j * cols + i;
+      return Boolean(bits[k >> 3] & (0x80 >> (k & 7)));
+    };
+    const used = [];
+    for (let j = 0; j < rows; j += 1) {
+      for (let i = 0; i < cols; i += 1) {
+        if (on(i, j)) {
+          used.push(j);
+          break;
+        }
+      }
+    }
+    if (used.length === 0) return null;
+    const levels = new Set();
+    for (let k = 0; k < REGION_LEVELS; k += 1) {
+      levels.add(used[Math.round(((k + 0.5) / REGION_LEVELS) * (used.length - 1))]);
+    }
+    const steps = Math.max(8, Math.ceil(((hi - lo) / (2 * Math.PI)) * 96));
+    const points = [];
+    for (const j of levels) {
+      const z = grid.y_min + (j + 0.5) * cell;
+      for (let i = 0; i <= cols; i += 1) {
+        if (on(i, j) === on(i - 1, j)) continue; // an edge of the row's runs: halfway between
+        const u = grid.x_min + i * cell;
+        for (let k = 0; k < steps; k += 1) {
+          const a = this.shape.world(lo + ((hi - lo) * k) / steps, u, z);
+          const b = this.shape.world(lo + ((hi - lo) * (k + 1)) / steps, u, z);
+          points.push(a.x, a.y, a.z, b.x, b.y, b.z);
+        }
+      }
+    }
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(points), 3));
+    const material = new THREE.LineBasicMaterial({ color: COLORS.region, transparent: true, opacity: 0.22, depthWrite: false });
+    const sweep = new THREE.LineSegments(geometry, material);
+    sweep.name = "region-sweep";
+    return sweep;
   }
 
   /** The region outline's vertices in the world, m (pairs make segments): for tests. */
   regionPoints() {
     if (!this.region) return [];
+    this.region.updateMatrixWorld();
     const position = this.region.geometry.getAttribute("position");
     const out = [];
     for (let k = 0; k < position.count; k += 1) {
@@ -652,6 +718,8 @@ export class WorkspaceView3D {
     this.joints[2].position.copy(pts.wrist);
     this.joints[2].visible = pts.wrist.distanceTo(pts.tool) > 1e-6;
     this.tip.position.copy(pts.tool);
+    // A spatial arm's plane region turns with the base.
+    if (this.region && this.shape.spatial) this.region.rotation.z = this.shape.angle(t, "yaw", "yaw");
     this.tipMaterial.color.setHex(STATUS_COLORS[t.status] || STATUS_COLORS.ok);
     this.group.visible = true;
     // The commanded velocity, from the tip.
