@@ -108,3 +108,40 @@ def test_the_3d_view_outlines_a_spatial_arms_region_turning_with_the_base(
     rotated = before @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
     assert np.abs(after - rotated).max() < 1e-5
     _on_the_edge(server, grid, turned["yaw"], after[rng.choice(len(after), 60, replace=False)])
+
+
+def test_a_wrist_arms_region_follows_the_pitch_it_rests_at(
+    browser: Any, server: BackgroundServer, pages: list[BrowserPage]
+) -> None:
+    """The region is at one pitch of the tool: once the arm rests at another, the page
+    asks for the region there and draws it, and the legend says the new pitch."""
+    p = new_page(browser, pages).open(server.url)
+    open_3d(p)
+    start = wait_at_rest(server)
+    first = p.evaluate("() => window.armjog.view3d.regionGrid")
+    assert first["pitch"] == pytest.approx(start["pitch"], abs=math.radians(0.5))
+    before = _region(p)
+    p.keyboard.down("KeyR")
+    try:
+        wait_until(
+            lambda: server.loop.telemetry["pitch"] > start["pitch"] + math.radians(20),
+            what="the pitch to turn up",
+        )
+    finally:
+        p.keyboard.up("KeyR")
+    wait_until(lambda: server.loop.telemetry["status"] == "stopped", what="the page's stop")
+    rest = wait_at_rest(server)
+    p.wait_for_function(
+        "(pitch) => Math.abs(window.armjog.view3d.regionGrid.pitch - pitch) < 0.009",
+        arg=rest["pitch"],
+    )
+    grid = p.evaluate("() => window.armjog.view3d.regionGrid")
+    words = f"at pitch {math.degrees(grid['pitch']):.0f}°"
+    p.wait_for_function(
+        "(w) => document.getElementById('legend-region-3d').textContent.includes(w)", arg=words
+    )
+    p.wait_for_function("() => !window.armjog.view3d.dirty")
+    after = _region(p)
+    assert after.shape != before.shape or np.abs(after - before).max() > 0.005
+    rng = np.random.default_rng(1213)
+    _on_the_edge(server, grid, rest["yaw"], after[rng.choice(len(after), 60, replace=False)])

@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import httpx
 import numpy as np
 import pytest
 import tomllib
@@ -21,6 +22,7 @@ from armjog.core.spatial import CylindricalArm
 from armjog.errors import InputError
 from armjog.moves.reach import allowed, allowed_many, pose_limits
 from armjog.server.region import plane_point, plane_settings, reachable_grid, workspace_picture
+from browser_support import TIMEOUT_S, running_server
 from test_spatial_core import CASES, IDS, make
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -197,3 +199,27 @@ def test_the_plane_region_leaves_the_box_to_its_own_drawing() -> None:
     assert grid["yaw"] == 0.0
     us = grid["x_min"] + (np.arange(grid["cols"]) + 0.5) * grid["cell"]
     assert mask[:, us > 0.35].any()
+
+
+def test_the_server_gives_a_wrist_arms_region_at_another_pitch() -> None:
+    """``POST /api/region`` (a real server): the plane grid at the pitch asked for; bad
+    bodies and an arm without a pitch get a 422 that says why."""
+    config = _example("so101_feetech.toml")
+    with running_server(config=config) as server:
+        url = server.base + "/api/region"
+        answer = httpx.post(url, json={"pitch_deg": 30}, timeout=TIMEOUT_S)
+        assert answer.status_code == 200, answer.text
+        grid = answer.json()["grid"]
+        assert grid == reachable_grid(config, pitch=math.radians(30.0))
+        assert grid["pitch"] == pytest.approx(math.radians(30.0))
+        assert grid["bits"] != reachable_grid(config)["bits"]  # the pitch changes it
+        for body, words in (
+            ({"pitch_deg": "up"}, "pitch_deg"),
+            ({}, "missing 'pitch_deg'"),
+            ({"pitch_deg": 10, "yaw": 1}, "unknown key 'yaw'"),
+        ):
+            refused = httpx.post(url, json=body, timeout=TIMEOUT_S)
+            assert refused.status_code == 422 and words in refused.json()["error"], body
+    with running_server(config=_example("mearm_pca9685.toml")) as server:
+        refused = httpx.post(server.base + "/api/region", json={"pitch_deg": 5}, timeout=TIMEOUT_S)
+        assert refused.status_code == 422 and "no pitch" in refused.json()["error"]

@@ -1,5 +1,6 @@
 """The ASGI app: one page, ``GET /api/state``, the move requests (``POST /api/target/…``,
-``/api/program/…``) and the WebSocket ``/ws``.
+``/api/program/…``), a wrist arm's region at a pitch (``POST /api/region``) and the
+WebSocket ``/ws``.
 
 The app owns the jog loop it is given: its lifespan starts the loop and, at shutdown,
 stops the arm and closes the backend (:meth:`~armjog.control.loop.JogLoop.shutdown`).
@@ -45,7 +46,7 @@ from armjog.server import schema
 from armjog.server.auth import AccessPolicy, cookie_name
 from armjog.server.joints import JointJogs, gripper_angle
 from armjog.server.moves import MAX_PROGRAM_STEPS, MoveRequestError, Moves
-from armjog.server.region import workspace_picture
+from armjog.server.region import reachable_grid, workspace_picture
 from armjog.server.session import (
     MAX_CLIENTS,
     RATE_NOTICE_INTERVAL_S,
@@ -752,6 +753,21 @@ def create_app(
         body = await parsed(request, schema.HomeRequest)
         return server.started(client, await server.moves.go_home(client, body))
 
+    async def region(request: Request) -> dict[str, Any]:
+        body = await parsed(request, schema.RegionRequest)
+        model = loop.config.spatial_model
+        if model is None or not model.has_wrist:
+            raise MoveRequestError(
+                422,
+                "invalid",
+                "this arm's tool has no pitch to set: its region is /api/state's workspace.grid",
+            )
+        pitch = math.radians(body.pitch_deg)
+        return {
+            "ok": True,
+            "grid": await asyncio.to_thread(reachable_grid, loop.config, None, pitch),
+        }
+
     async def program_preview(request: Request) -> dict[str, Any]:
         return await server.moves.preview_program(await parsed(request, schema.ProgramRequest))
 
@@ -771,6 +787,7 @@ def create_app(
         ("/api/program/preview", program_preview),
         ("/api/program/start", program_start),
         ("/api/program/from_keyframes", from_keyframes),
+        ("/api/region", region),
     ):
         app.add_api_route(path, answers(handler), methods=["POST"], include_in_schema=False)
 

@@ -115,8 +115,11 @@ def plane_settings(config: ArmConfig) -> JogSettings:
     return replace(settings, limits=tuple(x for x in settings.limits if not isinstance(x, Box)))
 
 
-def reachable_grid(config: ArmConfig, cells: int | None = None) -> dict[str, Any]:
-    """The reachable region as a bitmask grid, for JSON.
+def reachable_grid(
+    config: ArmConfig, cells: int | None = None, pitch: float | None = None
+) -> dict[str, Any]:
+    """The reachable region as a bitmask grid, for JSON; a wrist arm's plane at the
+    tool's ``pitch`` (rad; None: the start pose's).
 
     Returns:
         ``{"x_min", "y_min", "cell" (m), "cols", "rows", "bits" (base64)}``; for a
@@ -145,7 +148,7 @@ def reachable_grid(config: ArmConfig, cells: int | None = None) -> dict[str, Any
     if config.spatial is None:
         mask = allowed_many(settings, np.stack((u, v), axis=-1))
     else:
-        points, side, extra = _plane_points(config, model, u, v)
+        points, side, extra = _plane_points(config, model, u, v, pitch)
         mask = allowed_many(settings, points, side)
     return {
         "x_min": x0,
@@ -159,10 +162,11 @@ def reachable_grid(config: ArmConfig, cells: int | None = None) -> dict[str, Any
 
 
 def _plane_points(
-    config: ArmConfig, model: Any, u: np.ndarray, z: np.ndarray
+    config: ArmConfig, model: Any, u: np.ndarray, z: np.ndarray, pitch: float | None
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """The task points of plane points (u, z) at the start pose's yaw and pitch, the
-    side of the yaw axis each is reached from, and the grid's words on the plane."""
+    """The task points of plane points (u, z) at the start pose's yaw and pitch (or
+    ``pitch``), the side of the yaw axis each is reached from, and the grid's words on
+    the plane."""
     q0 = np.array([config.start.get(name, 0.0) for name in model.joint_names])
     yaw = float(q0[0])
     d = model.tool_lateral
@@ -170,7 +174,7 @@ def _plane_points(
     cols = [u * c - d * s, u * s + d * c, z]
     extra: dict[str, Any] = {"axes": ["u", "z"], "yaw": yaw, "lateral": d}
     if model.has_wrist:
-        pitch = float(model.forward(q0)[3])
+        pitch = float(model.forward(q0)[3]) if pitch is None else pitch
         cols.append(np.full(len(u), pitch))
         extra["pitch"] = pitch
     return np.stack(cols, axis=-1), np.where(u < 0.0, -1.0, 1.0), extra

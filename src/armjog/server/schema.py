@@ -409,6 +409,12 @@ class HomeRequest(_Body):
     )
 
 
+class RegionRequest(_Body):
+    """The reachable region of a wrist arm's plane at another pitch of its tool."""
+
+    pitch_deg: float = Field(allow_inf_nan=False, description="the tool's pitch held, degrees")
+
+
 class ProgramRequest(_Body):
     """A program's TOML text (at most :data:`MAX_PROGRAM_BYTES`) and the name its
     problems are reported under (a file name)."""

@@ -202,15 +202,36 @@ async function setView(next) {
   drive.update();
 }
 $("view-3d").hidden = spatial; // a spatial arm is always in 3D
-if (spatial && info.workspace) {
-  // The 3D view outlines the region of the arm's plane, turning with the base.
-  const g = info.workspace.grid;
-  const pitch = typeof g.pitch === "number" ? ` at pitch ${((g.pitch * 180) / Math.PI).toFixed(0)}°` : "";
+/** The 3D view outlines the region of a spatial arm's plane, turning with the base. */
+function nameRegion(grid) {
+  const pitch = typeof grid.pitch === "number" ? ` at pitch ${((grid.pitch * 180) / Math.PI).toFixed(0)}°` : "";
   $("legend-region-3d-words").textContent = `reachable in the arm's plane${pitch}`;
   $("legend-region-3d").title =
-    "Where the tool point can go in the arm's vertical plane; it turns with the base. The faint arcs sweep it round the base's range.";
+    "Where the tool point can go in the arm's vertical plane, its pitch held; it turns with the base. The faint arcs sweep it round the base's range.";
 }
+if (spatial && info.workspace) nameRegion(info.workspace.grid);
 $("legend-region-3d").hidden = !info.workspace;
+/** A wrist arm's region is at one pitch: once the arm rests at another (by more than
+ * REGION_PITCH_DEG), the region at that pitch is asked for and drawn. */
+const REGION_PITCH_DEG = 0.5;
+let regionAsked = null;
+async function regionFollowsPitch(t, still) {
+  const deep = view.deep;
+  const grid = deep && deep.regionGrid;
+  if (!still || !grid || typeof grid.pitch !== "number" || !Number.isFinite(t.pitch) || regionAsked !== null) return;
+  const wanted = (t.pitch * 180) / Math.PI;
+  if (Math.abs(wanted - (grid.pitch * 180) / Math.PI) <= REGION_PITCH_DEG) return;
+  regionAsked = wanted;
+  try {
+    const answer = await api.post("/api/region", { pitch_deg: wanted });
+    if (answer.ok && deep.regionGrid === grid) {
+      deep.buildRegion(answer.grid);
+      nameRegion(answer.grid);
+    }
+  } finally {
+    regionAsked = null;
+  }
+}
 $("view-3d").addEventListener("click", () => toggleView());
 for (const b of document.querySelectorAll("#camera .seg")) {
   b.addEventListener("click", () => view.deep && view.deep.setView(b.dataset.camera));
@@ -617,6 +638,7 @@ connection.addEventListener("state", ({ detail }) => {
   if (wasActive !== moveBar.active) refreshButtons();
   // Where the arm came to rest somewhere new, the previews are planned again from there.
   const still = t.alpha_rate === 0 && t.beta_rate === 0 && !moveBar.active;
+  regionFollowsPitch(t, still && t.status === "stopped");
   if (still && !resting) {
     target.tipMoved(tip);
     editor.tipMoved(tip);

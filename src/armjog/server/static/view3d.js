@@ -394,8 +394,16 @@ export class WorkspaceView3D {
    * sections at a few heights are swept round the yaw joint's range as faint arcs.
    */
   buildRegion(grid) {
+    for (const object of [this.region, this.regionSweep]) {
+      if (!object) continue;
+      this.scene.remove(object);
+      object.geometry.dispose();
+      object.material.dispose();
+    }
     this.region = null;
     this.regionSweep = null;
+    this.regionGrid = grid;
+    this.dirty = true;
     if (!grid) return;
     const segments = regionOutline(grid);
     const spatial = Boolean(this.shape.spatial);
@@ -410,7 +418,7 @@ export class WorkspaceView3D {
     this.region.frustumCulled = false;
     this.scene.add(this.region);
     if (!spatial) return;
-    this.region.rotation.z = grid.yaw || 0;
+    this.region.rotation.z = this.telemetry ? this.shape.angle(this.telemetry, "yaw", "yaw") : grid.yaw || 0;
     this.regionSweep = this.sweptSections(grid);
     if (this.regionSweep) this.scene.add(this.regionSweep);
   }
