@@ -13,21 +13,22 @@ from __future__ import annotations
 
 import argparse
 import base64
-import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from armjog.config import load_config
+from armjog.config import ArmConfig, load_config
 from armjog.moves.reach import allowed
 from armjog.server.region import plane_point, plane_settings, reachable_grid
+from machine_info import describe, load_average
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SPATIAL = ("so101_feetech.toml", "mearm_pca9685.toml", "pincherx100_dynamixel.toml")
 
 
-def per_point(config, grid) -> list[bool]:  # type: ignore[no-untyped-def]
+def per_point(config: ArmConfig, grid: dict[str, Any]) -> list[bool]:
     settings = plane_settings(config)
     out = []
     for j in range(grid["rows"]):
@@ -42,7 +43,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
+    print(f"{describe()}; load average {load_average()}")
     for name in SPATIAL:
         config = load_config(EXAMPLES / name)
         fast, slow = [], []
