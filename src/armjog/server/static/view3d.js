@@ -451,7 +451,7 @@ export class WorkspaceView3D {
     for (let k = 0; k < REGION_LEVELS; k += 1) {
       levels.add(used[Math.round(((k + 0.5) / REGION_LEVELS) * (used.length - 1))]);
     }
-    const steps = Math.max(8, Math.ceil(((hi - lo) / (2 * Math.PI)) * 96));
+    const steps = Math.max(8, Math.ceil(((hi - lo) / (2 * Math.PI)) * 48)); // 7.5° chords
     const points = [];
     for (const j of levels) {
       const z = grid.y_min + (j + 0.5) * cell;
