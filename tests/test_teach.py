@@ -311,3 +311,42 @@ def test_the_elbow_side_is_worked_out_only_where_the_program_names_it(
     named = [s.options["elbow"] for s in program.steps if "elbow" in s.options]
     assert len(named) >= 2  # the start, and the change
     assert len(calls) == len(named) < len(log["alpha"]) / 10
+
+
+@pytest.mark.parametrize(
+    "arm_file",
+    ["desk_arm", "dynamixel_arm", "desk_arm_firmata", "so101_planar_feetech", "mearm_pca9685"],
+)
+def test_a_mark_on_a_joint_stop_becomes_a_point_the_program_reaches(arm_file: str) -> None:
+    """Marks at poses with joints on their stops (one or two at once), written with the
+    arm file, plan from the start pose: each point is rounded where it stays allowed (to
+    the µm it could land a hair past the stop, and the program was refused)."""
+    import math
+    import random
+
+    from armjog.config import load_config
+    from armjog.control.settings import jog_settings
+    from armjog.moves.program import plan_program
+    from armjog.moves.reach import allowed
+
+    config = load_config(Path(__file__).resolve().parents[1] / "examples" / f"{arm_file}.toml")
+    settings = jog_settings(config)
+    model = settings.model
+    rng = random.Random(f"marks-{arm_file}")
+    marks = 0
+    while marks < 20:
+        q = []
+        for name in model.joint_names:
+            j = config.joints[name]
+            q.append(rng.choice([j.min_rad, j.max_rad, rng.uniform(j.min_rad, j.max_rad)]))
+        p = model.forward(np.array(q))
+        if not allowed(settings, p):
+            continue
+        marks += 1
+        mark: dict[str, Any] = {"x": float(p[0]), "y": float(p[1])}
+        if config.spatial is not None:
+            mark["z"] = float(p[2])
+            if len(p) > 3:
+                mark["pitch_deg"] = math.degrees(p[3])
+        text = program_from_keyframes([mark], config=config)
+        plan_program(parse_program(text), config)  # raises if refused

@@ -365,10 +365,10 @@ class Planner:
         out = np.zeros(len(points), dtype=bool)
         prev = np.asarray(near, dtype=float)
         for k, p in enumerate(points):
-            proj = model.project_reach(p)
+            proj = model.project_reach(p)  # p itself where it is in reach
             if float(np.max(np.abs(proj - p))) > tol:
                 out[k] = True
-                p = proj
+            p = proj  # (within tol of the reach: the model's inverse takes it exactly)
             try:
                 prev = model.inverse(p, branch, prev)
             except InputError:

@@ -265,13 +265,17 @@ def keyframes_to_program(
     name: str = "keyframes",
     speed_mps: float | None = None,
     gripper: Mapping[str, Any] | None = None,
+    config: ArmConfig | None = None,
 ) -> str:
     """TOML text of a program through ``keyframes`` (see
-    :func:`armjog.moves.teach.program_from_keyframes`), checked to parse back.
+    :func:`armjog.moves.teach.program_from_keyframes`, ``config`` the arm's), checked to
+    parse back.
 
     Raises:
         InputError: a malformed keyframe (its index and key in the message).
     """
-    text = program_from_keyframes(keyframes, name=name, speed_mps=speed_mps, gripper=gripper)
+    text = program_from_keyframes(
+        keyframes, name=name, speed_mps=speed_mps, gripper=gripper, config=config
+    )
     parse_program(text, name)
     return text

@@ -8,9 +8,11 @@ polyline keeps a recorded point wherever the chord would pass farther than
 ``tolerance_m`` from the recording. Each motion becomes a ``waypoints`` step with
 corners rounded by ``corner_m = tolerance_m``, at the motion's recorded speed (its 95th
 percentile), so the replayed path stays within about 2·tolerance_m of the recorded one.
-The program is then planned like any other: where the recording slid along a joint limit
-a chord of the simplified path may cut across it, and ``armjog run --check`` says where;
-a smaller tolerance follows the recording more closely.
+The program is then planned on the arm from its start pose, like ``armjog run --check``
+does: where the recording slid along a joint stop or the reach, a chord or a rounded
+corner of the simplified path may cut across it, and that motion gets ``route =
+"joint"`` (the stretch that cannot be followed goes through joint space, as the
+recording did), so what teach writes, run accepts.
 
 A spatial arm's log (``z`` beside ``x`` and ``y``, every joint in ``joints``) becomes a
 program of [x, y, z] points; on an arm with a wrist pitch joint each motion ends at the
@@ -27,15 +29,17 @@ actions and waits marked on it. Both return TOML text that :func:`parse_program`
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armjog.config import ArmConfig, default_config
+from armjog.control.limits import TOL, JointPosition
 from armjog.control.settings import jog_settings
 from armjog.core.model import BRANCH_EPS, ArmModel
 from armjog.errors import InputError
@@ -47,8 +51,20 @@ Array = NDArray[np.float64]
 #: Default largest distance of the program's path from the recorded one, m.
 TOLERANCE_M = 0.0005
 
+#: Where the planner cannot follow a motion's simplified path, it is simplified again
+#: within its tolerance / REFINE, down to MIN_TOLERANCE_M, then given route = "joint".
+REFINE = 4.0
+MIN_TOLERANCE_M = 2e-5
+MIN_RECORDS = 8
+
+#: How far inside its joints' stops a taught point at a corner of them is moved, rad.
+NUDGE_RAD = 1e-7
+
 #: Slowest and fastest taught speeds, m/s.
 MIN_SPEED_MPS = 0.005
+
+#: Largest difference of the replay's pitch from the recorded one along a motion, deg.
+PITCH_TOL_DEG = 0.2
 
 #: A motion's end pitch is written when it differs from the pitch before by more, deg
 #: (where a wrist stop gave the pitch up, the replay must come to the same pose).
@@ -95,6 +111,8 @@ def format_program(
     for step in steps:
         out += ["", "[[step]]"]
         for k, v in step.items():
+            if k.startswith("_"):  # the teacher's own notes
+                continue
             if k == "waypoints" and len(v) > 3:
                 out.append("waypoints = [")
                 out += [f"  {_value(p)}," for p in v]
@@ -242,7 +260,6 @@ def program_from_log(
         )
     rest = [i for i in range(len(model.task_names)) if i not in tip_axes]
     pitch = np.degrees(task[:, rest[0]]) if rest else None
-    planar = len(tip_axes) == 2
     max_speed = config.max_tip_speed if config is not None else math.inf
     comments = [
         f"Taught from {log.source}: {len(log)} records over {float(t[-1] - t[0]):.2f} s,",
@@ -283,28 +300,51 @@ def program_from_log(
     items += [(k, k, f"elbow {sides[k + 1]}") for k in flips]
     items.sort(key=lambda item: (item[0], item[2] == "wait"))
 
-    def pt(k: int) -> list[float]:
-        return _pt(xy[k], planar)
+    write = _Points(config or default_config())
 
-    first: dict[str, Any] = {"move_to": pt(0)}
+    def pt(k: int) -> list[float]:  # a point along a motion, at its recorded pitch
+        return write(xy[k], q[k], None if pitch is None else float(pitch[k]), False)[0]
+
+    start_point, held = write(xy[0], q[0], None if pitch is None else float(pitch[0]))
+    first: dict[str, Any] = {"move_to": start_point}
     if sides[0]:
         first["elbow"] = sides[0]
-    held = None
-    if pitch is not None:
-        held = round(float(pitch[0]), 7)
+    if held is not None:
         first["pitch_deg"] = held
     steps: list[dict[str, Any]] = [first]
 
+    def make(i: int, j: int, tol: float, before: float | None) -> dict[str, Any] | None:
+        """The motion over records i..j within ``tol``, the pitch ``before`` it held."""
+        step = _motion(t[i : j + 1], xy[i : j + 1], tol, max_speed, lambda k: pt(i + k))
+        if step is None:
+            return None
+        step["_motion"] = (i, j, tol, before)  # (for _replayable; not written)
+        if pitch is not None and before is not None:
+            # The end point and its pitch rounded together (the pitch held if unchanged).
+            turned = abs(float(pitch[j]) - before) > PITCH_STEP_DEG
+            end, written = write(xy[j], q[j], float(pitch[j]) if turned else before, turned)
+            if "line_to" in step:
+                step["line_to"] = end
+            else:
+                step["waypoints"][-1] = end
+            if turned and written is not None:
+                step["pitch_deg"] = written
+        return step
+
     def motion(i: int, j: int) -> None:
         nonlocal held
-        step = _motion(t[i : j + 1], xy[i : j + 1], tolerance_m, max_speed, planar)
-        if step is None:
-            return
-        if pitch is not None and held is not None:
-            end = round(float(pitch[j]), 7)
-            if abs(end - held) > PITCH_STEP_DEG:
-                step["pitch_deg"] = held = end
-        steps.append(step)
+        # A replayed motion turns the pitch in proportion to the distance along it: it
+        # is split where the recorded pitch strays from that by more than PITCH_TOL_DEG.
+        ends = (
+            [i, j]
+            if pitch is None
+            else [i + k for k in _pitch_breaks(xy[i : j + 1], pitch[i : j + 1])]
+        )
+        for a, b in itertools.pairwise(ends):
+            step = make(a, b, tolerance_m, held)
+            if step is not None:
+                held = step.get("pitch_deg", held)
+                steps.append(step)
 
     pos = 0
     for start, end, kind in items:
@@ -315,7 +355,8 @@ def program_from_log(
             if wait >= 0.05:
                 steps.append({"wait_s": wait})
         elif kind.startswith("elbow "):
-            steps.append({"move_to": pt(start), "elbow": kind.split()[1]})
+            at = write(xy[start], q[start], held, False)[0]  # (a move_to holds the pitch)
+            steps.append({"move_to": at, "elbow": kind.split()[1]})
         else:
             steps.append({"gripper": kind})
         pos = max(pos, end)
@@ -325,7 +366,78 @@ def program_from_log(
     while steps and "wait_s" in steps[-1]:
         steps.pop()
     settings: dict[str, Any] = {"name": name or f"taught from {log.source}"}
-    return format_program(steps, settings, comments, gripper)
+    return _replayable(steps, settings, comments, gripper, config or default_config(), make)
+
+
+def _pitch_breaks(xy: Array, pitch_deg: Array) -> list[int]:
+    """Indices (first and last included) that split a motion so that on each piece the
+    recorded pitch is within :data:`PITCH_TOL_DEG` of the pitch turning in proportion to
+    the distance along it (Ramer–Douglas–Peucker on the pitch over the distance)."""
+    s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))))
+    keep = {0, len(s) - 1}
+    stack = [(0, len(s) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        span = s[j] - s[i]
+        f = (s[i + 1 : j] - s[i]) / span if span > 0.0 else np.linspace(0.0, 1.0, j - i + 1)[1:-1]
+        off = np.abs(pitch_deg[i + 1 : j] - (pitch_deg[i] + f * (pitch_deg[j] - pitch_deg[i])))
+        k = int(np.argmax(off))
+        if off[k] > PITCH_TOL_DEG:
+            keep.add(i + 1 + k)
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+    return sorted(keep)
+
+
+def _replayable(
+    steps: list[dict[str, Any]],
+    settings: dict[str, Any],
+    comments: list[str],
+    gripper: dict[str, Any],
+    config: ArmConfig,
+    make: Callable[[int, int, float, float | None], dict[str, Any] | None],
+) -> str:
+    """The program's text, planned on ``config`` from its start pose. A motion whose
+    simplified path the planner cannot follow (a chord across a joint stop, a corner
+    past the reach, where the recording slid along it) is simplified again closer to
+    the recording (``make(i, j, tolerance, pitch before)`` over its records i..j), down
+    to :data:`MIN_TOLERANCE_M`; then split in halves down to :data:`MIN_RECORDS`
+    records; a piece that still cannot be followed gets ``route = "joint"``: it goes
+    through joint space, as the recording did, over a few millimetres at most.
+
+    Raises:
+        InputError: a step that cannot be planned even so (not expected of a recording
+            made on this arm), naming it.
+    """
+    from armjog.moves.program import StepPathError, parse_program, plan_program
+
+    while True:
+        text = format_program(steps, settings, comments, gripper)
+        try:
+            plan_program(parse_program(text, "the taught program"), config)
+        except StepPathError as exc:
+            k = exc.step - 1
+            step = steps[k]
+            if "_motion" not in step or step.get("route") == "joint":
+                raise InputError(
+                    f"the taught program cannot be replayed on {config.source}: {exc}; "
+                    "was the log recorded with this arm file?",
+                    "log",
+                ) from None
+            i, j, tol, before = step["_motion"]
+            if tol / REFINE >= MIN_TOLERANCE_M:
+                pieces = [make(i, j, tol / REFINE, before)]
+            elif j - i >= 2 * MIN_RECORDS:
+                first = make(i, (i + j) // 2, tol, before)
+                mid = before if first is None else first.get("pitch_deg", before)
+                pieces = [first, make((i + j) // 2, j, tol, mid)]
+            else:
+                step["route"] = "joint"
+                continue
+            steps[k : k + 1] = [piece for piece in pieces if piece is not None]
+            continue
+        return text
 
 
 def _joints_of(log: Telemetry, model: ArmModel, arm_name: str) -> Array:
@@ -387,10 +499,15 @@ def _elbow_flips(model: ArmModel, q: Array) -> list[int]:
 
 
 def _motion(
-    t: Array, xy: Array, tolerance_m: float, max_speed: float, planar: bool = True
+    t: Array,
+    xy: Array,
+    tolerance_m: float,
+    max_speed: float,
+    pt: Callable[[int], list[float]],
 ) -> dict[str, Any] | None:
     """One motion of the recording as a ``line_to`` or ``waypoints`` step at its
-    recorded speed (the 95th percentile), or None if the tip hardly moved."""
+    recorded speed (the 95th percentile), or None if the tip hardly moved; ``pt(k)``
+    writes its record k's point."""
     kept = simplify(xy, tolerance_m)
     pts = xy[kept]
     length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
@@ -401,22 +518,120 @@ def _motion(
     v = min(max(round(v, 3), MIN_SPEED_MPS), max_speed)
     step: dict[str, Any]
     if len(pts) == 2:
-        step = {"line_to": _pt(pts[1], planar)}
+        step = {"line_to": pt(int(kept[1]))}
     else:
-        step = {"waypoints": [_pt(p, planar) for p in pts[1:]], "corner_m": tolerance_m}
+        step = {"waypoints": [pt(int(k)) for k in kept[1:]], "corner_m": tolerance_m}
     step["speed_mps"] = v
     return step
 
 
-def _pt(p: Array | Sequence[float], planar: bool = True) -> list[float]:
-    """A planar point to the µm, rounded toward the base: a tip recorded on the reach
-    circle (the stretched arm) or on the floor stays on it, not a µm past it. A spatial
-    point to the nm (within the planner's tolerance of every limit it was recorded on:
-    no one direction of rounding keeps a point on the reach, the floor and a keep-out
-    radius at once)."""
-    if planar:
-        return [math.trunc(float(v) * 1e6) / 1e6 for v in (p[0], p[1])]
-    return [round(float(v), 9) for v in p]
+class _Points:
+    """Writes taught points rounded (a planar arm's to the µm, a spatial arm's to the nm,
+    a pitch to 1e-7°) so that each is still allowed where the recorded one was: of the
+    corners of the rounding's cell, the nearest where the pose on the recorded elbow
+    branch (or, with none, on either) keeps every limit of the arm (on a joint stop, the
+    reach or the floor, rounding to the nearest would put it a hair past); where no
+    corner does, the point rounded toward the base."""
+
+    def __init__(self, config: ArmConfig, decimals: int | None = None) -> None:
+        from armjog.moves.reach import pose_limits
+
+        settings = jog_settings(config)
+        self.model = settings.model
+        self.limits = pose_limits(settings)
+        self.decimals = decimals or (6 if len(self.model.tip_axes) == 2 else 9)
+        ranges = next((lim for lim in settings.limits if isinstance(lim, JointPosition)), None)
+        self.near = np.zeros(len(self.model.joint_names))
+        self.ranges = None if ranges is None else (ranges.lo, ranges.hi)
+        if ranges is not None:
+            self.near = 0.5 * (ranges.lo + ranges.hi)
+
+    def __call__(
+        self,
+        p: Array | Sequence[float],
+        q: Array | None = None,
+        pitch_deg: float | None = None,
+        round_pitch: bool = True,
+        nudge: bool = True,
+    ) -> tuple[list[float], float | None]:
+        """``p`` (the tool point, m) and a wrist arm's ``pitch_deg`` rounded (the pitch
+        only if ``round_pitch``: else it is the one the program holds there); ``q`` the
+        recorded pose, if any."""
+        tip = [float(v) for v in p[: len(self.model.tip_axes)]]
+        exact = np.array(tip + ([] if pitch_deg is None else [math.radians(pitch_deg)]))
+        # The branches the point is allowed on keep it (a move_to keeps the branch the
+        # arm is on; where it is allowed on none, any branch will do).
+        need = self._branches(exact, q)
+
+        def fits(task: Array, poses: Array | None = q) -> bool:
+            ok = self._branches(task, poses)
+            return bool(ok) and need <= ok
+
+        # (finer, down to the nm, where no corner of the cell is allowed: at a corner of
+        # two limits the allowed set is a thin wedge)
+        for decimals in range(self.decimals, 10):
+            cells = [_cell(v, decimals) for v in tip]
+            if pitch_deg is not None:
+                cells.append(_cell(pitch_deg, 7) if round_pitch else (pitch_deg, pitch_deg))
+            corners = sorted(
+                {tuple(c) for c in itertools.product(*cells)},
+                key=lambda c: math.dist(c[: len(tip)], tip),
+            )
+            for corner in corners:
+                task = np.array(corner)
+                if pitch_deg is not None:
+                    task[-1] = math.radians(corner[-1])
+                if fits(task):
+                    return list(corner[: len(tip)]), None if pitch_deg is None else corner[-1]
+        # At a corner of the joints' box no cell may have an allowed corner: the pose
+        # moved inside by a hair (NUDGE_RAD), as near the mark as that gets.
+        if self.ranges is not None and nudge:
+            for branch in sorted(need) or self._candidates(q):
+                try:
+                    pose = self.model.inverse(exact, branch, self.near if q is None else q)
+                except InputError:
+                    continue
+                lo, hi = self.ranges
+                inside = np.clip(pose, lo + NUDGE_RAD, hi - NUDGE_RAD)
+                moved = self.model.forward(inside)
+                out = self(moved[: len(tip)], inside, pitch_deg, round_pitch, nudge=False)
+                if branch in self._branches(np.array(out[0] + exact[len(tip) :].tolist()), None):
+                    return out
+        scale = 10.0**self.decimals
+        pitch = None if pitch_deg is None else round(pitch_deg, 7)
+        return [math.trunc(v * scale) / scale for v in tip], pitch
+
+    def _candidates(self, q: Array | None) -> tuple[float, ...]:
+        """The elbow branches to try: the recorded pose's, or both."""
+        if q is None or self.model.branch(q) == 0.0:
+            return (1.0, -1.0)
+        return (self.model.branch(q),)
+
+    def _branches(self, task: Array, q: Array | None) -> set[float]:
+        """The elbow branches (of :meth:`_candidates`) whose pose at ``task`` keeps every
+        limit."""
+        model = self.model
+        if float(np.max(np.abs(model.project_reach(task) - task))) > 1e-9 * model.reach:
+            return set()
+        near = self.near if q is None else q
+        out = set()
+        for branch in self._candidates(q):
+            try:
+                pose = model.inverse(task, branch, near)
+            except InputError:
+                continue
+            if q is None:  # each angle a whole number of turns as near its range as it gets
+                pose = pose + 2.0 * math.pi * np.round((self.near - pose) / (2.0 * math.pi))
+            at = model.forward(pose)
+            if all(lim.excess(model, pose, at) <= TOL for lim in self.limits):
+                out.add(branch)
+        return out
+
+
+def _cell(v: float, decimals: int) -> tuple[float, float]:
+    """The two ends of the rounding cell of ``v`` at ``decimals``."""
+    scale = 10.0**decimals
+    return math.floor(v * scale) / scale, math.ceil(v * scale) / scale
 
 
 def program_from_keyframes(
@@ -425,6 +640,7 @@ def program_from_keyframes(
     name: str = "keyframes",
     speed_mps: float | None = None,
     gripper: Mapping[str, Any] | None = None,
+    config: ArmConfig | None = None,
 ) -> str:
     """A program through keyframes marked while jogging (for the web page).
 
@@ -435,10 +651,15 @@ def program_from_keyframes(
     ``"line": true`` for a straight line that must be followed) and ``line`` (bool:
     write ``line_to`` instead of ``move_to``).
 
+    With the arm's ``config`` each point is rounded (to the µm; a pitch to 1e-7°) where
+    it stays allowed, as the point marked was (a mark on a joint stop or the reach is
+    not rounded a hair past it); without, to the µm (and the pitch to 1e-4°).
+
     Raises:
         InputError: a keyframe that is not such a mapping, naming its index and key.
     """
     steps: list[dict[str, Any]] = []
+    write = None if config is None else _Points(config, decimals=6)
     if not keyframes:
         raise InputError("no keyframes to write; mark at least one", "keyframes")
     for i, kf in enumerate(keyframes):
@@ -474,7 +695,9 @@ def program_from_keyframes(
                     (i,),
                 )
             xy.append(round(float(v), 6))
-        step: dict[str, Any] = {"line_to" if kf.get("line") else "move_to": xy}
+        kind = "line_to" if kf.get("line") else "move_to"
+        step: dict[str, Any] = {kind: xy}
+        pitch_deg = None
         if kf.get("pitch_deg") is not None:
             pitch = kf["pitch_deg"]
             if (
@@ -487,7 +710,13 @@ def program_from_keyframes(
                     "keyframes",
                     (i,),
                 )
-            step["pitch_deg"] = round(float(pitch), 4)
+            pitch_deg = round(float(pitch), 4)
+        if write is not None:  # (the marked values, rounded where they stay allowed)
+            at = [float(kf[key]) for key in ("x", "y", "z")[: len(xy)]]
+            pitch = None if pitch_deg is None else float(kf["pitch_deg"])
+            step[kind], pitch_deg = write(at, None, pitch)
+        if pitch_deg is not None:
+            step["pitch_deg"] = pitch_deg
         if kf.get("route") is not None:
             if kf["route"] not in ("cartesian", "joint"):
                 raise InputError(

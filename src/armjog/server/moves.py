@@ -736,12 +736,13 @@ class Moves:
             raise MoveRequestError(409, "moving", str(exc)) from None
         return move
 
-    @staticmethod
-    def from_keyframes(request: schema.KeyframesRequest) -> dict[str, Any]:
+    def from_keyframes(self, request: schema.KeyframesRequest) -> dict[str, Any]:
         """A program's TOML through the keyframes, and a file name for it."""
         frames = [kf.model_dump(exclude_none=True) for kf in request.keyframes]
         try:
-            text = keyframes_to_program(frames, name=request.name, speed_mps=request.speed_mps)
+            text = keyframes_to_program(
+                frames, name=request.name, speed_mps=request.speed_mps, config=self.config
+            )
         except (InputError, ProgramError) as exc:
             raise MoveRequestError(422, "invalid", str(exc)) from None
         stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in request.name).strip("_")
