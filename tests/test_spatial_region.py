@@ -20,6 +20,7 @@ from armjog.control.limits import Box, JointPosition
 from armjog.control.settings import jog_settings
 from armjog.core.spatial import CylindricalArm
 from armjog.errors import InputError
+from armjog.moves.planner import Planner
 from armjog.moves.reach import allowed, allowed_many, pose_limits
 from armjog.server.region import plane_point, plane_settings, reachable_grid, workspace_picture
 from browser_support import TIMEOUT_S, running_server
@@ -223,3 +224,34 @@ def test_the_server_gives_a_wrist_arms_region_at_another_pitch() -> None:
     with running_server(config=_example("mearm_pca9685.toml")) as server:
         refused = httpx.post(server.base + "/api/region", json={"pitch_deg": 5}, timeout=TIMEOUT_S)
         assert refused.status_code == 422 and "no pitch" in refused.json()["error"]
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_the_planners_path_inverse_on_arrays_is_the_per_sample_one(name: str) -> None:
+    """The planner's inverse of a cylindrical arm's path (each sample from the side of
+    the yaw axis the one before is on, unwrapped next to it) through ``inverse_many``,
+    against the per-sample scalar inverse: random straight paths between random poses
+    (some through the other side of the axis, some out of reach)."""
+    config = _example(name)
+    planner = Planner(config)
+    model = planner.model
+    assert isinstance(model, CylindricalArm)
+    ranges = next(x for x in jog_settings(config).limits if isinstance(x, JointPosition))
+    rng = np.random.default_rng(1214)
+    vectorised = 0
+    for _ in range(60):
+        q0, q1 = rng.uniform(ranges.lo - 0.5, ranges.hi + 0.5, (2, len(model.joint_names)))
+        s = np.linspace(0.0, 1.0, 200)[:, None]
+        p0, p1 = model.forward(q0), model.forward(q1)
+        points = p0 + s * (p1 - p0)
+        for branch in (1.0, -1.0):
+            each, out = planner._inverse_each(points, branch, q0)
+            sided = planner._inverse_sided(model, points, branch, q0)
+            if sided is None:
+                assert out.any()
+                continue
+            vectorised += 1
+            assert not out.any()
+            assert np.abs(sided - each).max() < 1e-9
+            assert np.array_equal(np.sign(model.radial(sided)), np.sign(model.radial(each)))
+    assert vectorised > 40

@@ -348,11 +348,13 @@ class Planner:
         previous one's (the first next to ``near``), and which points are out of reach
         (those get the angles of the nearest reachable point)."""
         model = self.model
-        tol = 1e-8 * self.reach
-        # The planar model's closed form on the whole path at once; a cylindrical arm's
-        # path keeps the side of the yaw axis it is on from sample to sample (below).
-        many = None if isinstance(model, CylindricalArm) else getattr(model, "inverse_many", None)
-        if many is not None:
+        if isinstance(model, CylindricalArm):
+            sided = self._inverse_sided(model, points, branch, near)
+            if sided is not None:
+                return sided, np.zeros(len(points), dtype=bool)
+            return self._inverse_each(points, branch, near)
+        many = getattr(model, "inverse_many", None)
+        if many is not None:  # the planar model's closed form on the whole path at once
             q = many(points, branch)
             out = ~np.isfinite(q).all(axis=1)
             for bad in np.flatnonzero(out).tolist():
@@ -361,6 +363,48 @@ class Planner:
             q = np.unwrap(q, axis=0)
             q += 2.0 * math.pi * np.round((np.asarray(near, dtype=float) - q[0]) / (2.0 * math.pi))
             return q, out
+        return self._inverse_each(points, branch, near)
+
+    def _inverse_sided(
+        self, model: CylindricalArm, points: Array, branch: float, near: Array
+    ) -> Array | None:
+        """:meth:`_inverse_each` of a cylindrical arm's path with every sample in reach,
+        on arrays: each sample from the side of the yaw axis the one before it is on
+        where it reaches from there, else from the other; ψ, α and β each within π of
+        the sample before (the first: of ``near``), θ from the sample's pitch. None if
+        a sample is out of reach from both sides (those take the nearest point: per
+        sample)."""
+        front = model.inverse_many(points, branch, 1.0)
+        back = model.inverse_many(points, branch, -1.0)
+        ok_front = np.isfinite(front).all(axis=1)
+        ok_back = np.isfinite(back).all(axis=1)
+        on_axis = (points[:, 0] == 0.0) & (points[:, 1] == 0.0)  # ψ there is near's own
+        if not (ok_front | ok_back).all() or on_axis.any():
+            return None
+        side = 1.0 if float(model.radial(near)) >= 0.0 else -1.0
+        sides = np.empty(len(points))
+        for k, (f, b) in enumerate(np.column_stack((ok_front, ok_back)).tolist()):
+            if not (f if side > 0.0 else b):
+                side = -side
+            sides[k] = side
+        raw = np.where((sides > 0.0)[:, None], front, back)[:, :3]
+        tau = 2.0 * math.pi
+        # raw_k + 2π·m_k is within π of the sample before it:
+        # m_k = m_(k-1) + round((raw_(k-1) − raw_k) / 2π)
+        first = np.round((np.asarray(near, dtype=float)[:3] - raw[0]) / tau)
+        turns = np.cumsum(np.round((raw[:-1] - raw[1:]) / tau), axis=0) + first
+        q = raw + tau * np.vstack((first, turns))
+        if not model.has_wrist:
+            return q
+        theta = model.wrist_from_pitch(q[:, 1], q[:, 2], points[:, 3])
+        return np.column_stack((q, theta))
+
+    def _inverse_each(
+        self, points: Array, branch: float, near: Array
+    ) -> tuple[Array, NDArray[np.bool_]]:
+        """:meth:`_inverse` sample by sample with the model's scalar inverse."""
+        model = self.model
+        tol = 1e-8 * self.reach
         q = np.empty((len(points), len(near)))
         out = np.zeros(len(points), dtype=bool)
         prev = np.asarray(near, dtype=float)
