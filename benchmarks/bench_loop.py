@@ -5,6 +5,10 @@ beside the tick where nothing binds (the closed form alone), measured in the sam
 and at 500 Hz on the real clock a p99 lateness of at most 1 ms
 on an otherwise idle machine. Run: ``python benchmarks/bench_loop.py``.
 
+``--against SRC`` measures the controller tick of another version of the package too (a
+source directory holding ``armjog``, run in child processes), in rounds alternating with
+this one, and prints both with their ratios.
+
 ``--realtime PRIORITY`` also measures the lateness with the ticking thread under
 SCHED_FIFO (what ``control.realtime_priority`` does; Linux, needs the permission), in
 rounds interleaved with normal-priority ones, and prints both side by side.
@@ -13,11 +17,15 @@ rounds interleaved with normal-priority ones, and prints both side by side.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -93,10 +101,23 @@ def main() -> None:
         metavar="PRIORITY",
         help="also measure under SCHED_FIFO at this priority (1..99), side by side",
     )
+    parser.add_argument(
+        "--against",
+        type=Path,
+        metavar="SRC",
+        help="also measure the controller tick of the package under SRC, alternately",
+    )
+    parser.add_argument("--controller-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.controller_only:  # a child of --against: one round, as JSON
+        print(json.dumps(controller_tick_us(args.ticks)))
+        return
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, python {platform.python_version()}"
     )
+    if args.against is not None:
+        side_by_side(args.against, args.ticks)
+        return
     runs = [controller_tick_us(args.ticks) for _ in range(3)]
     limited_us = statistics.median(r[0] for r in runs)
     free_us = statistics.median(r[1] for r in runs)
@@ -135,6 +156,33 @@ def main() -> None:
         p99[name] = report(f"500 Hz, {name:10s}", late, sum(p[1] for p in parts), cpu)
     print(f"p99 lateness, SCHED_FIFO / normal: {p99['SCHED_FIFO'] / p99['normal']:.3f}")
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
+
+
+def side_by_side(src: Path, ticks: int, rounds: int = 4) -> None:
+    """The controller tick of this package and of the one under ``src``, each round run
+    in a fresh child process, alternately; medians of the rounds and their ratios."""
+    here = str(Path(__file__).resolve().parents[1] / "src")
+    trees = {"this": here, "other": str(src.resolve())}
+    runs: dict[str, list[list[float]]] = {name: [] for name in trees}
+    load = [os.getloadavg()[0]]
+    for _ in range(rounds):
+        for name, tree in trees.items():
+            env = {**os.environ, "PYTHONPATH": tree}
+            cmd = [sys.executable, __file__, "--controller-only", "--ticks", str(ticks)]
+            out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+            runs[name].append(json.loads(out.stdout))
+    load.append(os.getloadavg()[0])
+    labels = ("with a limit", "where nothing binds", "mean", "whole loop tick")
+    med = {
+        name: [statistics.median(r[i] for r in rs) for i in range(4)] for name, rs in runs.items()
+    }
+    for i, label in enumerate(labels):
+        a, b = med["this"][i], med["other"][i]
+        print(f"{label:20s} this {a:6.1f} us, other {b:6.1f} us: ratio this/other {a / b:.3f}")
+    print(
+        f"(medians of {rounds} alternating rounds of {ticks} ticks; "
+        f"load {load[0]:.2f} -> {load[1]:.2f})"
+    )
 
 
 def normal_policy() -> None:
