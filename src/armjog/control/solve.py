@@ -26,11 +26,9 @@ bounds in the answer (non-zero multipliers) are the active limits.
 
 from __future__ import annotations
 
-import itertools
 import math
 import operator
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import daqp
@@ -53,8 +51,7 @@ PARALLEL = 1e-8
 _NO_LOWER = -1e30
 
 
-@dataclass(frozen=True)
-class Solution:
+class Solution(NamedTuple):
     """The step to take, rad; the keys of the rows active in it (in row order, each
     once); whether the soft rows were given up; whether a QP was solved at all."""
 
@@ -72,10 +69,11 @@ def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool
 def solve(problem: Problem) -> Solution:
     """The step closest to the target in the problem's metric that keeps its rows."""
     target = problem.target
-    box = _box(problem)
-    if not _broken_by(problem, box, target, ROW_TOL):
+    checks = _checks(problem)
+    broken = _broken_by(checks, target, ROW_TOL)
+    if not broken:
         return Solution(target, (), False, False)
-    closed = _closed_form(problem, box)
+    closed = _closed_form(problem, checks, broken)
     if closed is not None:
         return Solution(closed[0], _names(problem, closed[1]), False, True)
     step, lam = _qp(problem, None)
@@ -89,9 +87,12 @@ def solve(problem: Problem) -> Solution:
     return Solution(step, _names(problem, _rows(lam > 0.0)), relaxed, True)
 
 
-def _closed_form(problem: Problem, box: _Box) -> tuple[Vec, list[int]] | None:
+def _closed_form(
+    problem: Problem, checks: _Checks, broken: list[int]
+) -> tuple[Vec, list[int]] | None:
     """The answer with no, one or two active rows (see the module), and those rows;
-    None when there is none. Rows hold within DAQP's own tolerance here."""
+    None when there is none. ``broken``: the rows the target breaks by more than
+    :data:`ROW_TOL`. Rows hold within DAQP's own tolerance here."""
     t, G, h = problem.target, problem.G, problem.h
     winv = _inverse(problem.W)
     wg: dict[int, Vec] = {}
@@ -106,87 +107,86 @@ def _closed_form(problem: Problem, box: _Box) -> tuple[Vec, list[int]] | None:
     def furthest_first(rows: list[int], x: Vec) -> list[int]:
         # in W's distance from x to each row's plane: the order DAQP takes rows in,
         # which names the rows where more of them meet at the answer than are needed
+        if len(rows) < 2:
+            return rows
         return sorted(rows, key=lambda r: (h[r] - dot(G[r], x)) / math.sqrt(dot(G[r], w(r))))
 
-    broken = furthest_first(_broken_by(problem, box, t), t)
+    broken = furthest_first([r for r in broken if dot(G[r], t) > h[r] + PRIMAL_TOL], t)
     if not broken:
         return t, []
     for i in broken:
         wi = w(i)
-        a = dot(G[i], wi)
-        x = _along(t, wi, (dot(G[i], t) - h[i]) / a)
+        gi, hi = G[i], h[i]
+        a = dot(gi, wi)
+        x = _along(t, wi, (dot(gi, t) - hi) / a)
         # once more from there: a target far past the row leaves a rounding error
-        x = _along(x, wi, (dot(G[i], x) - h[i]) / a)
-        past = _broken_by(problem, box, x, PRIMAL_TOL, i)
+        x = _along(x, wi, (dot(gi, x) - hi) / a)
+        past = _broken_by(checks, x, PRIMAL_TOL, i)
         if not past:
             return x, [i]
         pairs += [(i, j) for j in furthest_first(past, x)]
     for i, j in pairs:
         wi, wj = w(i), w(j)
-        a, b, c = dot(G[i], wi), dot(G[i], wj), dot(G[j], wj)
+        gi, gj = G[i], G[j]
+        a, b, c = dot(gi, wi), dot(gi, wj), dot(gj, wj)
         det = a * c - b * b
         if det <= PARALLEL * a * c:
             continue
-        ri, rj = dot(G[i], t) - h[i], dot(G[j], t) - h[j]
+        ri, rj = dot(gi, t) - h[i], dot(gj, t) - h[j]
         li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
         if li < 0.0 or lj < 0.0:
             continue
         x = _along(_along(t, wi, li), wj, lj)
-        ri, rj = dot(G[i], x) - h[i], dot(G[j], x) - h[j]
+        ri, rj = dot(gi, x) - h[i], dot(gj, x) - h[j]
         x = _along(_along(x, wi, (c * ri - b * rj) / det), wj, (a * rj - b * ri) / det)
-        if not _broken_by(problem, box, x, PRIMAL_TOL, i, j):
+        if not _broken_by(checks, x, PRIMAL_TOL, i, j):
             return x, sorted((i, j))
     return None
 
 
 def _along(x: Vec, d: Vec, lam: float) -> Vec:
     """x − λ·d."""
+    if len(x) == 2:
+        return (x[0] - lam * d[0], x[1] - lam * d[1])
     return tuple(map(operator.sub, x, map(lam.__mul__, d)))
 
 
-class _Box(NamedTuple):
-    """A problem's rows as the closed form checks them: for each joint the tightest
-    upper and lower bound on its step among the rows that bound one joint, each with
-    the row giving it (None: no such row); and the numbers of the other rows. (A bound
-    row that is not the tightest cannot be broken alone, nor be active but in a tie.)"""
-
-    upper: list[tuple[float, int] | None]
-    lower: list[tuple[float, int] | None]
-    other: list[int]
+#: The rows the closed form checks, in row order: (row, G row, h) of every row that
+#: does not bound one joint alone, and of the tightest upper and lower bound on each
+#: joint among those that do (a bound row that is not the tightest cannot be broken
+#: alone, nor be active but in a tie).
+_Checks = list[tuple[int, Vec, float]]
 
 
-def _box(problem: Problem) -> _Box:
-    n = len(problem.target)
-    upper: list[tuple[float, int] | None] = [None] * n
-    lower: list[tuple[float, int] | None] = [None] * n
-    other = []
-    for r, side, h in zip(itertools.count(), problem.bounds, problem.h):
+def _checks(problem: Problem) -> _Checks:
+    G, h = problem.G, problem.h
+    upper: dict[int, int] = {}
+    lower: dict[int, int] = {}
+    rows = []
+    for r, side in enumerate(problem.bounds):
         if side is None:
-            other.append(r)
+            rows.append(r)
             continue
         j, sign = side
-        if sign > 0.0:
-            up = upper[j]
-            if up is None or h < up[0]:
-                upper[j] = (h, r)
-        else:
-            lo = lower[j]
-            if lo is None or -h > lo[0]:
-                lower[j] = (-h, r)
-    return _Box(upper, lower, other)
+        tightest = upper if sign > 0.0 else lower
+        k = tightest.get(j)
+        if k is None or h[r] < h[k]:
+            tightest[j] = r
+    if upper or lower:
+        rows += upper.values()
+        rows += lower.values()
+        rows.sort()
+    return [(r, G[r], h[r]) for r in rows]
 
 
-def _broken_by(problem: Problem, box: _Box, x: Vec, tol: float = PRIMAL_TOL, *on: int) -> list[int]:
-    """The rows that ``x`` breaks by more than ``tol``, but for those it was put on
-    (``on``); of the rows that bound one joint, the tightest."""
-    G, h = problem.G, problem.h
-    past = [r for r in box.other if dot(G[r], x) > h[r] + tol]
-    for v, up, lo in zip(x, box.upper, box.lower, strict=True):
-        if up is not None and v > up[0] + tol:
-            past.append(up[1])
-        if lo is not None and v < lo[0] - tol:
-            past.append(lo[1])
-    return sorted(r for r in past if r not in on)  # in row order: ties go to the first
+def _broken_by(checks: _Checks, x: Vec, tol: float, *on: int) -> list[int]:
+    """The rows that ``x`` breaks by more than ``tol``, in row order (ties go to the
+    first), but for those it was put on (``on``); of the rows that bound one joint,
+    the tightest."""
+    if len(x) == 2:  # (the planar pair's dot written out: the same comparisons)
+        x0, x1 = x
+        return [r for r, g, hr in checks if g[0] * x0 + g[1] * x1 > hr + tol and r not in on]
+    return [r for r, g, hr in checks if dot(g, x) > hr + tol and r not in on]
 
 
 def _inverse(W: Rows) -> Rows:

@@ -19,7 +19,7 @@ back against the target to first order: ⟨Δq, Δq*⟩_W ≥ ‖Δq‖²_W.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from armjog.control.limits.limit import Bound, Limit, Rows, StepContext, Vec, dot
 
@@ -27,8 +27,7 @@ from armjog.control.limits.limit import Bound, Limit, Rows, StepContext, Vec, do
 NULL_WEIGHT = 1e-3
 
 
-@dataclass(frozen=True)
-class Problem:
+class Problem(NamedTuple):
     """One tick's step problem (see the module), in plain floats. Rows ``G·Δq ≤ h``;
     ``keys[i]`` names row i's limit, ``owner[i]`` is the index of the limit that made
     it, ``hard[i]`` says whether the solve may give it up, and ``bounds[i]`` is the box
@@ -52,8 +51,12 @@ class Problem:
 
 def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -> Rows:
     """W = JₜᵀJₜ + μ·I for the task rows ``task_rows`` (each scaled by ``scale``)."""
-    jt = [[s * x for x in ctx.jac[r]] for r, s in zip(task_rows, scale, strict=True)]
-    columns = list(zip(*jt, strict=True))
+    jac = ctx.jac
+    jt = [
+        jac[r] if s == 1.0 else [s * x for x in jac[r]]
+        for r, s in zip(task_rows, scale)  # noqa: B905 (strict costs a tick µs)
+    ]
+    columns = list(zip(*jt))  # noqa: B905
     mu = (NULL_WEIGHT * ctx.model.reach) ** 2
     w = [[dot(a, b) for b in columns] for a in columns]
     for i, row in enumerate(w):
@@ -63,12 +66,12 @@ def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -
 
 def build(ctx: StepContext, target: Vec, W: Rows, limits: Sequence[Limit]) -> Problem:
     """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q + target``."""
-    G: Rows = ()
-    h: Vec = ()
-    keys: tuple[str, ...] = ()
-    owner: tuple[int, ...] = ()
-    hard: tuple[bool, ...] = ()
-    bounds: tuple[Bound | None, ...] = ()
+    G: list[Vec] = []
+    h: list[float] = []
+    keys: list[str] = []
+    owner: list[int] = []
+    hard: list[bool] = []
+    bounds: list[Bound | None] = []
     for i, limit in enumerate(limits):
         c = limit.constraint(ctx)
         if c is None:
@@ -80,4 +83,6 @@ def build(ctx: StepContext, target: Vec, W: Rows, limits: Sequence[Limit]) -> Pr
         owner += (i,) * m
         hard += (limit.hard,) * m
         bounds += c.bounds or (None,) * m
-    return Problem(target, W, G, h, keys, owner, hard, bounds)
+    return Problem(
+        target, W, tuple(G), tuple(h), tuple(keys), tuple(owner), tuple(hard), tuple(bounds)
+    )

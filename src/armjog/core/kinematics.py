@@ -159,7 +159,7 @@ class TwoLinkArm:
         (5.243, -23.391, 'ok')
     """
 
-    __slots__ = ("_band", "_damp", "_fast", "elbow", "l1", "l2")
+    __slots__ = ("_band", "_damp", "_fast", "_inv", "elbow", "l1", "l2")
 
     def __init__(
         self,
@@ -204,6 +204,11 @@ class TwoLinkArm:
         )
         # What the scalar path reads, in one attribute lookup.
         self._fast = (self.l1, self.l2, band, elbow == "relative", self._damp)
+        # What inverse reads: the lengths in units of the longer link, their squares
+        # and 2ab.
+        unit = max(self.l1, self.l2)
+        a, b = self.l1 / unit, self.l2 / unit
+        self._inv = (unit, a, b, a * a, b * b, 2.0 * a * b, elbow == "relative")
 
     def __repr__(self) -> str:
         return (
@@ -293,15 +298,16 @@ class TwoLinkArm:
         Raises:
             InputError: if (x, y) is outside the annulus |ℓ1 − ℓ2| ≤ r ≤ ℓ1 + ℓ2.
         """
-        unit = max(self.l1, self.l2)  # work in units of the longer link: no overflow
-        xs, ys, a, b = x / unit, y / unit, self.l1 / unit, self.l2 / unit
+        # in units of the longer link: no overflow
+        unit, a, b, a2, b2, two_ab, relative = self._inv
+        xs, ys = x / unit, y / unit
         if a * b == 0.0:
             raise InputError(
                 f"the link lengths {self.l1!r} and {self.l2!r} differ by too much (a ratio "
                 "beyond 1e308) for a position inverse",
                 "l1, l2",
             )
-        cos_d = (xs * xs + ys * ys - a * a - b * b) / (2.0 * a * b)
+        cos_d = (xs * xs + ys * ys - a2 - b2) / two_ab
         if not -1.0 - 1e-12 <= cos_d <= 1.0 + 1e-12:
             raise InputError(
                 f"point ({x!r}, {y!r}) is out of reach: its distance from the base "
@@ -309,11 +315,12 @@ class TwoLinkArm:
                 f"[{self.inner_reach:.6g}, {self.reach:.6g}]",
                 "x, y",
             )
-        d = math.copysign(math.acos(min(1.0, max(-1.0, cos_d))), elbow_sign)
-        alpha = math.atan2(y, x) - math.atan2(
-            self.l2 * math.sin(d), self.l1 + self.l2 * math.cos(d)
+        d = math.copysign(
+            math.acos(1.0 if cos_d > 1.0 else -1.0 if cos_d < -1.0 else cos_d), elbow_sign
         )
-        return alpha, self.from_absolute(alpha, alpha + d)
+        l1, l2 = self.l1, self.l2
+        alpha = math.atan2(y, x) - math.atan2(l2 * math.sin(d), l1 + l2 * math.cos(d))
+        return alpha, (alpha + d) - alpha if relative else alpha + d
 
     # ------------------------------------------------------------------ velocities
     def joint_rates(self, alpha: Any, beta: Any, vx: Any, vy: Any, max_rate: Any = None) -> Any:

@@ -6,6 +6,8 @@ a wall it was not braking for), the solve gives these rows up for that tick and 
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from armjog.control.limits.limit import Constraint, Limit, StepContext, box_rows
@@ -28,8 +30,9 @@ class JointAccel(Limit):
         room = self._room.get(dt)
         if room is None:
             room = self._room[dt] = (self.max_accel * dt * dt).tolist()
-        # (now + room, room − now) with now = q̇·Δt, the last step
+        # (now + room, room − now) with now = q̇·Δt, the last step (``map`` over
+        # lists of one length: a tick's cheapest loop)
         now = [r * dt for r in ctx.rate]
-        h = [x + a for x, a in zip(now, room, strict=True)]
-        h += [-x + a for x, a in zip(now, room, strict=True)]
+        h = list(map(operator.add, now, room))
+        h += map(operator.sub, room, now)
         return Constraint(self._g, tuple(h), self._keys, self._sides)

@@ -40,6 +40,7 @@ class JointPosition(Limit):
         self._max = tuple(f"joints.{name}.max_deg" for name in names)
         self._min = tuple(f"joints.{name}.min_deg" for name in names)
         self._keys = self._max + self._min
+        self._far: dict[float, list[float]] = {}  # by Δt: see constraint
         self._bounds = list(
             zip(
                 self.lo.tolist(), self.hi.tolist(), (BRAKE_SHARE * self.accel).tolist(), strict=True
@@ -51,17 +52,23 @@ class JointPosition(Limit):
         (further away, the rate limit is the tighter bound)."""
         dt = ctx.dt
         n = len(self.names)
+        # from this distance on the braking speed is over the joint's rate limit
+        far = self._far.get(dt)
+        if far is None:
+            far = self._far[dt] = [
+                braking_distance(m, a, dt)
+                for m, (_, _, a) in zip(self.max_rate, self._bounds, strict=True)
+            ]
         rows, h = [], []
-        for i, (v, (lo, hi, a), m) in enumerate(
-            zip(ctx.q, self._bounds, self.max_rate, strict=True)
-        ):
-            far = braking_distance(m, a, dt)  # from here on the braking speed is over m
-            if hi - v < far:
+        q, bounds, rates = ctx.q, self._bounds, self.max_rate
+        for i in range(n):
+            v, (lo, hi, a), m, far_i = q[i], bounds[i], rates[i], far[i]
+            if hi - v < far_i:
                 up = braking_speed(hi - v, a, dt)
                 if up < m:
                     rows.append(i)
                     h.append(dt * up)
-            if v - lo < far:
+            if v - lo < far_i:
                 down = braking_speed(v - lo, a, dt)
                 if down < m:
                     rows.append(n + i)

@@ -25,7 +25,6 @@ import functools
 import math
 import operator
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -55,7 +54,7 @@ def braking_speed(distance: float, accel: float, dt: float) -> float:
         return 0.0
     u = accel * dt
     d = distance / dt
-    n = max(0, int(math.sqrt(2.0 * d / u + 0.25) - 0.5))
+    n = int(math.sqrt(2.0 * d / u + 0.25) - 0.5)  # (≥ 0: the root is)
     v = 0.0
     for _ in range(4):
         v = (d + u * n * (n + 1) / 2.0) / (n + 1)
@@ -130,7 +129,10 @@ Rows = tuple[Vec, ...]
 
 
 def dot(a: Floats, b: Floats) -> float:
-    """a·b of two vectors of floats (of one length)."""
+    """a·b of two vectors of floats (of one length), summed in order from 0 (as
+    ``sum`` does: written out for two, the planar pair's length)."""
+    if len(a) == 2:
+        return 0.0 + a[0] * b[0] + a[1] * b[1]
     return sum(map(operator.mul, a, b))
 
 
@@ -161,8 +163,7 @@ class StepContext(NamedTuple):
 Bound = tuple[int, float]
 
 
-@dataclass(frozen=True)
-class Constraint:
+class Constraint(NamedTuple):
     """Rows ``G·Δq ≤ h`` on the tick's joint step (G by rows, plain floats);
     ``keys[i]`` names row i's limit. ``bounds`` is given when every row bounds one
     joint (the joint's range, rate, acceleration): row k is the box side ``bounds[k]``."""
@@ -246,4 +247,4 @@ def wall_rows(
     v = braking_speed(distance, accel, ctx.dt)
     if v > 2.0 * speed:
         return None
-    return Constraint((tuple(side * j for j in ctx.jac[axis]),), (ctx.dt * v,), (key,))
+    return Constraint((tuple(map(side.__mul__, ctx.jac[axis])),), (ctx.dt * v,), (key,))

@@ -16,6 +16,7 @@ jogging.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from typing import TypeVar
 
@@ -61,11 +62,11 @@ class NoGoingBack(Limit):
         return values[rows] if isinstance(rows, slice) else [values[i] for i in rows]
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        g = tuple(-dot(self.u, column) for column in zip(*self._tip(ctx.jac), strict=True))
+        g = tuple(-dot(self.u, column) for column in zip(*self._tip(ctx.jac)))  # noqa: B905
         h = self.allowed if self._target is None else max(self.allowed, dot(g, self._target))
         return Constraint((g,), (h,), (self.key,))
 
     def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
-        moved = [a - b for a, b in zip(self._tip(p_new), self._tip(ctx.p), strict=True)]
+        moved = list(map(operator.sub, self._tip(p_new), self._tip(ctx.p)))
         back = -dot(self.u, moved)
         return back - self.allowed - SLACK * ctx.model.reach
