@@ -387,7 +387,8 @@ class JogController:
         if any(v):
             omega, banded = self.model.rates_floats(self._q, v)
             over = max(
-                abs(w) / (RATE_MARGIN * m) for w, m in zip(omega, self._rate_list, strict=True)
+                abs(w) / (RATE_MARGIN * m)
+                for w, m in zip(omega, self._rate_list)  # noqa: B905 (per joint)
             )
             # Not while sliding along a wall: the tip moves with the command's part
             # along it, whose joint rates the solve keeps within their limits; the full
@@ -401,7 +402,7 @@ class JogController:
         # (:func:`_lead_within_braking`): a lag it could make up only later (after a
         # turn at full speed) would be made up after STOP.
         if any(v):
-            cmd = [c + x * dt for c, x in zip(self._cmd, v, strict=True)]
+            cmd = [c + x * dt for c, x in zip(self._cmd, v)]  # noqa: B905 (per task axis)
             for axes, top, accel, _ in self._parts:
                 lag = [cmd[i] - self._p[i] for i in axes]
                 dist = _norm(lag)
@@ -428,7 +429,7 @@ class JogController:
         e = _sub(self._cmd, p)
         if len(self._parts) == 1:
             v_ref, on = _reference(e, self._v, self.v_max, self.a_tip, dt, self._parts[0][3])
-            goal = tuple(a + b * dt for a, b in zip(p, v_ref, strict=True))
+            goal = tuple([a + b * dt for a, b in zip(p, v_ref)])  # noqa: B905 (per task axis)
             if on:
                 goal, v_ref = self._cmd, (0.0,) * len(v_ref)
         else:
@@ -504,9 +505,9 @@ class JogController:
         # itself, taken as it is, keeps every row.)
         relaxed = sol.relaxed
         if not relaxed and (sol.solved or step is not sol.step):
+            G, h = problem.G, problem.h
             relaxed = any(
-                not hard and dot(g, step) > h + 1e-12
-                for g, h, hard in zip(problem.G, problem.h, problem.hard, strict=True)
+                dot(G[r], step) > h[r] + 1e-12 for r, hard in enumerate(problem.hard) if not hard
             )
         q_new = _add(q, step)
         if p_new is None:
@@ -581,7 +582,7 @@ class JogController:
         box = self._step_box(dt)
 
         def fits(step: Vec) -> bool:
-            pairs = zip(step, box, strict=True)
+            pairs = zip(step, box)  # noqa: B905 (one per joint; strict costs a tick µs)
             return all(lo - 1e-15 <= s <= hi + 1e-15 for s, (lo, hi) in pairs)
 
         if fits(full_step):
@@ -598,7 +599,7 @@ class JogController:
         to_goal = _sub(goal, p)
 
         def along(f: float) -> Vec:  # (the reach is not convex)
-            point = tuple(a + f * b for a, b in zip(p, to_goal, strict=True))
+            point = tuple([a + f * b for a, b in zip(p, to_goal)])  # noqa: B905
             return model.project_reach_floats(point)
 
         for _ in range(FOLLOW_HALVINGS):
@@ -633,7 +634,7 @@ class JogController:
         range: what the joints can follow."""
         boxes = []
         for i, (m, a, r) in enumerate(
-            zip(self._rate_list, self._accel_list, self._rate, strict=True)
+            zip(self._rate_list, self._accel_list, self._rate)  # noqa: B905 (per joint)
         ):
             lo = max(-m * dt, (r - a * dt) * dt)
             hi = min(m * dt, (r + a * dt) * dt)
@@ -709,8 +710,9 @@ class JogController:
         for _ in range(RESOLVES):
             q_new = _add(ctx.q, step)
             p_new = model.forward_floats(q_new)
-            bad = [(i, lim.step_excess(ctx, q_new, p_new)) for i, lim in checked]
-            bad = [(i, ex) for i, ex in bad if ex > 0.0]
+            bad = [
+                (i, ex) for i, lim in checked if (ex := lim.step_excess(ctx, q_new, p_new)) > 0.0
+            ]
             if not bad:
                 return step, active, p_new
             h = list(problem.h)
@@ -789,7 +791,7 @@ def _pushed(step: Vec, box: list[tuple[float, float]]) -> tuple[int, bool] | Non
     """The first joint whose box (lo, hi) of steps ends at 0 (within :data:`JOINT_EPS`:
     on its stop) or short of it on the side the step goes past, and that side (True:
     the upper end), or None."""
-    for i, (s, (lo, hi)) in enumerate(zip(step, box, strict=True)):
+    for i, (s, (lo, hi)) in enumerate(zip(step, box)):  # noqa: B905 (per joint)
         if hi <= JOINT_EPS and s > hi + 1e-15:
             return i, True
         if lo >= -JOINT_EPS and s < lo - 1e-15:
@@ -815,7 +817,7 @@ def _div(a: Sequence[float], d: float) -> Vec:
 
 
 def _pick(a: Sequence[float], axes: Sequence[int]) -> Vec:
-    return tuple(a[i] for i in axes)
+    return tuple(map(a.__getitem__, axes))
 
 
 def _norm(v: Sequence[float]) -> float:

@@ -88,47 +88,55 @@ def solve(problem: Problem) -> Solution:
 
 
 def _closed_form(
-    problem: Problem, checks: _Checks, broken: list[int]
+    problem: Problem, checks: _Checks, broken: list[tuple[int, float]]
 ) -> tuple[Vec, list[int]] | None:
     """The answer with no, one or two active rows (see the module), and those rows;
     None when there is none. ``broken``: the rows the target breaks by more than
-    :data:`ROW_TOL`. Rows hold within DAQP's own tolerance here."""
+    :data:`ROW_TOL`, each with its value g·Δq*. Rows hold within DAQP's own tolerance
+    here."""
     t, G, h = problem.target, problem.G, problem.h
     winv = _inverse(problem.W)
     wg: dict[int, Vec] = {}
+    gwg: dict[int, float] = {}
 
     def w(r: int) -> Vec:  # W⁻¹gᵣ
         if r not in wg:
             wg[r] = _matvec(winv, G[r])
         return wg[r]
 
+    def norm2(r: int) -> float:  # gᵣᵀW⁻¹gᵣ
+        if r not in gwg:
+            gwg[r] = dot(G[r], w(r))
+        return gwg[r]
+
     pairs = []
 
-    def furthest_first(rows: list[int], x: Vec) -> list[int]:
+    def furthest_first(rows: list[tuple[int, float]]) -> list[int]:
         # in W's distance from x to each row's plane: the order DAQP takes rows in,
         # which names the rows where more of them meet at the answer than are needed
         if len(rows) < 2:
-            return rows
-        return sorted(rows, key=lambda r: (h[r] - dot(G[r], x)) / math.sqrt(dot(G[r], w(r))))
+            return [r for r, _ in rows]
+        rows = sorted(rows, key=lambda rv: (h[rv[0]] - rv[1]) / math.sqrt(norm2(rv[0])))
+        return [r for r, _ in rows]
 
-    broken = furthest_first([r for r in broken if dot(G[r], t) > h[r] + PRIMAL_TOL], t)
-    if not broken:
+    order = furthest_first([(r, v) for r, v in broken if v > h[r] + PRIMAL_TOL])
+    if not order:
         return t, []
-    for i in broken:
+    for i in order:
         wi = w(i)
         gi, hi = G[i], h[i]
-        a = dot(gi, wi)
+        a = norm2(i)
         x = _along(t, wi, (dot(gi, t) - hi) / a)
         # once more from there: a target far past the row leaves a rounding error
         x = _along(x, wi, (dot(gi, x) - hi) / a)
         past = _broken_by(checks, x, PRIMAL_TOL, i)
         if not past:
             return x, [i]
-        pairs += [(i, j) for j in furthest_first(past, x)]
+        pairs += [(i, j) for j in furthest_first(past)]
     for i, j in pairs:
         wi, wj = w(i), w(j)
         gi, gj = G[i], G[j]
-        a, b, c = dot(gi, wi), dot(gi, wj), dot(gj, wj)
+        a, b, c = norm2(i), dot(gi, wj), norm2(j)
         det = a * c - b * b
         if det <= PARALLEL * a * c:
             continue
@@ -179,14 +187,16 @@ def _checks(problem: Problem) -> _Checks:
     return [(r, G[r], h[r]) for r in rows]
 
 
-def _broken_by(checks: _Checks, x: Vec, tol: float, *on: int) -> list[int]:
-    """The rows that ``x`` breaks by more than ``tol``, in row order (ties go to the
-    first), but for those it was put on (``on``); of the rows that bound one joint,
-    the tightest."""
+def _broken_by(checks: _Checks, x: Vec, tol: float, *on: int) -> list[tuple[int, float]]:
+    """The rows that ``x`` breaks by more than ``tol``, each with its value g·x, in row
+    order (ties go to the first), but for those it was put on (``on``); of the rows
+    that bound one joint, the tightest."""
     if len(x) == 2:  # (the planar pair's dot written out: the same comparisons)
         x0, x1 = x
-        return [r for r, g, hr in checks if g[0] * x0 + g[1] * x1 > hr + tol and r not in on]
-    return [r for r, g, hr in checks if dot(g, x) > hr + tol and r not in on]
+        return [
+            (r, v) for r, g, hr in checks if (v := g[0] * x0 + g[1] * x1) > hr + tol and r not in on
+        ]
+    return [(r, v) for r, g, hr in checks if (v := dot(g, x)) > hr + tol and r not in on]
 
 
 def _inverse(W: Rows) -> Rows:
@@ -209,7 +219,7 @@ def _inverse(W: Rows) -> Rows:
 
 
 def _matvec(M: Rows, v: Sequence[float]) -> Vec:
-    return tuple(dot(row, v) for row in M)
+    return tuple([dot(row, v) for row in M])
 
 
 def _qp(problem: Problem, rows: Sequence[bool] | None) -> tuple[Vec | None, np.ndarray]:
