@@ -46,6 +46,7 @@ reports ``at_limit`` naming the broken limit until the pose is inside.
 
 from __future__ import annotations
 
+import functools
 import math
 import operator
 from collections.abc import Sequence
@@ -489,7 +490,8 @@ class JogController:
             if isinstance(rule, NoGoingBack):
                 rule.follow(_sub(reached, p), target)
         limits = (*self.limits, *extra)
-        problem = build(ctx, target, metric(ctx, self._rows, self._row_scale), limits)
+        weigh = functools.partial(metric, ctx, self._rows, self._row_scale)
+        problem = build(ctx, target, weigh, limits)
         sol = solver.solve(problem)
         step, active, p_new = self._exact(ctx, problem, sol, limits)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)

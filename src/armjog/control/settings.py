@@ -119,7 +119,7 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
         limits.append(Box(bounds, tip_accel, speed))
     if config.keep_out_radius is not None:
         limits.append(KeepOut(config.keep_out_radius, tip_accel, speed))
-    limits.append(Reach(pair_accel))
+    limits.append(Reach(pair_accel, max_rate))  # (with the rate rows below)
     limits.append(JointRate(model.joint_names, max_rate))
     limits.append(JointAccel(model.joint_names, max_accel))
     pitch_axis = model.task_names.index("pitch") if "pitch" in model.task_names else None

@@ -73,14 +73,15 @@ def solve(problem: Problem) -> Solution:
     broken = _broken_by(checks, target, ROW_TOL)
     if not broken:
         return Solution(target, (), False, False)
-    closed = _closed_form(problem, checks, broken)
+    W = problem.weigh()
+    closed = _closed_form(problem, W, checks, broken)
     if closed is not None:
         return Solution(closed[0], _names(problem, closed[1]), False, True)
-    step, lam = _qp(problem, None)
+    step, lam = _qp(problem, W, None)
     relaxed = False
     if step is None:
         relaxed = True
-        step, lam = _qp(problem, problem.hard)
+        step, lam = _qp(problem, W, problem.hard)
     if step is None:  # the hard rows keep Δq = 0 feasible; only rounding gets here
         zero = (0.0,) * len(target)
         return Solution(zero, _names(problem, _rows(problem.hard)), True, True)
@@ -88,14 +89,14 @@ def solve(problem: Problem) -> Solution:
 
 
 def _closed_form(
-    problem: Problem, checks: _Checks, broken: list[tuple[int, float]]
+    problem: Problem, W: Rows, checks: _Checks, broken: list[tuple[int, float]]
 ) -> tuple[Vec, list[int]] | None:
     """The answer with no, one or two active rows (see the module), and those rows;
     None when there is none. ``broken``: the rows the target breaks by more than
     :data:`ROW_TOL`, each with its value g·Δq*. Rows hold within DAQP's own tolerance
     here."""
     t, G, h = problem.target, problem.G, problem.h
-    winv = _inverse(problem.W)
+    winv = _inverse(W)
     wg: dict[int, Vec] = {}
     gwg: dict[int, float] = {}
 
@@ -222,9 +223,12 @@ def _matvec(M: Rows, v: Sequence[float]) -> Vec:
     return tuple([dot(row, v) for row in M])
 
 
-def _qp(problem: Problem, rows: Sequence[bool] | None) -> tuple[Vec | None, np.ndarray]:
-    """DAQP on the problem's rows (``rows``: a mask of those to keep; None: all)."""
-    W = np.array(problem.W)
+def _qp(
+    problem: Problem, metric: Rows, rows: Sequence[bool] | None
+) -> tuple[Vec | None, np.ndarray]:
+    """DAQP on the problem's rows (``rows``: a mask of those to keep; None: all) in
+    the metric W."""
+    W = np.array(metric)
     G, h = np.array(problem.G), np.array(problem.h)
     if rows is not None:
         mask = np.array(rows, dtype=bool)

@@ -18,7 +18,7 @@ back against the target to first order: ⟨Δq, Δq*⟩_W ≥ ‖Δq‖²_W.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 from armjog.control.limits.limit import Bound, Limit, Rows, StepContext, Vec, dot
@@ -34,7 +34,8 @@ class Problem(NamedTuple):
     side it is, for a row that bounds one joint (else None)."""
 
     target: Vec
-    W: Rows
+    #: W, worked out when the solve needs it (when the target breaks a row)
+    weigh: Callable[[], Rows]
     G: Rows
     h: Vec
     keys: tuple[str, ...]
@@ -45,7 +46,7 @@ class Problem(NamedTuple):
     def with_h(self, h: Vec) -> Problem:
         """The same problem with other bounds."""
         return Problem(
-            self.target, self.W, self.G, h, self.keys, self.owner, self.hard, self.bounds
+            self.target, self.weigh, self.G, h, self.keys, self.owner, self.hard, self.bounds
         )
 
 
@@ -64,8 +65,11 @@ def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -
     return tuple(map(tuple, w))
 
 
-def build(ctx: StepContext, target: Vec, W: Rows, limits: Sequence[Limit]) -> Problem:
-    """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q + target``."""
+def build(
+    ctx: StepContext, target: Vec, weigh: Callable[[], Rows], limits: Sequence[Limit]
+) -> Problem:
+    """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q + target``;
+    ``weigh`` gives the metric W (:func:`metric`) when the solve needs it."""
     G: list[Vec] = []
     h: list[float] = []
     keys: list[str] = []
@@ -84,5 +88,5 @@ def build(ctx: StepContext, target: Vec, W: Rows, limits: Sequence[Limit]) -> Pr
         hard += (limit.hard,) * m
         bounds += c.bounds or (None,) * m
     return Problem(
-        target, W, tuple(G), tuple(h), tuple(keys), tuple(owner), tuple(hard), tuple(bounds)
+        target, weigh, tuple(G), tuple(h), tuple(keys), tuple(owner), tuple(hard), tuple(bounds)
     )

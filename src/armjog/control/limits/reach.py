@@ -23,6 +23,7 @@ from armjog.control.limits.limit import (
     Rows,
     StepContext,
     Vec,
+    braking_distance,
     braking_speed,
     dot,
     range_approach_caps,
@@ -31,17 +32,25 @@ from armjog.core.model import ArmModel
 
 
 class Reach(Limit):
-    """0 ≤ s·d ≤ π for the tick's branch s, braking at ``accel`` rad/s²."""
+    """0 ≤ s·d ≤ π for the tick's branch s, braking at ``accel`` rad/s².
+
+    ``max_rate``: the joints' rate limits (rad/s, joint order), when a
+    :class:`~armjog.control.limits.JointRate` row bounds every step: then an end whose
+    braking speed is over the fastest the joints can turn d, Σ|cᵢ|·max_rateᵢ, gives no
+    row (it cannot bind)."""
 
     key = "reach"
 
-    def __init__(self, accel: float) -> None:
+    def __init__(self, accel: float, max_rate: Array | None = None) -> None:
         self.accel = accel
         self._brake = accel  # the pair's own: the elbow alone straightens or folds
         self._g: dict[float, Rows] = {}  # the rows' G by branch
         self._c: Vec | None = None  # the model's pair_angle
+        self._max_rate = None if max_rate is None else np.asarray(max_rate, dtype=float)
+        #: By Δt: the distance to an end from which on its row cannot bind.
+        self._far: dict[float, float] = {}
 
-    def constraint(self, ctx: StepContext) -> Constraint:
+    def constraint(self, ctx: StepContext) -> Constraint | None:
         c = self._c
         if c is None:
             c = self._c = tuple(ctx.model.pair_angle.tolist())
@@ -53,9 +62,30 @@ class Reach(Limit):
         if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
             sd = math.pi if sd < -0.5 * math.pi else 0.0
         dt = ctx.dt
-        to_straight = dt * braking_speed(sd, self._brake, dt)
-        to_folded = dt * braking_speed(math.pi - sd, self._brake, dt)
-        return Constraint(g, (to_straight, to_folded), (self.key, self.key))
+        far = self._far.get(dt)
+        if far is None:
+            far = self._far[dt] = self._far_from_ends(c, dt)
+        if sd < far and math.pi - sd < far:
+            to_straight = dt * braking_speed(sd, self._brake, dt)
+            to_folded = dt * braking_speed(math.pi - sd, self._brake, dt)
+            return Constraint(g, (to_straight, to_folded), (self.key, self.key))
+        if sd < far:
+            return Constraint(g[:1], (dt * braking_speed(sd, self._brake, dt),), (self.key,))
+        if math.pi - sd < far:
+            h = dt * braking_speed(math.pi - sd, self._brake, dt)
+            return Constraint(g[1:], (h,), (self.key,))
+        return None
+
+    def _far_from_ends(self, c: Vec, dt: float) -> float:
+        """The distance (rad of d) from an end beyond which its braking speed is over
+        Σ|cᵢ|·max_rateᵢ (with a margin of 1e-6 of it): no step the rate rows allow
+        reaches the row's bound (inf: always a row)."""
+        if self._max_rate is None:
+            return math.inf
+        fastest = float(np.abs(np.asarray(c)) @ self._max_rate)
+        if not math.isfinite(fastest) or fastest <= 0.0:
+            return math.inf
+        return braking_distance(fastest * (1.0 + 1e-6), self._brake, dt)
 
     def approach_caps(
         self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
