@@ -226,6 +226,27 @@ def test_after_stop_the_arm_rests_onward_within_its_braking(arm_file: Path, tmp_
             assert brake_s <= 0.6  # the defaults' promise
 
 
+def test_at_rest_after_a_stop_while_sliding_into_the_stretched_pose(tmp_path: Path) -> None:
+    """The stop family's history with seed suffix -sweepG on the desk arm: jogs that end
+    sliding along the reach circle, then STOP; the tip brakes onto the stretched pose
+    (the link angle 3e-8 rad short of straight). From 0.5 s after STOP nothing moves.
+    (The inverse kinematics of the tip's own point there bent the elbow by √ulps: the
+    joints dithered at 1.5e-6 rad/s, the tip by under 1e-12 m, and never came to rest.)"""
+    arm_file = next(a for a in ARMS if a.stem == "desk_arm")
+    p = Planner(arm_file)
+    _stop_history(p, random.Random("stop-desk_arm-sweepG"))
+    ticks, spans = drive(arm_file, p.segments, tmp_path)
+    t0, t1, seg = spans[-1]
+    assert seg.tag == "stop"
+    w = window(ticks, t0 + 0.5, t1)
+    assert len(w) > 100
+    d = w[0]["beta"] - w[0]["alpha"]
+    assert abs(d) < 1e-6  # the stretched pose, not exactly straight
+    for a, b in itertools.pairwise(w):
+        assert (a["alpha"], a["beta"]) == (b["alpha"], b["beta"]), ("moved", a, b)
+        assert b["alpha_rate"] == 0.0 and b["beta_rate"] == 0.0, ("rates", b)
+
+
 #: Zero-sum histories per arm (short ones: a joint's acceleration binds on some turns,
 #: on the SO-101's relative elbow on most).
 ZERO_SUM_HISTORIES = 16

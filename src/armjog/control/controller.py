@@ -578,6 +578,11 @@ class JogController:
         def step_to(point: Vec) -> Vec:
             return _sub(model.inverse_floats(point, branch, q), q)
 
+        if _norm(_sub(goal, p)) <= SNAP * model.reach:
+            # The goal is the tip itself: hold. (At a straight pose the inverse of the
+            # tip's own point, a few ulps off the circle, bends the elbow by √ulps: the
+            # joints would dither there at rest.)
+            return goal, (0.0,) * len(q), True
         full_step = step_to(goal)
         if not banded:
             return goal, full_step, True
