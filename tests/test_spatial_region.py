@@ -7,13 +7,18 @@ from __future__ import annotations
 
 import base64
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
 import httpx
 import numpy as np
 import pytest
-import tomllib
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 from armjog.config import ArmConfig, load_config, parse_config
 from armjog.control.limits import Box, JointPosition
