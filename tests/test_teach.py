@@ -3,7 +3,6 @@ tip path; keyframes become a program."""
 
 from __future__ import annotations
 
-import itertools
 import json
 import subprocess
 import sys
@@ -15,10 +14,10 @@ import pytest
 
 from armjog import TwoLinkArm
 from armjog.errors import InputError
-from armjog.moves import Line, distance_to_path_m
 from armjog.moves.program import parse_program
 from armjog.moves.teach import TOLERANCE_M, program_from_keyframes, program_from_log, simplify
 from armjog.moves.telemetry import TelemetryError, load_telemetry, parse_telemetry
+from replay_support import moving, polyline_distance
 
 ARMJOG = [sys.executable, "-m", "armjog.cli.main"]
 
@@ -35,17 +34,6 @@ COMMANDS = [
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*ARMJOG, *args], cwd=cwd, capture_output=True, text=True, timeout=60)
-
-
-def _polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    segs = [Line(tuple(a), tuple(b)) for a, b in itertools.pairwise(polyline) if np.any(a != b)]
-    return distance_to_path_m(segs, points)
-
-
-def _moving(xy: np.ndarray) -> np.ndarray:
-    """Points where the tip moved since the last tick (drop the rests)."""
-    step = np.hypot(*np.diff(xy, axis=0).T)
-    return xy[1:][step > 1e-7]
 
 
 def test_a_replay_retraces_the_recorded_tip_path(tmp_path: Path) -> None:
@@ -76,8 +64,8 @@ def test_a_replay_retraces_the_recorded_tip_path(tmp_path: Path) -> None:
     assert replay.returncode == 0, replay.stderr
     recorded = load_telemetry(tmp_path / "rec.jsonl").xy
     replayed = load_telemetry(tmp_path / "replay.jsonl").xy
-    there = _polyline_distance(_moving(recorded), replayed).max()
-    back = _polyline_distance(_moving(replayed), recorded).max()
+    there = polyline_distance(moving(recorded), replayed).max()
+    back = polyline_distance(moving(replayed), recorded).max()
     print(f"replay: recorded→replayed {there * 1e3:.3f} mm, replayed→recorded {back * 1e3:.3f} mm")
     assert max(there, back) <= 2 * TOLERANCE_M
     # The rest became a wait of about its length.
@@ -124,8 +112,8 @@ def test_a_recorded_pick_replays_with_its_gripper_actions(tmp_path: Path) -> Non
     assert replay.returncode == 0, replay.stderr
     recorded = load_telemetry(tmp_path / "rec.jsonl")
     replayed = load_telemetry(tmp_path / "replay.jsonl")
-    there = _polyline_distance(_moving(recorded.xy), replayed.xy).max()
-    back = _polyline_distance(_moving(replayed.xy), recorded.xy).max()
+    there = polyline_distance(moving(recorded.xy), replayed.xy).max()
+    back = polyline_distance(moving(replayed.xy), recorded.xy).max()
     assert max(there, back) <= 2 * TOLERANCE_M
 
     def grip_moves(log: Any) -> list[tuple[float, float, np.ndarray]]:
@@ -218,7 +206,7 @@ def test_a_replay_ends_on_the_recorded_elbow_branch(tmp_path: Path) -> None:
         [recorded["alpha"][-1], recorded["beta"][-1]],
         atol=1e-3,
     )  # the same pose, not only the same tip
-    there = _polyline_distance(_moving(recorded.xy), replayed.xy).max()
+    there = polyline_distance(moving(recorded.xy), replayed.xy).max()
     print(f"replay over the top: recorded→replayed {there * 1e3:.3f} mm")
     assert there <= 2 * TOLERANCE_M
 
@@ -230,7 +218,7 @@ def test_simplify_keeps_every_point_within_the_tolerance() -> None:
     kept = simplify(xy, 5e-4)
     assert kept[0] == 0 and kept[-1] == len(xy) - 1
     assert 5 < len(kept) < 200
-    assert _polyline_distance(xy, xy[kept]).max() <= 5e-4 + 1e-12
+    assert polyline_distance(xy, xy[kept]).max() <= 5e-4 + 1e-12
 
 
 def test_keyframes_become_a_program() -> None:

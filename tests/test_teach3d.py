@@ -4,7 +4,6 @@ through the real ``armjog run`` retraces the recorded tool path within 0.5 mm.""
 
 from __future__ import annotations
 
-import itertools
 import json
 import subprocess
 import sys
@@ -13,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from armjog.moves import Line, distance_to_path_m
 from armjog.moves.program import parse_program
 from armjog.moves.telemetry import load_telemetry
+from replay_support import moving, polyline_distance
 
 ARMJOG = [sys.executable, "-m", "armjog.cli.main"]
 SO101 = Path(__file__).resolve().parents[1] / "examples" / "so101_feetech.toml"
@@ -37,16 +36,6 @@ COMMANDS = [
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*ARMJOG, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
-
-
-def _polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    segs = [Line(tuple(a), tuple(b)) for a, b in itertools.pairwise(polyline) if np.any(a != b)]
-    return distance_to_path_m(segs, points)
-
-
-def _moving(xyz: np.ndarray) -> np.ndarray:
-    step = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
-    return xyz[1:][step > 1e-7]
 
 
 def test_a_replay_retraces_a_3d_jog(tmp_path: Path) -> None:
@@ -72,8 +61,8 @@ def test_a_replay_retraces_a_3d_jog(tmp_path: Path) -> None:
     assert replay.returncode == 0, replay.stderr
     recorded = load_telemetry(tmp_path / "rec.jsonl")
     replayed = load_telemetry(tmp_path / "replay.jsonl")
-    there = _polyline_distance(_moving(recorded.xyz), replayed.xyz).max()
-    back = _polyline_distance(_moving(replayed.xyz), recorded.xyz).max()
+    there = polyline_distance(moving(recorded.xyz), replayed.xyz).max()
+    back = polyline_distance(moving(replayed.xyz), recorded.xyz).max()
     print(f"replay within {there * 1000:.3f} mm of the recording, recording {back * 1000:.3f} mm")
     assert there <= 0.5e-3 and back <= 0.5e-3
     # the pitch, where the recording held it, is held on the replay too

@@ -12,7 +12,6 @@ simplified path across a joint stop, a point rounded a µm past one).
 
 from __future__ import annotations
 
-import itertools
 import math
 import random
 import subprocess
@@ -22,11 +21,11 @@ import numpy as np
 import pytest
 
 from armjog.config import load_config
-from armjog.moves import Line, distance_to_path_m
 from armjog.moves.teach import TOLERANCE_M
 from armjog.moves.telemetry import load_telemetry
 from cli_support import armjog_command
 from family_support import Segment, commands, planar_examples, spatial_examples
+from replay_support import moving, polyline_distance
 
 ARMS = planar_examples() + spatial_examples()
 
@@ -59,16 +58,6 @@ def _armjog(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
-def _distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    segs = [Line(tuple(a), tuple(b)) for a, b in itertools.pairwise(polyline) if np.any(a != b)]
-    return distance_to_path_m(segs, points)
-
-
-def _moving(p: np.ndarray) -> np.ndarray:
-    step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    return p[1:][step > 1e-7]
-
-
 @pytest.mark.families
 @pytest.mark.parametrize("arm_file", ARMS, ids=[a.stem for a in ARMS])
 def test_what_teach_writes_run_accepts_and_replays(arm_file: Path, tmp_path: Path) -> None:
@@ -99,8 +88,8 @@ def test_what_teach_writes_run_accepts_and_replays(arm_file: Path, tmp_path: Pat
         recorded = load_telemetry(tmp_path / f"{k}.rec.jsonl")
         replayed = load_telemetry(tmp_path / f"{k}.replay.jsonl")
         a, b = (log.xyz if spatial else log.xy for log in (recorded, replayed))
-        there = float(_distance(_moving(a), b).max())
-        back = float(_distance(_moving(b), a).max())
+        there = float(polyline_distance(moving(a), b).max())
+        back = float(polyline_distance(moving(b), a).max())
         print(
             f"{arm_file.stem} {k}: recorded→replayed {there * 1e3:.3f} mm, back {back * 1e3:.3f} mm"
         )
