@@ -145,12 +145,14 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
                 prev_rate, prev_tip = t.rate, tip
                 assert math.isfinite(t.x) and math.isfinite(t.y)
     # The acceleration limit gives way on few ticks: where two limits braking at once
-    # (each at half its own deceleration) still ask the joints for more than they have,
-    # mostly the floor met while a joint brakes for its stop, under commands up to twice
-    # the speed limit. Measured: 1 tick in 1,250 on the boxed test arm, 1 in 4,500 or
-    # fewer on the others; the issue's aim is fewer than 1 in 2,300 on every arm.
+    # (each at half its own deceleration, a wall at half of what the joints can give
+    # toward it) still ask the joints for more than they have, under commands up to
+    # twice the speed limit. Measured: 34 of 143,279 ticks on the boxed test arm (1 in
+    # 4,214; 108 before the walls braked within the joints' push), 56 of 144,783 on the
+    # desk arm (45 before: the command scaled while sliding), 9 on the relative arm.
+    # The issue: fewer than 1 in 2,300.
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
-    assert relaxed <= ticks // 1000, (relaxed, ticks)
+    assert relaxed * 2300 < ticks, (relaxed, ticks)
 
 
 SPATIAL = {p.stem: load_config(p) for p in spatial_examples()}

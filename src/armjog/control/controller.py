@@ -391,10 +391,14 @@ class JogController:
                 abs(w) / (RATE_MARGIN * m)
                 for w, m in zip(omega, self._rate_list)  # noqa: B905 (per joint)
             )
-            # Not while sliding along a wall: the tip moves with the command's part
-            # along it, whose joint rates the solve keeps within their limits; the full
-            # command's rates (into the wall) would slow it for nothing.
-            if over > 1.0 and not self._sliding:
+            if self._sliding:
+                # Along a wall the tip moves with the command's part along its motion:
+                # the rates of that part, not of the full command (into the wall, they
+                # would slow it for nothing), scale the command. (Unscaled, the
+                # reference would run on ahead of the joints and, after a change,
+                # brake from a speed the tip never had.)
+                over = self._sliding_over(v)
+            if over > 1.0:
                 k = 1.0 / over
                 v = _scale(v, k)
                 caps.append("joint_rate")
@@ -456,6 +460,22 @@ class JogController:
                 back = (NoGoingBack(self.model.tip_axes, u),)
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
+    def _sliding_over(self, v: Vec) -> float:
+        """How far the command's part along the tip's last step asks the joints past
+        :data:`RATE_MARGIN` of their rates (> 1: by that factor; 0 when it has none)."""
+        moved = _pick(self._last, self._tip)
+        length = _norm(moved)
+        if length == 0.0:
+            return 0.0
+        along = dot(_pick(v, self._tip), moved) / length
+        if along <= 0.0:
+            return 0.0
+        part = list(v)
+        for i, x in zip(self._tip, moved, strict=True):
+            part[i] = x * (along / length)
+        omega, _ = self.model.rates_floats(self._q, tuple(part))
+        return max(abs(w) / (RATE_MARGIN * m) for w, m in zip(omega, self._rate_list, strict=True))
+
     def held(self) -> Tick:
         """A tick that holds the pose, for a loop that commands nothing (a fault)."""
         return self._rest(Status.STOPPED, ())
@@ -464,7 +484,16 @@ class JogController:
         self._last = (0.0,) * len(self._p)
         z = np.zeros(len(self._q))
         p = np.array(self._p)
-        return Tick(np.array(self._q), z, p, p.copy(), np.zeros(len(p)), status.value, limits, 1.0)
+        return Tick(
+            np.array(self._q),
+            z,
+            p,
+            p.copy(),
+            np.zeros(len(p)),
+            status.value,
+            limits,
+            1.0,
+        )
 
     def _advance(
         self,

@@ -101,22 +101,28 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
         tip_accel /= math.sqrt(2.0) if model.elbow == "relative" else 1.0
     lo = np.array([j.min_rad for j in joints])
     hi = np.array([j.max_rad for j in joints])
-    limits: list[Limit] = [JointPosition(model.joint_names, lo, hi, max_accel, max_rate)]
+    joint_position = JointPosition(model.joint_names, lo, hi, max_accel, max_rate)
+    limits: list[Limit] = [joint_position]
     pair_accel = float(np.min(max_accel[np.abs(model.pair_angle) > 0.0]))
     if config.link_angle_min is not None or config.link_angle_max is not None:
         limits.append(
-            LinkAngle(model.pair_angle, config.link_angle_min, config.link_angle_max, pair_accel)
+            LinkAngle(
+                model.pair_angle,
+                config.link_angle_min,
+                config.link_angle_max,
+                pair_accel,
+            )
         )
     limits.extend(extra)
     speed = config.max_tip_speed
     if config.floor is not None:
-        limits.append(Floor(config.floor, tip_accel, speed))
+        limits.append(Floor(config.floor, tip_accel, speed, joint_position.push))
     if config.box is not None:
         b = config.box
         bounds = [(0, b.x_min, b.x_max), (1, b.y_min, b.y_max)]
         if b.z_min is not None and b.z_max is not None and len(model.tip_axes) == 3:
             bounds.append((model.up_axis, b.z_min, b.z_max))
-        limits.append(Box(bounds, tip_accel, speed))
+        limits.append(Box(bounds, tip_accel, speed, joint_position.push))
     if config.keep_out_radius is not None:
         limits.append(KeepOut(config.keep_out_radius, tip_accel, speed))
     limits.append(Reach(pair_accel, max_rate))  # (with the rate rows below)

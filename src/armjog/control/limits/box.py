@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from armjog.control.limits.limit import (
-    BRAKE_SHARE,
     TOL,
     Array,
     Constraint,
     Limit,
+    Push,
     StepContext,
-    range_approach_caps,
+    wall_caps,
     wall_rows,
 )
 from armjog.core.model import ArmModel, Floats
@@ -29,36 +29,52 @@ class Box(Limit):
     key = "workspace.box"
     linear = False
 
-    def __init__(self, bounds: list[tuple[int, float, float]], accel: float, speed: float) -> None:
+    def __init__(
+        self,
+        bounds: list[tuple[int, float, float]],
+        accel: float,
+        speed: float,
+        push: Push | None = None,
+    ) -> None:
         self.bounds, self.accel, self.speed = bounds, accel, speed
+        self.push = push
 
     def constraint(self, ctx: StepContext) -> Constraint | None:
         rows = []
         for axis, lo, hi in self.bounds:
             for bound, side in ((hi, 1.0), (lo, -1.0)):
-                row = wall_rows(ctx, axis, bound, side, self.accel, self.key, self.speed)
+                row = wall_rows(ctx, axis, bound, side, self.accel, self.key, self.speed, self.push)
                 if row is not None:
                     rows.append(row)
         if not rows:
             return None
         return Constraint(
-            tuple(r.G[0] for r in rows), tuple(r.h[0] for r in rows), (self.key,) * len(rows)
+            tuple(r.G[0] for r in rows),
+            tuple(r.h[0] for r in rows),
+            (self.key,) * len(rows),
         )
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return max(max(float(p[a]) - hi, lo - float(p[a])) for a, lo, hi in self.bounds)
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
-        return np.max([np.maximum(p[:, a] - hi, lo - p[:, a]) for a, lo, hi in self.bounds], axis=0)
+        return np.max(
+            [np.maximum(p[:, a] - hi, lo - p[:, a]) for a, lo, hi in self.bounds],
+            axis=0,
+        )
 
     def approach_caps(
-        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+        self,
+        model: ArmModel,
+        q: Array,
+        p: Array,
+        dq: Array,
+        dp: Array,
+        dt: float,
+        share: float,
     ) -> Array:
-        accel = share * BRAKE_SHARE * self.accel
-        caps = np.full(len(q), np.inf)
-        for axis, lo, hi in self.bounds:
-            caps = np.minimum(caps, range_approach_caps(p[:, axis], dp[:, axis], lo, hi, accel, dt))
-        return caps
+        bounds: list[tuple[int, float | None, float | None]] = list(self.bounds)
+        return wall_caps(model, q, p, dp, bounds, self.accel, self.push, dt, share)
 
     def describe(self, model: ArmModel, q: Array) -> str | None:
         p = model.forward(q)

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from armjog.control.limits.limit import (
-    BRAKE_SHARE,
     TOL,
     Array,
     Constraint,
     Limit,
+    Push,
     StepContext,
-    range_approach_caps,
+    wall_caps,
     wall_rows,
 )
 from armjog.core.model import ArmModel, Floats
@@ -22,12 +22,19 @@ class Floor(Limit):
     key = "workspace.floor_m"
     linear = False
 
-    def __init__(self, floor_m: float, accel: float, speed: float) -> None:
+    def __init__(
+        self,
+        floor_m: float,
+        accel: float,
+        speed: float,
+        push: Push | None = None,
+    ) -> None:
         self.floor_m, self.accel, self.speed = floor_m, accel, speed
+        self.push = push
 
     def constraint(self, ctx: StepContext) -> Constraint | None:
         axis = ctx.model.up_axis
-        return wall_rows(ctx, axis, self.floor_m, -1.0, self.accel, self.key, self.speed)
+        return wall_rows(ctx, axis, self.floor_m, -1.0, self.accel, self.key, self.speed, self.push)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.floor_m - float(p[model.up_axis])
@@ -36,11 +43,17 @@ class Floor(Limit):
         return self.floor_m - p[:, model.up_axis]
 
     def approach_caps(
-        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+        self,
+        model: ArmModel,
+        q: Array,
+        p: Array,
+        dq: Array,
+        dp: Array,
+        dt: float,
+        share: float,
     ) -> Array:
-        axis = model.up_axis
-        accel = share * BRAKE_SHARE * self.accel
-        return range_approach_caps(p[:, axis], dp[:, axis], self.floor_m, None, accel, dt)
+        bounds: list[tuple[int, float | None, float | None]] = [(model.up_axis, self.floor_m, None)]
+        return wall_caps(model, q, p, dp, bounds, self.accel, self.push, dt, share)
 
     def describe(self, model: ArmModel, q: Array) -> str | None:
         height = float(model.forward(q)[model.up_axis])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -28,7 +29,12 @@ class JointPosition(Limit):
     key = "joints"
 
     def __init__(
-        self, names: tuple[str, ...], lo: Array, hi: Array, accel: Array, max_rate: Array
+        self,
+        names: tuple[str, ...],
+        lo: Array,
+        hi: Array,
+        accel: Array,
+        max_rate: Array,
     ) -> None:
         self.names = names
         self.max_rate = np.asarray(max_rate, dtype=float).tolist()
@@ -53,12 +59,7 @@ class JointPosition(Limit):
         dt = ctx.dt
         n = len(self.names)
         # from this distance on the braking speed is over the joint's rate limit
-        far = self._far.get(dt)
-        if far is None:
-            far = self._far[dt] = [
-                braking_distance(m, a, dt)
-                for m, (_, _, a) in zip(self.max_rate, self._bounds, strict=True)
-            ]
+        far = self._far.get(dt) or self._far_for(dt)
         rows, h = [], []
         q, bounds, rates = ctx.q, self._bounds, self.max_rate
         for i in range(n):
@@ -83,6 +84,32 @@ class JointPosition(Limit):
             tuple(sides[r] for r in rows),
         )
 
+    def push(self, q: Sequence[float], g: Sequence[float], dt: float) -> float:
+        """How fast the joints at pose ``q`` (rad) can turn down the speed g·q̇ toward a
+        wall whose row is g·Δq ≤ h, per s: Σ|gᵢ|·aᵢ, each joint's share cut in
+        proportion to its room within the braking zone of the stop that turn drives
+        it toward (none on that stop: a joint resting on or braking for its stop has
+        no acceleration toward it to give)."""
+        total = 0.0
+        for gi, v, (lo, hi, a), far in zip(g, q, self._bounds, self._far_for(dt), strict=True):
+            if gi == 0.0:
+                continue
+            room = (v - lo) if gi > 0.0 else (hi - v)
+            share = 1.0 if room >= far else max(0.0, room) / far
+            total += abs(gi) * (a / BRAKE_SHARE) * share
+        return total
+
+    def _far_for(self, dt: float) -> list[float]:
+        """Per joint, the distance from a stop beyond which its braking speed is over
+        its rate limit (it has no rows there)."""
+        far = self._far.get(dt)
+        if far is None:
+            far = self._far[dt] = [
+                braking_distance(m, a, dt)
+                for m, (_, _, a) in zip(self.max_rate, self._bounds, strict=True)
+            ]
+        return far
+
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return float(np.max(np.maximum(q - self.hi, self.lo - q)))
 
@@ -90,7 +117,14 @@ class JointPosition(Limit):
         return np.max(np.maximum(q - self.hi, self.lo - q), axis=1)
 
     def approach_caps(
-        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+        self,
+        model: ArmModel,
+        q: Array,
+        p: Array,
+        dq: Array,
+        dp: Array,
+        dt: float,
+        share: float,
     ) -> Array:
         caps = np.full(len(q), np.inf)
         for i, (lo, hi, a) in enumerate(self._bounds):

@@ -25,6 +25,7 @@ import functools
 import math
 import operator
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -96,7 +97,12 @@ def braking_speed_many(distance: Array, accel: float, dt: float) -> Array:
 
 
 def range_approach_caps(
-    value: Array, rate: Array, lo: float | None, hi: float | None, accel: float, dt: float
+    value: Array,
+    rate: Array,
+    lo: float | None,
+    hi: float | None,
+    accel: float,
+    dt: float,
 ) -> Array:
     """The largest path speeds ṡ at which a coordinate ``value`` (per sample, changing
     by ``rate`` per unit of the path parameter) moves toward ``lo`` or ``hi`` no faster
@@ -213,7 +219,14 @@ class Limit(ABC):
         return self.excess(ctx.model, q_new, p_new) - max(0.0, before)
 
     def approach_caps(
-        self, model: ArmModel, q: Array, p: Array, dq: Array, dp: Array, dt: float, share: float
+        self,
+        model: ArmModel,
+        q: Array,
+        p: Array,
+        dq: Array,
+        dp: Array,
+        dt: float,
+        share: float,
     ) -> Array:
         """For a path through the poses q (n, joints) with task points p, moving dq and
         dp per unit of its parameter s: the largest ṡ at each pose at which the speed
@@ -232,19 +245,101 @@ class Limit(ABC):
         return self.key
 
 
+#: A wall never brakes at less than this share of the tip's deceleration, however
+#: little the joints can give toward it (else a joint on its stop could freeze the tip
+#: far from the wall).
+PUSH_FLOOR = 0.25
+
+#: What the joints at pose q can give to turn down the speed g·q̇ toward a wall, per s
+#: (:meth:`~armjog.control.limits.JointPosition.push` of the arm's joints).
+Push = Callable[[Vec, Vec, float], float]
+
+
+def wall_accel(accel: float, push: Push | None, q: Vec, g: Vec, dt: float) -> float:
+    """The deceleration a wall with row g brakes at: :data:`BRAKE_SHARE` of ``accel``
+    (the tip's), or of what the joints can give toward it at q where that is less (a
+    folded arm with the elbow on its stop turns the tip down by the shoulder alone,
+    through the short reach), but no less than :data:`PUSH_FLOOR` of ``accel``."""
+    if push is not None:
+        accel = max(PUSH_FLOOR * accel, min(accel, push(q, g, dt)))
+    return BRAKE_SHARE * accel
+
+
 def wall_rows(
-    ctx: StepContext, axis: int, bound: float, side: float, accel: float, key: str, speed: float
+    ctx: StepContext,
+    axis: int,
+    bound: float,
+    side: float,
+    accel: float,
+    key: str,
+    speed: float,
+    push: Push | None = None,
 ) -> Constraint | None:
     """One row for a plane ``side·(p[axis] − bound) ≤ 0`` of the task space: the speed
     toward it at most the braking speed for the distance left (0 once on or past it),
-    braking at :data:`BRAKE_SHARE` of ``accel``.
+    braking at :func:`wall_accel`.
     None where that speed is over twice ``speed`` (the tip's speed limit): the row
     cannot bind this tick."""
     distance = side * (bound - float(ctx.p[axis]))
-    accel = BRAKE_SHARE * accel
-    if distance >= braking_distance(2.0 * speed, accel, ctx.dt):
-        return None
+    if push is None:
+        accel = BRAKE_SHARE * accel
+        if distance >= braking_distance(2.0 * speed, accel, ctx.dt):
+            return None
+        g = tuple(side * j for j in ctx.jac[axis])
+    else:
+        g = tuple(side * j for j in ctx.jac[axis])
+        accel = wall_accel(accel, push, ctx.q, g, ctx.dt)
+        far = stopping_distance(2.0 * speed, accel, ctx.dt) + 2.0 * speed * ctx.dt
+        if distance >= far * (1.0 + 1e-9):
+            return None
     v = braking_speed(distance, accel, ctx.dt)
     if v > 2.0 * speed:
         return None
-    return Constraint((tuple(map(side.__mul__, ctx.jac[axis])),), (ctx.dt * v,), (key,))
+    return Constraint((g,), (ctx.dt * v,), (key,))
+
+
+def wall_caps(
+    model: ArmModel,
+    q: Array,
+    p: Array,
+    dp: Array,
+    bounds: list[tuple[int, float | None, float | None]],
+    accel: float,
+    push: Push | None,
+    dt: float,
+    share: float,
+) -> Array:
+    """:meth:`Limit.approach_caps` for planes p[axis] ≤ hi and ≥ lo, each braking at
+    ``share`` of :func:`wall_accel` at each pose."""
+    caps = np.full(len(q), np.inf)
+    for axis, lo, hi in bounds:
+        if push is None:
+            a = np.full(len(q), BRAKE_SHARE * accel)
+            b = a
+        else:
+            jac = [model.jacobian_floats(tuple(x)) for x in q.tolist()]
+            rows = [j[axis] for j in jac]
+            a = np.array(
+                [
+                    wall_accel(accel, push, tuple(x), r, dt)
+                    for x, r in zip(q.tolist(), rows, strict=True)
+                ]
+            )
+            b = np.array(
+                [
+                    wall_accel(accel, push, tuple(x), tuple(-v for v in r), dt)
+                    for x, r in zip(q.tolist(), rows, strict=True)
+                ]
+            )
+        for i in range(len(q)):
+            c = range_approach_caps(
+                p[i : i + 1, axis], dp[i : i + 1, axis], None, hi, share * a[i], dt
+            )
+            c = np.minimum(
+                c,
+                range_approach_caps(
+                    p[i : i + 1, axis], dp[i : i + 1, axis], lo, None, share * b[i], dt
+                ),
+            )
+            caps[i] = min(caps[i], float(c[0]))
+    return caps
