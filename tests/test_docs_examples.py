@@ -183,3 +183,16 @@ def test_the_readme_stays_one_screen_and_links_into_the_site() -> None:
     assert links
     for link in links:
         assert (ROOT / link).exists(), link
+
+
+def test_every_limit_file_is_named_in_the_readme_and_the_jog_loop_page() -> None:
+    """A newcomer finds each limit by its file name: the README's controller section
+    names every file in ``src/armjog/control/limits/`` (but the shared ``limit.py``), and
+    the jog loop page's table gives each one's config key."""
+    limits = ROOT / "src" / "armjog" / "control" / "limits"
+    names = sorted(p.stem for p in limits.glob("*.py") if p.stem not in ("__init__", "limit"))
+    assert len(names) >= 9
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    page = (ROOT / "docs" / "jog-loop.md").read_text(encoding="utf-8")
+    assert [n for n in names if f"`{n}`" not in readme] == []
+    assert [n for n in names if f"`{n}.py`" not in page] == []
