@@ -250,6 +250,8 @@ def test_straight_at_the_axis_with_a_keep_out(arm_file: Path, tmp_path: Path) ->
     yaw = p.loop.settings.model.joint_names[0]
     stopped_at = 0
     for t0, t1, seg in spans:
+        if seg.tag not in ("axis", "slide"):
+            continue  # (the history's own segments, some shorter than a tick)
         w = window(ticks, t0, t1)
         last = w[-1]
         r = math.hypot(last["x"], last["y"])

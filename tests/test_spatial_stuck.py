@@ -87,6 +87,14 @@ class Planner:
         v = np.array((du * math.cos(yaw), du * math.sin(yaw), dz))
         return v / float(np.linalg.norm(v))
 
+    def stretched(self) -> bool:
+        """Whether the pair is nearer its stretched pose than its folded one (by the
+        shoulder-to-wrist distance against l1 + l2 and |l1 − l2|)."""
+        points = self.model.plane_points(self.q)
+        d = math.dist(points["shoulder"], points["wrist"])
+        l1, l2 = self.model.pair.l1, self.model.pair.l2
+        return (l1 + l2) - d < d - abs(l1 - l2)
+
     def walls(self) -> list[np.ndarray]:
         """The inward normals of the walls the tool point rests on."""
         p = self.tool()
@@ -154,8 +162,11 @@ def history(p: Planner, rng: random.Random, kind: str) -> None:
         p.add(segment(p, sideways, rng.uniform(0.3, 2.0)))
     if rng.random() < 0.5:
         p.add(Segment(0.0, 0.0, rng.uniform(0.1, 0.8), stop=True))
-    back = -p.outward() if kind == "stretched" else p.outward()
-    p.add(segment(p, in_cone(rng, back, p.walls()), JUDGE_S, "judge"))
+    # Inward from the stretched pose, outward from the folded one: whichever the pose is
+    # nearer now (a push toward the shoulder may end stretched, held by a joint stop).
+    pose = "stretched" if p.stretched() else "folded"
+    back = -p.outward() if pose == "stretched" else p.outward()
+    p.add(segment(p, in_cone(rng, back, p.walls()), JUDGE_S, f"judge-{pose}"))
     p.add(Segment(0.0, 0.0, 0.6, stop=True))
 
 
@@ -172,7 +183,7 @@ def test_from_the_stretched_or_folded_side_a_command_back_moves_the_tip(
     ticks, spans = drive(arm_file, p.segments, tmp_path)
     judged = 0
     for t0, t1, seg in spans:
-        if seg.tag != "judge":
+        if not seg.tag.startswith("judge"):
             continue
         judged += 1
         start = [k for k in ticks if k["t"] <= t0 + 1e-9][-1]
@@ -182,7 +193,7 @@ def test_from_the_stretched_or_folded_side_a_command_back_moves_the_tip(
         joint_stop = any(key.startswith("joints.") for k in seen for key in k["limits"])
         need = 0.005 if joint_stop else 0.020
         assert moved >= need, (
-            f"{kind} at t = {t0:.2f} s: the tool point moved {moved * 1000:.1f} mm in "
+            f"{seg.tag} at t = {t0:.2f} s: the tool point moved {moved * 1000:.1f} mm in "
             f"{JUDGE_S} s (needs {need * 1000:.0f} mm); from {start}; ended {end}"
         )
     assert judged == HISTORIES
