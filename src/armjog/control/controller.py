@@ -340,7 +340,7 @@ class JogController:
 
     def tip(self) -> tuple[float, ...]:
         """The tool point of the current pose, m (the task point's Cartesian part)."""
-        return tuple(self._p[i] for i in self._tip)
+        return _pick(self._p, self._tip)
 
     # ------------------------------------------------------------------ ticks
     def step(self, *command: float, dt: float | None = None) -> Tick:

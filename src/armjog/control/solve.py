@@ -111,13 +111,20 @@ def _closed_form(
         return gwg[r]
 
     pairs = []
+    norms: dict[int, float] = {}
+
+    def distance(rv: tuple[int, float]) -> float:  # (hᵣ − gᵣ·x)/‖gᵣ‖ in W⁻¹
+        r = rv[0]
+        n = norms.get(r)
+        if n is None:
+            n = norms[r] = math.sqrt(norm2(r))
+        return (h[r] - rv[1]) / n
 
     def furthest_first(rows: list[tuple[int, float]]) -> list[int]:
         # in W's distance from x to each row's plane: the order DAQP takes rows in,
         # which names the rows where more of them meet at the answer than are needed
-        if len(rows) < 2:
-            return [r for r, _ in rows]
-        rows = sorted(rows, key=lambda rv: (h[rv[0]] - rv[1]) / math.sqrt(norm2(rv[0])))
+        if len(rows) > 1:
+            rows = sorted(rows, key=distance)
         return [r for r, _ in rows]
 
     order = furthest_first([(r, v) for r, v in broken if v > h[r] + PRIMAL_TOL])
@@ -263,4 +270,5 @@ def _rows(mask: Sequence[bool] | np.ndarray) -> list[int]:
 
 def _names(problem: Problem, rows: Sequence[int]) -> tuple[str, ...]:
     """The keys of the rows ``rows`` (in row order), each once."""
-    return tuple(dict.fromkeys(problem.keys[r] for r in rows))
+    keys = problem.keys
+    return tuple(dict.fromkeys([keys[r] for r in rows]))

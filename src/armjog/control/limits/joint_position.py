@@ -78,10 +78,10 @@ class JointPosition(Limit):
             return None
         g, keys, sides = self._g, self._keys, self._sides
         return Constraint(
-            tuple(g[r] for r in rows),
+            tuple([g[r] for r in rows]),
             tuple(h),
-            tuple(keys[r] for r in rows),
-            tuple(sides[r] for r in rows),
+            tuple([keys[r] for r in rows]),
+            tuple([sides[r] for r in rows]),
         )
 
     def push(self, q: Sequence[float], g: Sequence[float], dt: float) -> float:

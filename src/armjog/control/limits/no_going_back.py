@@ -62,7 +62,8 @@ class NoGoingBack(Limit):
         return values[rows] if isinstance(rows, slice) else [values[i] for i in rows]
 
     def constraint(self, ctx: StepContext) -> Constraint:
-        g = tuple(-dot(self.u, column) for column in zip(*self._tip(ctx.jac)))  # noqa: B905
+        u = self.u
+        g = tuple([-dot(u, column) for column in zip(*self._tip(ctx.jac))])  # noqa: B905
         h = self.allowed if self._target is None else max(self.allowed, dot(g, self._target))
         return Constraint((g,), (h,), (self.key,))
 
