@@ -50,7 +50,6 @@ import functools
 import math
 import operator
 from collections.abc import Sequence
-from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
@@ -118,22 +117,80 @@ RESOLVES = 4
 _SPEED_KEYS = ("max_rate_dps", "max_accel_dps2", "max_tip_speed_mps", "joint_rate")
 
 
-@dataclass(frozen=True)
 class Tick:
     """What one controller tick did: joint angles q (rad) and rates (rad/s) in the
     model's joint order; task points p and ``ref`` (m, the reference's goal); the
     command after its caps, m/s; the status, every active limit's key (first: the one
-    to report), the command's scale, and whether the accelerations were given up."""
+    to report), the command's scale, and whether the accelerations were given up.
 
-    q: Array
-    rate: Array
-    p: Array
-    ref: Array
-    v: Array
+    It holds the vectors as given (the controller's tuples of floats); ``q``, ``rate``,
+    ``p``, ``ref`` and ``v`` give each as a new array (a tick made per period and read
+    in part costs less so). Read-only."""
+
+    __slots__ = ("_q", "_rate", "_p", "_ref", "_v", "status", "limits", "scale", "relaxed")
+
+    _q: Sequence[float]
+    _rate: Sequence[float]
+    _p: Sequence[float]
+    _ref: Sequence[float]
+    _v: Sequence[float]
     status: str
     limits: tuple[str, ...]
     scale: float
-    relaxed: bool = False
+    relaxed: bool
+
+    def __init__(
+        self,
+        q: Sequence[float] | Array,
+        rate: Sequence[float] | Array,
+        p: Sequence[float] | Array,
+        ref: Sequence[float] | Array,
+        v: Sequence[float] | Array,
+        status: str,
+        limits: tuple[str, ...],
+        scale: float,
+        relaxed: bool = False,
+    ) -> None:
+        put = object.__setattr__  # (read-only: see __setattr__)
+        put(self, "_q", q)
+        put(self, "_rate", rate)
+        put(self, "_p", p)
+        put(self, "_ref", ref)
+        put(self, "_v", v)
+        put(self, "status", status)
+        put(self, "limits", limits)
+        put(self, "scale", scale)
+        put(self, "relaxed", relaxed)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"a Tick is read-only: {name} cannot be set")
+
+    def __repr__(self) -> str:
+        return (
+            f"Tick(q={self.q!r}, rate={self.rate!r}, p={self.p!r}, ref={self.ref!r}, "
+            f"v={self.v!r}, status={self.status!r}, limits={self.limits!r}, "
+            f"scale={self.scale!r}, relaxed={self.relaxed!r})"
+        )
+
+    @property
+    def q(self) -> Array:
+        return np.array(self._q, dtype=float)
+
+    @property
+    def rate(self) -> Array:
+        return np.array(self._rate, dtype=float)
+
+    @property
+    def p(self) -> Array:
+        return np.array(self._p, dtype=float)
+
+    @property
+    def ref(self) -> Array:
+        return np.array(self._ref, dtype=float)
+
+    @property
+    def v(self) -> Array:
+        return np.array(self._v, dtype=float)
 
     @property
     def limit(self) -> str | None:
@@ -143,43 +200,43 @@ class Tick:
     # The planar arm's names, for its telemetry.
     @property
     def alpha(self) -> float:
-        return float(self.q[0])
+        return float(self._q[0])
 
     @property
     def beta(self) -> float:
-        return float(self.q[1])
+        return float(self._q[1])
 
     @property
     def alpha_rate(self) -> float:
-        return float(self.rate[0])
+        return float(self._rate[0])
 
     @property
     def beta_rate(self) -> float:
-        return float(self.rate[1])
+        return float(self._rate[1])
 
     @property
     def x(self) -> float:
-        return float(self.p[0])
+        return float(self._p[0])
 
     @property
     def y(self) -> float:
-        return float(self.p[1])
+        return float(self._p[1])
 
     @property
     def ref_x(self) -> float:
-        return float(self.ref[0])
+        return float(self._ref[0])
 
     @property
     def ref_y(self) -> float:
-        return float(self.ref[1])
+        return float(self._ref[1])
 
     @property
     def vx(self) -> float:
-        return float(self.v[0])
+        return float(self._v[0])
 
     @property
     def vy(self) -> float:
-        return float(self.v[1])
+        return float(self._v[1])
 
 
 class JogController:
@@ -481,15 +538,13 @@ class JogController:
         return self._rest(Status.STOPPED, ())
 
     def _rest(self, status: Status, limits: tuple[str, ...]) -> Tick:
-        self._last = (0.0,) * len(self._p)
-        z = np.zeros(len(self._q))
-        p = np.array(self._p)
+        self._last = zero = (0.0,) * len(self._p)
         return Tick(
-            np.array(self._q),
-            z,
-            p,
-            p.copy(),
-            np.zeros(len(p)),
+            self._q,
+            (0.0,) * len(self._q),
+            self._p,
+            self._p,
+            zero,
             status.value,
             limits,
             1.0,
@@ -575,11 +630,11 @@ class JogController:
         status, reported = self._status(active, caps, banded, any(step) or any(v))
         self._sliding = status is Status.AT_LIMIT
         return Tick(
-            np.array(q_new),
-            np.array(rate),
-            np.array(p_new),
-            np.array(reached),
-            np.array(v),
+            q_new,
+            rate,
+            p_new,
+            reached,
+            v,
             status.value,
             reported,
             k,

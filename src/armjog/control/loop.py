@@ -637,13 +637,14 @@ class JogLoop:
         are the pair's joints."""
         model = self.settings.model
         ia, ib = self._pair
+        q, rate = t.q, t.rate
         out = {
             "t": now - self.t0,
             "tick": self.ticks,
-            "alpha": float(t.q[ia]),
-            "beta": float(t.q[ib]),
-            "alpha_rate": float(t.rate[ia]),
-            "beta_rate": float(t.rate[ib]),
+            "alpha": float(q[ia]),
+            "beta": float(q[ib]),
+            "alpha_rate": float(rate[ia]),
+            "beta_rate": float(rate[ib]),
             "x": t.x,
             "y": t.y,
             "ref_x": t.ref_x,
@@ -655,7 +656,7 @@ class JogLoop:
             "limits": list(t.limits),
             "accel_relaxed": t.relaxed,
             "scale": t.scale,
-            "manipulability": model.singularity(t.q),
+            "manipulability": model.singularity(q),
             "joints": dict(self.targets),
             "cmd_seq": cmd.seq,
             "rejected": self.rejected,
@@ -666,7 +667,7 @@ class JogLoop:
             "progress": progress,
         }
         if len(self._task) > 2:
-            out.update(z=float(t.p[2]), ref_z=float(t.ref[2]), cmd_vz=v[2], yaw=float(t.q[0]))
+            out.update(z=float(t.p[2]), ref_z=float(t.ref[2]), cmd_vz=v[2], yaw=float(q[0]))
             if len(self._task) > 3:
                 out.update(pitch=float(t.p[3]), cmd_pitch_dps=math.degrees(v[3]))
         return out
