@@ -265,6 +265,10 @@ class JogController:
         self.a_tip = s.tip_accel
         self.max_rate, self.max_accel = s.max_rate, s.max_accel
         self._tip = list(self.model.tip_axes)
+        #: The tool point's part of a task vector: a slice where its axes lead (on
+        #: every model), else the axes.
+        lead = self._tip == list(range(len(self._tip)))
+        self._tip_part: slice | list[int] = slice(0, len(self._tip)) if lead else self._tip
         #: A wrist arm's pitch: its task index, rate limit (rad/s) and the key naming it.
         self._pitch = s.pitch_axis
         self.w_max = s.max_pitch_rate or 0.0
@@ -397,7 +401,7 @@ class JogController:
 
     def tip(self) -> tuple[float, ...]:
         """The tool point of the current pose, m (the task point's Cartesian part)."""
-        return _pick(self._p, self._tip)
+        return _pick(self._p, self._tip_part)
 
     # ------------------------------------------------------------------ ticks
     def step(self, *command: float, dt: float | None = None) -> Tick:
@@ -432,7 +436,7 @@ class JogController:
             return self._rest(Status.STOPPED, ())
         # 1. The command: speed cap, then the joints' rate limits, direction kept.
         caps: list[str] = []
-        speed = _norm(_pick(v, self._tip))
+        speed = _norm(_pick(v, self._tip_part))
         if speed > self.v_max:
             v = _scale(v, self.v_max / speed)
             caps.append("workspace.max_tip_speed_mps")
@@ -440,7 +444,7 @@ class JogController:
         if self._pitch is not None and abs(v[self._pitch]) > self.w_max:
             v = _scale(v, self.w_max / abs(v[self._pitch]))
             caps.append(self._pitch_key)
-            speed = _norm(_pick(v, self._tip))
+            speed = _norm(_pick(v, self._tip_part))
         k, banded = 1.0, False
         if any(v):
             omega, banded = self.model.rates_floats(self._q, v)
@@ -510,21 +514,21 @@ class JogController:
             goal, v_ref = tuple(target), tuple(ref)
         back: tuple[Limit, ...] = ()
         if speed > 0.0:
-            tip_v = _pick(v, self._tip)
+            tip_v = _pick(v, self._tip_part)
             u = _div(tip_v, _norm(tip_v))
             # not while the tip is already moving back (braking after a change)
-            if dot(u, _pick(self._last, self._tip)) >= -SNAP * self.model.reach:
+            if dot(u, _pick(self._last, self._tip_part)) >= -SNAP * self.model.reach:
                 back = (NoGoingBack(self.model.tip_axes, u),)
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
     def _sliding_over(self, v: Vec) -> float:
         """How far the command's part along the tip's last step asks the joints past
         :data:`RATE_MARGIN` of their rates (> 1: by that factor; 0 when it has none)."""
-        moved = _pick(self._last, self._tip)
+        moved = _pick(self._last, self._tip_part)
         length = _norm(moved)
         if length == 0.0:
             return 0.0
-        along = dot(_pick(v, self._tip), moved) / length
+        along = dot(_pick(v, self._tip_part), moved) / length
         if along <= 0.0:
             return 0.0
         part = list(v)
@@ -836,7 +840,7 @@ class JogController:
         for _ in range(3):
             if p_new is None:
                 p_new = self.model.forward_floats(_add(ctx.q, step))
-            chord = _norm(_pick(_sub(p_new, ctx.p), self._tip))
+            chord = _norm(_pick(_sub(p_new, ctx.p), self._tip_part))
             if chord <= limit:
                 break
             step = _scale(step, self.v_max * ctx.dt / chord)
@@ -890,24 +894,36 @@ def _pushed(step: Vec, box: list[tuple[float, float]]) -> tuple[int, bool] | Non
     return None
 
 
-# Vectors of plain floats (tuples, of one length).
+# Vectors of plain floats (tuples, of one length; the planar pair's written out: the
+# same operations, in a tick's most frequent calls).
 def _add(a: Sequence[float], b: Sequence[float]) -> Vec:
+    if len(a) == 2:
+        return (a[0] + b[0], a[1] + b[1])
     return tuple(map(operator.add, a, b))
 
 
 def _sub(a: Sequence[float], b: Sequence[float]) -> Vec:
+    if len(a) == 2:
+        return (a[0] - b[0], a[1] - b[1])
     return tuple(map(operator.sub, a, b))
 
 
 def _scale(a: Sequence[float], f: float) -> Vec:
+    if len(a) == 2:
+        return (f * a[0], f * a[1])
     return tuple(map(f.__mul__, a))
 
 
 def _div(a: Sequence[float], d: float) -> Vec:
+    if len(a) == 2:
+        return (a[0] / d, a[1] / d)
     return tuple(map(d.__rtruediv__, a))
 
 
-def _pick(a: Sequence[float], axes: Sequence[int]) -> Vec:
+def _pick(a: Vec, axes: Sequence[int] | slice) -> Vec:
+    """The entries ``axes`` of ``a`` (a slice: those it spans)."""
+    if isinstance(axes, slice):
+        return a[axes]
     return tuple(map(a.__getitem__, axes))
 
 

@@ -176,21 +176,17 @@ _Checks = list[tuple[int, Vec, float]]
 
 def _checks(problem: Problem) -> _Checks:
     G, h = problem.G, problem.h
-    upper: dict[int, int] = {}
-    lower: dict[int, int] = {}
+    tightest: dict[tuple[int, float], int] = {}  # by box side (joint, ±1): its row
     rows = []
-    for r, side in enumerate(problem.bounds):
+    for r, (side, hr) in enumerate(zip(problem.bounds, h)):  # noqa: B905 (one per row)
         if side is None:
             rows.append(r)
             continue
-        j, sign = side
-        tightest = upper if sign > 0.0 else lower
-        k = tightest.get(j)
-        if k is None or h[r] < h[k]:
-            tightest[j] = r
-    if upper or lower:
-        rows += upper.values()
-        rows += lower.values()
+        k = tightest.get(side)
+        if k is None or hr < h[k]:
+            tightest[side] = r
+    if tightest:
+        rows += tightest.values()
         rows.sort()
     return [(r, G[r], h[r]) for r in rows]
 

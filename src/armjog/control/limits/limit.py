@@ -287,6 +287,13 @@ def wall_rows(
             return None
         g = tuple(side * j for j in ctx.jac[axis])
     else:
+        # wall_accel gives at least BRAKE_SHARE·PUSH_FLOOR·accel, and the distance
+        # braking from twice the speed needs only shrinks as the deceleration grows:
+        # from the distance it needs at that least one on (and a margin over the
+        # rounding of the check below), no row (what the joints can give is not needed)
+        least = BRAKE_SHARE * (PUSH_FLOOR * accel)
+        if distance >= braking_distance(2.0 * speed, least, ctx.dt) * (1.0 + 1e-9):
+            return None
         g = tuple(side * j for j in ctx.jac[axis])
         accel = wall_accel(accel, push, ctx.q, g, ctx.dt)
         far = stopping_distance(2.0 * speed, accel, ctx.dt) + 2.0 * speed * ctx.dt
