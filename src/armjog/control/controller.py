@@ -127,7 +127,7 @@ class Tick:
     ``p``, ``ref`` and ``v`` give each as a new array (a tick made per period and read
     in part costs less so). Read-only."""
 
-    __slots__ = ("_q", "_rate", "_p", "_ref", "_v", "status", "limits", "scale", "relaxed")
+    __slots__ = ("_p", "_q", "_rate", "_ref", "_v", "limits", "relaxed", "scale", "status")
 
     _q: Sequence[float]
     _rate: Sequence[float]
@@ -313,6 +313,8 @@ class JogController:
         self._cmd: Vec = self._p
         self._v: Vec = (0.0,) * len(self._p)
         self._last: Vec = self._v
+        #: The rows active in the last tick's solve (the next one tries them first).
+        self._warm: solver.RowIds = ()
         #: The pose started outside a limit and has not come back inside yet (a pose
         #: inside never leaves: every step keeps every limit).
         self._was_outside = bool(self.broken())
@@ -580,7 +582,8 @@ class JogController:
         limits = (*self.limits, *extra)
         weigh = functools.partial(metric, ctx, self._rows, self._row_scale)
         problem = build(ctx, target, weigh, limits)
-        sol = solver.solve(problem)
+        sol = solver.solve(problem, self._warm)
+        self._warm = sol.rows
         step, active, p_new = self._exact(ctx, problem, sol, limits)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)
         if slowed:

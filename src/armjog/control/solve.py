@@ -17,6 +17,11 @@ the rows G·Δq ≤ h. Most ticks it is found in closed form:
   range, rate, acceleration) are checked as a box: per joint the tightest of them. A
   row holds here within DAQP's own tolerance, as it would in DAQP's answer.
 
+  The rows active in the last tick's answer are tried first (they are the same on
+  most ticks). Passing the same checks, they give the same minimiser; where more rows
+  meet at the answer within the tolerance than it needs (a near tie), the rows named
+  are last tick's, so the report does not flicker between equal answers.
+
 Otherwise (three or more rows active on a longer arm, or rows that cannot all hold)
 the small QP goes to DAQP, a dual active-set solver for dense problems of this size;
 if the hard rows and the soft ones (accelerations) cannot all hold, it is solved again
@@ -53,12 +58,19 @@ _NO_LOWER = -1e30
 
 class Solution(NamedTuple):
     """The step to take, rad; the keys of the rows active in it (in row order, each
-    once); whether the soft rows were given up; whether a QP was solved at all."""
+    once); whether the soft rows were given up; whether a QP was solved at all; and
+    the rows of a closed-form answer, as :data:`RowIds` (the next tick's warm start)."""
 
     step: Vec
     active: tuple[str, ...]
     relaxed: bool
     solved: bool
+    rows: RowIds = ()
+
+
+#: Rows named across ticks (their indices change as limits' rows come and go): each
+#: by its key and how many rows before it have that key.
+RowIds = tuple[tuple[str, int], ...]
 
 
 def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool:
@@ -66,17 +78,19 @@ def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool
     return all(dot(g, step) <= h + tol for g, h in zip(problem.G, problem.h, strict=True))
 
 
-def solve(problem: Problem) -> Solution:
-    """The step closest to the target in the problem's metric that keeps its rows."""
+def solve(problem: Problem, warm: RowIds = ()) -> Solution:
+    """The step closest to the target in the problem's metric that keeps its rows.
+    ``warm``: the rows active in the last tick's answer, tried first."""
     target = problem.target
     checks = _checks(problem)
     broken = _broken_by(checks, target, ROW_TOL)
     if not broken:
         return Solution(target, (), False, False)
     W = problem.weigh()
-    closed = _closed_form(problem, W, checks, broken)
+    closed = _closed_form(problem, W, checks, broken, _find(problem, warm))
     if closed is not None:
-        return Solution(closed[0], _names(problem, closed[1]), False, True)
+        x, rows = closed
+        return Solution(x, _names(problem, sorted(rows)), False, True, _ids(problem, rows))
     step, lam = _qp(problem, W, None)
     relaxed = False
     if step is None:
@@ -89,35 +103,66 @@ def solve(problem: Problem) -> Solution:
 
 
 def _closed_form(
-    problem: Problem, W: Rows, checks: _Checks, broken: list[tuple[int, float]]
-) -> tuple[Vec, list[int]] | None:
-    """The answer with no, one or two active rows (see the module), and those rows;
-    None when there is none. ``broken``: the rows the target breaks by more than
-    :data:`ROW_TOL`, each with its value g·Δq*. Rows hold within DAQP's own tolerance
-    here."""
+    problem: Problem,
+    W: Rows,
+    checks: _Checks,
+    broken: list[tuple[int, float]],
+    warm: tuple[int, ...],
+) -> tuple[Vec, tuple[int, ...]] | None:
+    """The answer with no, one or two active rows (see the module), and those rows (a
+    pair in the order it was found); None when there is none. ``broken``: the rows the
+    target breaks by more than :data:`ROW_TOL`, each with its value g·Δq*. Rows hold
+    within DAQP's own tolerance here.
+
+    ``warm`` (the rows active last tick: they repeat on most ticks) is tried first.
+    Passing the same checks, it is the same minimiser, but where more rows meet at the
+    answer within the tolerance (a near tie) the rows named are last tick's, and the
+    step may differ from the one the search would give by the rounding of those
+    rows'."""
     t, G, h = problem.target, problem.G, problem.h
     winv = _inverse(W)
-    wg: dict[int, Vec] = {}
-    gwg: dict[int, float] = {}
+    wg: dict[int, tuple[Vec, float]] = {}
 
-    def w(r: int) -> Vec:  # W⁻¹gᵣ
-        if r not in wg:
-            wg[r] = _matvec(winv, G[r])
-        return wg[r]
+    def w(r: int) -> tuple[Vec, float]:  # W⁻¹gᵣ and gᵣᵀW⁻¹gᵣ
+        got = wg.get(r)
+        if got is None:
+            wr = _matvec(winv, G[r])
+            got = wg[r] = (wr, dot(G[r], wr))
+        return got
 
-    def norm2(r: int) -> float:  # gᵣᵀW⁻¹gᵣ
-        if r not in gwg:
-            gwg[r] = dot(G[r], w(r))
-        return gwg[r]
+    def on_one(i: int) -> tuple[Vec, list[tuple[int, float]]]:
+        """The projection on row i, and the rows it breaks."""
+        wi, a = w(i)
+        gi, hi = G[i], h[i]
+        x = _along(t, wi, (dot(gi, t) - hi) / a)
+        # once more from there: a target far past the row leaves a rounding error
+        x = _along(x, wi, (dot(gi, x) - hi) / a)
+        return x, _broken_by(checks, x, PRIMAL_TOL, i)
 
-    pairs = []
+    def on_two(i: int, j: int) -> Vec | None:
+        """The projection on rows i and j if it is the answer (λ ≥ 0, every row kept)."""
+        (wi, a), (wj, c) = w(i), w(j)
+        gi, gj = G[i], G[j]
+        b = dot(gi, wj)
+        det = a * c - b * b
+        if det <= PARALLEL * a * c:
+            return None
+        ri, rj = dot(gi, t) - h[i], dot(gj, t) - h[j]
+        li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
+        if li < 0.0 or lj < 0.0:
+            return None
+        x = _along(_along(t, wi, li), wj, lj)
+        ri, rj = dot(gi, x) - h[i], dot(gj, x) - h[j]
+        x = _along(_along(x, wi, (c * ri - b * rj) / det), wj, (a * rj - b * ri) / det)
+        return None if _broken_by(checks, x, PRIMAL_TOL, i, j) else x
+
     norms: dict[int, float] = {}
 
     def distance(rv: tuple[int, float]) -> float:  # (hᵣ − gᵣ·x)/‖gᵣ‖ in W⁻¹
         r = rv[0]
         n = norms.get(r)
         if n is None:
-            n = norms[r] = math.sqrt(norm2(r))
+            n = norms[r] = math.sqrt(w(r)[1])
         return (h[r] - rv[1]) / n
 
     def furthest_first(rows: list[tuple[int, float]]) -> list[int]:
@@ -127,37 +172,49 @@ def _closed_form(
             rows = sorted(rows, key=distance)
         return [r for r, _ in rows]
 
-    order = furthest_first([(r, v) for r, v in broken if v > h[r] + PRIMAL_TOL])
-    if not order:
-        return t, []
-    for i in order:
-        wi = w(i)
-        gi, hi = G[i], h[i]
-        a = norm2(i)
-        x = _along(t, wi, (dot(gi, t) - hi) / a)
-        # once more from there: a target far past the row leaves a rounding error
-        x = _along(x, wi, (dot(gi, x) - hi) / a)
-        past = _broken_by(checks, x, PRIMAL_TOL, i)
+    past_tol = [(r, v) for r, v in broken if v > h[r] + PRIMAL_TOL]
+    if not past_tol:
+        return t, ()
+    if len(warm) == 1:
+        i = warm[0]
+        if dot(G[i], t) > h[i] + PRIMAL_TOL:  # (λ > 0)
+            x, past = on_one(i)
+            if not past:
+                return x, warm
+    elif len(warm) == 2:
+        x2 = on_two(*warm)
+        if x2 is not None:
+            return x2, warm
+    pairs = []
+    for i in furthest_first(past_tol):
+        x, past = on_one(i)
         if not past:
-            return x, [i]
+            return x, (i,)
         pairs += [(i, j) for j in furthest_first(past)]
     for i, j in pairs:
-        wi, wj = w(i), w(j)
-        gi, gj = G[i], G[j]
-        a, b, c = norm2(i), dot(gi, wj), norm2(j)
-        det = a * c - b * b
-        if det <= PARALLEL * a * c:
-            continue
-        ri, rj = dot(gi, t) - h[i], dot(gj, t) - h[j]
-        li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
-        if li < 0.0 or lj < 0.0:
-            continue
-        x = _along(_along(t, wi, li), wj, lj)
-        ri, rj = dot(gi, x) - h[i], dot(gj, x) - h[j]
-        x = _along(_along(x, wi, (c * ri - b * rj) / det), wj, (a * rj - b * ri) / det)
-        if not _broken_by(checks, x, PRIMAL_TOL, i, j):
-            return x, sorted((i, j))
+        x2 = on_two(i, j)
+        if x2 is not None:
+            return x2, (i, j)
     return None
+
+
+def _ids(problem: Problem, rows: Sequence[int]) -> RowIds:
+    keys = problem.keys
+    return tuple((keys[r], keys[:r].count(keys[r])) for r in rows)
+
+
+def _find(problem: Problem, ids: RowIds) -> tuple[int, ...]:
+    """The rows named ``ids`` in this problem; () when one of them is not in it."""
+    keys, rows = problem.keys, []
+    for key, n in ids:
+        r = -1
+        try:
+            for _ in range(n + 1):
+                r = keys.index(key, r + 1)
+        except ValueError:
+            return ()
+        rows.append(r)
+    return tuple(rows)
 
 
 def _along(x: Vec, d: Vec, lam: float) -> Vec:
