@@ -285,6 +285,8 @@ class JogController:
         self._position = [
             lim for lim in self.limits if not isinstance(lim, (JointRate, JointAccel))
         ]
+        #: The limits whose rows are not exact (checked on the pose), with their index.
+        self._nonlinear = [(i, lim) for i, lim in enumerate(self.limits) if not lim.linear]
         self._rate_list = np.asarray(s.max_rate, dtype=float).tolist()
         self._accel_list = np.asarray(s.max_accel, dtype=float).tolist()
         joints = self.limits[0] if self.limits else None
@@ -450,10 +452,6 @@ class JogController:
         k, banded = 1.0, False
         if any(v):
             omega, banded = self.model.rates_floats(self._q, v)
-            over = max(
-                abs(w) / (RATE_MARGIN * m)
-                for w, m in zip(omega, self._rate_list)  # noqa: B905 (per joint)
-            )
             if self._sliding:
                 # Along a wall the tip moves with the command's part along its motion:
                 # the rates of that part, not of the full command (into the wall, they
@@ -461,6 +459,11 @@ class JogController:
                 # reference would run on ahead of the joints and, after a change,
                 # brake from a speed the tip never had.)
                 over = self._sliding_over(v)
+            else:
+                over = max(
+                    abs(w) / (RATE_MARGIN * m)
+                    for w, m in zip(omega, self._rate_list)  # noqa: B905 (per joint)
+                )
             if over > 1.0:
                 k = 1.0 / over
                 v = _scale(v, k)
@@ -584,7 +587,11 @@ class JogController:
         problem = build(ctx, target, weigh, limits)
         sol = solver.solve(problem, self._warm)
         self._warm = sol.rows
-        step, active, p_new = self._exact(ctx, problem, sol, limits)
+        checked = self._nonlinear
+        if extra:
+            n = len(self.limits)
+            checked = checked + [(n + k, lim) for k, lim in enumerate(extra) if not lim.linear]
+        step, active, p_new = self._exact(ctx, problem, sol, checked)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)
         if slowed:
             active.append("workspace.max_tip_speed_mps")
@@ -599,9 +606,7 @@ class JogController:
         relaxed = sol.relaxed
         if not relaxed and (sol.solved or step is not sol.step):
             G, h = problem.G, problem.h
-            relaxed = any(
-                dot(G[r], step) > h[r] + 1e-12 for r, hard in enumerate(problem.hard) if not hard
-            )
+            relaxed = any(dot(G[r], step) > h[r] + 1e-12 for r in problem.soft)
         q_new = _add(q, step)
         if p_new is None:
             p_new = model.forward_floats(q_new)
@@ -773,7 +778,8 @@ class JogController:
         """The tick's status and its limits: a pose outside names the limit it is past
         first; walls before the jog rule; speed limits only when no wall is active."""
         walls = [key for key in active if not key.endswith(_SPEED_KEYS)]
-        walls.sort(key=lambda key: key == NoGoingBack.key)
+        if len(walls) > 1 and NoGoingBack.key in walls:
+            walls.sort(key=lambda key: key == NoGoingBack.key)
         broken = self.broken() if self._was_outside else []
         self._was_outside = bool(broken)
         if broken:
@@ -793,15 +799,15 @@ class JogController:
         ctx: StepContext,
         problem: Problem,
         sol: solver.Solution,
-        limits: Sequence[Limit],
+        checked: list[tuple[int, Limit]],
     ) -> tuple[Vec, list[str], Vec | None]:
         """The solution's step, solved again with tightened rows while it breaks a limit
         exactly (the Cartesian rows are first-order: the pose may dip past by the
         second-order term); shortened by bisection toward 0 if that does not settle.
-        Returns the step, the active limits' keys and the task point it reaches (None
-        when not worked out)."""
+        ``checked``: the limits whose rows are not exact, each with its index among the
+        problem's limits. Returns the step, the active limits' keys and the task point
+        it reaches (None when not worked out)."""
         step, active = sol.step, list(sol.active)
-        checked = [(i, lim) for i, lim in enumerate(limits) if not lim.linear]
         model = ctx.model
         if not checked:
             return step, active, None

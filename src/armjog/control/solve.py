@@ -207,9 +207,9 @@ def _find(problem: Problem, ids: RowIds) -> tuple[int, ...]:
     """The rows named ``ids`` in this problem; () when one of them is not in it."""
     keys, rows = problem.keys, []
     for key, n in ids:
-        r = -1
         try:
-            for _ in range(n + 1):
+            r = keys.index(key)
+            for _ in range(n):
                 r = keys.index(key, r + 1)
         except ValueError:
             return ()

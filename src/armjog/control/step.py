@@ -30,7 +30,7 @@ NULL_WEIGHT = 1e-3
 class Problem(NamedTuple):
     """One tick's step problem (see the module), in plain floats. Rows ``G·Δq ≤ h``;
     ``keys[i]`` names row i's limit, ``owner[i]`` is the index of the limit that made
-    it, ``hard[i]`` says whether the solve may give it up, and ``bounds[i]`` is the box
+    it, ``soft`` lists the rows the solve may give up, and ``bounds[i]`` is the box
     side it is, for a row that bounds one joint (else None)."""
 
     target: Vec
@@ -40,14 +40,18 @@ class Problem(NamedTuple):
     h: Vec
     keys: tuple[str, ...]
     owner: tuple[int, ...]
-    hard: tuple[bool, ...]
+    soft: tuple[int, ...]
     bounds: tuple[Bound | None, ...]
+
+    @property
+    def hard(self) -> tuple[bool, ...]:
+        """Per row, whether the solve must keep it."""
+        soft = self.soft
+        return tuple(r not in soft for r in range(len(self.h)))
 
     def with_h(self, h: Vec) -> Problem:
         """The same problem with other bounds."""
-        return Problem(
-            self.target, self.weigh, self.G, h, self.keys, self.owner, self.hard, self.bounds
-        )
+        return self._replace(h=h)
 
 
 def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -> Rows:
@@ -57,8 +61,12 @@ def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -
         jac[r] if s == 1.0 else [s * x for x in jac[r]]
         for r, s in zip(task_rows, scale)  # noqa: B905 (strict costs a tick µs)
     ]
-    columns = list(zip(*jt))  # noqa: B905
     mu = (NULL_WEIGHT * ctx.model.reach) ** 2
+    if len(jt) == 2 and len(jt[0]) == 2:  # the planar pair's, written out (as dot sums)
+        (a0, b0), (a1, b1) = jt
+        w01 = 0.0 + a0 * b0 + a1 * b1
+        return ((0.0 + a0 * a0 + a1 * a1 + mu, w01), (w01, 0.0 + b0 * b0 + b1 * b1 + mu))
+    columns = list(zip(*jt))  # noqa: B905
     w = [[dot(a, b) for b in columns] for a in columns]
     for i, row in enumerate(w):
         row[i] += mu
@@ -74,19 +82,20 @@ def build(
     h: list[float] = []
     keys: list[str] = []
     owner: list[int] = []
-    hard: list[bool] = []
+    soft: list[int] = []
     bounds: list[Bound | None] = []
     for i, limit in enumerate(limits):
         c = limit.constraint(ctx)
         if c is None:
             continue
+        m = len(c.h)
+        if not limit.hard:
+            soft += range(len(h), len(h) + m)
         G += c.G
         h += c.h
         keys += c.keys
-        m = len(c.keys)
         owner += (i,) * m
-        hard += (limit.hard,) * m
         bounds += c.bounds or (None,) * m
     return Problem(
-        target, weigh, tuple(G), tuple(h), tuple(keys), tuple(owner), tuple(hard), tuple(bounds)
+        target, weigh, tuple(G), tuple(h), tuple(keys), tuple(owner), tuple(soft), tuple(bounds)
     )

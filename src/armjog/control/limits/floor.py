@@ -9,6 +9,7 @@ from armjog.control.limits.limit import (
     Limit,
     Push,
     StepContext,
+    Vec,
     wall_caps,
     wall_rows,
 )
@@ -38,6 +39,10 @@ class Floor(Limit):
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.floor_m - float(p[model.up_axis])
+
+    def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
+        up = ctx.model.up_axis
+        return self.floor_m - p_new[up] - max(0.0, self.floor_m - ctx.p[up])
 
     def excess_many(self, model: ArmModel, q: Array, p: Array) -> Array:
         return self.floor_m - p[:, model.up_axis]
