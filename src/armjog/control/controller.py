@@ -316,7 +316,7 @@ class JogController:
         self._v: Vec = (0.0,) * len(self._p)
         self._last: Vec = self._v
         #: The rows active in the last tick's solve (the next one tries them first).
-        self._warm: solver.RowIds = ()
+        self._warm: solver.RowIds = ((), ())
         #: The pose started outside a limit and has not come back inside yet (a pose
         #: inside never leaves: every step keeps every limit).
         self._was_outside = bool(self.broken())
@@ -683,10 +683,13 @@ class JogController:
         if not banded:
             return goal, full_step, True
         box = self._step_box(dt)
+        within = [(lo - 1e-15, hi + 1e-15) for lo, hi in box]
 
         def fits(step: Vec) -> bool:
-            pairs = zip(step, box)  # noqa: B905 (one per joint; strict costs a tick µs)
-            return all(lo - 1e-15 <= s <= hi + 1e-15 for s, (lo, hi) in pairs)
+            for s, (lo, hi) in zip(step, within):  # noqa: B905, SIM110 (per joint; no generator)
+                if not lo <= s <= hi:
+                    return False
+            return True
 
         if fits(full_step):
             self._follow = 1.0

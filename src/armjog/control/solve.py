@@ -65,12 +65,12 @@ class Solution(NamedTuple):
     active: tuple[str, ...]
     relaxed: bool
     solved: bool
-    rows: RowIds = ()
+    rows: RowIds = ((), ())
 
 
-#: Rows named across ticks (their indices change as limits' rows come and go): each
-#: by its key and how many rows before it have that key.
-RowIds = tuple[tuple[str, int], ...]
+#: Rows named across ticks (their indices change as limits' rows come and go): the
+#: problem's keys, and the rows' indices among them.
+RowIds = tuple[tuple[str, ...], tuple[int, ...]]
 
 
 def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool:
@@ -78,7 +78,7 @@ def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool
     return all(dot(g, step) <= h + tol for g, h in zip(problem.G, problem.h, strict=True))
 
 
-def solve(problem: Problem, warm: RowIds = ()) -> Solution:
+def solve(problem: Problem, warm: RowIds = ((), ())) -> Solution:
     """The step closest to the target in the problem's metric that keeps its rows.
     ``warm``: the rows active in the last tick's answer, tried first."""
     target = problem.target
@@ -90,7 +90,7 @@ def solve(problem: Problem, warm: RowIds = ()) -> Solution:
     closed = _closed_form(problem, W, checks, broken, _find(problem, warm))
     if closed is not None:
         x, rows = closed
-        return Solution(x, _names(problem, sorted(rows)), False, True, _ids(problem, rows))
+        return Solution(x, _names(problem, sorted(rows)), False, True, (problem.keys, rows))
     step, lam = _qp(problem, W, None)
     relaxed = False
     if step is None:
@@ -198,23 +198,23 @@ def _closed_form(
     return None
 
 
-def _ids(problem: Problem, rows: Sequence[int]) -> RowIds:
-    keys = problem.keys
-    return tuple((keys[r], keys[:r].count(keys[r])) for r in rows)
-
-
-def _find(problem: Problem, ids: RowIds) -> tuple[int, ...]:
-    """The rows named ``ids`` in this problem; () when one of them is not in it."""
-    keys, rows = problem.keys, []
-    for key, n in ids:
+def _find(problem: Problem, warm: RowIds) -> tuple[int, ...]:
+    """The rows ``warm`` names in this problem, each found by its key and how many rows
+    before it have that key; () when one of them is not in it."""
+    keys, rows = warm
+    if keys == problem.keys:  # (on most ticks: the same rows)
+        return rows
+    found = []
+    for r in rows:
+        key = keys[r]
         try:
-            r = keys.index(key)
-            for _ in range(n):
-                r = keys.index(key, r + 1)
+            at = problem.keys.index(key)
+            for _ in range(keys[:r].count(key)):
+                at = problem.keys.index(key, at + 1)
         except ValueError:
             return ()
-        rows.append(r)
-    return tuple(rows)
+        found.append(at)
+    return tuple(found)
 
 
 def _along(x: Vec, d: Vec, lam: float) -> Vec:
