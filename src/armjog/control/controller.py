@@ -451,15 +451,15 @@ class JogController:
             speed = _norm(_pick(v, self._tip_part))
         k, banded = 1.0, False
         if any(v):
-            omega, banded = self.model.rates_floats(self._q, v)
             if self._sliding:
                 # Along a wall the tip moves with the command's part along its motion:
                 # the rates of that part, not of the full command (into the wall, they
                 # would slow it for nothing), scale the command. (Unscaled, the
                 # reference would run on ahead of the joints and, after a change,
                 # brake from a speed the tip never had.)
-                over = self._sliding_over(v)
+                over, banded = self._sliding_over(v)
             else:
+                omega, banded = self.model.rates_floats(self._q, v)
                 over = max(
                     abs(w) / (RATE_MARGIN * m)
                     for w, m in zip(omega, self._rate_list)  # noqa: B905 (per joint)
@@ -526,21 +526,22 @@ class JogController:
                 back = (NoGoingBack(self.model.tip_axes, u),)
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
-    def _sliding_over(self, v: Vec) -> float:
+    def _sliding_over(self, v: Vec) -> tuple[float, bool]:
         """How far the command's part along the tip's last step asks the joints past
-        :data:`RATE_MARGIN` of their rates (> 1: by that factor; 0 when it has none)."""
+        :data:`RATE_MARGIN` of their rates (> 1: by that factor; 0 when it has none),
+        and whether the pose is in the singular band (the model's rates say it of the
+        pose, whatever the velocity)."""
         moved = _pick(self._last, self._tip_part)
         length = _norm(moved)
-        if length == 0.0:
-            return 0.0
-        along = dot(_pick(v, self._tip_part), moved) / length
+        along = 0.0 if length == 0.0 else dot(_pick(v, self._tip_part), moved) / length
         if along <= 0.0:
-            return 0.0
+            return 0.0, self.model.rates_floats(self._q, v)[1]
         part = list(v)
         for i, x in zip(self._tip, moved, strict=True):
             part[i] = x * (along / length)
-        omega, _ = self.model.rates_floats(self._q, tuple(part))
-        return max(abs(w) / (RATE_MARGIN * m) for w, m in zip(omega, self._rate_list, strict=True))
+        omega, banded = self.model.rates_floats(self._q, tuple(part))
+        over = max(abs(w) / (RATE_MARGIN * m) for w, m in zip(omega, self._rate_list, strict=True))
+        return over, banded
 
     def held(self) -> Tick:
         """A tick that holds the pose, for a loop that commands nothing (a fault)."""
