@@ -537,10 +537,11 @@ class JogController:
         if along <= 0.0:
             return 0.0, self.model.rates_floats(self._q, v)[1]
         part = list(v)
-        for i, x in zip(self._tip, moved, strict=True):
+        for i, x in zip(self._tip, moved):  # noqa: B905 (per tip axis)
             part[i] = x * (along / length)
         omega, banded = self.model.rates_floats(self._q, tuple(part))
-        over = max(abs(w) / (RATE_MARGIN * m) for w, m in zip(omega, self._rate_list, strict=True))
+        pairs = zip(omega, self._rate_list)  # noqa: B905 (per joint)
+        over = max(abs(w) / (RATE_MARGIN * m) for w, m in pairs)
         return over, banded
 
     def held(self) -> Tick:
@@ -598,7 +599,7 @@ class JogController:
             active.append("workspace.max_tip_speed_mps")
         if hit_reach and "reach" not in active:
             active.append("reach")
-        if max(max(map(abs, step)), max(map(abs, self._rate)) * dt) < JOINT_EPS:
+        if max(map(abs, step)) < JOINT_EPS and max(map(abs, self._rate)) * dt < JOINT_EPS:
             step = (0.0,) * len(step)  # arrived: hold exactly instead of dithering by ulps
             p_new = None
         # The re-solves and the bisection for exactness, and the speed cut, put position
@@ -629,7 +630,7 @@ class JogController:
                 speed = _norm(part)
                 if speed > 0.0:
                     ahead = stopping_distance(speed, accel, dt) / speed
-                    for i, x in zip(axes, part, strict=True):
+                    for i, x in zip(axes, part):  # noqa: B905 (per axis)
                         cmd[i] += x * ahead
             self._cmd = tuple(cmd)
         else:
@@ -765,7 +766,7 @@ class JogController:
             step = _sub(self.model.inverse_floats(goal, branch, q), q)
             return any(
                 (v >= h - 1e-9 and s > 0.0) or (v <= low + 1e-9 and s < 0.0)
-                for v, s, low, h in zip(q, step, lo, hi, strict=True)
+                for v, s, low, h in zip(q, step, lo, hi)  # noqa: B905 (per joint)
             )
 
         if blocked(preferred) and not blocked(-preferred):

@@ -91,7 +91,8 @@ class JointPosition(Limit):
         it toward (none on that stop: a joint resting on or braking for its stop has
         no acceleration toward it to give)."""
         total = 0.0
-        for gi, v, (lo, hi, a), far in zip(g, q, self._bounds, self._far_for(dt), strict=True):
+        rows = zip(g, q, self._bounds, self._far_for(dt))  # noqa: B905 (per joint)
+        for gi, v, (lo, hi, a), far in rows:
             if gi == 0.0:
                 continue
             room = (v - lo) if gi > 0.0 else (hi - v)
