@@ -285,7 +285,7 @@ def wall_rows(
         accel = BRAKE_SHARE * accel
         if distance >= braking_distance(2.0 * speed, accel, ctx.dt):
             return None
-        g = tuple(side * j for j in ctx.jac[axis])
+        g = tuple([side * j for j in ctx.jac[axis]])
     else:
         # wall_accel gives at least BRAKE_SHARE·PUSH_FLOOR·accel, and the distance
         # braking from twice the speed needs only shrinks as the deceleration grows:
@@ -294,7 +294,7 @@ def wall_rows(
         least = BRAKE_SHARE * (PUSH_FLOOR * accel)
         if distance >= braking_distance(2.0 * speed, least, ctx.dt) * (1.0 + 1e-9):
             return None
-        g = tuple(side * j for j in ctx.jac[axis])
+        g = tuple([side * j for j in ctx.jac[axis]])
         accel = wall_accel(accel, push, ctx.q, g, ctx.dt)
         far = stopping_distance(2.0 * speed, accel, ctx.dt) + 2.0 * speed * ctx.dt
         if distance >= far * (1.0 + 1e-9):
