@@ -578,8 +578,12 @@ class JogController:
         q, p = self._q, self._p
         reached = model.project_reach_floats(goal)
         hit_reach = reached != goal
-        branch = model.branch(q) or self._singular_branch(reached, q)
-        reached, target, followed = self._followable(reached, branch, dt, self._banded(q))
+        branch, full_step = model.branch(q), None
+        if not branch:
+            branch, full_step = self._singular_branch(reached, q)
+        reached, target, followed = self._followable(
+            reached, branch, dt, self._banded(q), full_step
+        )
         ctx = StepContext(model, q, self._rate, dt, p, model.jacobian_floats(q), branch)
         for rule in extra:  # the jog rule admits the reference's own step
             if isinstance(rule, NoGoingBack):
@@ -656,7 +660,7 @@ class JogController:
         )
 
     def _followable(
-        self, goal: Vec, branch: float, dt: float, banded: bool
+        self, goal: Vec, branch: float, dt: float, banded: bool, full_step: Vec | None = None
     ) -> tuple[Vec, Vec, bool]:
         """The reference's next point as far toward ``goal`` as the joints can follow.
 
@@ -669,7 +673,8 @@ class JogController:
         whose target the joints can reach, so the tip moves on the line toward the goal
         at the exact pose of a point of it. Where no f works (a joint on its stop, or
         braking from speed) the full target goes to the solve. Returns the point, the
-        target step and whether f = 1.
+        target step and whether f = 1. ``full_step``: the joint step to ``goal`` on the
+        branch, when the caller has it already.
         """
         model, q, p = self.model, self._q, self._p
 
@@ -681,7 +686,8 @@ class JogController:
             # tip's own point, a few ulps off the circle, bends the elbow by √ulps: the
             # joints would dither there at rest.)
             return goal, (0.0,) * len(q), True
-        full_step = step_to(goal)
+        if full_step is None:  # (else given: the joint step to the goal on the branch)
+            full_step = step_to(goal)
         if not banded:
             return goal, full_step, True
         box = self._step_box(dt)
@@ -753,25 +759,31 @@ class JogController:
             boxes.append((lo, hi))
         return boxes
 
-    def _singular_branch(self, goal: Vec, q: Vec) -> float:
+    def _singular_branch(self, goal: Vec, q: Vec) -> tuple[float, Vec | None]:
         """The branch to leave a straight or folded pose on: the arm file's
         ``elbow_preference``, unless a joint on its stop keeps the elbow from bending
-        that way and the other way is free."""
+        that way and the other way is free; and the joint step to ``goal`` on it, when
+        worked out."""
         preferred = self.model.preferred_branch(np.array(goal), self.settings.elbow_preference)
         if self._range is None:
-            return preferred
+            return preferred, None
         lo, hi = self._range
 
-        def blocked(branch: float) -> bool:
-            step = _sub(self.model.inverse_floats(goal, branch, q), q)
+        def step_on(branch: float) -> Vec:
+            return _sub(self.model.inverse_floats(goal, branch, q), q)
+
+        def blocked(step: Vec) -> bool:
             return any(
                 (v >= h - 1e-9 and s > 0.0) or (v <= low + 1e-9 and s < 0.0)
                 for v, s, low, h in zip(q, step, lo, hi)  # noqa: B905 (per joint)
             )
 
-        if blocked(preferred) and not blocked(-preferred):
-            return -preferred
-        return preferred
+        step = step_on(preferred)
+        if blocked(step):
+            other = step_on(-preferred)
+            if not blocked(other):
+                return -preferred, other
+        return preferred, step
 
     def _banded(self, q: Vec) -> bool:
         """Whether the pose is in the singular band (stretched or folded, nearly)."""
