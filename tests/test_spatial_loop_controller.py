@@ -19,6 +19,7 @@ from armjog.control.limits import (
     StepContext,
     braking_speed,
 )
+from armjog.control.limits.limit import BRAKE_SHARE, wall_accel
 from armjog.control.settings import jog_settings
 from armjog.core.planar import PlanarModel
 from armjog.core.spatial import CylindricalArm
@@ -190,8 +191,45 @@ def test_the_keep_out_limit_row_brakes_toward_the_cylinder() -> None:
     p2 = model.forward(q + dq)
     closer = r - math.hypot(p2[0], p2[1])
     assert float(c.G[0] @ dq) == pytest.approx(closer, rel=1e-5)
-    assert c.h[0] == pytest.approx(0.01 * braking_speed(1e-4, 1.0, 0.01), rel=1e-9)
+    assert c.h[0] == pytest.approx(0.01 * braking_speed(1e-4, BRAKE_SHARE, 0.01), rel=1e-9)
     inside = KeepOut(r + 0.01, 1.0, 0.1)
     words = inside.describe(model, q)
     assert words is not None and "workspace.keep_out_radius_m" in words
     assert f"{r * 1000:.1f} mm" in words
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_the_keep_out_brakes_like_the_floor_within_what_the_joints_can_give(name: str) -> None:
+    """The keep-out's row brakes at wall_accel, as the floor's and the box's: half the
+    tip's deceleration, or half what the joints can give toward the axis at the pose
+    where that is less (never below a quarter of the tip's), leaving the rest for a second
+    limit braking at once."""
+    cfg = config(name)
+    ctl = controller(cfg)
+    model, dt = ctl.model, cfg.dt
+    push = ctl.settings.limits[0].push  # type: ignore[attr-defined]
+    rng = np.random.default_rng(7)
+    lo, hi = ctl.settings.limits[0].lo, ctl.settings.limits[0].hi  # type: ignore[attr-defined]
+    less = 0
+    for _ in range(200):
+        q = tuple(rng.uniform(lo, hi))
+        p = model.forward_floats(q)
+        r = math.hypot(p[0], p[1])
+        d = float(rng.uniform(1e-4, 5e-3))
+        lim = KeepOut(r - d, ctl.a_tip, cfg.max_tip_speed, push)
+        ctx = StepContext(model, q, (0.0,) * len(q), dt, p, model.jacobian_floats(q), -1.0)
+        c = lim.constraint(ctx)
+        g = tuple(
+            -(p[0] * jx + p[1] * jy) / r
+            for jx, jy in zip(*model.jacobian_floats(q)[:2], strict=True)
+        )
+        a = wall_accel(ctl.a_tip, push, q, g, dt)
+        assert a <= BRAKE_SHARE * ctl.a_tip * (1 + 1e-12)
+        less += a < BRAKE_SHARE * ctl.a_tip * 0.99
+        v = braking_speed(d, a, dt)
+        if v > 2.0 * cfg.max_tip_speed:
+            assert c is None
+            continue
+        assert c is not None and c.G[0] == pytest.approx(g, rel=1e-12, abs=1e-15)
+        assert c.h[0] == pytest.approx(dt * v, rel=1e-12)
+    assert less > 0  # some poses where the joints give less than the tip's share

@@ -124,7 +124,7 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
             bounds.append((model.up_axis, b.z_min, b.z_max))
         limits.append(Box(bounds, tip_accel, speed, joint_position.push))
     if config.keep_out_radius is not None:
-        limits.append(KeepOut(config.keep_out_radius, tip_accel, speed))
+        limits.append(KeepOut(config.keep_out_radius, tip_accel, speed, joint_position.push))
     limits.append(Reach(pair_accel, max_rate))  # (with the rate rows below)
     limits.append(JointRate(model.joint_names, max_rate))
     limits.append(JointAccel(model.joint_names, max_accel))
