@@ -12,7 +12,9 @@ order) and the tool a task point p = FK(q); each tick:
 2. **The commanded point** p_cmd ← p_cmd + v·Δt: the exact integral of the command,
    but never further ahead than the reference can land on within its braking time
    from top speed (a lag made after a turn at full speed is given up, not made up
-   after STOP).
+   after STOP). Along a joint's wall (its range, the link angle, a motor's range) it
+   moves into the wall only as fast as the tip does (and a tenth of the rest), so the
+   reference turns along the wall with all its acceleration.
 3. **The reference** moves toward p_cmd with |dv/dt| ≤ a_tip and at most the braking
    speed for the distance left (:func:`~armjog.control.limits.braking_speed`; a wrist
    arm's pitch likewise, with its own rate and acceleration), so it lands on p_cmd
@@ -108,6 +110,11 @@ SNAP = 1e-12
 #: follow this tick (:meth:`JogController._followable`).
 FOLLOW_HALVINGS = 16
 FOLLOW_BISECTIONS = 8
+
+#: Along a joint's wall the commanded point moves into it as fast as the tip does and
+#: by this share of the command's rest (:func:`_into_walls`): it presses on, so the
+#: wall binds every tick and the solve keeps the tip on it exactly.
+WALL_PRESS = 0.1
 
 #: Re-solves with tightened rows before a step that still breaks a Cartesian limit
 #: exactly is shortened by bisection.
@@ -300,6 +307,8 @@ class JogController:
         self._follow = 1.0
         #: A position limit was active last tick (the tip slides along it).
         self._sliding = False
+        #: The walls the tip moved along last tick: unit normals into them (tool axes).
+        self._walls: tuple[Vec, ...] = ()
         start = q[0] if len(q) == 1 and not isinstance(q[0], (int, float)) else q
         self.reset(np.asarray(start, dtype=float))
 
@@ -317,6 +326,7 @@ class JogController:
         self._last: Vec = self._v
         #: The rows active in the last tick's solve (the next one tries them first).
         self._warm: solver.RowIds = ((), ())
+        self._walls = ()
         #: The pose started outside a limit and has not come back inside yet (a pose
         #: inside never leaves: every step keeps every limit).
         self._was_outside = bool(self.broken())
@@ -473,7 +483,12 @@ class JogController:
         # (:func:`_lead_within_braking`): a lag it could make up only later (after a
         # turn at full speed) would be made up after STOP.
         if any(v):
-            cmd = [c + x * dt for c, x in zip(self._cmd, v)]  # noqa: B905 (per task axis)
+            # Along a joint's wall, into it only as fast as the tip goes: the reference
+            # turns along the wall with all its acceleration (a command mostly into
+            # the wall would turn it at a fraction, and the tip, sliding on, would go
+            # back against the command past the 0.3 s the jog rule allows).
+            ahead = _into_walls(v, self._tip, self._walls, _div(self._last, dt), WALL_PRESS)
+            cmd = [c + x * dt for c, x in zip(self._cmd, ahead)]  # noqa: B905 (per task axis)
             for axes, top, accel, _ in self._parts:
                 lag = [cmd[i] - self._p[i] for i in axes]
                 dist = _norm(lag)
@@ -544,12 +559,41 @@ class JogController:
         over = max(abs(w) / (RATE_MARGIN * m) for w, m in pairs)
         return over, banded
 
+    def _wall_normals(self, ctx: StepContext, problem: Problem, step: Vec) -> tuple[Vec, ...]:
+        """The unit normal into the joints' wall the step is on (a joint's range, the
+        link angle, a motor's range: a row of q alone, tight at the step), over the tool
+        point's axes: for the row g·Δq ≤ h, the task direction J⁻ᵀg. Only where that is
+        exact and the tip can slide: J square over the tool point's axes (no pitch
+        axis) and one such wall alone. None where a Cartesian wall (floor, box,
+        keep-out) is tight too: there the command is kept whole (cut too, the
+        acceleration was given up more often: the boxed test arm's stream, 34 → 59
+        ticks). The reach is not one: at the straight or folded pose J is singular."""
+        if len(self._rows) != len(self._tip) or len(ctx.q) != len(self._tip):
+            return ()
+        wall: Vec | None = None
+        rows = zip(problem.G, problem.h, problem.keys, problem.hard, strict=True)
+        for g, h, key, hard in rows:
+            if not hard or key.endswith(_SPEED_KEYS) or key in (NoGoingBack.key, "reach"):
+                continue
+            if dot(g, step) < h - 1e-12:
+                continue
+            if key.startswith("workspace.") or wall is not None:
+                return ()
+            wall = g
+        if wall is None:
+            return ()
+        n = np.linalg.lstsq(np.array(ctx.jac).T, np.array(wall), rcond=None)[0]
+        tip = [float(n[i]) for i in self._tip]
+        size = _norm(tip)
+        return (_div(tip, size),) if size > 0.0 else ()
+
     def held(self) -> Tick:
         """A tick that holds the pose, for a loop that commands nothing (a fault)."""
         return self._rest(Status.STOPPED, ())
 
     def _rest(self, status: Status, limits: tuple[str, ...]) -> Tick:
         self._last = zero = (0.0,) * len(self._p)
+        self._walls = ()
         return Tick(
             self._q,
             (0.0,) * len(self._q),
@@ -622,11 +666,13 @@ class JogController:
         if v_ref is None:  # a planned move: its next point is its own
             self._v = _div(self._last, dt)
             self._cmd = p_new
+            self._walls = ()
         elif active or not _close(p_new, goal, model.reach):
             # A limit changed the step: the reference is where the joints went; its
             # velocity goes on (a wall takes what it cannot give, so sliding along it
             # keeps the command's part along it), and the commanded point is where it
             # would come to rest braking from there: nothing to catch up later.
+            self._walls = self._wall_normals(ctx, problem, step)
             self._v = v_ref
             cmd = list(p_new)
             for axes, _, accel, _ in self._parts:
@@ -639,6 +685,7 @@ class JogController:
             self._cmd = tuple(cmd)
         else:
             self._v = v_ref  # the exact integral goes on
+            self._walls = ()
         if relaxed:
             self.relaxed_ticks += 1
         rate = _div(step, dt)
@@ -893,6 +940,21 @@ def _reference(
         dv = _scale(dv, accel * dt / dv_norm)
     v_ref = _add(v, dv)
     return v_ref, dist <= snap and _norm(v_ref) * dt <= snap
+
+
+def _into_walls(
+    v: Vec, axes: Sequence[int], walls: tuple[Vec, ...], tip_v: Vec, press: float
+) -> Vec:
+    """``v`` moving into each wall (a unit normal over ``axes``) no faster than the
+    tip (velocity ``tip_v``) does, and ``press`` of the rest."""
+    for normal in walls:
+        excess = (1.0 - press) * (dot(_pick(v, axes), normal) - dot(_pick(tip_v, axes), normal))
+        if excess > 0.0:
+            out = list(v)
+            for i, n in zip(axes, normal, strict=True):
+                out[i] -= excess * n
+            v = tuple(out)
+    return v
 
 
 def _lead_within_braking(speed: float, top: float, accel: float, dt: float) -> float:
