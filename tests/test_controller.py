@@ -260,7 +260,8 @@ def test_stop_after_a_full_speed_reversal_rests_within_the_braking_time() -> Non
 
 def test_stop_while_sliding_along_a_wall_brakes_from_the_tips_own_motion() -> None:
     """Sliding along the dynamixel arm's link-angle stop, the reference's velocity runs
-    on into the wall (three times the tip's speed here). After STOP the tip brakes from
+    on into the wall (1.7 times the tip's speed here: the commanded point presses on
+    into it by a tenth of the command's part into it). After STOP the tip brakes from
     its own motion, at the tip's acceleration or its joints' (whichever takes longer),
     onward: it does not wait for the reference to brake from its speed into the wall."""
     cfg = load_config(Path(__file__).resolve().parents[1] / "examples" / "dynamixel_arm.toml")
@@ -280,7 +281,7 @@ def test_stop_while_sliding_along_a_wall_brakes_from_the_tips_own_motion() -> No
     t = hold(0.0433, 0.1308, 0.6)  # up along the link-angle stop
     assert t.limits == ("arm.link_angle_max_deg",), t
     tip_speed = float(np.linalg.norm(ctl.last_step)) / dt
-    assert float(np.linalg.norm(ctl.v)) > 2.0 * tip_speed  # the reference runs on into it
+    assert float(np.linalg.norm(ctl.v)) > 1.5 * tip_speed  # the reference runs on into it
     accel = np.array([cfg.joints[n].max_accel for n in names])
     brake_s = max(tip_speed / ctl.a_tip, float(np.max(np.abs(t.rate) / accel)))
     motion = ctl.last_step.copy()

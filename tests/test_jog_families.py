@@ -22,7 +22,7 @@ from armjog.backends.sim import make_sim_backend
 from armjog.config import ArmConfig, load_config
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop
-from family_support import Segment, drive, planar_examples, tip, toward, window
+from family_support import EXAMPLES, Segment, drive, planar_examples, tip, toward, window
 
 #: The long families run once, on the main Python (.ci/run).
 pytestmark = pytest.mark.families
@@ -302,3 +302,81 @@ def test_telemetry_times_strictly_increase(arm_file: Path, tmp_path: Path) -> No
     times = [k["t"] for k in ticks]
     assert all(b > a for a, b in itertools.pairwise(times)), "a time stamp repeats"
     assert times[-1] >= 20.0
+
+
+#: Streams per arm for the reversal family: a push into whatever stops the tip, then
+#: constant commands one straight after the other.
+REVERSAL_STREAMS = 6
+
+
+def _reversal_stream(p: Planner, rng: random.Random) -> None:
+    """A push at top speed for 1–2 s (into a joint stop, the reach or the floor), then
+    six constant commands of 0.5–1.2 s each, direct turns between (tagged ``judge``)."""
+    cfg = p.cfg
+    p.add(Segment(*toward(cfg, rng.uniform(0, 2 * math.pi), 1.0), rng.uniform(1.0, 2.0)))
+    for _ in range(6):
+        v = toward(cfg, rng.uniform(0, 2 * math.pi), rng.uniform(0.2, 1.0))
+        p.add(Segment(*v, round(rng.uniform(0.5, 1.2), 3), tag="judge"))
+
+
+@pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
+def test_under_a_constant_command_the_tip_never_goes_back(arm_file: Path, tmp_path: Path) -> None:
+    """From 0.3 s after each change of command until the next, the tip's progress along
+    the command s(t) = (p(t) − p(t₀))·û never falls more than 0.1 mm below its best so
+    far: it moves with the command, slides along what stops it, or stops at a corner,
+    but never goes back (the jog rule), near the stops, the reach and the floor alike."""
+    rng = random.Random(f"reversal-{arm_file.stem}")
+    p = Planner(arm_file)
+    for _ in range(REVERSAL_STREAMS):
+        _reversal_stream(p, rng)
+    ticks, spans = drive(arm_file, p.segments, tmp_path)
+    judged = 0
+    for t0, t1, seg in spans:
+        if seg.tag != "judge":
+            continue
+        back = _went_back(ticks, t0, t1, seg)
+        if back is None:
+            continue
+        judged += 1
+        assert back <= 1e-4, (t0, seg, back)
+    assert judged == 6 * REVERSAL_STREAMS
+
+
+def _went_back(ticks: list[dict], t0: float, t1: float, seg: Segment) -> float | None:
+    """How far the tip's progress along the segment's command fell below its best so far,
+    from 0.3 s after the segment's start (m; None: the segment is shorter)."""
+    u = np.array((seg.vx, seg.vy)) / math.hypot(seg.vx, seg.vy)
+    w = window(ticks, t0 + 0.3, t1)
+    if not w:
+        return None
+    s = [float((tip(k) - tip(w[0])) @ u) for k in w]
+    return max(b - x for b, x in zip(itertools.accumulate(s, max), s, strict=True))
+
+
+def test_no_going_back_where_a_joint_stop_is_met_during_a_turn(tmp_path: Path) -> None:
+    """The desk arm from a pose by the elbow's straight pose (alpha 82.5°, beta 90.4°):
+    five commands, then a turn at 0.24 m/s whose new command points mostly into alpha's
+    stop. Alpha meets its stop during the turn, and the tip slides on round the elbow;
+    it must turn round along that circle within 0.3 s. (The reference turned toward a
+    command mostly into the stop, its part along the circle at 0.6 of its acceleration:
+    the tip went back 0.38 mm after the 0.3 s. bench_reversal's desk stream 22.)"""
+    text = (EXAMPLES / "desk_arm.toml").read_text()
+    start = "[start]\nalpha_deg = 60.0\nbeta_deg = 120.0\n"
+    assert start in text
+    arm_file = tmp_path / "desk_arm.toml"
+    arm_file.write_text(
+        text.replace(start, "[start]\nalpha_deg = 82.52166197562383\nbeta_deg = 90.4374516532506\n")
+    )
+    commands = [
+        (-0.05938495688579821, -0.16824264656950685, 0.88),
+        (0.06654299121075237, -0.137214392866014, 1.195),
+        (-0.08219298110463907, 0.18814369825389088, 0.95),
+        (0.10642035393289451, -0.004153358867380655, 0.79),
+        (0.21862608951003126, -0.08715484504046908, 0.865),
+        (-0.13274801338085573, -0.10002179189720439, 0.815),
+    ]
+    segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
+    ticks, spans = drive(arm_file, segments, tmp_path)
+    for t0, t1, seg in spans:
+        back = _went_back(ticks, t0, t1, seg)
+        assert back is not None and back <= 1e-4, (t0, seg, back)
