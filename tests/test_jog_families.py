@@ -186,11 +186,30 @@ def _stop_history(p: Planner, rng: random.Random) -> None:
     p.add(Segment(0.0, 0.0, 1.5, stop=True, tag="stop"))
 
 
+#: The stop family's seeds: its own, and one whose desk arm braked toward the
+#: stretched pose (the joints' rates grew while the tip braked: at rest 0.34 s after
+#: STOP, past the reference's 0.30 s).
+STOP_SEEDS = ["stop-{}", "stop-{}-sweepG"]
+
+
+def braking_s(cfg: ArmConfig, a_tip: float, peak_rates: np.ndarray) -> float:
+    """The time the arm may take to rest after STOP: the reference's braking from the
+    tip's top speed at its acceleration, then each joint's stop from the fastest it
+    turned while braking, at its own acceleration (near the stretched pose a braking
+    tip needs faster joints, and a joint at its acceleration lags the reference)."""
+    accel = np.array([cfg.joints[n].max_accel for n in ("alpha", "beta")])
+    return cfg.max_tip_speed / a_tip + float(np.max(peak_rates / accel))
+
+
+@pytest.mark.parametrize("seed", STOP_SEEDS)
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
-def test_after_stop_the_arm_rests_onward_within_its_braking(arm_file: Path, tmp_path) -> None:
-    """After STOP the arm comes to rest within its braking time and distance (for the
-    defaults: at rest within 0.6 s), each step only onward along its last motion."""
-    rng = random.Random(f"stop-{arm_file.stem}")
+def test_after_stop_the_arm_rests_onward_within_its_braking(
+    arm_file: Path, seed: str, tmp_path: Path
+) -> None:
+    """After STOP the arm comes to rest within its braking time (:func:`braking_s`;
+    for the defaults within 0.6 s, by the joints' rate limits) and distance, each step
+    only onward along its last motion."""
+    rng = random.Random(seed.format(arm_file.stem))
     p = Planner(arm_file)
     for _ in range(10):
         _stop_history(p, rng)
@@ -198,18 +217,17 @@ def test_after_stop_the_arm_rests_onward_within_its_braking(arm_file: Path, tmp_
     a_tip = p.loop.controller.a_tip  # type: ignore[union-attr]
     cfg = p.cfg
     dt = cfg.dt
-    accel = np.array([cfg.joints[n].max_accel for n in ("alpha", "beta")])
+    top_rates = np.array([cfg.joints[n].max_rate for n in ("alpha", "beta")])
     for t0, t1, seg in spans:
         if seg.tag != "stop":
             continue
         before = [k for k in ticks if k["t"] <= t0 + 1e-9]
         v = (tip(before[-1]) - tip(before[-2])) / dt
         speed = float(np.linalg.norm(v))
-        rates = np.abs([before[-1]["alpha_rate"], before[-1]["beta_rate"]])
-        # the reference brakes at the tip's acceleration from at most the speed limit
-        # (its velocity goes on into a wall it slides along), each joint at its own
-        brake_s = max(cfg.max_tip_speed / a_tip, float(np.max(rates / accel)))
         w = window(ticks, t0, t1)
+        peak = np.max(np.abs([[k["alpha_rate"], k["beta_rate"]] for k in [before[-1], *w]]), 0)
+        assert np.all(peak <= top_rates * (1 + 1e-9)), (t0, peak)
+        brake_s = braking_s(cfg, a_tip, peak)
         prev = tip(before[-1])
         for k in w:
             step = tip(k) - prev
@@ -223,7 +241,7 @@ def test_after_stop_the_arm_rests_onward_within_its_braking(arm_file: Path, tmp_
         braking_m = max(speed**2 / (2 * a_tip), speed * brake_s) + speed * dt
         assert travelled <= braking_m + 1e-9, (t0, travelled, speed, brake_s)
         if cfg.max_tip_speed <= 0.25 and cfg.max_tip_accel is None:
-            assert brake_s <= 0.6  # the defaults' promise
+            assert braking_s(cfg, a_tip, top_rates) <= 0.6  # the defaults' promise
 
 
 def test_at_rest_after_a_stop_while_sliding_into_the_stretched_pose(tmp_path: Path) -> None:
