@@ -582,8 +582,8 @@ class JogController:
             wall = g
         if wall is None:
             return ()
-        n = np.linalg.lstsq(np.array(ctx.jac).T, np.array(wall), rcond=None)[0]
-        tip = [float(n[i]) for i in self._tip]
+        n = _solve_transposed(ctx.jac, wall)
+        tip = [n[i] for i in self._tip]
         size = _norm(tip)
         return (_div(tip, size),) if size > 0.0 else ()
 
@@ -984,6 +984,27 @@ def _pushed(step: Vec, box: list[tuple[float, float]]) -> tuple[int, bool] | Non
 
 # Vectors of plain floats (tuples, of one length; the planar pair's written out: the
 # same operations, in a tick's most frequent calls).
+def _solve_transposed(jac: Sequence[Sequence[float]], g: Vec) -> Vec:
+    """The least-squares n of Jᵀn = g for square J by rows (numpy's ``lstsq``: where
+    J's singular values are apart by more than 1/(2ε), the smaller counts as zero)."""
+    if len(g) != 2:
+        n = np.linalg.lstsq(np.array(jac).T, np.array(g), rcond=None)[0]
+        return tuple(float(x) for x in n)
+    (a, b), (c, d) = jac
+    det = a * d - b * c
+    frob = a * a + b * b + c * c + d * d
+    top = 0.5 * (frob + math.sqrt(max(frob * frob - 4.0 * det * det, 0.0)))  # σ_max²
+    if abs(det) > _RANK_TOL * top:
+        return ((d * g[0] - c * g[1]) / det, (a * g[1] - b * g[0]) / det)
+    if top == 0.0:
+        return (0.0, 0.0)
+    # Rank one: Jᵀ = σ v uᵀ, so its pseudo-inverse is J / σ².
+    return ((a * g[0] + b * g[1]) / top, (c * g[0] + d * g[1]) / top)
+
+
+_RANK_TOL = 2.0 * np.finfo(float).eps  # lstsq's rcond for a 2 × 2 matrix
+
+
 def _add(a: Sequence[float], b: Sequence[float]) -> Vec:
     if len(a) == 2:
         return (a[0] + b[0], a[1] + b[1])
