@@ -186,10 +186,12 @@ def _stop_history(p: Planner, rng: random.Random) -> None:
     p.add(Segment(0.0, 0.0, 1.5, stop=True, tag="stop"))
 
 
-#: The stop family's seeds: its own, and one whose desk arm braked toward the
-#: stretched pose (the joints' rates grew while the tip braked: at rest 0.34 s after
-#: STOP, past the reference's 0.30 s).
-STOP_SEEDS = ["stop-{}", "stop-{}-sweepG"]
+#: The stop family's seeds: its own, one whose desk arm braked toward the stretched
+#: pose (the joints' rates grew while the tip braked: at rest 0.34 s after STOP, past
+#: the reference's 0.30 s), and one whose desk arm braked along beta's stop near the
+#: folded pose (with the reference at rest the joints still turned, each braking at its
+#: own acceleration: the tip's path turned 90° and went back by 18 nm).
+STOP_SEEDS = ["stop-{}", "stop-{}-sweepG", "stop-{}-u2"]
 
 
 def braking_s(cfg: ArmConfig, a_tip: float, peak_rates: np.ndarray) -> float:

@@ -296,6 +296,7 @@ class JogController:
         self._nonlinear = [(i, lim) for i, lim in enumerate(self.limits) if not lim.linear]
         self._rate_list = np.asarray(s.max_rate, dtype=float).tolist()
         self._accel_list = np.asarray(s.max_accel, dtype=float).tolist()
+        self._accel_keys = [f"joints.{n}.max_accel_dps2" for n in self.model.joint_names]
         joints = self.limits[0] if self.limits else None
         #: The joints' ranges (lo, hi lists, rad), when the first limit is theirs.
         self._range = (
@@ -628,6 +629,9 @@ class JogController:
         reached, target, followed = self._followable(
             reached, branch, dt, self._banded(q), full_step
         )
+        onward = None
+        if v_ref is not None and not any(v) and not any(v_ref):
+            target, onward = self._onward(target, dt)
         ctx = StepContext(model, q, self._rate, dt, p, model.jacobian_floats(q), branch)
         for rule in extra:  # the jog rule admits the reference's own step
             if isinstance(rule, NoGoingBack):
@@ -647,6 +651,8 @@ class JogController:
             active.append("workspace.max_tip_speed_mps")
         if hit_reach and "reach" not in active:
             active.append("reach")
+        if onward is not None and onward not in active:
+            active.append(onward)
         if max(map(abs, step)) < JOINT_EPS and max(map(abs, self._rate)) * dt < JOINT_EPS:
             step = (0.0,) * len(step)  # arrived: hold exactly instead of dithering by ulps
             p_new = None
@@ -789,6 +795,32 @@ class JogController:
             return goal, full_step, True
         self._follow = f_ok
         return point, step, False
+
+    def _onward(self, target: Vec, dt: float) -> tuple[Vec, str | None]:
+        """After STOP, with the reference at rest: a target the joints cannot stop at
+        this tick (a joint would change its rate by more than its acceleration) gives
+        way to all joints braking together along their rates, as fast as the joint
+        slowest to stop allows; that joint's acceleration key. On one line in joint
+        space, the tip goes on along its last motion (each joint braking alone at its
+        own acceleration turns it: near the folded pose the desk arm's tip turned 90°
+        and went back)."""
+        rate = self._rate
+        if not any(rate):
+            return target, None
+        tol = 1e-12 * dt
+        fits = True
+        for s, r, a in zip(target, rate, self._accel_list):  # noqa: B905 (per joint)
+            if abs(s - r * dt) > a * dt * dt + tol:
+                fits = False
+                break
+        if fits:
+            return target, None
+        share, slowest = 1.0, 0
+        for i, (r, a) in enumerate(zip(rate, self._accel_list)):  # noqa: B905 (per joint)
+            if r and a * dt / abs(r) < share:
+                share, slowest = a * dt / abs(r), i
+        keep = (1.0 - share) * dt
+        return tuple([r * keep for r in rate]), self._accel_keys[slowest]
 
     def _step_box(self, dt: float) -> list[tuple[float, float]]:
         """Each joint's (lo, hi) step this tick (rad) within its rate, acceleration and
