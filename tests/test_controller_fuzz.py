@@ -7,6 +7,8 @@ folded poses and the joint stops. On every tick: joint angles, link angles, floo
 and every calibrated motor range hold (within 1e-12); joint rates and the tip speed
 hold; the acceleration limit holds except on a tick the controller reports as having
 given it up (``Tick.relaxed``: a wall met at speed), and those ticks are counted.
+Each stream's ticks are checked at its end, as arrays (a tick's checks one by one cost
+about as much CPU as the tick), and the streams run in two processes.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import pytest
 
 from armjog.backends.calibration import read_calibration
 from armjog.config import ArmConfig, load_config
-from armjog.control.controller import JogController
+from armjog.control.controller import JogController, Tick
 from family_support import planar_examples, spatial_examples
 from jog_support import BOXED, RELATIVE
 
@@ -41,6 +43,10 @@ ARMS = arms()
 
 #: Ticks per arm: over a million in all.
 TICKS = 1_000_000 // len(ARMS) + 1
+
+#: Processes the fuzz runs in: the planar arms' streams shared out, each cylindrical
+#: example's from a seed of its own per process.
+WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 
 def motor_ranges(cfg: ArmConfig) -> list[tuple[dict[str, float], float, float, str]]:
@@ -90,24 +96,23 @@ def start_pose(cfg: ArmConfig, ctl: JogController, rng: random.Random) -> np.nda
     raise AssertionError("no allowed start pose")
 
 
-@pytest.mark.parametrize("name", list(ARMS))
-def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
+#: One random stream: the start pose, then each command with the ticks it is held.
+Stream = tuple[tuple[float, ...], list[tuple[tuple[float, ...], int]]]
+
+
+def planar_streams(name: str) -> list[Stream]:
+    """The arm's random streams from its seed, until they hold :data:`TICKS` ticks in
+    all. (They depend on the seed and the arm's limits alone, not on what the ticks do:
+    drawn first, they can run in any process.)"""
     cfg = ARMS[name]
     rng = random.Random(f"fuzz-{name}")
-    motors = motor_ranges(cfg)
-    ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
-    lo = np.array((ja.min_rad, jb.min_rad))
-    hi = np.array((ja.max_rad, jb.max_rad))
-    rate = np.array((ja.max_rate, jb.max_rate))
-    accel = np.array((ja.max_accel, jb.max_accel))
+    ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])  # (its broken())
     dt = cfg.dt
-    eps = 1e-12
-    ticks = relaxed = 0
+    streams: list[Stream] = []
+    ticks = 0
     while ticks < TICKS:
-        ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
-        ctl.reset(start_pose(cfg, ctl, rng))
-        prev_rate = np.zeros(2)
-        prev_tip = np.array(ctl.tip())
+        q0 = tuple(float(x) for x in start_pose(cfg, ctl, rng))
+        segments = []
         for _ in range(rng.randint(5, 30)):
             if rng.random() < 0.2:
                 v = (0.0, 0.0)
@@ -115,35 +120,80 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
                 phi = rng.uniform(0.0, 2.0 * math.pi)
                 s = rng.uniform(0.0, 2.0) * cfg.max_tip_speed
                 v = (s * math.cos(phi), s * math.sin(phi))
-            for _ in range(max(1, round(rng.uniform(0.05, 1.5) / dt))):
-                t = ctl.step(*v, dt)
-                ticks += 1
-                q = t.q
-                assert np.all(q >= lo - eps) and np.all(q <= hi + eps), t
-                d = q[1] if cfg.elbow == "relative" else q[1] - q[0]
-                if cfg.link_angle_min is not None:
-                    assert d >= cfg.link_angle_min - eps, t
-                if cfg.link_angle_max is not None:
-                    assert d <= cfg.link_angle_max + eps, t
-                if cfg.floor is not None:
-                    assert t.y >= cfg.floor - eps, t
-                if cfg.box is not None:
-                    b = cfg.box
-                    assert b.x_min - eps <= t.x <= b.x_max + eps, t
-                    assert b.y_min - eps <= t.y <= b.y_max + eps, t
-                joints = {"alpha": float(q[0]), "beta": float(q[1])}
-                for coef, m_lo, m_hi, motor in motors:
-                    m = sum(c * joints[j] for j, c in coef.items())
-                    assert m_lo - eps <= m <= m_hi + eps, (motor, m, m_lo, m_hi, t)
-                assert np.all(np.abs(t.rate) <= rate * (1 + 1e-9)), t
-                tip = np.array((t.x, t.y))
-                speed = float(np.linalg.norm(tip - prev_tip)) / dt
-                assert speed <= cfg.max_tip_speed * (1 + 1e-6), (speed, t)
-                if np.any(np.abs(t.rate - prev_rate) > accel * dt * (1 + 1e-9)):
-                    assert t.relaxed, ("acceleration over its limit, not reported", t)
-                    relaxed += 1
-                prev_rate, prev_tip = t.rate, tip
-                assert math.isfinite(t.x) and math.isfinite(t.y)
+            n = max(1, round(rng.uniform(0.05, 1.5) / dt))
+            segments.append((v, n))
+            ticks += n
+        streams.append((q0, segments))
+    return streams
+
+
+def first_false(ok: np.ndarray, what: str, ticks: list[Tick]) -> None:
+    """Fail on the first tick where ``ok`` (one bool per tick) is False, naming it."""
+    if not bool(np.all(ok)):
+        i = int(np.argmin(ok))
+        raise AssertionError(f"{what}: tick {i} of the stream: {ticks[i]!r}")
+
+
+def planar_run(name: str, streams: list[Stream]) -> tuple[int, int]:
+    """Run the streams on the arm, asserting every limit on every tick; (ticks, ticks
+    with the acceleration given up)."""
+    cfg = ARMS[name]
+    motors = motor_ranges(cfg)
+    ja, jb = cfg.joints["alpha"], cfg.joints["beta"]
+    lo = np.array((ja.min_rad, jb.min_rad))
+    hi = np.array((ja.max_rad, jb.max_rad))
+    rate = np.array((ja.max_rate, jb.max_rate))
+    accel = np.array((ja.max_accel, jb.max_accel))
+    column = {"alpha": 0, "beta": 1}
+    dt = cfg.dt
+    eps = 1e-12
+    ticks = relaxed = 0
+    for q0, segments in streams:
+        ctl = JogController(cfg, cfg.start["alpha"], cfg.start["beta"])
+        ctl.reset(np.array(q0))
+        tip0 = np.array(ctl.tip())
+        ts = [ctl.step(*v, dt) for v, n in segments for _ in range(n)]
+        ticks += len(ts)
+        # Every tick's limits, checked on the stream's arrays at once.
+        q = np.array([t.q for t in ts])
+        r = np.array([t.rate for t in ts])
+        tip = np.array([(t.x, t.y) for t in ts])
+        first_false(np.all(q >= lo - eps, axis=1) & np.all(q <= hi + eps, axis=1), "joint", ts)
+        d = q[:, 1] if cfg.elbow == "relative" else q[:, 1] - q[:, 0]
+        if cfg.link_angle_min is not None:
+            first_false(d >= cfg.link_angle_min - eps, "link angle min", ts)
+        if cfg.link_angle_max is not None:
+            first_false(d <= cfg.link_angle_max + eps, "link angle max", ts)
+        x, y = tip[:, 0], tip[:, 1]
+        if cfg.floor is not None:
+            first_false(y >= cfg.floor - eps, "floor", ts)
+        if cfg.box is not None:
+            b = cfg.box
+            first_false((b.x_min - eps <= x) & (x <= b.x_max + eps), "box x", ts)
+            first_false((b.y_min - eps <= y) & (y <= b.y_max + eps), "box y", ts)
+        for coef, m_lo, m_hi, motor in motors:
+            m = sum(c * q[:, column[j]] for j, c in coef.items())
+            first_false((m_lo - eps <= m) & (m <= m_hi + eps), f"motor {motor}", ts)
+        first_false(np.all(np.abs(r) <= rate * (1 + 1e-9), axis=1), "joint rate", ts)
+        speed = np.linalg.norm(np.diff(tip, axis=0, prepend=tip0[None]), axis=1) / dt
+        first_false(speed <= cfg.max_tip_speed * (1 + 1e-6), "tip speed", ts)
+        over = np.any(np.abs(np.diff(r, axis=0, prepend=0.0)) > accel * dt * (1 + 1e-9), axis=1)
+        given_up = np.array([t.relaxed for t in ts])
+        first_false(~over | given_up, "acceleration over its limit, not reported", ts)
+        relaxed += int(np.count_nonzero(over))
+        first_false(np.isfinite(x) & np.isfinite(y), "finite", ts)
+    return ticks, relaxed
+
+
+@pytest.mark.parametrize("name", list(ARMS))
+def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
+    streams = planar_streams(name)
+    shares = [streams[i::WORKERS] for i in range(WORKERS)]
+    with ProcessPoolExecutor(WORKERS, mp_context=multiprocessing.get_context("fork")) as pool:
+        parts = list(pool.map(planar_run, [name] * WORKERS, shares))
+    ticks = sum(t for t, _ in parts)
+    relaxed = sum(r for _, r in parts)
+    assert ticks >= TICKS
     # The acceleration limit gives way on few ticks: where two limits braking at once
     # (each at half its own deceleration, a wall at half of what the joints can give
     # toward it) still ask the joints for more than they have, under commands up to
@@ -162,9 +212,6 @@ SPATIAL = {p.stem: load_config(p) for p in spatial_examples()}
 #: of CPU on the 2-vCPU machine, so a million on each of the three takes about 13 min
 #: on its two cores).
 SPATIAL_TICKS = 1_000_000
-
-#: Processes the cylindrical fuzz runs in, each with a seed of its own.
-WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 
 def spatial_start(cfg: ArmConfig, ctl: JogController, rng: random.Random) -> np.ndarray:
@@ -212,8 +259,8 @@ def spatial_fuzz(name: str, part: int, n_ticks: int) -> tuple[int, int]:
     while ticks < n_ticks:
         ctl = JogController(cfg, [cfg.start[n] for n in names])
         ctl.reset(spatial_start(cfg, ctl, rng))
-        prev_rate = np.zeros(len(names))
-        prev_tip = np.array(ctl.tip())
+        tip0 = np.array(ctl.tip())
+        ts: list[Tick] = []
         for _ in range(rng.randint(5, 30)):
             v = np.zeros(4 if wrist else 3)
             if rng.random() >= 0.2:
@@ -223,36 +270,40 @@ def spatial_fuzz(name: str, part: int, n_ticks: int) -> tuple[int, int]:
                 if wrist and rng.random() < 0.5:
                     v[3] = rng.uniform(-2.0, 2.0) * joints[3].max_rate
             for _ in range(max(1, round(rng.uniform(0.05, 1.5) / dt))):
-                t = ctl.step(*v, dt=dt)
-                ticks += 1
-                q = t.q
-                assert np.all(q >= lo - eps) and np.all(q <= hi + eps), t
-                d = float(model.pair_angle @ q)
-                if cfg.link_angle_min is not None:
-                    assert d >= cfg.link_angle_min - eps, t
-                if cfg.link_angle_max is not None:
-                    assert d <= cfg.link_angle_max + eps, t
-                x, y, z = (float(c) for c in t.p[:3])
-                if cfg.floor is not None:
-                    assert z >= cfg.floor - eps, t
-                if b is not None:
-                    assert b.x_min - eps <= x <= b.x_max + eps, t
-                    assert b.y_min - eps <= y <= b.y_max + eps, t
-                    if b.z_min is not None and b.z_max is not None:
-                        assert b.z_min - eps <= z <= b.z_max + eps, t
-                if cfg.keep_out_radius is not None:
-                    assert math.hypot(x, y) >= cfg.keep_out_radius - eps, t
-                assert np.all(np.abs(t.rate) <= rate * (1 + 1e-9)), t
-                tip = t.p[:3]
-                speed = float(np.linalg.norm(tip - prev_tip)) / dt
-                assert speed <= cfg.max_tip_speed * (1 + 1e-6), (speed, t)
-                # (within the solve's own tolerance on a row, 1e-12 rad per tick: met
-                # once, an elbow braking onto the straight pose by 8.9e-13 rad)
-                if np.any(np.abs(t.rate - prev_rate) > accel * dt * (1 + 1e-9) + 1e-12 / dt):
-                    assert t.relaxed, ("acceleration over its limit, not reported", t)
-                    relaxed += 1
-                prev_rate, prev_tip = t.rate, tip
-                assert np.all(np.isfinite(t.p)), t
+                ts.append(ctl.step(*v, dt=dt))
+        ticks += len(ts)
+        # Every tick's limits, checked on the stream's arrays at once.
+        q = np.array([t.q for t in ts])
+        r = np.array([t.rate for t in ts])
+        p = np.array([t.p for t in ts])
+        first_false(np.all(q >= lo - eps, axis=1) & np.all(q <= hi + eps, axis=1), "joint", ts)
+        d = q @ model.pair_angle
+        if cfg.link_angle_min is not None:
+            first_false(d >= cfg.link_angle_min - eps, "link angle min", ts)
+        if cfg.link_angle_max is not None:
+            first_false(d <= cfg.link_angle_max + eps, "link angle max", ts)
+        x, y, z = p[:, 0], p[:, 1], p[:, 2]
+        if cfg.floor is not None:
+            first_false(z >= cfg.floor - eps, "floor", ts)
+        if b is not None:
+            first_false((b.x_min - eps <= x) & (x <= b.x_max + eps), "box x", ts)
+            first_false((b.y_min - eps <= y) & (y <= b.y_max + eps), "box y", ts)
+            if b.z_min is not None and b.z_max is not None:
+                first_false((b.z_min - eps <= z) & (z <= b.z_max + eps), "box z", ts)
+        if cfg.keep_out_radius is not None:
+            first_false(np.hypot(x, y) >= cfg.keep_out_radius - eps, "keep-out", ts)
+        first_false(np.all(np.abs(r) <= rate * (1 + 1e-9), axis=1), "joint rate", ts)
+        tip = p[:, :3]
+        speed = np.linalg.norm(np.diff(tip, axis=0, prepend=tip0[None]), axis=1) / dt
+        first_false(speed <= cfg.max_tip_speed * (1 + 1e-6), "tip speed", ts)
+        # (within the solve's own tolerance on a row, 1e-12 rad per tick: met once, an
+        # elbow braking onto the straight pose by 8.9e-13 rad)
+        step = np.abs(np.diff(r, axis=0, prepend=0.0))
+        over = np.any(step > accel * dt * (1 + 1e-9) + 1e-12 / dt, axis=1)
+        given_up = np.array([t.relaxed for t in ts])
+        first_false(~over | given_up, "acceleration over its limit, not reported", ts)
+        relaxed += int(np.count_nonzero(over))
+        first_false(np.all(np.isfinite(p), axis=1), "finite", ts)
     return ticks, relaxed
 
 
