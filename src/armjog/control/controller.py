@@ -123,6 +123,9 @@ RESOLVES = 4
 #: Limits whose activity means the command was slowed, not stopped at a wall.
 _SPEED_KEYS = ("max_rate_dps", "max_accel_dps2", "max_tip_speed_mps", "joint_rate")
 
+#: Limits whose rows are no wall to slide along (:meth:`JogController._wall_normals`).
+_NO_WALLS = (NoGoingBack.key, "reach")
+
 
 class Tick:
     """What one controller tick did: joint angles q (rad) and rates (rad/s) in the
@@ -287,8 +290,10 @@ class JogController:
         self._parts = [(self._tip, self.v_max, self.a_tip, SNAP * self.model.reach)]
         if self._pitch is not None:
             self._row_scale[-1] = self.model.reach
-            self._pitch_key = f"joints.{self.model.joint_names[-1]}.max_rate_dps"
+            self._pitch_key = JointRate.joint_key(self.model.joint_names[-1])
             self._parts.append(([self._pitch], self.w_max, s.pitch_accel or 0.0, SNAP))
+        #: J square over the tool point's axes (no pitch axis): see :meth:`_wall_normals`.
+        self._square = len(self._rows) == len(self._tip) == len(self.model.joint_names)
         self._position = [
             lim for lim in self.limits if not isinstance(lim, (JointRate, JointAccel))
         ]
@@ -296,7 +301,7 @@ class JogController:
         self._nonlinear = [(i, lim) for i, lim in enumerate(self.limits) if not lim.linear]
         self._rate_list = np.asarray(s.max_rate, dtype=float).tolist()
         self._accel_list = np.asarray(s.max_accel, dtype=float).tolist()
-        self._accel_keys = [f"joints.{n}.max_accel_dps2" for n in self.model.joint_names]
+        self._accel_keys = [JointAccel.joint_key(n) for n in self.model.joint_names]
         joints = self.limits[0] if self.limits else None
         #: The joints' ranges (lo, hi lists, rad), when the first limit is theirs.
         self._range = (
@@ -569,12 +574,13 @@ class JogController:
         keep-out) is tight too: there the command is kept whole (cut too, the
         acceleration was given up more often: the boxed test arm's stream, 34 → 59
         ticks). The reach is not one: at the straight or folded pose J is singular."""
-        if len(self._rows) != len(self._tip) or len(ctx.q) != len(self._tip):
+        if not self._square:
             return ()
         wall: Vec | None = None
-        rows = zip(problem.G, problem.h, problem.keys, problem.hard, strict=True)
-        for g, h, key, hard in rows:
-            if not hard or key.endswith(_SPEED_KEYS) or key in (NoGoingBack.key, "reach"):
+        soft = problem.soft
+        rows = enumerate(zip(problem.G, problem.h, problem.keys, strict=True))
+        for r, (g, h, key) in rows:
+            if key.endswith(_SPEED_KEYS) or key in _NO_WALLS or r in soft:
                 continue
             if dot(g, step) < h - 1e-12:
                 continue
@@ -1014,8 +1020,6 @@ def _pushed(step: Vec, box: list[tuple[float, float]]) -> tuple[int, bool] | Non
     return None
 
 
-# Vectors of plain floats (tuples, of one length; the planar pair's written out: the
-# same operations, in a tick's most frequent calls).
 def _solve_transposed(jac: Sequence[Sequence[float]], g: Vec) -> Vec:
     """The least-squares n of Jᵀn = g for square J by rows (numpy's ``lstsq``: where
     J's singular values are apart by more than 1/(2ε), the smaller counts as zero)."""
@@ -1037,6 +1041,8 @@ def _solve_transposed(jac: Sequence[Sequence[float]], g: Vec) -> Vec:
 _RANK_TOL = 2.0 * np.finfo(float).eps  # lstsq's rcond for a 2 × 2 matrix
 
 
+# Vectors of plain floats (tuples, of one length; the planar pair's written out: the
+# same operations, in a tick's most frequent calls).
 def _add(a: Sequence[float], b: Sequence[float]) -> Vec:
     if len(a) == 2:
         return (a[0] + b[0], a[1] + b[1])

@@ -233,14 +233,16 @@ _Checks = list[tuple[int, Vec, float]]
 
 def _checks(problem: Problem) -> _Checks:
     G, h = problem.G, problem.h
-    tightest: dict[tuple[int, float], int] = {}  # by box side (joint, ±1): its row
+    tightest: dict[int, int] = {}  # by box side: its row
     rows = []
-    for r, (side, hr) in enumerate(zip(problem.bounds, h)):  # noqa: B905 (one per row)
+    r = -1
+    for side in problem.bounds:
+        r += 1
         if side is None:
             rows.append(r)
             continue
         k = tightest.get(side)
-        if k is None or hr < h[k]:
+        if k is None or h[r] < h[k]:
             tightest[side] = r
     if tightest:
         rows += tightest.values()
@@ -280,6 +282,10 @@ def _inverse(W: Rows) -> Rows:
 
 
 def _matvec(M: Rows, v: Sequence[float]) -> Vec:
+    if len(v) == 2:  # (the planar pair's dots written out)
+        (a, b), (c, d) = M
+        v0, v1 = v
+        return (0.0 + a * v0 + b * v1, 0.0 + c * v0 + d * v1)
     return tuple([dot(row, v) for row in M])
 
 

@@ -18,6 +18,8 @@ from armjog.core.model import BRANCH_EPS, Floats, Vector
 
 TAU = 2.0 * math.pi
 
+_sin, _cos, _atan2, _acos, _copysign = math.sin, math.cos, math.atan2, math.acos, math.copysign
+
 
 def unwrap_near(angle: float, reference: float) -> float:
     """``angle`` plus the multiple of 2π that brings it closest to ``reference``."""
@@ -46,6 +48,9 @@ class PlanarModel:
         self.inner_reach = arm.inner_reach
         self.pair: tuple[float, float] = (arm.l1, arm.l2)
         self.pair_angle = np.array((0.0, 1.0) if self.relative else (-1.0, 1.0))
+        #: What the written-out inverse reads (TwoLinkArm's own constants).
+        self._inv = arm._inv
+        self._no_inverse = arm._inv[1] * arm._inv[2] == 0.0  # (link ratio beyond 1e308)
 
     # ------------------------------------------------------------------ positions
     def beta_abs(self, q: Floats) -> float:
@@ -149,11 +154,33 @@ class PlanarModel:
     def inverse_floats(
         self, p: Sequence[float], branch: float, near: Sequence[float]
     ) -> tuple[float, float]:
-        """:meth:`inverse` on plain floats."""
-        x, y = self._project(*p)
-        a, b = self.arm.inverse(x, y, branch if branch != 0.0 else -1.0)
+        """:meth:`inverse` on plain floats: :meth:`_project`, then
+        :meth:`TwoLinkArm.inverse <armjog.core.kinematics.TwoLinkArm.inverse>` (its
+        arithmetic written out here, in a tick's most frequent call), then unwrapped."""
+        x, y = p
+        r = math.hypot(x, y)
+        if r > self.reach:
+            x, y = x * self.reach / r, y * self.reach / r
+        elif r <= self.inner_reach:
+            inner = self.inner_reach
+            x, y = (x * inner / r, y * inner / r) if r != 0.0 else (inner, 0.0)
+        sign = branch if branch != 0.0 else -1.0
+        unit, _, _, a2, b2, two_ab, relative = self._inv
+        xs, ys = x / unit, y / unit
+        # (2.0, out of range, for links whose ratio is beyond 1e308: no inverse)
+        cos_d = 2.0 if self._no_inverse else (xs * xs + ys * ys - a2 - b2) / two_ab
+        if not -1.0 - 1e-12 <= cos_d <= 1.0 + 1e-12:
+            alpha, beta = self.arm.inverse(x, y, sign)  # (it raises, saying why)
+        else:
+            d = _copysign(_acos(1.0 if cos_d > 1.0 else -1.0 if cos_d < -1.0 else cos_d), sign)
+            l1, l2 = self.l1, self.l2
+            alpha = _atan2(y, x) - _atan2(l2 * _sin(d), l1 + l2 * _cos(d))
+            beta = (alpha + d) - alpha if relative else alpha + d
         a0, b0 = near
-        return (a + TAU * round((a0 - a) / TAU), b + TAU * round((b0 - b) / TAU))
+        return (
+            alpha + TAU * round((a0 - alpha) / TAU),
+            beta + TAU * round((b0 - beta) / TAU),
+        )
 
     def inverse_many(self, p: NDArray[np.float64], branch: float) -> NDArray[np.float64]:
         """:meth:`inverse` of many points at once, p of shape (n, 2): (α, β) per row on

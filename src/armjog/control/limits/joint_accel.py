@@ -21,9 +21,14 @@ class JointAccel(Limit):
     def __init__(self, names: tuple[str, ...], max_accel: np.ndarray) -> None:
         self.max_accel = np.asarray(max_accel, dtype=float)
         self.key = "joint_accel"
-        self._keys = tuple(f"joints.{n}.max_accel_dps2" for n in names) * 2
+        self._keys = tuple(self.joint_key(n) for n in names) * 2
         self._g, self._sides = box_rows(len(names))
         self._room: dict[float, list[float]] = {}  # by Δt: a_i·Δt²
+
+    @staticmethod
+    def joint_key(name: str) -> str:
+        """The arm file's key of joint ``name``'s acceleration limit."""
+        return f"joints.{name}.max_accel_dps2"
 
     def constraint(self, ctx: StepContext) -> Constraint:
         dt = ctx.dt

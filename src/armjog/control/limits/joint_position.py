@@ -11,8 +11,10 @@ from armjog.control.limits.limit import (
     BRAKE_SHARE,
     TOL,
     Array,
+    Bound,
     Constraint,
     Limit,
+    Rows,
     StepContext,
     box_rows,
     braking_distance,
@@ -47,23 +49,28 @@ class JointPosition(Limit):
         self._min = tuple(f"joints.{name}.min_deg" for name in names)
         self._keys = self._max + self._min
         self._far: dict[float, list[float]] = {}  # by Δt: see constraint
+        #: By the rows a tick's constraint has (their indices): their G, keys and sides.
+        self._parts: dict[tuple[int, ...], tuple[Rows, tuple[str, ...], tuple[Bound, ...]]] = {}
         self._bounds = list(
             zip(
                 self.lo.tolist(), self.hi.tolist(), (BRAKE_SHARE * self.accel).tolist(), strict=True
             )
         )
+        #: Per joint, the whole acceleration the braking share is of (for :meth:`push`).
+        self._full = [a / BRAKE_SHARE for _, _, a in self._bounds]
 
     def constraint(self, ctx: StepContext) -> Constraint | None:
         """Rows only for the ends whose braking speed is under the joint's rate limit
         (further away, the rate limit is the tighter bound)."""
         dt = ctx.dt
-        n = len(self.names)
         # from this distance on the braking speed is over the joint's rate limit
         far = self._far.get(dt) or self._far_for(dt)
-        rows, h = [], []
-        q, bounds, rates = ctx.q, self._bounds, self.max_rate
-        for i in range(n):
-            v, (lo, hi, a), m, far_i = q[i], bounds[i], rates[i], far[i]
+        rows: list[int] = []
+        h: list[float] = []
+        n = len(self.names)
+        for i, (v, (lo, hi, a), m, far_i) in enumerate(
+            zip(ctx.q, self._bounds, self.max_rate, far)  # noqa: B905 (per joint)
+        ):
             if hi - v < far_i:
                 up = braking_speed(hi - v, a, dt)
                 if up < m:
@@ -76,13 +83,16 @@ class JointPosition(Limit):
                     h.append(dt * down)
         if not rows:
             return None
-        g, keys, sides = self._g, self._keys, self._sides
-        return Constraint(
-            tuple([g[r] for r in rows]),
-            tuple(h),
-            tuple([keys[r] for r in rows]),
-            tuple([sides[r] for r in rows]),
-        )
+        pattern = tuple(rows)
+        parts = self._parts.get(pattern)
+        if parts is None:  # (the rows' G, keys and sides: a few patterns recur)
+            g, keys, sides = self._g, self._keys, self._sides
+            parts = self._parts[pattern] = (
+                tuple([g[r] for r in rows]),
+                tuple([keys[r] for r in rows]),
+                tuple([sides[r] for r in rows]),
+            )
+        return Constraint(parts[0], tuple(h), parts[1], parts[2])
 
     def push(self, q: Sequence[float], g: Sequence[float], dt: float) -> float:
         """How fast the joints at pose ``q`` (rad) can turn down the speed g·q̇ toward a
@@ -91,13 +101,14 @@ class JointPosition(Limit):
         it toward (none on that stop: a joint resting on or braking for its stop has
         no acceleration toward it to give)."""
         total = 0.0
-        rows = zip(g, q, self._bounds, self._far_for(dt))  # noqa: B905 (per joint)
-        for gi, v, (lo, hi, a), far in rows:
+        far = self._far.get(dt) or self._far_for(dt)
+        rows = zip(g, q, self._bounds, self._full, far)  # noqa: B905 (per joint)
+        for gi, v, (lo, hi, _), full, far_i in rows:
             if gi == 0.0:
                 continue
             room = (v - lo) if gi > 0.0 else (hi - v)
-            share = 1.0 if room >= far else max(0.0, room) / far
-            total += abs(gi) * (a / BRAKE_SHARE) * share
+            share = 1.0 if room >= far_i else max(0.0, room) / far_i
+            total += abs(gi) * full * share
         return total
 
     def _far_for(self, dt: float) -> list[float]:

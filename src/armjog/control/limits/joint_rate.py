@@ -13,9 +13,14 @@ class JointRate(Limit):
     def __init__(self, names: tuple[str, ...], max_rate: np.ndarray) -> None:
         self.max_rate = np.asarray(max_rate, dtype=float)
         self.key = "joint_rate"
-        self._keys = tuple(f"joints.{n}.max_rate_dps" for n in names) * 2
+        self._keys = tuple(self.joint_key(n) for n in names) * 2
         self._g, self._sides = box_rows(len(names))
         self._rows: dict[float, Constraint] = {}  # by Δt: the rows do not change
+
+    @staticmethod
+    def joint_key(name: str) -> str:
+        """The arm file's key of joint ``name``'s rate limit."""
+        return f"joints.{name}.max_rate_dps"
 
     def constraint(self, ctx: StepContext) -> Constraint:
         rows = self._rows.get(ctx.dt)

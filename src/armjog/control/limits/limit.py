@@ -164,9 +164,9 @@ class StepContext(NamedTuple):
     branch: float
 
 
-#: Row k of a box on the joints' steps bounds one joint: ``(joint, ±1.0)`` for
-#: ±Δq_joint ≤ h_k.
-Bound = tuple[int, float]
+#: Row k of a box on the joints' steps bounds one joint, on a side: ``2·joint`` for
+#: Δq_joint ≤ h_k, ``2·joint + 1`` for −Δq_joint ≤ h_k.
+Bound = int
 
 
 class Constraint(NamedTuple):
@@ -184,7 +184,7 @@ def box_rows(n: int) -> tuple[Rows, tuple[Bound, ...]]:
     """The rows Δq_i ≤ ·, then −Δq_i ≤ ·, for n joints, and their box sides."""
     eye = tuple(tuple(1.0 if j == i else 0.0 for j in range(n)) for i in range(n))
     rows = eye + tuple(tuple(-x for x in row) for row in eye)
-    return rows, tuple((i, 1.0) for i in range(n)) + tuple((i, -1.0) for i in range(n))
+    return rows, tuple(2 * i for i in range(n)) + tuple(2 * i + 1 for i in range(n))
 
 
 class Limit(ABC):
@@ -280,10 +280,12 @@ def wall_rows(
     braking at :func:`wall_accel`.
     None where that speed is over twice ``speed`` (the tip's speed limit): the row
     cannot bind this tick."""
+    dt = ctx.dt
     distance = side * (bound - float(ctx.p[axis]))
+    top = 2.0 * speed
     if push is None:
         accel = BRAKE_SHARE * accel
-        if distance >= braking_distance(2.0 * speed, accel, ctx.dt):
+        if distance >= braking_distance(top, accel, dt):
             return None
         g = tuple([side * j for j in ctx.jac[axis]])
     else:
@@ -292,17 +294,17 @@ def wall_rows(
         # from the distance it needs at that least one on (and a margin over the
         # rounding of the check below), no row (what the joints can give is not needed)
         least = BRAKE_SHARE * (PUSH_FLOOR * accel)
-        if distance >= braking_distance(2.0 * speed, least, ctx.dt) * (1.0 + 1e-9):
+        if distance >= braking_distance(top, least, dt) * (1.0 + 1e-9):
             return None
         g = tuple([side * j for j in ctx.jac[axis]])
-        accel = wall_accel(accel, push, ctx.q, g, ctx.dt)
-        far = stopping_distance(2.0 * speed, accel, ctx.dt) + 2.0 * speed * ctx.dt
+        accel = wall_accel(accel, push, ctx.q, g, dt)
+        far = stopping_distance(top, accel, dt) + top * dt
         if distance >= far * (1.0 + 1e-9):
             return None
-    v = braking_speed(distance, accel, ctx.dt)
-    if v > 2.0 * speed:
+    v = braking_speed(distance, accel, dt)
+    if v > top:
         return None
-    return Constraint((g,), (ctx.dt * v,), (key,))
+    return Constraint((g,), (dt * v,), (key,))
 
 
 def wall_caps(

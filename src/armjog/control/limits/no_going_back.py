@@ -63,7 +63,12 @@ class NoGoingBack(Limit):
 
     def constraint(self, ctx: StepContext) -> Constraint:
         u = self.u
-        g = tuple([-dot(u, column) for column in zip(*self._tip(ctx.jac))])  # noqa: B905
+        jac = self._tip(ctx.jac)
+        if len(u) == 2:  # (the dots of the planar pair's columns written out)
+            u0, u1 = u
+            g = tuple([-(0.0 + u0 * a + u1 * b) for a, b in zip(*jac)])  # noqa: B905
+        else:
+            g = tuple([-dot(u, column) for column in zip(*jac)])  # noqa: B905
         h = self.allowed if self._target is None else max(self.allowed, dot(g, self._target))
         return Constraint((g,), (h,), (self.key,))
 
