@@ -125,3 +125,30 @@ def toward(cfg: ArmConfig, angle: float, speed: float) -> tuple[float, float]:
     ux, uy = unit(angle)
     v = speed * cfg.max_tip_speed
     return v * ux, v * uy
+
+
+def braking_m(speed: float, accel: float, dt: float) -> float:
+    """How far a reference at ``speed`` goes on after this tick braking at ``accel``:
+    the speed drops by accel·Δt a tick, Σ (v − k·a·Δt)·Δt over the ticks it is > 0."""
+    drop = accel * dt
+    n = int(speed / drop) if drop > 0.0 else 0
+    return sum((speed - k * drop) * dt for k in range(1, n + 1))
+
+
+def landing_after_stop(
+    start: np.ndarray, at_stop: np.ndarray, before_stop: np.ndarray, accel: float, dt: float
+) -> np.ndarray | None:
+    """Where the reference must come to rest after STOP when it cannot land on
+    ``start`` (the exact integral of a zero-sum stream) moving only onward: ``start``
+    nearer ahead along its motion at STOP (from ``before_stop`` to ``at_stop``, one
+    tick) than its braking distance. Then it stops on its line of motion, braking from
+    its speed. None when it can land on ``start``."""
+    v = (at_stop - before_stop) / dt
+    speed = float(np.linalg.norm(v))
+    if speed == 0.0:
+        return None
+    u = v / speed
+    braking = braking_m(speed, accel, dt)
+    if float((start - at_stop) @ u) >= braking:
+        return None
+    return at_stop + u * braking

@@ -7,11 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from armjog.config import ArmConfig, default_config, load_config
 from armjog.control.controller import JogController, Tick, braking_speed
+from family_support import landing_after_stop
 from jog_support import BOXED, DESK, RELATIVE, InvariantChecker, config_from
 
 DESK_CFG = config_from(DESK)
@@ -65,22 +66,33 @@ small = st.floats(-0.05, 0.05, allow_nan=False)
 @given(steps=st.lists(st.tuples(small, small, st.integers(1, 60)), min_size=1, max_size=6))
 def test_commands_summing_to_zero_return_to_start(steps: list) -> None:
     """No drift: a command sequence whose integral is zero, inside the free workspace,
-    brings the tip back to its start within 1e-6 of the reach."""
+    brings the tip back to its start within 1e-6 of the reach. (Unless STOP at its end
+    leaves the start nearer ahead than the braking distance, the tip still turning:
+    then it stops on its line of motion, onward. A stop within the sequence may do so
+    too, so the commands here are all moving.)"""
+    assume(all(vx or vy for vx, vy, _ in steps))
     cfg = DESK_CFG
     ctl = JogController(cfg, math.radians(80.0), math.radians(10.0))
-    start = ctl.tip()
+    start = np.array(ctl.tip())
     sequence = steps + [(-vx, -vy, n) for vx, vy, n in reversed(steps)]
-    statuses = set()
+    statuses, limits = set(), set()
     for vx, vy, n in sequence:
         for _ in range(n):
-            statuses.add(ctl.step(vx, vy, cfg.dt).status)
+            t = ctl.step(vx, vy, cfg.dt)
+            statuses.add(t.status)
+            limits.update(t.limits)
+    # A limit that changed a step (a joint's acceleration on a direct turn, say) gives
+    # the exact integral up: such a sequence says nothing here.
+    assume(not limits)
+    at_stop = np.array(ctl.tip())
+    end = landing_after_stop(start, at_stop, at_stop - ctl.last_step, ctl.a_tip, cfg.dt)
     for _ in range(3000):
         ctl.step(0.0, 0.0, cfg.dt)
         if ctl.at_rest():
             break
     assert "at_limit" not in statuses  # the sequence stayed clear of every limit
-    x, y = ctl.tip()
-    assert math.hypot(x - start[0], y - start[1]) <= 1e-6 * ctl.arm.reach
+    off = np.array(ctl.tip()) - (start if end is None else end)
+    assert float(np.linalg.norm(off)) <= 1e-6 * ctl.arm.reach
 
 
 def test_jog_moves_the_tip_the_commanded_way_and_straight() -> None:

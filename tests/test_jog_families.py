@@ -22,7 +22,16 @@ from armjog.backends.sim import make_sim_backend
 from armjog.config import ArmConfig, load_config
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop
-from family_support import EXAMPLES, Segment, drive, planar_examples, tip, toward, window
+from family_support import (
+    EXAMPLES,
+    Segment,
+    drive,
+    landing_after_stop,
+    planar_examples,
+    tip,
+    toward,
+    window,
+)
 
 #: The long families run once, on the main Python (.ci/run).
 pytestmark = pytest.mark.families
@@ -278,7 +287,9 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
     direct turn, with no stop between), then the same in reverse order and sign: the
     tip comes back within 1e-6 of the reach wherever no limit bound on the way. The jog
     rule (no going back) is not such a limit: the reference turning round into a new
-    command is not going back, and the rule must never give up the exact integral."""
+    command is not going back, and the rule must never give up the exact integral.
+    Only where STOP leaves the start nearer ahead than the braking distance (during a
+    turn) does the tip stop on its line of motion instead, onward."""
     rng = random.Random(f"zero-{arm_file.stem}")
     p = Planner(arm_file)
     cfg = p.cfg
@@ -295,17 +306,23 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
             p.add(seg)
         p.add(Segment(0.0, 0.0, 0.7, stop=True, tag="back"))
     ticks, spans = drive(arm_file, p.segments, tmp_path)
-    ends = [t1 for t0, t1, seg in spans if seg.tag == "back"]
+    stops = [(t0, t1) for t0, t1, seg in spans if seg.tag == "back"]
+    accel = p.loop.settings.tip_accel
     judged = 0
-    for a, b in itertools.pairwise(ends):
+    for (_, a), (stop, b) in itertools.pairwise(stops):
         w = window(ticks, a, b)
         if any(key != "no_going_back" for k in w for key in k["limits"]):
             continue  # a limit bound (a joint's acceleration): the exact integral is given up
         judged += 1
         before = [k for k in ticks if k["t"] <= a + 1e-9][-1]
         assert before["status"] == "stopped" and w[-1]["status"] == "stopped", (before, w[-1])
-        back = float(np.linalg.norm(tip(w[-1]) - tip(before)))
-        assert back <= 1e-6 * cfg.arm.reach, (a, back, w[-1])
+        # STOP during a turn may leave the start nearer ahead than the braking distance:
+        # the tip cannot land there without going back, and stops on its line instead.
+        last_two = [tip(k) for k in ticks if k["t"] <= stop + 1e-9][-2:]
+        aside = landing_after_stop(tip(before), last_two[1], last_two[0], accel, cfg.dt)
+        end = tip(before) if aside is None else aside
+        off = float(np.linalg.norm(tip(w[-1]) - end))
+        assert off <= 1e-6 * cfg.arm.reach, (a, off, aside is not None, w[-1])
     assert judged >= ZERO_SUM_HISTORIES // 5, judged
 
 

@@ -23,7 +23,7 @@ from armjog.config import ArmConfig, load_config
 from armjog.control.clock import SimClock
 from armjog.control.loop import JogLoop
 from armjog.control.settings import jog_settings
-from family_support import Segment, drive, spatial_examples, window
+from family_support import Segment, drive, landing_after_stop, spatial_examples, window
 
 #: The long families run once, on the main Python (.ci/run).
 pytestmark = pytest.mark.families
@@ -165,7 +165,9 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
     reverse order and sign: the tool point comes back within 1e-6 of the reach, the
     pitch within 1e-6 rad — wherever no limit bound on the way. The jog rule (no going
     back) is not such a limit: the reference turning round into a new command is not
-    going back, and the rule must never give up the exact integral."""
+    going back, and the rule must never give up the exact integral. Only where STOP
+    leaves the start nearer ahead than the braking distance (during a turn) does the
+    tool point (the pitch) stop on its line of motion instead, onward."""
     rng = random.Random(f"zero-{arm_file.stem}")
     p = Planner(arm_file)
     reach = p.loop.settings.model.reach
@@ -186,9 +188,10 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
             p.add(seg)
         p.add(Segment(0.0, 0.0, 0.7, stop=True, tag="back"))
     ticks, spans = p.run(tmp_path)
-    ends = [t1 for t0, t1, seg in spans if seg.tag == "back"]
+    stops = [(t0, t1) for t0, t1, seg in spans if seg.tag == "back"]
+    s = p.loop.settings
     judged = 0
-    for a, b in itertools.pairwise(ends):
+    for (_, a), (stop, b) in itertools.pairwise(stops):
         w = window(ticks, a, b)
         if any(key != "no_going_back" for k in w for key in k["limits"]):
             continue  # a limit bound (a joint's acceleration): the exact integral is given up
@@ -196,9 +199,19 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
         first, last = w[0], w[-1]
         before = [k for k in ticks if k["t"] <= a + 1e-9][-1]
         assert before["status"] == "stopped" and last["status"] == "stopped", (before, last)
-        assert float(np.linalg.norm(xyz(last) - xyz(before))) <= 1e-6 * reach, (first, last)
+        # STOP during a turn may leave the start nearer ahead than the braking distance:
+        # the tool point (the pitch) cannot land there without going back, and stops on
+        # its line instead.
+        k0, k1 = [k for k in ticks if k["t"] <= stop + 1e-9][-2:]
+        aside = landing_after_stop(xyz(before), xyz(k1), xyz(k0), s.tip_accel, dt)
+        end = xyz(before) if aside is None else aside
+        assert float(np.linalg.norm(xyz(last) - end)) <= 1e-6 * reach, (first, last, aside)
         if p.wrist:
-            assert abs(last["pitch"] - before["pitch"]) <= 1e-6, (before, last)
+            assert s.pitch_accel is not None
+            pitch = [np.array([k["pitch"]]) for k in (before, k1, k0)]
+            aside = landing_after_stop(*pitch, s.pitch_accel, dt)
+            end = pitch[0] if aside is None else aside
+            assert abs(last["pitch"] - float(end[0])) <= 1e-6, (before, last, aside)
     # Enough histories run free of every limit to judge: a quarter. (A joint's
     # acceleration binds on direct turns near the folded pose: over five seeds 4 to 7
     # of 12 ran free on the PincherX, 3 to 11 on the SO-101, all 12 on the MeArm.)

@@ -19,8 +19,10 @@ order) and the tool a task point p = FK(q); each tick:
    speed for the distance left (:func:`~armjog.control.limits.braking_speed`; a wrist
    arm's pitch likewise, with its own rate and acceleration), so it lands on p_cmd
    exactly when the command stops: commands that sum to zero bring the tip back where
-   it started (no drift). Its next point, brought within the reach, is
-   the tick's goal.
+   it started (no drift). STOP during a turn leaves the point off the reference's
+   line: it lands there only if it can moving onward (:meth:`JogController._landing`),
+   else it stops on its line. Its next point, brought within the reach, is the tick's
+   goal.
 4. **The target** is the joint step Δq* to the exact inverse kinematics of the goal on
    the current elbow branch — the closed form, position-level. At a straight or folded
    pose (the branch undefined) it is the arm file's ``elbow_preference``: there no
@@ -51,8 +53,9 @@ from __future__ import annotations
 import functools
 import math
 import operator
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from enum import Enum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -333,6 +336,10 @@ class JogController:
         #: The rows active in the last tick's solve (the next one tries them first).
         self._warm: solver.RowIds = ((), ())
         self._walls = ()
+        #: The last tick was commanded to move (the next still one is STOP's first).
+        self._jogging = False
+        #: After STOP, each part's landing split (:class:`_Split`), or None: none split.
+        self._split: list[_Split | None] | None = None
         #: The pose started outside a limit and has not come back inside yet (a pose
         #: inside never leaves: every step keeps every limit).
         self._was_outside = bool(self.broken())
@@ -515,11 +522,18 @@ class JogController:
                     for i, x in zip(axes, part, strict=True):
                         cmd[i] += x * (stopping_distance(moving, accel, dt) / moving)
             self._cmd = tuple(cmd)
+        elif self._jogging:
+            # STOP: the exact integral is kept if the reference can land on it moving
+            # only onward (:meth:`_landing`).
+            self._cmd, self._split = self._landing(dt)
+        if any(v):
+            self._split = None
+        self._jogging = any(v)
         # 3. The reference: bounded acceleration, braking speed toward the point (the
         # tool point's and the pitch's each within their own).
         p = self._p
         e = _sub(self._cmd, p)
-        if len(self._parts) == 1:
+        if len(self._parts) == 1 and self._split is None:
             v_ref, on = _reference(e, self._v, self.v_max, self.a_tip, dt, self._parts[0][3])
             goal = tuple([a + b * dt for a, b in zip(p, v_ref)])  # noqa: B905 (per task axis)
             if on:
@@ -527,8 +541,13 @@ class JogController:
         else:
             ref = [0.0] * len(e)
             parts = []
-            for axes, top, accel, snap in self._parts:
-                part, on = _reference(_pick(e, axes), _pick(self._v, axes), top, accel, dt, snap)
+            splits = self._split or [None] * len(self._parts)
+            for (axes, top, accel, snap), split in zip(self._parts, splits, strict=True):
+                e_part, v_part = _pick(e, axes), _pick(self._v, axes)
+                if split is None:
+                    part, on = _reference(e_part, v_part, top, accel, dt, snap)
+                else:
+                    part, on = _split_reference(e_part, v_part, split, dt, snap)
                 for i, x in zip(axes, part, strict=True):
                     ref[i] = x
                 parts.append((axes, on))
@@ -685,6 +704,7 @@ class JogController:
             # keeps the command's part along it), and the commanded point is where it
             # would come to rest braking from there: nothing to catch up later.
             self._walls = self._wall_normals(ctx, problem, step)
+            self._split = None
             self._v = v_ref
             cmd = list(p_new)
             for axes, _, accel, _ in self._parts:
@@ -801,6 +821,57 @@ class JogController:
             return goal, full_step, True
         self._follow = f_ok
         return point, step, False
+
+    def _landing(self, dt: float) -> tuple[Vec, list[_Split | None] | None]:
+        """The commanded point at STOP, and each part's landing split. A part of the
+        reference (the tool point, the pitch) keeps its point, the exact integral, if it
+        lands on it within its braking time from top speed, every step onward: not
+        against the tip's last step nor its own first one. Braking as it does when
+        moving (:func:`_reference`), or else with its acceleration split between its
+        line of motion and across it (:func:`_split_for`). Where neither lands so (the
+        point is nearer ahead than the braking distance, or too far to the side), the
+        point moves onto the line of motion: the nearest to it the reference can stop
+        at. (STOP while the reference still turns toward a new command leaves the
+        point off its line, where braking onto it curves, overshoots and comes back.)"""
+        cmd = list(self._cmd)
+        splits: list[_Split | None] = []
+        for axes, top, accel, snap in self._parts:
+            splits.append(None)
+            v = _pick(self._v, axes)
+            speed = _norm(v)
+            if speed == 0.0 or accel <= 0.0:
+                continue
+            e = tuple([self._cmd[i] - self._p[i] for i in axes])
+            u = _pick(self._last, axes)
+            u = u if any(u) else v
+            ticks = int(top / (accel * dt)) + 3
+            if _lands_onward(
+                e,
+                v,
+                u,
+                ticks,
+                dt,
+                snap,
+                functools.partial(_reference, top=top, accel=accel, dt=dt, snap=snap),
+            ):
+                continue
+            w = _div(v, speed)
+            split = _split_for(e, v, top, accel, dt)
+            if split is not None and _lands_onward(
+                e,
+                v,
+                u,
+                ticks,
+                dt,
+                snap,
+                functools.partial(_split_reference, split=split, dt=dt, snap=snap),
+            ):
+                splits[-1] = split
+                continue
+            ahead = max(stopping_distance(speed, accel, dt), dot(e, w))
+            for i, x in zip(axes, w, strict=True):
+                cmd[i] = self._p[i] + x * ahead
+        return tuple(cmd), (splits if any(s is not None for s in splits) else None)
 
     def _onward(self, target: Vec, dt: float) -> tuple[Vec, str | None]:
         """After STOP, with the reference at rest: a target the joints cannot stop at
@@ -978,6 +1049,90 @@ def _reference(
         dv = _scale(dv, accel * dt / dv_norm)
     v_ref = _add(v, dv)
     return v_ref, dist <= snap and _norm(v_ref) * dt <= snap
+
+
+def _lands_onward(
+    e: Vec,
+    v: Vec,
+    u: Vec,
+    ticks: int,
+    dt: float,
+    snap: float,
+    law: Callable[[Vec, Vec], tuple[Vec, bool]],
+) -> bool:
+    """Whether the reference at velocity ``v``, ``e`` short of its point, lands on it
+    by ``law`` (its next velocity and whether it is on the point) within ``ticks``,
+    every step onward: not against ``u`` (the tip's last step) nor its own first."""
+    tol = 1e-3 * snap
+    first: Vec | None = None
+    for _ in range(ticks):
+        v, on = law(e, v)
+        step = e if on else _scale(v, dt)
+        if first is None:
+            first = step
+        if dot(step, u) < -tol or dot(step, first) < -tol:
+            return False
+        if on:
+            return True
+        e = _sub(e, step)
+    return False
+
+
+class _Split(NamedTuple):
+    """A landing after STOP on two lines: along the reference's motion (unit ``along``)
+    braking at ``accel_along``, and across it toward the point (unit ``across``) at
+    ``accel_across`` and at most ``top_across``; the two accelerations within the
+    reference's own (their squares sum to its square)."""
+
+    along: Vec
+    across: Vec
+    top: float
+    accel_along: float
+    accel_across: float
+    top_across: float
+
+
+def _split_for(e: Vec, v: Vec, top: float, accel: float, dt: float) -> _Split | None:
+    """The split landing on the point ``e`` ahead from velocity ``v``: the least
+    acceleration along the motion that stops it within the point's distance along it
+    (found by bisection), the rest across. None when that takes all of ``accel`` (the
+    point is nearer ahead than the braking distance) or the point is on the line."""
+    speed = _norm(v)
+    along = _div(v, speed)
+    ahead = dot(e, along)
+    side = _sub(e, _scale(along, ahead))
+    width = _norm(side)
+    if width == 0.0 or stopping_distance(speed, accel, dt) >= ahead:
+        return None
+    lo, hi = 0.0, accel  # (stopping within ``ahead`` at hi, not at lo)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if stopping_distance(speed, mid, dt) <= ahead:
+            hi = mid
+        else:
+            lo = mid
+    across = math.sqrt(max(accel * accel - hi * hi, 0.0))
+    if across == 0.0:
+        return None
+    return _Split(
+        along, _div(side, width), top, hi, across, math.sqrt(max(top * top - speed * speed, 0.0))
+    )
+
+
+def _split_reference(e: Vec, v: Vec, split: _Split, dt: float, snap: float) -> tuple[Vec, bool]:
+    """:func:`_reference` on the split's two lines, each with its own acceleration."""
+    (a,), on_a = _reference(
+        (dot(e, split.along),), (dot(v, split.along),), split.top, split.accel_along, dt, snap
+    )
+    (b,), on_b = _reference(
+        (dot(e, split.across),),
+        (dot(v, split.across),),
+        split.top_across,
+        split.accel_across,
+        dt,
+        snap,
+    )
+    return _add(_scale(split.along, a), _scale(split.across, b)), on_a and on_b
 
 
 def _into_walls(
