@@ -71,7 +71,7 @@ from armjog.control.limits import (
     braking_speed,
     stopping_distance,
 )
-from armjog.control.limits.limit import Array, Vec, dot
+from armjog.control.limits.limit import Array, Vec, dot, tuple_new
 from armjog.control.limits.no_going_back import NoGoingBack
 from armjog.control.settings import JogSettings, jog_settings
 from armjog.control.step import Problem, build, metric
@@ -297,12 +297,15 @@ class JogController:
             self._parts.append(([self._pitch], self.w_max, s.pitch_accel or 0.0, SNAP))
         #: J square over the tool point's axes (no pitch axis): see :meth:`_wall_normals`.
         self._square = len(self._rows) == len(self._tip) == len(self.model.joint_names)
+        self._wall_rows: dict[tuple[tuple[str, ...], tuple[int, ...]], list[tuple[int, bool]]] = {}
         self._position = [
             lim for lim in self.limits if not isinstance(lim, (JointRate, JointAccel))
         ]
         #: The limits whose rows are not exact (checked on the pose), with their index.
         self._nonlinear = [(i, lim) for i, lim in enumerate(self.limits) if not lim.linear]
         self._rate_list = np.asarray(s.max_rate, dtype=float).tolist()
+        #: The rates the command's scaling keeps within (:data:`RATE_MARGIN` of each).
+        self._rate_cap = [RATE_MARGIN * m for m in self._rate_list]
         self._accel_list = np.asarray(s.max_accel, dtype=float).tolist()
         self._accel_keys = [JointAccel.joint_key(n) for n in self.model.joint_names]
         joints = self.limits[0] if self.limits else None
@@ -311,7 +314,18 @@ class JogController:
             (joints.lo.tolist(), joints.hi.tolist()) if isinstance(joints, JointPosition) else None
         )
         self.relaxed_ticks = 0
+        #: Within these of each other (m), task points are one (SNAP of the reach), or
+        #: close (a thousand times that).
+        self._snap_reach = SNAP * self.model.reach
+        self._close_reach = SNAP * 1e3 * self.model.reach
+        #: The tip's last step along the command at least this (m): not moving back.
+        self._back_tol = -SNAP * self.model.reach
         self.band = s.singular_band
+        #: Whether the model's rates say the pose is in the band (without them, where
+        #: the model can say so).
+        self._rates_banded: Callable[[Vec, Vec], bool] = getattr(
+            self.model, "rates_banded", lambda q, v: self.model.rates_floats(q, v)[1]
+        )
         #: The share of the reference's step the joints could follow last tick.
         self._follow = 1.0
         #: A position limit was active last tick (the tip slides along it).
@@ -483,10 +497,7 @@ class JogController:
                 over, banded = self._sliding_over(v)
             else:
                 omega, banded = self.model.rates_floats(self._q, v)
-                over = max(
-                    abs(w) / (RATE_MARGIN * m)
-                    for w, m in zip(omega, self._rate_list)  # noqa: B905 (per joint)
-                )
+                over = max(map(operator.truediv, map(abs, omega), self._rate_cap))
             if over > 1.0:
                 k = 1.0 / over
                 v = _scale(v, k)
@@ -500,7 +511,11 @@ class JogController:
             # turns along the wall with all its acceleration (a command mostly into
             # the wall would turn it at a fraction, and the tip, sliding on, would go
             # back against the command past the 0.3 s the jog rule allows).
-            ahead = _into_walls(v, self._tip, self._walls, _div(self._last, dt), WALL_PRESS)
+            ahead = (
+                _into_walls(v, self._tip, self._walls, _div(self._last, dt), WALL_PRESS)
+                if self._walls
+                else v
+            )
             cmd = [c + x * dt for c, x in zip(self._cmd, ahead)]  # noqa: B905 (per task axis)
             for axes, top, accel, _ in self._parts:
                 lag = [cmd[i] - self._p[i] for i in axes]
@@ -562,7 +577,7 @@ class JogController:
             tip_v = _pick(v, self._tip_part)
             u = _div(tip_v, _norm(tip_v))
             # not while the tip is already moving back (braking after a change)
-            if dot(u, _pick(self._last, self._tip_part)) >= -SNAP * self.model.reach:
+            if dot(u, _pick(self._last, self._tip_part)) >= self._back_tol:
                 back = (NoGoingBack(self.model.tip_axes, u),)
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
@@ -575,14 +590,12 @@ class JogController:
         length = _norm(moved)
         along = 0.0 if length == 0.0 else dot(_pick(v, self._tip_part), moved) / length
         if along <= 0.0:
-            return 0.0, self.model.rates_floats(self._q, v)[1]
+            return 0.0, self._rates_banded(self._q, v)
         part = list(v)
         for i, x in zip(self._tip, moved):  # noqa: B905 (per tip axis)
             part[i] = x * (along / length)
         omega, banded = self.model.rates_floats(self._q, tuple(part))
-        pairs = zip(omega, self._rate_list)  # noqa: B905 (per joint)
-        over = max(abs(w) / (RATE_MARGIN * m) for w, m in pairs)
-        return over, banded
+        return max(map(operator.truediv, map(abs, omega), self._rate_cap)), banded
 
     def _wall_normals(self, ctx: StepContext, problem: Problem, step: Vec) -> tuple[Vec, ...]:
         """The unit normal into the joints' wall the step is on (a joint's range, the
@@ -595,23 +608,37 @@ class JogController:
         ticks). The reach is not one: at the straight or folded pose J is singular."""
         if not self._square:
             return ()
+        rows = self._wall_rows.get((problem.keys, problem.soft))
+        if rows is None:
+            rows = self._wall_rows_of(problem)
         wall: Vec | None = None
-        soft = problem.soft
-        rows = enumerate(zip(problem.G, problem.h, problem.keys, strict=True))
-        for r, (g, h, key) in rows:
-            if key.endswith(_SPEED_KEYS) or key in _NO_WALLS or r in soft:
+        G, h = problem.G, problem.h
+        for r, cartesian in rows:
+            if dot(G[r], step) < h[r] - 1e-12:
                 continue
-            if dot(g, step) < h - 1e-12:
-                continue
-            if key.startswith("workspace.") or wall is not None:
+            if cartesian or wall is not None:
                 return ()
-            wall = g
+            wall = G[r]
         if wall is None:
             return ()
         n = _solve_transposed(ctx.jac, wall)
         tip = [n[i] for i in self._tip]
         size = _norm(tip)
         return (_div(tip, size),) if size > 0.0 else ()
+
+    def _wall_rows_of(self, problem: Problem) -> list[tuple[int, bool]]:
+        """The problem's rows that may be a wall for :meth:`_wall_normals` (hard, of no
+        speed limit, no jog rule, not the reach), each with whether it is Cartesian
+        (floor, box, keep-out); kept by the problem's keys and soft rows."""
+        rows = [
+            (r, key.startswith("workspace."))
+            for r, key in enumerate(problem.keys)
+            if not (key.endswith(_SPEED_KEYS) or key in _NO_WALLS or r in problem.soft)
+        ]
+        if len(self._wall_rows) >= 1024:  # (a few recur)
+            self._wall_rows.clear()
+        self._wall_rows[(problem.keys, problem.soft)] = rows
+        return rows
 
     def held(self) -> Tick:
         """A tick that holds the pose, for a loop that commands nothing (a fault)."""
@@ -651,17 +678,18 @@ class JogController:
         branch, full_step = model.branch(q), None
         if not branch:
             branch, full_step = self._singular_branch(reached, q)
-        reached, target, followed = self._followable(
-            reached, branch, dt, self._banded(q), full_step
-        )
+        banded_now = model.singularity(q) < self.band  # (self._banded(q))
+        reached, target, followed = self._followable(reached, branch, dt, banded_now, full_step)
         onward = None
         if v_ref is not None and not any(v) and not any(v_ref):
             target, onward = self._onward(target, dt)
-        ctx = StepContext(model, q, self._rate, dt, p, model.jacobian_floats(q), branch)
+        ctx = tuple_new(
+            StepContext, (model, q, self._rate, dt, p, model.jacobian_floats(q), branch)
+        )  # (StepContext(...), without the call of Python its __new__ is)
         for rule in extra:  # the jog rule admits the reference's own step
             if isinstance(rule, NoGoingBack):
                 rule.follow(_sub(reached, p), target)
-        limits = (*self.limits, *extra)
+        limits = (*self.limits, *extra) if extra else self.limits
         weigh = functools.partial(metric, ctx, self._rows, self._row_scale)
         problem = build(ctx, target, weigh, limits)
         sol = solver.solve(problem, self._warm)
@@ -687,7 +715,10 @@ class JogController:
         relaxed = sol.relaxed
         if not relaxed and (sol.solved or step is not sol.step):
             G, h = problem.G, problem.h
-            relaxed = any(dot(G[r], step) > h[r] + 1e-12 for r in problem.soft)
+            for r in problem.soft:
+                if dot(G[r], step) > h[r] + 1e-12:
+                    relaxed = True
+                    break
         q_new = _add(q, step)
         if p_new is None:
             p_new = model.forward_floats(q_new)
@@ -698,7 +729,7 @@ class JogController:
             self._v = _div(self._last, dt)
             self._cmd = p_new
             self._walls = ()
-        elif active or not _close(p_new, goal, model.reach):
+        elif active or not _norm(_sub(p_new, goal)) <= self._close_reach:
             # A limit changed the step: the reference is where the joints went; its
             # velocity goes on (a wall takes what it cannot give, so sliding along it
             # keeps the command's part along it), and the commanded point is where it
@@ -722,7 +753,11 @@ class JogController:
             self.relaxed_ticks += 1
         rate = _div(step, dt)
         self._q, self._p, self._rate = q_new, p_new, rate
-        if not any(rate) and not any(self._v) and _close(self._cmd, p_new, model.reach):
+        if (
+            not any(rate)
+            and not any(self._v)
+            and _norm(_sub(self._cmd, p_new)) <= self._close_reach
+        ):
             self._cmd = p_new
         status, reported = self._status(active, caps, banded, any(step) or any(v))
         self._sliding = status is Status.AT_LIMIT
@@ -732,7 +767,7 @@ class JogController:
             p_new,
             reached,
             v,
-            status.value,
+            status._value_,  # (.value, a property, costs a µs)
             reported,
             k,
             relaxed,
@@ -756,17 +791,16 @@ class JogController:
         branch, when the caller has it already.
         """
         model, q, p = self.model, self._q, self._p
-
-        def step_to(point: Vec) -> Vec:
-            return _sub(model.inverse_floats(point, branch, q), q)
-
-        if _norm(_sub(goal, p)) <= SNAP * model.reach:
+        to_goal = _sub(goal, p)
+        distance = _norm(to_goal)
+        if distance <= self._snap_reach:
             # The goal is the tip itself: hold. (At a straight pose the inverse of the
             # tip's own point, a few ulps off the circle, bends the elbow by √ulps: the
             # joints would dither there at rest.)
             return goal, (0.0,) * len(q), True
+        inverse = model.inverse_floats
         if full_step is None:  # (else given: the joint step to the goal on the branch)
-            full_step = step_to(goal)
+            full_step = _sub(inverse(goal, branch, q), q)
         if not banded:
             return goal, full_step, True
         box = self._step_box(dt)
@@ -787,18 +821,23 @@ class JogController:
         if _pushed(full_step, box) is not None:
             self._follow = 1.0
             return goal, full_step, True
+        project = model.project_reach_floats
+
+        def share(f: float) -> tuple[Vec, Vec, bool]:
+            """The point f of the way to the goal (within the reach: it is not convex),
+            the joint step to it, and whether the joints can follow that step."""
+            point = project(tuple([a + f * b for a, b in zip(p, to_goal)]))  # noqa: B905
+            step = _sub(inverse(point, branch, q), q)
+            for s, (lo, hi) in zip(step, within):  # noqa: B905 (per joint)
+                if not lo <= s <= hi:
+                    return point, step, False
+            return point, step, True
+
         # From a little above the last tick's share (it changes slowly), then halving.
         f_bad, f, found = 1.0, min(0.5, 4.0 * self._follow), None
-        to_goal = _sub(goal, p)
-
-        def along(f: float) -> Vec:  # (the reach is not convex)
-            point = tuple([a + f * b for a, b in zip(p, to_goal)])  # noqa: B905
-            return model.project_reach_floats(point)
-
         for _ in range(FOLLOW_HALVINGS):
-            point = along(f)
-            step = step_to(point)
-            if fits(step):
+            point, step, ok = share(f)
+            if ok:
                 found = (f, point, step)
                 break
             f_bad, f = f, 0.5 * f
@@ -808,13 +847,12 @@ class JogController:
         f_ok, point, step = found
         for _ in range(FOLLOW_BISECTIONS):
             mid = 0.5 * (f_ok + f_bad)
-            mid_point = along(mid)
-            mid_step = step_to(mid_point)
-            if fits(mid_step):
+            mid_point, mid_step, ok = share(mid)
+            if ok:
                 f_ok, point, step = mid, mid_point, mid_step
             else:
                 f_bad = mid
-        if f_ok * _norm(to_goal) <= SNAP * model.reach:
+        if f_ok * distance <= self._snap_reach:
             # A share that moves the tip by rounding only (a joint a few ulps short of
             # its stop lets that much through) is no share: the solve slides instead.
             self._follow = 1.0
@@ -987,9 +1025,11 @@ class JogController:
         for _ in range(RESOLVES):
             q_new = _add(ctx.q, step)
             p_new = model.forward_floats(q_new)
-            bad = [
-                (i, ex) for i, lim in checked if (ex := lim.step_excess(ctx, q_new, p_new)) > 0.0
-            ]
+            bad = []
+            for i, lim in checked:
+                ex = lim.step_excess(ctx, q_new, p_new)
+                if ex > 0.0:
+                    bad.append((i, ex))
             if not bad:
                 return step, active, p_new
             h = list(problem.h)
@@ -1231,10 +1271,6 @@ def _pick(a: Vec, axes: Sequence[int] | slice) -> Vec:
 
 def _norm(v: Sequence[float]) -> float:
     return math.hypot(*v)
-
-
-def _close(a: Sequence[float], b: Sequence[float], reach: float) -> bool:
-    return _norm(_sub(a, b)) <= SNAP * 1e3 * reach
 
 
 __all__ = ["TICK_STATUSES", "JogController", "Status", "Tick", "braking_speed"]

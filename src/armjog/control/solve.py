@@ -39,7 +39,7 @@ from typing import NamedTuple
 import daqp
 import numpy as np
 
-from armjog.control.limits.limit import Rows, Vec, dot
+from armjog.control.limits.limit import Rows, Vec, dot, tuple_new
 from armjog.control.step import Problem
 
 #: A row holds when G·Δq ≤ h + ROW_TOL (rad or m per tick).
@@ -72,6 +72,8 @@ class Solution(NamedTuple):
 #: problem's keys, and the rows' indices among them.
 RowIds = tuple[tuple[str, ...], tuple[int, ...]]
 
+_NO_ROWS: RowIds = ((), ())
+
 
 def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool:
     """Whether ``step`` keeps every row of the problem."""
@@ -85,12 +87,13 @@ def solve(problem: Problem, warm: RowIds = ((), ())) -> Solution:
     checks = _checks(problem)
     broken = _broken_by(checks, target, ROW_TOL)
     if not broken:
-        return Solution(target, (), False, False)
+        return tuple_new(Solution, (target, (), False, False, _NO_ROWS))  # (Solution(...))
     W = problem.weigh()
     closed = _closed_form(problem, W, checks, broken, _find(problem, warm))
     if closed is not None:
         x, rows = closed
-        return Solution(x, _names(problem, sorted(rows)), False, True, (problem.keys, rows))
+        found = (x, _names(problem, sorted(rows)), False, True, (problem.keys, rows))
+        return tuple_new(Solution, found)  # (Solution(*found))
     step, lam = _qp(problem, W, None)
     relaxed = False
     if step is None:
@@ -122,38 +125,81 @@ def _closed_form(
     t, G, h = problem.target, problem.G, problem.h
     winv = _inverse(W)
     wg: dict[int, tuple[Vec, float]] = {}
+    # The planar pair's arithmetic is written out below (the same operations as the
+    # dot, _matvec and _along it stands for, in the same order).
+    two = len(t) == 2
+    if two:
+        t0, t1 = t
+        (m00, m01), (m10, m11) = winv
 
     def w(r: int) -> tuple[Vec, float]:  # W⁻¹gᵣ and gᵣᵀW⁻¹gᵣ
         got = wg.get(r)
         if got is None:
-            wr = _matvec(winv, G[r])
-            got = wg[r] = (wr, dot(G[r], wr))
+            g = G[r]
+            if two:
+                g0, g1 = g
+                w0, w1 = 0.0 + m00 * g0 + m01 * g1, 0.0 + m10 * g0 + m11 * g1
+                got = wg[r] = ((w0, w1), 0.0 + g0 * w0 + g1 * w1)
+            else:
+                wr = _matvec(winv, g)
+                got = wg[r] = (wr, dot(g, wr))
         return got
 
     def on_one(i: int) -> tuple[Vec, list[tuple[int, float]]]:
         """The projection on row i, and the rows it breaks."""
+        x: Vec
         wi, a = w(i)
         gi, hi = G[i], h[i]
-        x = _along(t, wi, (dot(gi, t) - hi) / a)
-        # once more from there: a target far past the row leaves a rounding error
-        x = _along(x, wi, (dot(gi, x) - hi) / a)
+        if two:
+            g0, g1 = gi
+            w0, w1 = wi
+            lam = ((0.0 + g0 * t0 + g1 * t1) - hi) / a
+            x0, x1 = t0 - lam * w0, t1 - lam * w1
+            lam = ((0.0 + g0 * x0 + g1 * x1) - hi) / a
+            x = (x0 - lam * w0, x1 - lam * w1)
+        else:
+            x = _along(t, wi, (dot(gi, t) - hi) / a)
+            # once more from there: a target far past the row leaves a rounding error
+            x = _along(x, wi, (dot(gi, x) - hi) / a)
         return x, _broken_by(checks, x, PRIMAL_TOL, i)
 
     def on_two(i: int, j: int) -> Vec | None:
         """The projection on rows i and j if it is the answer (λ ≥ 0, every row kept)."""
+        x: Vec
         (wi, a), (wj, c) = w(i), w(j)
         gi, gj = G[i], G[j]
-        b = dot(gi, wj)
-        det = a * c - b * b
-        if det <= PARALLEL * a * c:
-            return None
-        ri, rj = dot(gi, t) - h[i], dot(gj, t) - h[j]
-        li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
-        if li < 0.0 or lj < 0.0:
-            return None
-        x = _along(_along(t, wi, li), wj, lj)
-        ri, rj = dot(gi, x) - h[i], dot(gj, x) - h[j]
-        x = _along(_along(x, wi, (c * ri - b * rj) / det), wj, (a * rj - b * ri) / det)
+        hi, hj = h[i], h[j]
+        if two:
+            gi0, gi1 = gi
+            gj0, gj1 = gj
+            wi0, wi1 = wi
+            wj0, wj1 = wj
+            b = 0.0 + gi0 * wj0 + gi1 * wj1
+            det = a * c - b * b
+            if det <= PARALLEL * a * c:
+                return None
+            ri = (0.0 + gi0 * t0 + gi1 * t1) - hi
+            rj = (0.0 + gj0 * t0 + gj1 * t1) - hj
+            li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
+            if li < 0.0 or lj < 0.0:
+                return None
+            x0, x1 = (t0 - li * wi0) - lj * wj0, (t1 - li * wi1) - lj * wj1
+            ri = (0.0 + gi0 * x0 + gi1 * x1) - hi
+            rj = (0.0 + gj0 * x0 + gj1 * x1) - hj
+            li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
+            x = ((x0 - li * wi0) - lj * wj0, (x1 - li * wi1) - lj * wj1)
+        else:
+            b = dot(gi, wj)
+            det = a * c - b * b
+            if det <= PARALLEL * a * c:
+                return None
+            ri, rj = dot(gi, t) - hi, dot(gj, t) - hj
+            li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
+            if li < 0.0 or lj < 0.0:
+                return None
+            x = _along(_along(t, wi, li), wj, lj)
+            ri, rj = dot(gi, x) - hi, dot(gj, x) - hj
+            x = _along(_along(x, wi, (c * ri - b * rj) / det), wj, (a * rj - b * ri) / det)
         return None if _broken_by(checks, x, PRIMAL_TOL, i, j) else x
 
     norms: dict[int, float] = {}
@@ -233,20 +279,15 @@ _Checks = list[tuple[int, Vec, float]]
 
 def _checks(problem: Problem) -> _Checks:
     G, h = problem.G, problem.h
-    tightest: dict[int, int] = {}  # by box side: its row
-    rows = []
-    r = -1
-    for side in problem.bounds:
-        r += 1
-        if side is None:
-            rows.append(r)
-            continue
-        k = tightest.get(side)
-        if k is None or h[r] < h[k]:
-            tightest[side] = r
-    if tightest:
-        rows += tightest.values()
-        rows.sort()
+    layout = problem.layout
+    rows = list(layout.free)
+    for side in layout.sides:  # the first of its rows with the least h
+        k = side[0]
+        for r in side:
+            if h[r] < h[k]:
+                k = r
+        rows.append(k)
+    rows.sort()
     return [(r, G[r], h[r]) for r in rows]
 
 

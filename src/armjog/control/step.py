@@ -21,17 +21,32 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
-from armjog.control.limits.limit import Bound, Limit, Rows, StepContext, Vec, dot
+from armjog.control.limits.limit import Bound, Limit, Rows, StepContext, Vec, dot, tuple_new
 
 #: μ = (NULL_WEIGHT · reach)² (m²): the weight of joint motion the tip does not see.
 NULL_WEIGHT = 1e-3
 
 
+class Layout(NamedTuple):
+    """What a problem's rows are, by the limits that made them (the same on most
+    ticks: :func:`build` keeps each it meets). ``keys[i]`` names row i's limit,
+    ``owner[i]`` is the index of the limit that made it, ``soft`` lists the rows the
+    solve may give up, and ``bounds[i]`` is the box side it is, for a row that bounds
+    one joint (else None); ``free`` lists the other rows, and ``sides`` the rows of
+    each box side (in row order, the sides in the order they first come)."""
+
+    keys: tuple[str, ...]
+    owner: tuple[int, ...]
+    soft: tuple[int, ...]
+    bounds: tuple[Bound | None, ...]
+    free: tuple[int, ...]
+    sides: tuple[tuple[int, ...], ...]
+
+
 class Problem(NamedTuple):
-    """One tick's step problem (see the module), in plain floats. Rows ``G·Δq ≤ h``;
-    ``keys[i]`` names row i's limit, ``owner[i]`` is the index of the limit that made
-    it, ``soft`` lists the rows the solve may give up, and ``bounds[i]`` is the box
-    side it is, for a row that bounds one joint (else None)."""
+    """One tick's step problem (see the module), in plain floats: rows ``G·Δq ≤ h``
+    and what each is (:class:`Layout`; ``keys``, ``owner``, ``soft`` and ``bounds`` are
+    its)."""
 
     target: Vec
     #: W, worked out when the solve needs it (when the target breaks a row)
@@ -42,6 +57,7 @@ class Problem(NamedTuple):
     owner: tuple[int, ...]
     soft: tuple[int, ...]
     bounds: tuple[Bound | None, ...]
+    layout: Layout
 
     @property
     def hard(self) -> tuple[bool, ...]:
@@ -52,6 +68,15 @@ class Problem(NamedTuple):
     def with_h(self, h: Vec) -> Problem:
         """The same problem with other bounds."""
         return self._replace(h=h)
+
+
+#: What a limit's rows are: its index, whether it is hard, and its rows' keys and bounds.
+_Made = tuple[int, bool, tuple[str, ...], tuple[Bound, ...] | None]
+
+#: The layouts :func:`build` has met, by what made them (see there); at most
+#: :data:`LAYOUTS` (then it starts again: a few recur).
+_layouts: dict[tuple[_Made, ...], Layout] = {}
+LAYOUTS = 1024
 
 
 def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -> Rows:
@@ -80,22 +105,62 @@ def build(
     ``weigh`` gives the metric W (:func:`metric`) when the solve needs it."""
     G: list[Vec] = []
     h: list[float] = []
-    keys: list[str] = []
-    owner: list[int] = []
-    soft: list[int] = []
-    bounds: list[Bound | None] = []
+    made: list[_Made] = []
     for i, limit in enumerate(limits):
         c = limit.constraint(ctx)
         if c is None:
             continue
-        m = len(c.h)
-        if not limit.hard:
-            soft += range(len(h), len(h) + m)
         G += c.G
         h += c.h
-        keys += c.keys
+        made.append((i, limit.hard, c.keys, c.bounds))
+    what = tuple(made)
+    layout = _layouts.get(what)
+    if layout is None:
+        layout = _layout(what)
+        if len(_layouts) >= LAYOUTS:
+            _layouts.clear()
+        _layouts[what] = layout
+    return tuple_new(
+        Problem,
+        (
+            target,
+            weigh,
+            tuple(G),
+            tuple(h),
+            layout.keys,
+            layout.owner,
+            layout.soft,
+            layout.bounds,
+            layout,
+        ),
+    )
+
+
+def _layout(made: tuple[_Made, ...]) -> Layout:
+    """The layout of the rows of the limits ``made`` says of (:func:`build`)."""
+    keys: list[str] = []
+    owner: list[int] = []
+    soft: list[int] = []
+    bounds: list[Bound | None] = []
+    for i, hard, c_keys, c_bounds in made:
+        m = len(c_keys)
+        if not hard:
+            soft += range(len(keys), len(keys) + m)
+        keys += c_keys
         owner += (i,) * m
-        bounds += c.bounds or (None,) * m
-    return Problem(
-        target, weigh, tuple(G), tuple(h), tuple(keys), tuple(owner), tuple(soft), tuple(bounds)
+        bounds += c_bounds or (None,) * m
+    sides: dict[int, list[int]] = {}
+    free = []
+    for r, side in enumerate(bounds):
+        if side is None:
+            free.append(r)
+        else:
+            sides.setdefault(side, []).append(r)
+    return Layout(
+        tuple(keys),
+        tuple(owner),
+        tuple(soft),
+        tuple(bounds),
+        tuple(free),
+        tuple(tuple(rows) for rows in sides.values()),
     )

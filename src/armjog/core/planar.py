@@ -13,12 +13,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from armjog.core._rates import damped
 from armjog.core.kinematics import STATUS_OK, TwoLinkArm
 from armjog.core.model import BRANCH_EPS, Floats, Vector
 
 TAU = 2.0 * math.pi
 
 _sin, _cos, _atan2, _acos, _copysign = math.sin, math.cos, math.atan2, math.acos, math.copysign
+_INF = math.inf
 
 
 def unwrap_near(angle: float, reference: float) -> float:
@@ -89,7 +91,8 @@ class PlanarModel:
 
     def singularity(self, q: Floats) -> float:
         """|sin(β_abs − α)|: 0 with the links in line (stretched or folded)."""
-        return abs(math.sin(self.beta_abs(q) - float(q[0])))
+        a = q[0]
+        return abs(math.sin((a + q[1] if self.relative else q[1]) - a))
 
     def rates(self, q: Vector, v: Vector) -> tuple[Vector, bool]:
         """Joint rates for tip velocity v (m/s) by the core's map (exact, or damped in
@@ -100,14 +103,54 @@ class PlanarModel:
     def rates_floats(
         self, q: Sequence[float], v: Sequence[float]
     ) -> tuple[tuple[float, float], bool]:
-        """:meth:`rates` on plain floats."""
-        r = self.arm.joint_rates(q[0], q[1], v[0], v[1])
+        """:meth:`rates` on plain floats: :meth:`TwoLinkArm.joint_rates
+        <armjog.core.kinematics.TwoLinkArm.joint_rates>`' scalar path written out (the
+        same operations; anything else, a non-finite number say, goes to it)."""
+        alpha, beta, vx, vy = q[0], q[1], v[0], v[1]
+        if (
+            type(alpha) is float
+            and type(beta) is float
+            and type(vx) is float
+            and type(vy) is float
+            and alpha * 0.0 + beta * 0.0 + vx * 0.0 + vy * 0.0 == 0.0  # NaN unless all finite
+        ):
+            l1, l2, band, relative, damp = self.arm._fast
+            b = alpha + beta if relative else beta
+            if -_INF < b < _INF:  # (α + β_rel overflowed: the core reduces the angles)
+                sa, ca, sb, cb = _sin(alpha), _cos(alpha), _sin(b), _cos(b)
+                sd = sb * ca - cb * sa  # sin(β − α)
+                if sd >= band or sd <= -band:
+                    ar = (cb * vx + sb * vy) / (l1 * sd)
+                    br = -(ca * vx + sa * vy) / (l2 * sd)
+                    return ((ar, br - ar) if relative else (ar, br)), False
+                ar, br = damped(damp, sa, ca, sb, cb, sd, vx, vy)
+                return ((ar, br - ar) if relative else (ar, br)), True
+        r = self.arm.joint_rates(alpha, beta, vx, vy)
         return (r.alpha_rate, r.beta_rate), r.status != STATUS_OK
+
+    def rates_banded(self, q: Sequence[float], v: Sequence[float]) -> bool:
+        """Whether :meth:`rates_floats` says the pose is in the singular band (without
+        working out the rates)."""
+        alpha, beta, vx, vy = q[0], q[1], v[0], v[1]
+        if (
+            type(alpha) is float
+            and type(beta) is float
+            and type(vx) is float
+            and type(vy) is float
+            and alpha * 0.0 + beta * 0.0 + vx * 0.0 + vy * 0.0 == 0.0
+        ):
+            _, _, band, relative, _ = self.arm._fast
+            b = alpha + beta if relative else beta
+            if -_INF < b < _INF:
+                sd = _sin(b) * _cos(alpha) - _cos(b) * _sin(alpha)
+                return not (sd >= band or sd <= -band)
+        return self.rates_floats(q, v)[1]
 
     # ------------------------------------------------------------------ branches
     def branch(self, q: Floats) -> float:
         """The sign of sin(β_abs − α), or 0 within BRANCH_EPS of a straight pose."""
-        s = math.sin(self.beta_abs(q) - float(q[0]))
+        a = q[0]
+        s = math.sin((a + q[1] if self.relative else q[1]) - a)  # sin(β_abs − α)
         if abs(s) < BRANCH_EPS:
             return 0.0
         return 1.0 if s > 0.0 else -1.0
@@ -128,14 +171,12 @@ class PlanarModel:
     def project_reach(self, p: Vector) -> Vector:
         """The nearest point of the annulus |ℓ1 − ℓ2| ≤ r ≤ ℓ1 + ℓ2 (p itself inside)."""
         x, y = p.tolist()
-        nx, ny = self._project(x, y)
+        nx, ny = self.project_reach_floats((x, y))
         return p if nx == x and ny == y else np.array((nx, ny))
 
     def project_reach_floats(self, p: Sequence[float]) -> tuple[float, ...]:
         """:meth:`project_reach` on plain floats (``p`` itself, as a tuple, inside)."""
-        return self._project(*p)
-
-    def _project(self, x: float, y: float) -> tuple[float, float]:
+        x, y = p
         r = math.hypot(x, y)
         if r > self.reach:
             return x * self.reach / r, y * self.reach / r
@@ -154,7 +195,7 @@ class PlanarModel:
     def inverse_floats(
         self, p: Sequence[float], branch: float, near: Sequence[float]
     ) -> tuple[float, float]:
-        """:meth:`inverse` on plain floats: :meth:`_project`, then
+        """:meth:`inverse` on plain floats: :meth:`project_reach_floats`, then
         :meth:`TwoLinkArm.inverse <armjog.core.kinematics.TwoLinkArm.inverse>` (its
         arithmetic written out here, in a tick's most frequent call), then unwrapped."""
         x, y = p

@@ -10,7 +10,7 @@ import operator
 
 import numpy as np
 
-from armjog.control.limits.limit import Constraint, Limit, StepContext, box_rows
+from armjog.control.limits.limit import Constraint, Limit, StepContext, box_rows, tuple_new
 
 
 class JointAccel(Limit):
@@ -38,6 +38,5 @@ class JointAccel(Limit):
         # (now + room, room − now) with now = q̇·Δt, the last step (``map`` over
         # lists of one length: a tick's cheapest loop)
         now = [r * dt for r in ctx.rate]
-        h = list(map(operator.add, now, room))
-        h += map(operator.sub, room, now)
-        return Constraint(self._g, tuple(h), self._keys, self._sides)
+        h = (*map(operator.add, now, room), *map(operator.sub, room, now))
+        return tuple_new(Constraint, (self._g, h, self._keys, self._sides))

@@ -20,6 +20,7 @@ from armjog.control.limits.limit import (
     braking_distance,
     braking_speed,
     range_approach_caps,
+    tuple_new,
 )
 from armjog.core.model import ArmModel, Floats
 
@@ -92,7 +93,7 @@ class JointPosition(Limit):
                 tuple([keys[r] for r in rows]),
                 tuple([sides[r] for r in rows]),
             )
-        return Constraint(parts[0], tuple(h), parts[1], parts[2])
+        return tuple_new(Constraint, (parts[0], tuple(h), parts[1], parts[2]))
 
     def push(self, q: Sequence[float], g: Sequence[float], dt: float) -> float:
         """How fast the joints at pose ``q`` (rad) can turn down the speed g·q̇ toward a

@@ -55,17 +55,20 @@ def braking_speed(distance: float, accel: float, dt: float) -> float:
         return 0.0
     u = accel * dt
     d = distance / dt
-    n = int(math.sqrt(2.0 * d / u + 0.25) - 0.5)  # (≥ 0: the root is)
+    n = int(_sqrt(2.0 * d / u + 0.25) - 0.5)  # (≥ 0: the root is)
     v = 0.0
-    for _ in range(4):
+    for _ in (1, 2, 3, 4):  # (a constant tuple: cheaper than range(4) in a tick)
         v = (d + u * n * (n + 1) / 2.0) / (n + 1)
         if v < n * u and n > 0:
             n -= 1
         elif v > (n + 1) * u:
             n += 1
         else:
-            break
+            return v
     return v
+
+
+_sqrt = math.sqrt
 
 
 def stopping_distance(speed: float, accel: float, dt: float) -> float:
@@ -178,6 +181,12 @@ class Constraint(NamedTuple):
     h: Vec
     keys: tuple[str, ...]
     bounds: tuple[Bound, ...] | None = None
+
+
+#: ``tuple_new(Constraint, (G, h, keys, bounds))`` makes a :class:`Constraint`, as
+#: ``Constraint(G, h, keys, bounds)`` does, without the call of Python the NamedTuple's
+#: own ``__new__`` is (in a tick's limits, it cost as much as their rows).
+tuple_new = tuple.__new__
 
 
 def box_rows(n: int) -> tuple[Rows, tuple[Bound, ...]]:
@@ -296,7 +305,7 @@ def wall_rows(
         least = BRAKE_SHARE * (PUSH_FLOOR * accel)
         if distance >= braking_distance(top, least, dt) * (1.0 + 1e-9):
             return None
-        g = tuple([side * j for j in ctx.jac[axis]])
+        g = tuple(map(side.__mul__, ctx.jac[axis]))
         accel = wall_accel(accel, push, ctx.q, g, dt)
         far = stopping_distance(top, accel, dt) + top * dt
         if distance >= far * (1.0 + 1e-9):
@@ -304,7 +313,7 @@ def wall_rows(
     v = braking_speed(distance, accel, dt)
     if v > top:
         return None
-    return Constraint((g,), (dt * v,), (key,))
+    return tuple_new(Constraint, ((g,), (dt * v,), (key,), None))
 
 
 def wall_caps(

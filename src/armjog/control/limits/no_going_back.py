@@ -20,7 +20,7 @@ import operator
 from collections.abc import Sequence
 from typing import TypeVar
 
-from armjog.control.limits.limit import Constraint, Limit, StepContext, Vec, dot
+from armjog.control.limits.limit import Constraint, Limit, StepContext, Vec, dot, tuple_new
 
 #: How far back one step may go exactly, as a share of the reach: the second-order term
 #: of a step along a wall at right angles to the command (straight down onto the floor,
@@ -38,6 +38,7 @@ class NoGoingBack(Limit):
     ``axes``) is ≥ 0."""
 
     key = "no_going_back"
+    _keys = (key,)  # (its row's)
     linear = False
 
     def __init__(self, axes: tuple[int, ...], direction: Sequence[float]) -> None:
@@ -70,7 +71,7 @@ class NoGoingBack(Limit):
         else:
             g = tuple([-dot(u, column) for column in zip(*jac)])  # noqa: B905
         h = self.allowed if self._target is None else max(self.allowed, dot(g, self._target))
-        return Constraint((g,), (h,), (self.key,))
+        return tuple_new(Constraint, ((g,), (h,), self._keys, None))
 
     def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
         moved = list(map(operator.sub, self._tip(p_new), self._tip(ctx.p)))

@@ -27,8 +27,11 @@ from armjog.control.limits.limit import (
     braking_speed,
     dot,
     range_approach_caps,
+    tuple_new,
 )
 from armjog.core.model import ArmModel
+
+_TAU = 2.0 * math.pi
 
 
 class Reach(Limit):
@@ -40,6 +43,7 @@ class Reach(Limit):
     row (it cannot bind)."""
 
     key = "reach"
+    _keys = (key,)  # (a row's)
 
     def __init__(self, accel: float, max_rate: Array | None = None) -> None:
         self.accel = accel
@@ -58,7 +62,7 @@ class Reach(Limit):
         g = self._g.get(s)
         if g is None:
             g = self._g[s] = (tuple(-s * x for x in c), tuple(s * x for x in c))
-        sd = math.remainder(s * dot(c, ctx.q), 2.0 * math.pi)  # s·d in [−π, π]
+        sd = math.remainder(s * dot(c, ctx.q), _TAU)  # s·d in [−π, π]
         if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
             sd = math.pi if sd < -0.5 * math.pi else 0.0
         dt = ctx.dt
@@ -68,12 +72,13 @@ class Reach(Limit):
         if sd < far and math.pi - sd < far:
             to_straight = dt * braking_speed(sd, self._brake, dt)
             to_folded = dt * braking_speed(math.pi - sd, self._brake, dt)
-            return Constraint(g, (to_straight, to_folded), (self.key, self.key))
+            return tuple_new(Constraint, (g, (to_straight, to_folded), self._keys * 2, None))
         if sd < far:
-            return Constraint(g[:1], (dt * braking_speed(sd, self._brake, dt),), (self.key,))
+            h = dt * braking_speed(sd, self._brake, dt)
+            return tuple_new(Constraint, (g[:1], (h,), self._keys, None))
         if math.pi - sd < far:
             h = dt * braking_speed(math.pi - sd, self._brake, dt)
-            return Constraint(g[1:], (h,), (self.key,))
+            return tuple_new(Constraint, (g[1:], (h,), self._keys, None))
         return None
 
     def _far_from_ends(self, c: Vec, dt: float) -> float:
