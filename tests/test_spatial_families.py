@@ -311,7 +311,12 @@ def test_straight_at_the_axis_without_a_keep_out(arm_file: Path, tmp_path: Path)
             u = np.array((seg.vx, seg.vy)) / math.hypot(seg.vx, seg.vy)
             beyond = float(np.array((w[-1]["x"], w[-1]["y"])) @ u)
             joint_stop = any(key.startswith("joints.") for key in w[-1]["limits"])
-            assert beyond > 0.0 or joint_stop, (t0, beyond, w[-1])
+            # A tool point slowed on the way (sliding along joint stops) may reach the
+            # axis late in the window, and then the yaw has up to π to turn the arm's
+            # plane round (at its rate) before it goes on past
+            at_axis = [k["t"] for k in w if np.array((k["x"], k["y"])) @ u >= -1e-3]
+            turning = bool(at_axis) and t1 - at_axis[0] < math.pi / yaw_rate
+            assert beyond > 0.0 or joint_stop or turning, (t0, beyond, w[-1])
             passed += beyond > 0.0
         if seg.tag == "away":
             # near the axis the arm's plane may have to turn round first (at most π at
