@@ -915,22 +915,23 @@ class JogController:
         """After STOP, with the reference at rest: a target the joints cannot stop at
         this tick (a joint would change its rate by more than its acceleration) gives
         way to all joints braking together along their rates, as fast as the joint
-        slowest to stop allows; that joint's acceleration key. On one line in joint
-        space, the tip goes on along its last motion (each joint braking alone at its
-        own acceleration turns it: near the folded pose the desk arm's tip turned 90°
-        and went back)."""
+        slowest to stop allows; that joint's acceleration key (where every joint can
+        stop this tick, the key of the first whose acceleration kept it from the
+        target). On one line in joint space, the tip goes on along its last motion
+        (each joint braking alone at its own acceleration turns it: near the folded
+        pose the desk arm's tip turned 90° and went back)."""
         rate = self._rate
         if not any(rate):
             return target, None
         tol = 1e-12 * dt
-        fits = True
-        for s, r, a in zip(target, rate, self._accel_list):  # noqa: B905 (per joint)
+        missed = None
+        for i, (s, r, a) in enumerate(zip(target, rate, self._accel_list)):  # noqa: B905
             if abs(s - r * dt) > a * dt * dt + tol:
-                fits = False
+                missed = i
                 break
-        if fits:
+        if missed is None:
             return target, None
-        share, slowest = 1.0, 0
+        share, slowest = 1.0, missed
         for i, (r, a) in enumerate(zip(rate, self._accel_list)):  # noqa: B905 (per joint)
             if r and a * dt / abs(r) < share:
                 share, slowest = a * dt / abs(r), i
