@@ -74,7 +74,7 @@ from armjog.control.limits import (
 from armjog.control.limits.limit import Array, Vec, dot, tuple_new
 from armjog.control.limits.no_going_back import NoGoingBack
 from armjog.control.settings import JogSettings, jog_settings
-from armjog.control.step import Problem, build, metric
+from armjog.control.step import Metric, Problem, build
 from armjog.core import TwoLinkArm
 
 
@@ -298,6 +298,7 @@ class JogController:
         #: J square over the tool point's axes (no pitch axis): see :meth:`_wall_normals`.
         self._square = len(self._rows) == len(self._tip) == len(self.model.joint_names)
         self._wall_rows: dict[tuple[tuple[str, ...], tuple[int, ...]], list[tuple[int, bool]]] = {}
+        self._metric = Metric(self.model, self._rows, self._row_scale)
         self._position = [
             lim for lim in self.limits if not isinstance(lim, (JointRate, JointAccel))
         ]
@@ -452,8 +453,9 @@ class JogController:
             *vel, dt = command
         else:
             vel = list(command)
-        v = [0.0] * len(self._p)
-        v[: len(vel)] = [float(x) for x in vel]
+        v = list(map(float, vel))
+        if len(v) < len(self._p):  # (the axes not given: 0)
+            v += [0.0] * (len(self._p) - len(v))
         return self._jog(tuple(v), float(dt))
 
     def track(self, *point: float, dt: float | None = None) -> Tick:
@@ -678,8 +680,9 @@ class JogController:
         branch, full_step = model.branch(q), None
         if not branch:
             branch, full_step = self._singular_branch(reached, q)
-        banded_now = model.singularity(q) < self.band  # (self._banded(q))
-        reached, target, followed = self._followable(reached, branch, dt, banded_now, full_step)
+        reached, target, followed = self._followable(
+            reached, branch, dt, self._banded(q), full_step
+        )
         onward = None
         if v_ref is not None and not any(v) and not any(v_ref):
             target, onward = self._onward(target, dt)
@@ -690,14 +693,17 @@ class JogController:
             if isinstance(rule, NoGoingBack):
                 rule.follow(_sub(reached, p), target)
         limits = (*self.limits, *extra) if extra else self.limits
-        weigh = functools.partial(metric, ctx, self._rows, self._row_scale)
+        weigh = functools.partial(self._metric, ctx.jac)
         problem = build(ctx, target, weigh, limits)
         sol = solver.solve(problem, self._warm)
         self._warm = sol.rows
         checked = self._nonlinear
-        if extra:
+        if extra:  # (a loop: a comprehension is a call of its own)
+            checked = list(checked)
             n = len(self.limits)
-            checked = checked + [(n + k, lim) for k, lim in enumerate(extra) if not lim.linear]
+            for j, lim in enumerate(extra):
+                if not lim.linear:
+                    checked.append((n + j, lim))
         step, active, p_new = self._exact(ctx, problem, sol, checked)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)
         if slowed:
@@ -822,12 +828,20 @@ class JogController:
             self._follow = 1.0
             return goal, full_step, True
         project = model.project_reach_floats
+        planar = len(p) == 2 and len(q) == 2
+        if planar:  # (the planar pair's vectors written out below: the same operations)
+            (p0, p1), (d0, d1), (q0, q1) = p, to_goal, q
 
         def share(f: float) -> tuple[Vec, Vec, bool]:
             """The point f of the way to the goal (within the reach: it is not convex),
             the joint step to it, and whether the joints can follow that step."""
-            point = project(tuple([a + f * b for a, b in zip(p, to_goal)]))  # noqa: B905
-            step = _sub(inverse(point, branch, q), q)
+            if planar:
+                point = project((p0 + f * d0, p1 + f * d1))
+                a, b = inverse(point, branch, q)
+                step: Vec = (a - q0, b - q1)
+            else:
+                point = project(tuple([a + f * b for a, b in zip(p, to_goal)]))  # noqa: B905
+                step = _sub(inverse(point, branch, q), q)
             for s, (lo, hi) in zip(step, within):  # noqa: B905 (per joint)
                 if not lo <= s <= hi:
                     return point, step, False

@@ -55,6 +55,10 @@ PARALLEL = 1e-8
 
 _NO_LOWER = -1e30
 
+# dot's sum for vectors longer than the planar pair's, written where a tick calls it
+# most (a call of dot costs more than the sum)
+_sum, _mul, _minus = sum, operator.mul, operator.sub
+
 
 class Solution(NamedTuple):
     """The step to take, rad; the keys of the rows active in it (in row order, each
@@ -125,8 +129,9 @@ def _closed_form(
     t, G, h = problem.target, problem.G, problem.h
     winv = _inverse(W)
     wg: dict[int, tuple[Vec, float]] = {}
-    # The planar pair's arithmetic is written out below (the same operations as the
-    # dot, _matvec and _along it stands for, in the same order).
+    # The planar pair's arithmetic is written out below (the same operations as dot
+    # and _matvec, in the same order); for longer vectors, dot's sum, and x − λ·d as
+    # maps.
     two = len(t) == 2
     if two:
         t0, t1 = t
@@ -142,7 +147,7 @@ def _closed_form(
                 got = wg[r] = ((w0, w1), 0.0 + g0 * w0 + g1 * w1)
             else:
                 wr = _matvec(winv, g)
-                got = wg[r] = (wr, dot(g, wr))
+                got = wg[r] = (wr, _sum(map(_mul, g, wr)))
         return got
 
     def on_one(i: int) -> tuple[Vec, list[tuple[int, float]]]:
@@ -158,9 +163,11 @@ def _closed_form(
             lam = ((0.0 + g0 * x0 + g1 * x1) - hi) / a
             x = (x0 - lam * w0, x1 - lam * w1)
         else:
-            x = _along(t, wi, (dot(gi, t) - hi) / a)
+            lam = (_sum(map(_mul, gi, t)) - hi) / a
+            x = tuple(map(_minus, t, map(lam.__mul__, wi)))  # (x = t − λ·wᵢ)
             # once more from there: a target far past the row leaves a rounding error
-            x = _along(x, wi, (dot(gi, x) - hi) / a)
+            lam = (_sum(map(_mul, gi, x)) - hi) / a
+            x = tuple(map(_minus, x, map(lam.__mul__, wi)))
         return x, _broken_by(checks, x, PRIMAL_TOL, i)
 
     def on_two(i: int, j: int) -> Vec | None:
@@ -189,17 +196,19 @@ def _closed_form(
             li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
             x = ((x0 - li * wi0) - lj * wj0, (x1 - li * wi1) - lj * wj1)
         else:
-            b = dot(gi, wj)
+            b = _sum(map(_mul, gi, wj))
             det = a * c - b * b
             if det <= PARALLEL * a * c:
                 return None
-            ri, rj = dot(gi, t) - hi, dot(gj, t) - hj
+            ri, rj = _sum(map(_mul, gi, t)) - hi, _sum(map(_mul, gj, t)) - hj
             li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
             if li < 0.0 or lj < 0.0:
                 return None
-            x = _along(_along(t, wi, li), wj, lj)
-            ri, rj = dot(gi, x) - hi, dot(gj, x) - hj
-            x = _along(_along(x, wi, (c * ri - b * rj) / det), wj, (a * rj - b * ri) / det)
+            # x = t − λᵢ·wᵢ − λⱼ·wⱼ
+            x = tuple(map(_minus, map(_minus, t, map(li.__mul__, wi)), map(lj.__mul__, wj)))
+            ri, rj = _sum(map(_mul, gi, x)) - hi, _sum(map(_mul, gj, x)) - hj
+            li, lj = (c * ri - b * rj) / det, (a * rj - b * ri) / det
+            x = tuple(map(_minus, map(_minus, x, map(li.__mul__, wi)), map(lj.__mul__, wj)))
         return None if _broken_by(checks, x, PRIMAL_TOL, i, j) else x
 
     norms: dict[int, float] = {}
@@ -263,13 +272,6 @@ def _find(problem: Problem, warm: RowIds) -> tuple[int, ...]:
     return tuple(found)
 
 
-def _along(x: Vec, d: Vec, lam: float) -> Vec:
-    """x − λ·d."""
-    if len(x) == 2:
-        return (x[0] - lam * d[0], x[1] - lam * d[1])
-    return tuple(map(operator.sub, x, map(lam.__mul__, d)))
-
-
 #: The rows the closed form checks, in row order: (row, G row, h) of every row that
 #: does not bound one joint alone, and of the tightest upper and lower bound on each
 #: joint among those that do (a bound row that is not the tightest cannot be broken
@@ -300,7 +302,9 @@ def _broken_by(checks: _Checks, x: Vec, tol: float, *on: int) -> list[tuple[int,
         return [
             (r, v) for r, g, hr in checks if (v := g[0] * x0 + g[1] * x1) > hr + tol and r not in on
         ]
-    return [(r, v) for r, g, hr in checks if (v := dot(g, x)) > hr + tol and r not in on]
+    return [
+        (r, v) for r, g, hr in checks if (v := _sum(map(_mul, g, x))) > hr + tol and r not in on
+    ]
 
 
 def _inverse(W: Rows) -> Rows:
@@ -323,11 +327,7 @@ def _inverse(W: Rows) -> Rows:
 
 
 def _matvec(M: Rows, v: Sequence[float]) -> Vec:
-    if len(v) == 2:  # (the planar pair's dots written out)
-        (a, b), (c, d) = M
-        v0, v1 = v
-        return (0.0 + a * v0 + b * v1, 0.0 + c * v0 + d * v1)
-    return tuple([dot(row, v) for row in M])
+    return tuple([_sum(map(_mul, row, v)) for row in M])
 
 
 def _qp(

@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 from armjog.control.limits.limit import Bound, Limit, Rows, StepContext, Vec, dot, tuple_new
+from armjog.core.model import ArmModel
 
 #: μ = (NULL_WEIGHT · reach)² (m²): the weight of joint motion the tip does not see.
 NULL_WEIGHT = 1e-3
@@ -81,21 +82,37 @@ LAYOUTS = 1024
 
 def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -> Rows:
     """W = JₜᵀJₜ + μ·I for the task rows ``task_rows`` (each scaled by ``scale``)."""
-    jac = ctx.jac
-    jt = [
-        jac[r] if s == 1.0 else [s * x for x in jac[r]]
-        for r, s in zip(task_rows, scale)  # noqa: B905 (strict costs a tick µs)
-    ]
-    mu = (NULL_WEIGHT * ctx.model.reach) ** 2
-    if len(jt) == 2 and len(jt[0]) == 2:  # the planar pair's, written out (as dot sums)
-        (a0, b0), (a1, b1) = jt
-        w01 = 0.0 + a0 * b0 + a1 * b1
-        return ((0.0 + a0 * a0 + a1 * a1 + mu, w01), (w01, 0.0 + b0 * b0 + b1 * b1 + mu))
-    columns = list(zip(*jt))  # noqa: B905
-    w = [[dot(a, b) for b in columns] for a in columns]
-    for i, row in enumerate(w):
-        row[i] += mu
-    return tuple(map(tuple, w))
+    return Metric(ctx.model, task_rows, scale)(ctx.jac)
+
+
+class Metric:
+    """:func:`metric` of a model's task rows (each scaled): ``Metric(model, task_rows,
+    scale)(jac)``, with what does not change from tick to tick worked out once."""
+
+    def __init__(self, model: ArmModel, task_rows: Sequence[int], scale: Sequence[float]):
+        self.rows, self.scale = list(task_rows), list(scale)
+        self.mu = (NULL_WEIGHT * model.reach) ** 2
+        #: The Jacobian's rows are the task rows as they are (no scale, in order).
+        self.plain = self.rows == list(range(len(self.rows))) and all(x == 1.0 for x in scale)
+
+    def __call__(self, jac: Rows) -> Rows:
+        mu = self.mu
+        if self.plain and len(jac) == len(self.rows):
+            jt: Sequence[Sequence[float]] = jac
+        else:
+            jt = [
+                jac[r] if s == 1.0 else [s * x for x in jac[r]]
+                for r, s in zip(self.rows, self.scale)  # noqa: B905 (strict costs a tick µs)
+            ]
+        if len(jt) == 2 and len(jt[0]) == 2:  # the planar pair's, written out (as dot sums)
+            (a0, b0), (a1, b1) = jt
+            w01 = 0.0 + a0 * b0 + a1 * b1
+            return ((0.0 + a0 * a0 + a1 * a1 + mu, w01), (w01, 0.0 + b0 * b0 + b1 * b1 + mu))
+        columns = list(zip(*jt))  # noqa: B905
+        w = [[dot(a, b) for b in columns] for a in columns]
+        for i, row in enumerate(w):
+            row[i] += mu
+        return tuple(map(tuple, w))
 
 
 def build(

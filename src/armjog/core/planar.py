@@ -21,6 +21,7 @@ TAU = 2.0 * math.pi
 
 _sin, _cos, _atan2, _acos, _copysign = math.sin, math.cos, math.atan2, math.acos, math.copysign
 _INF = math.inf
+_hypot = math.hypot
 
 
 def unwrap_near(angle: float, reference: float) -> float:
@@ -50,9 +51,22 @@ class PlanarModel:
         self.inner_reach = arm.inner_reach
         self.pair: tuple[float, float] = (arm.l1, arm.l2)
         self.pair_angle = np.array((0.0, 1.0) if self.relative else (-1.0, 1.0))
-        #: What the written-out inverse reads (TwoLinkArm's own constants).
-        self._inv = arm._inv
-        self._no_inverse = arm._inv[1] * arm._inv[2] == 0.0  # (link ratio beyond 1e308)
+        # What the written-out inverse reads, in one attribute: the reach, TwoLinkArm's
+        # own constants, the lengths and whether there is no inverse (a link ratio
+        # beyond 1e308).
+        unit, a, b, a2, b2, two_ab, relative = arm._inv
+        self._fast_inverse = (
+            self.reach,
+            self.inner_reach,
+            unit,
+            a2,
+            b2,
+            two_ab,
+            relative,
+            self.l1,
+            self.l2,
+            a * b == 0.0,
+        )
 
     # ------------------------------------------------------------------ positions
     def beta_abs(self, q: Floats) -> float:
@@ -198,23 +212,21 @@ class PlanarModel:
         """:meth:`inverse` on plain floats: :meth:`project_reach_floats`, then
         :meth:`TwoLinkArm.inverse <armjog.core.kinematics.TwoLinkArm.inverse>` (its
         arithmetic written out here, in a tick's most frequent call), then unwrapped."""
+        reach, inner, unit, a2, b2, two_ab, relative, l1, l2, no_inverse = self._fast_inverse
         x, y = p
-        r = math.hypot(x, y)
-        if r > self.reach:
-            x, y = x * self.reach / r, y * self.reach / r
-        elif r <= self.inner_reach:
-            inner = self.inner_reach
+        r = _hypot(x, y)
+        if r > reach:
+            x, y = x * reach / r, y * reach / r
+        elif r <= inner:
             x, y = (x * inner / r, y * inner / r) if r != 0.0 else (inner, 0.0)
         sign = branch if branch != 0.0 else -1.0
-        unit, _, _, a2, b2, two_ab, relative = self._inv
         xs, ys = x / unit, y / unit
         # (2.0, out of range, for links whose ratio is beyond 1e308: no inverse)
-        cos_d = 2.0 if self._no_inverse else (xs * xs + ys * ys - a2 - b2) / two_ab
+        cos_d = 2.0 if no_inverse else (xs * xs + ys * ys - a2 - b2) / two_ab
         if not -1.0 - 1e-12 <= cos_d <= 1.0 + 1e-12:
             alpha, beta = self.arm.inverse(x, y, sign)  # (it raises, saying why)
         else:
             d = _copysign(_acos(1.0 if cos_d > 1.0 else -1.0 if cos_d < -1.0 else cos_d), sign)
-            l1, l2 = self.l1, self.l2
             alpha = _atan2(y, x) - _atan2(l2 * _sin(d), l1 + l2 * _cos(d))
             beta = (alpha + d) - alpha if relative else alpha + d
         a0, b0 = near

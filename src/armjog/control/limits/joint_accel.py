@@ -37,6 +37,6 @@ class JointAccel(Limit):
             room = self._room[dt] = (self.max_accel * dt * dt).tolist()
         # (now + room, room − now) with now = q̇·Δt, the last step (``map`` over
         # lists of one length: a tick's cheapest loop)
-        now = [r * dt for r in ctx.rate]
+        now = list(map(dt.__rmul__, ctx.rate))  # (r·Δt: a map, no comprehension's call)
         h = (*map(operator.add, now, room), *map(operator.sub, room, now))
         return tuple_new(Constraint, (self._g, h, self._keys, self._sides))

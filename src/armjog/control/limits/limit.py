@@ -306,7 +306,8 @@ def wall_rows(
         if distance >= braking_distance(top, least, dt) * (1.0 + 1e-9):
             return None
         g = tuple(map(side.__mul__, ctx.jac[axis]))
-        accel = wall_accel(accel, push, ctx.q, g, dt)
+        # (wall_accel(accel, push, ctx.q, g, dt), written out)
+        accel = BRAKE_SHARE * max(PUSH_FLOOR * accel, min(accel, push(ctx.q, g, dt)))
         far = stopping_distance(top, accel, dt) + top * dt
         if distance >= far * (1.0 + 1e-9):
             return None

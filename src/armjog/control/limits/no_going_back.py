@@ -64,16 +64,23 @@ class NoGoingBack(Limit):
 
     def constraint(self, ctx: StepContext) -> Constraint:
         u = self.u
-        jac = self._tip(ctx.jac)
-        if len(u) == 2:  # (the dots of the planar pair's columns written out)
+        rows = self._rows
+        jac = ctx.jac[rows] if isinstance(rows, slice) else self._tip(ctx.jac)
+        g: Vec
+        if len(u) == 2 and len(jac[0]) == 2:  # (the planar pair's dots written out)
             u0, u1 = u
-            g = tuple([-(0.0 + u0 * a + u1 * b) for a, b in zip(*jac)])  # noqa: B905
+            (a0, a1), (b0, b1) = jac
+            g = (-(0.0 + u0 * a0 + u1 * b0), -(0.0 + u0 * a1 + u1 * b1))
         else:
             g = tuple([-dot(u, column) for column in zip(*jac)])  # noqa: B905
         h = self.allowed if self._target is None else max(self.allowed, dot(g, self._target))
         return tuple_new(Constraint, ((g,), (h,), self._keys, None))
 
     def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
-        moved = list(map(operator.sub, self._tip(p_new), self._tip(ctx.p)))
+        rows = self._rows
+        if isinstance(rows, slice):
+            moved = list(map(operator.sub, p_new[rows], ctx.p[rows]))
+        else:
+            moved = list(map(operator.sub, self._tip(p_new), self._tip(ctx.p)))
         back = -dot(self.u, moved)
         return back - self.allowed - SLACK * ctx.model.reach
