@@ -93,3 +93,50 @@ def test_after_stop_during_a_turn_the_tip_goes_only_onward(arm_file: Path) -> No
         ctl.reset(home)
     print(arm_file.stem, "judged", judged, "of", HISTORIES, "landed aside", landed_aside)
     assert judged >= HISTORIES // 6, judged
+
+
+#: Histories per arm of STOP while sliding along the reach.
+REACH_HISTORIES = 30
+
+
+@pytest.mark.parametrize("arm_file", ARMS, ids=[p.stem for p in ARMS])
+def test_after_stop_while_sliding_along_the_reach_the_tip_goes_only_onward(
+    arm_file: Path,
+) -> None:
+    """Pushed out to the reach, then sent another way at up to 1.5 times the speed limit
+    (sliding along the reach or turning off it), STOP after a random time: every step
+    after goes onward along the last motion and the arm comes to rest within its
+    braking time. (On the code before, where STOP during a turn landed on the exact
+    integral, this family went back on 2 of the 8 arms; 40 histories of another seed
+    went back on 6, by up to 45 µm.)"""
+    cfg = load_config(arm_file)
+    s = jog_settings(cfg)
+    home = [cfg.start[n] for n in s.model.joint_names]
+    ctl = JogController(s, home)
+    axes = len(s.model.tip_axes)
+    dt = cfg.dt
+    rng = random.Random(f"reach-stop-{arm_file.stem}")
+    for _ in range(REACH_HISTORIES):
+        ctl.reset(home)
+        v = rng.uniform(0.5, 1.0) * cfg.max_tip_speed * _unit(rng, axes)
+        for _ in range(round(rng.uniform(1.5, 4.0) / dt)):
+            ctl.step(*v, dt=dt)
+        v = rng.uniform(0.3, 1.5) * cfg.max_tip_speed * _unit(rng, axes)
+        for _ in range(rng.randint(5, round(1.0 / dt))):
+            t = ctl.step(*v, dt=dt)
+        last = np.array(ctl.last_step[:axes])
+        speed = float(np.linalg.norm(last)) / dt
+        stop_s = max(
+            cfg.max_tip_speed / s.tip_accel,
+            float(np.max(np.abs(ctl.rate) / np.asarray(s.max_accel))),
+        )
+        prev = np.array(t.p[:axes])
+        for i in range(int(3.0 * stop_s / dt) + 10):
+            t = ctl.step(*([0.0] * axes), dt=dt)
+            here = np.array(t.p[:axes])
+            assert float((here - prev) @ last) >= -1e-12 * max(speed, 1e-9) * dt, ("back", i)
+            prev = here
+            if ctl.at_rest():
+                break
+        assert ctl.at_rest(), "still moving"
+        assert i * dt <= stop_s + 3 * dt, (i * dt, stop_s)
