@@ -351,7 +351,8 @@ class JogController:
         #: The rows active in the last tick's solve (the next one tries them first).
         self._warm: solver.RowIds = ((), ())
         self._walls = ()
-        #: The last tick was commanded to move (the next still one is STOP's first).
+        #: The last tick was commanded to move, by a jog or a planned move (the next
+        #: still one is STOP's first).
         self._jogging = False
         #: After STOP, each part's landing split (:class:`_Split`), or None: none split.
         self._split: list[_Split | None] | None = None
@@ -469,6 +470,7 @@ class JogController:
         goal = list(self._p)
         goal[: len(xy)] = [float(x) for x in xy]
         zero = (0.0,) * len(self._p)
+        self._jogging, self._split = True, None  # (a STOP next lands onward: _landing)
         return self._advance(tuple(goal), float(dt), None, (), False, 1.0, zero)
 
     def _jog(self, v: Vec, dt: float) -> Tick:
