@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import signal
 import socket
 import time
 
 import pytest
+from websockets.sync.client import connect
 
 from armjog.config import default_config
 from armjog.server import runner
 from armjog.server.app import arm_name, create_app
+from armjog.server.connections import PacedWebSocketProtocol
 from armjog.server.runner import ArmUvicorn, bind, page_url, uvicorn_config
+from browser_support import TIMEOUT_S, recv_until, running_server, ws_url
 from jog_support import sim_loop
 
 
@@ -65,3 +69,34 @@ def test_a_signal_stops_the_arm_first_and_a_second_forces_the_exit() -> None:
 def test_arm_names() -> None:
     assert arm_name("<built-in desk arm>") == "built-in desk arm"
     assert arm_name("configs/so101.toml") == "so101.toml"
+
+
+def test_shutdown_right_after_the_peer_closed_its_websocket() -> None:
+    """The server shuts down between a WebSocket peer's close frame and the end of its
+    connection (the close answered, the transport closing): that connection's shutdown
+    sends nothing more and raises nothing. Driven on the server's own event loop with
+    the peer's real close frame, so the interleaving is not left to timing (a server
+    that shut down in that window under load ended with InvalidState and exit code 1)."""
+    with (
+        running_server() as server,
+        connect(ws_url(server), open_timeout=TIMEOUT_S, max_queue=None) as ws,
+    ):
+        recv_until(ws, lambda m: m["type"] == "welcome")
+        connections = server.server.server_state.connections
+        conns = [c for c in connections if isinstance(c, PacedWebSocketProtocol)]
+        assert len(conns) == 1, conns
+        protocol = conns[0]
+        done: concurrent.futures.Future[None] = concurrent.futures.Future()
+
+        def close_then_shut_down() -> None:
+            try:
+                # a client's close frame, code 1000, masked with a zero key
+                protocol.data_received(b"\x88\x82\x00\x00\x00\x00\x03\xe8")
+                assert protocol.transport.is_closing()
+                protocol.shutdown()
+                done.set_result(None)
+            except BaseException as exc:  # (reported in the test's thread)
+                done.set_exception(exc)
+
+        protocol.loop.call_soon_threadsafe(close_then_shut_down)
+        done.result(timeout=TIMEOUT_S)

@@ -183,6 +183,17 @@ class PacedWebSocketProtocol(WebSocketsSansIOProtocol):
         self.transport.pause_reading()
         self._feed(data)
 
+    def shutdown(self) -> None:
+        """uvicorn's shutdown of the connection, but not of one already closing: the
+        peer's close answered and the transport closing before the server's shutdown
+        reached it, there is nothing left to send (uvicorn's would send a second close
+        frame, which websockets refuses with InvalidState: the server ended with a
+        traceback and exit code 1)."""
+        if self.transport.is_closing():
+            self.stop_keepalive()
+            return
+        super().shutdown()
+
     def _feed(self, data: bytes) -> None:
         super().data_received(data[:WS_FEED_BYTES])
         rest = data[WS_FEED_BYTES:]
