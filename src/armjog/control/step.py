@@ -80,14 +80,10 @@ _layouts: dict[tuple[_Made, ...], Layout] = {}
 LAYOUTS = 1024
 
 
-def metric(ctx: StepContext, task_rows: Sequence[int], scale: Sequence[float]) -> Rows:
-    """W = JₜᵀJₜ + μ·I for the task rows ``task_rows`` (each scaled by ``scale``)."""
-    return Metric(ctx.model, task_rows, scale)(ctx.jac)
-
-
 class Metric:
-    """:func:`metric` of a model's task rows (each scaled): ``Metric(model, task_rows,
-    scale)(jac)``, with what does not change from tick to tick worked out once."""
+    """W = JₜᵀJₜ + μ·I for a model's task rows ``task_rows`` (each scaled by
+    ``scale``): ``Metric(model, task_rows, scale)(jac)``, with what does not change from
+    tick to tick worked out once."""
 
     def __init__(self, model: ArmModel, task_rows: Sequence[int], scale: Sequence[float]):
         self.rows, self.scale = list(task_rows), list(scale)
