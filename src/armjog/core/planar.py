@@ -29,6 +29,18 @@ def unwrap_near(angle: float, reference: float) -> float:
     return angle + TAU * round((reference - angle) / TAU)
 
 
+def _finite_floats(alpha: object, beta: object, vx: object, vy: object) -> bool:
+    """Whether all four are finite plain floats: the written-out rates' domain (anything
+    else goes to the core, which checks it and says what is wrong)."""
+    return (
+        type(alpha) is float
+        and type(beta) is float
+        and type(vx) is float
+        and type(vy) is float
+        and alpha * 0.0 + beta * 0.0 + vx * 0.0 + vy * 0.0 == 0.0  # NaN unless all finite
+    )
+
+
 class PlanarModel:
     """The two-link arm in its plane, x forward, y up (m); joints in the arm file's
     elbow convention (``absolute``: β from the horizontal; ``relative``: β from link 1).
@@ -121,13 +133,7 @@ class PlanarModel:
         <armjog.core.kinematics.TwoLinkArm.joint_rates>`' scalar path written out (the
         same operations; anything else, a non-finite number say, goes to it)."""
         alpha, beta, vx, vy = q[0], q[1], v[0], v[1]
-        if (
-            type(alpha) is float
-            and type(beta) is float
-            and type(vx) is float
-            and type(vy) is float
-            and alpha * 0.0 + beta * 0.0 + vx * 0.0 + vy * 0.0 == 0.0  # NaN unless all finite
-        ):
+        if _finite_floats(alpha, beta, vx, vy):
             l1, l2, band, relative, damp = self.arm._fast
             b = alpha + beta if relative else beta
             if -_INF < b < _INF:  # (α + β_rel overflowed: the core reduces the angles)
@@ -146,13 +152,7 @@ class PlanarModel:
         """Whether :meth:`rates_floats` says the pose is in the singular band (without
         working out the rates)."""
         alpha, beta, vx, vy = q[0], q[1], v[0], v[1]
-        if (
-            type(alpha) is float
-            and type(beta) is float
-            and type(vx) is float
-            and type(vy) is float
-            and alpha * 0.0 + beta * 0.0 + vx * 0.0 + vy * 0.0 == 0.0
-        ):
+        if _finite_floats(alpha, beta, vx, vy):
             _, _, band, relative, _ = self.arm._fast
             b = alpha + beta if relative else beta
             if -_INF < b < _INF:
