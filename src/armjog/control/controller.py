@@ -529,6 +529,7 @@ class JogController:
                     for i, x in zip(axes, lag, strict=True):
                         cmd[i] = self._p[i] + x * (most / dist)
             self._cmd = tuple(cmd)
+            self._split = None  # (a landing after STOP ends with a new command)
         elif self._sliding:
             # STOP along a wall: the reference's velocity into it (kept for the slide)
             # is nothing to brake from; it brakes from the tip's own motion, onward.
@@ -545,8 +546,6 @@ class JogController:
             # STOP: the exact integral is kept if the reference can land on it moving
             # only onward (:meth:`_landing`).
             self._cmd, self._split = self._landing(dt)
-        if any(v):
-            self._split = None
         self._jogging = any(v)
         # 3. The reference: bounded acceleration, braking speed toward the point (the
         # tool point's and the pitch's each within their own).
