@@ -14,6 +14,7 @@ import os
 import signal
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -258,6 +259,19 @@ ARM = DEFAULT_CONFIG_TOML.read_text().replace(
 )
 
 
+@pytest.fixture
+def ctrl_c() -> Iterator[None]:
+    """SIGINT raising KeyboardInterrupt in the main thread, as in a terminal. A process
+    started in the background by a shell without job control (``pytest … &`` in a
+    script) begins with SIGINT ignored, and Python then leaves it ignored: the SIGINT
+    these tests send would be lost and the drive would tick on for ever."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _wait_for_thread(name: str, timeout_s: float = 30.0) -> None:
     deadline = time.monotonic() + timeout_s
     while not any(t.name == name for t in threading.enumerate()):
@@ -265,6 +279,7 @@ def _wait_for_thread(name: str, timeout_s: float = 30.0) -> None:
         time.sleep(0.01)
 
 
+@pytest.mark.usefixtures("ctrl_c")
 def test_drive_with_a_virtual_gamepad(
     tmp_path: Path, capfd: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -423,6 +438,7 @@ def test_drive_with_a_virtual_gamepad(
     assert "gamepad back at t = " in err
 
 
+@pytest.mark.usefixtures("ctrl_c")
 def test_drive_a_spatial_arm_with_a_virtual_gamepad(
     tmp_path: Path, capfd: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
