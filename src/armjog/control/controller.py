@@ -349,7 +349,7 @@ class JogController:
         self._v: Vec = (0.0,) * len(self._p)
         self._last: Vec = self._v
         #: The rows active in the last tick's solve (the next one tries them first).
-        self._warm: solver.RowIds = ((), ())
+        self._warm: solver.RowIds = ((), (), ())
         self._walls = ()
         #: The last tick was commanded to move, by a jog or a planned move (the next
         #: still one is STOP's first).
@@ -974,24 +974,15 @@ class JogController:
         ``elbow_preference``, unless a joint on its stop keeps the elbow from bending
         that way and the other way is free; and the joint step to ``goal`` on it, when
         worked out."""
-        preferred = self.model.preferred_branch(np.array(goal), self.settings.elbow_preference)
+        preferred = self.model.preferred_branch(goal, self.settings.elbow_preference)
+        inverse = self.model.inverse_floats
+        step = _sub(inverse(goal, preferred, q), q)
         if self._range is None:
-            return preferred, None
+            return preferred, step
         lo, hi = self._range
-
-        def step_on(branch: float) -> Vec:
-            return _sub(self.model.inverse_floats(goal, branch, q), q)
-
-        def blocked(step: Vec) -> bool:
-            return any(
-                (v >= h - 1e-9 and s > 0.0) or (v <= low + 1e-9 and s < 0.0)
-                for v, s, low, h in zip(q, step, lo, hi)  # noqa: B905 (per joint)
-            )
-
-        step = step_on(preferred)
-        if blocked(step):
-            other = step_on(-preferred)
-            if not blocked(other):
+        if _blocked(q, step, lo, hi):
+            other = _sub(inverse(goal, -preferred, q), q)
+            if not _blocked(q, other, lo, hi):
                 return -preferred, other
         return preferred, step
 
@@ -1276,6 +1267,14 @@ def _div(a: Sequence[float], d: float) -> Vec:
     if len(a) == 2:
         return (a[0] / d, a[1] / d)
     return tuple(map(d.__rtruediv__, a))
+
+
+def _blocked(q: Vec, step: Vec, lo: Vec, hi: Vec) -> bool:
+    """Whether ``step`` drives a joint on its stop (within 1e-9 rad) on against it."""
+    for v, s, low, high in zip(q, step, lo, hi):  # noqa: B905 (per joint)
+        if (v >= high - 1e-9 and s > 0.0) or (v <= low + 1e-9 and s < 0.0):
+            return True
+    return False
 
 
 def _pick(a: Vec, axes: Sequence[int] | slice) -> Vec:

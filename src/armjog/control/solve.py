@@ -69,14 +69,14 @@ class Solution(NamedTuple):
     active: tuple[str, ...]
     relaxed: bool
     solved: bool
-    rows: RowIds = ((), ())
+    rows: RowIds = ((), (), ())
 
 
 #: Rows named across ticks (their indices change as limits' rows come and go): the
-#: problem's keys, and the rows' indices among them.
-RowIds = tuple[tuple[str, ...], tuple[int, ...]]
+#: problem's keys, the rows' indices among them, and the rows' keys (each once).
+RowIds = tuple[tuple[str, ...], tuple[int, ...], tuple[str, ...]]
 
-_NO_ROWS: RowIds = ((), ())
+_NO_ROWS: RowIds = ((), (), ())
 
 
 def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool:
@@ -84,7 +84,7 @@ def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool
     return all(dot(g, step) <= h + tol for g, h in zip(problem.G, problem.h, strict=True))
 
 
-def solve(problem: Problem, warm: RowIds = ((), ())) -> Solution:
+def solve(problem: Problem, warm: RowIds = ((), (), ())) -> Solution:
     """The step closest to the target in the problem's metric that keeps its rows.
     ``warm``: the rows active in the last tick's answer, tried first."""
     target = problem.target
@@ -96,7 +96,9 @@ def solve(problem: Problem, warm: RowIds = ((), ())) -> Solution:
     closed = _closed_form(problem, W, checks, broken, _find(problem, warm))
     if closed is not None:
         x, rows = closed
-        found = (x, _names(problem, sorted(rows)), False, True, (problem.keys, rows))
+        # (the rows found by their keys as they were: last tick's names)
+        names = warm[2] if rows is warm[1] else _names(problem, sorted(rows))
+        found = (x, names, False, True, (problem.keys, rows, names))
         return tuple_new(Solution, found)  # (Solution(*found))
     step, lam = _qp(problem, W, None)
     relaxed = False
@@ -256,7 +258,7 @@ def _closed_form(
 def _find(problem: Problem, warm: RowIds) -> tuple[int, ...]:
     """The rows ``warm`` names in this problem, each found by its key and how many rows
     before it have that key; () when one of them is not in it."""
-    keys, rows = warm
+    keys, rows, _ = warm
     if keys == problem.keys:  # (on most ticks: the same rows)
         return rows
     found = []
@@ -282,8 +284,10 @@ _Checks = list[tuple[int, Vec, float]]
 def _checks(problem: Problem) -> _Checks:
     G, h = problem.G, problem.h
     layout = problem.layout
-    rows = list(layout.free)
-    for side in layout.sides:  # the first of its rows with the least h
+    if not layout.shared:  # (every box side one row: the rows are the layout's)
+        return [(r, G[r], h[r]) for r in layout.checked]
+    rows = list(layout.checked)
+    for side in layout.shared:  # the first of its rows with the least h
         k = side[0]
         for r in side:
             if h[r] < h[k]:

@@ -34,7 +34,9 @@ class Layout(NamedTuple):
     ``owner[i]`` is the index of the limit that made it, ``soft`` lists the rows the
     solve may give up, and ``bounds[i]`` is the box side it is, for a row that bounds
     one joint (else None); ``free`` lists the other rows, and ``sides`` the rows of
-    each box side (in row order, the sides in the order they first come)."""
+    each box side (in row order, the sides in the order they first come). ``checked``
+    lists, in row order, the free rows and those alone on their box side; ``shared``
+    the box sides of more than one row."""
 
     keys: tuple[str, ...]
     owner: tuple[int, ...]
@@ -42,6 +44,8 @@ class Layout(NamedTuple):
     bounds: tuple[Bound | None, ...]
     free: tuple[int, ...]
     sides: tuple[tuple[int, ...], ...]
+    checked: tuple[int, ...]
+    shared: tuple[tuple[int, ...], ...]
 
 
 class Problem(NamedTuple):
@@ -169,6 +173,7 @@ def _layout(made: tuple[_Made, ...]) -> Layout:
             free.append(r)
         else:
             sides.setdefault(side, []).append(r)
+    alone = [rows[0] for rows in sides.values() if len(rows) == 1]
     return Layout(
         tuple(keys),
         tuple(owner),
@@ -176,4 +181,6 @@ def _layout(made: tuple[_Made, ...]) -> Layout:
         tuple(bounds),
         tuple(free),
         tuple(tuple(rows) for rows in sides.values()),
+        tuple(sorted(free + alone)),
+        tuple(tuple(rows) for rows in sides.values() if len(rows) > 1),
     )
