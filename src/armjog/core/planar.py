@@ -169,7 +169,7 @@ class PlanarModel:
             return 0.0
         return 1.0 if s > 0.0 else -1.0
 
-    def preferred_branch(self, p: Vector, preference: str) -> float:
+    def preferred_branch(self, p: Floats, preference: str) -> float:
         """The branch that puts the elbow ``"up"`` or ``"down"`` of the base-to-tip line.
 
         The elbow is counter-clockwise of that line iff sin(β − α) < 0; "up" is above
