@@ -957,15 +957,21 @@ class JogController:
         """Each joint's (lo, hi) step this tick (rad) within its rate, acceleration and
         range: what the joints can follow."""
         boxes = []
+        rng = self._range
         for i, (m, a, r) in enumerate(
             zip(self._rate_list, self._accel_list, self._rate)  # noqa: B905 (per joint)
         ):
-            lo = max(-m * dt, (r - a * dt) * dt)
-            hi = min(m * dt, (r + a * dt) * dt)
-            if self._range is not None:
+            # (max and min of two, written out: the same value, a call less each)
+            lo, x = -m * dt, (r - a * dt) * dt
+            lo = x if x > lo else lo
+            hi, x = m * dt, (r + a * dt) * dt
+            hi = x if x < hi else hi
+            if rng is not None:
                 q = self._q[i]
-                lo = max(lo, self._range[0][i] - q)
-                hi = min(hi, self._range[1][i] - q)
+                x = rng[0][i] - q
+                lo = x if x > lo else lo
+                x = rng[1][i] - q
+                hi = x if x < hi else hi
             boxes.append((lo, hi))
         return boxes
 
