@@ -322,11 +322,8 @@ class JogController:
         #: The tip's last step along the command at least this (m): not moving back.
         self._back_tol = -SNAP * self.model.reach
         self.band = s.singular_band
-        #: Whether the model's rates say the pose is in the band (without them, where
-        #: the model can say so).
-        self._rates_banded: Callable[[Vec, Vec], bool] = getattr(
-            self.model, "rates_banded", lambda q, v: self.model.rates_floats(q, v)[1]
-        )
+        #: Whether the model's rates say the pose is in the band.
+        self._rates_banded: Callable[[Vec, Vec], bool] = self.model.rates_banded
         #: The share of the reference's step the joints could follow last tick.
         self._follow = 1.0
         #: A position limit was active last tick (the tip slides along it).

@@ -29,7 +29,8 @@ Every model gives, in closed form:
 - ``forward_floats``, ``jacobian_floats`` (by rows), ``inverse_floats``,
   ``project_reach_floats`` and ``rates_floats``: the same maps on plain floats (tuples
   in, tuples out), for the controller's tick, where a tiny numpy array costs more than
-  the arithmetic; ``branch`` and ``singularity`` take either;
+  the arithmetic; ``rates_banded(q, v)``: the flag ``rates_floats`` gives, where a
+  model can say it without the rates; ``branch`` and ``singularity`` take either;
 - ``tip_axes``: the indices of the tool point's Cartesian coordinates in ``p`` (x, y
   for the planar arm, x, y, z for a spatial one), and ``up_axis``: the index of the
   vertical one (the floor's coordinate).
@@ -94,3 +95,5 @@ class ArmModel(Protocol):
     def rates_floats(
         self, q: Sequence[float], v: Sequence[float]
     ) -> tuple[tuple[float, ...], bool]: ...
+
+    def rates_banded(self, q: Sequence[float], v: Sequence[float]) -> bool: ...

@@ -636,6 +636,9 @@ class CylindricalArm:
         rates, banded = self.rates(q, v)
         return tuple(rates.tolist()), banded
 
+    def rates_banded(self, q: Sequence[float], v: Sequence[float]) -> bool:
+        return self.rates_floats(q, v)[1]
+
     # ------------------------------------------------------------------ velocities
     def joint_rates(
         self,
