@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import shutil
 import signal
 import subprocess
 import sys
@@ -14,17 +13,19 @@ from pathlib import Path
 import pytest
 
 from armjog.config import load_config
+from cli_support import armjog_command
 
 DATA = Path(__file__).with_name("data")
 EXAMPLES = Path(__file__).parents[1] / "examples"
-ARMJOG = shutil.which("armjog") or "armjog"
+#: The console script next to this Python (the venv's), whatever PATH holds.
+ARMJOG = armjog_command()
 
 
 def armjog(
     *args: str, stdin: str | None = None, timeout: float = 120
 ) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [ARMJOG, *args], input=stdin, capture_output=True, text=True, timeout=timeout
+        [*ARMJOG, *args], input=stdin, capture_output=True, text=True, timeout=timeout
     )
 
 
@@ -183,7 +184,7 @@ def test_drive_stops_the_arm_on_sigterm() -> None:
     """A live pipe, the stick held (fresh lines keep coming); then ``kill``: the arm
     decelerates to rest before the command exits."""
     proc = subprocess.Popen(
-        [ARMJOG, "drive", "--clock", "real", "--commands", "-"],
+        [*ARMJOG, "drive", "--clock", "real", "--commands", "-"],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     assert proc.stdin is not None and proc.stdout is not None
