@@ -244,7 +244,11 @@ def test_the_missing_extra_names_this_pythons_pip():
     message = str(MissingExtraError("the feetech backend", "feetech"))
     assert "armjog[feetech]" in message
     command = message.split("install it with: ", 1)[1]
-    assert command.startswith((sys.executable, ".venv/bin/pip install")), command
+    # this Python's pip by its path, or its venv's pip from the source folder it sits in
+    pip = Path(sys.executable).with_name("pip")
+    assert command.startswith((sys.executable, f"{pip.relative_to(pip.parents[2])} install")), (
+        command
+    )
 
 
 @pytest.mark.parametrize("kind", ["feetech", "dynamixel", "firmata", "pca9685"])
