@@ -125,6 +125,12 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
         limits.append(Box(bounds, tip_accel, speed, joint_position.push))
     if config.keep_out_radius is not None:
         limits.append(KeepOut(config.keep_out_radius, tip_accel, speed, joint_position.push))
+    # A joint's or the link angle's braking for its stop may drive the tip into these
+    walls = [lim for lim in limits if isinstance(lim, (Floor, Box, KeepOut))]
+    joint_position.set_walls(walls)
+    for lim in limits:
+        if isinstance(lim, LinkAngle):
+            lim.set_walls(walls, max_accel.tolist())
     limits.append(Reach(pair_accel, max_rate))  # (with the rate rows below)
     limits.append(JointRate(model.joint_names, max_rate))
     limits.append(JointAccel(model.joint_names, max_accel))

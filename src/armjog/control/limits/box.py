@@ -10,7 +10,11 @@ from armjog.control.limits.limit import (
     Constraint,
     Limit,
     Push,
+    Rows,
     StepContext,
+    Vec,
+    WallAt,
+    capped_wall_speed,
     wall_caps,
     wall_rows,
 )
@@ -53,6 +57,17 @@ class Box(Limit):
             tuple(r.h[0] for r in rows),
             (self.key,) * len(rows),
         )
+
+    def walls_at(self, model: ArmModel, q: Vec, p: Vec, jac: Rows) -> list[WallAt]:
+        """Each side: hi then lo of each bounded axis."""
+        out: list[WallAt] = []
+        for axis, lo, hi in self.bounds:
+            out.append((jac[axis], hi - p[axis]))
+            out.append((tuple([-x for x in jac[axis]]), p[axis] - lo))
+        return out
+
+    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
+        return capped_wall_speed(ctx, g, distance, self.accel, self.push, cap)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return max(max(float(p[a]) - hi, lo - float(p[a])) for a, lo, hi in self.bounds)

@@ -8,8 +8,11 @@ from armjog.control.limits.limit import (
     Constraint,
     Limit,
     Push,
+    Rows,
     StepContext,
     Vec,
+    WallAt,
+    capped_wall_speed,
     wall_caps,
     wall_rows,
 )
@@ -36,6 +39,13 @@ class Floor(Limit):
     def constraint(self, ctx: StepContext) -> Constraint | None:
         axis = ctx.model.up_axis
         return wall_rows(ctx, axis, self.floor_m, -1.0, self.accel, self.key, self.speed, self.push)
+
+    def walls_at(self, model: ArmModel, q: Vec, p: Vec, jac: Rows) -> list[WallAt]:
+        up = model.up_axis
+        return [(tuple([-x for x in jac[up]]), p[up] - self.floor_m)]
+
+    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
+        return capped_wall_speed(ctx, g, distance, self.accel, self.push, cap)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.floor_m - float(p[model.up_axis])

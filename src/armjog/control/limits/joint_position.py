@@ -9,6 +9,7 @@ import numpy as np
 
 from armjog.control.limits.limit import (
     BRAKE_SHARE,
+    PUSH_FLOOR,
     TOL,
     Array,
     Bound,
@@ -20,6 +21,7 @@ from armjog.control.limits.limit import (
     braking_distance,
     braking_speed,
     range_approach_caps,
+    stop_accel,
     tuple_new,
 )
 from armjog.core.model import ArmModel, Floats
@@ -27,7 +29,8 @@ from armjog.core.model import ArmModel, Floats
 
 class JointPosition(Limit):
     """Each joint within [lo_i, hi_i] rad, braking at :data:`BRAKE_SHARE` of a_i rad/s²
-    into either end, so it arrives there at rest (arrays in joint order)."""
+    into either end, so it arrives there at rest (arrays in joint order); at less where
+    that braking drives the tip into a wall of :attr:`walls` (:func:`stop_accel`)."""
 
     key = "joints"
 
@@ -59,6 +62,14 @@ class JointPosition(Limit):
         )
         #: Per joint, the whole acceleration the braking share is of (for :meth:`push`).
         self._full = [a / BRAKE_SHARE for _, _, a in self._bounds]
+        #: The limits on the tip whose walls a joint's braking may drive it into.
+        self.walls: tuple[Limit, ...] = ()
+        self._least_far: dict[float, list[float]] = {}  # by Δt: see constraint
+
+    def set_walls(self, walls: Sequence[Limit]) -> None:
+        """The limits on the tip (floor, box, keep-out) whose walls the joints' braking
+        for their stops may drive the tip into."""
+        self.walls = tuple(walls)
 
     def constraint(self, ctx: StepContext) -> Constraint | None:
         """Rows only for the ends whose braking speed is under the joint's rate limit
@@ -66,19 +77,22 @@ class JointPosition(Limit):
         dt = ctx.dt
         # from this distance on the braking speed is over the joint's rate limit
         far = self._far.get(dt) or self._far_for(dt)
+        # and from this one on braking at the least deceleration (of a joint moving
+        # toward the end, near a wall)
+        wide = (self._least_far.get(dt) or self._least_far_for(dt)) if self.walls else far
         rows: list[int] = []
         h: list[float] = []
         n = len(self.names)
-        for i, (v, (lo, hi, a), m, far_i) in enumerate(
-            zip(ctx.q, self._bounds, self.max_rate, far)  # noqa: B905 (per joint)
+        for i, (v, (lo, hi, a), m, far_i, wide_i, r) in enumerate(
+            zip(ctx.q, self._bounds, self.max_rate, far, wide, ctx.rate)  # noqa: B905
         ):
-            if hi - v < far_i:
-                up = braking_speed(hi - v, a, dt)
+            if hi - v < (wide_i if r > 0.0 else far_i):
+                up = braking_speed(hi - v, self._accel(ctx, i, a, hi - v, r > 0.0), dt)
                 if up < m:
                     rows.append(i)
                     h.append(dt * up)
-            if v - lo < far_i:
-                down = braking_speed(v - lo, a, dt)
+            if v - lo < (wide_i if r < 0.0 else far_i):
+                down = braking_speed(v - lo, self._accel(ctx, n + i, a, v - lo, r < 0.0), dt)
                 if down < m:
                     rows.append(n + i)
                     h.append(dt * down)
@@ -111,6 +125,26 @@ class JointPosition(Limit):
             share = 1.0 if room >= far_i else max(0.0, room) / far_i
             total += abs(gi) * full * share
         return total
+
+    def _accel(self, ctx: StepContext, row: int, a: float, distance: float, toward: bool) -> float:
+        """The deceleration the end of ``row`` brakes at: ``a`` (the share), or
+        :func:`stop_accel`'s for a joint moving toward it near a wall."""
+        if not toward or not self.walls:
+            return a
+        full = self._full[row % len(self.names)]
+        # (row's G is n of n·q̇, the joint's speed toward its end)
+        return stop_accel(ctx, self._g[row], full, self._full, self.walls, distance)
+
+    def _least_far_for(self, dt: float) -> list[float]:
+        """Per joint, the distance from a stop beyond which its braking speed at the least
+        deceleration :func:`stop_accel` gives is over its rate limit."""
+        far = self._least_far.get(dt)
+        if far is None:
+            far = self._least_far[dt] = [
+                braking_distance(m, PUSH_FLOOR * a, dt)
+                for m, (_, _, a) in zip(self.max_rate, self._bounds, strict=True)
+            ]
+        return far
 
     def _far_for(self, dt: float) -> list[float]:
         """Per joint, the distance from a stop beyond which its braking speed is over

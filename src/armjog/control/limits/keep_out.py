@@ -16,9 +16,13 @@ from armjog.control.limits.limit import (
     Constraint,
     Limit,
     Push,
+    Rows,
     StepContext,
+    Vec,
+    WallAt,
     braking_distance,
     braking_speed,
+    capped_wall_speed,
     range_approach_caps,
     wall_accel,
 )
@@ -58,6 +62,15 @@ class KeepOut(Limit):
         if v > top:
             return None
         return Constraint((g,), (ctx.dt * v,), (self.key,))
+
+    def walls_at(self, model: ArmModel, q: Vec, p: Vec, jac: Rows) -> list[WallAt]:
+        r = math.hypot(p[0], p[1])
+        if r == 0.0:  # on the axis: every step goes out (or stays)
+            return []
+        return [(_row(jac, p[0], p[1], r), r - self.radius)]
+
+    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
+        return capped_wall_speed(ctx, g, distance, self.accel, self.push, cap)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.radius - math.hypot(float(p[0]), float(p[1]))

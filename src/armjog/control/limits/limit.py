@@ -17,6 +17,12 @@ Each brakes at :data:`BRAKE_SHARE` of the deceleration it is given: two limits b
 at once (a corner of two walls, a wall met while a joint brakes for its stop, the
 floor along a joint stop) ask the joints for both decelerations together, and at the
 full deceleration each those would not fit in the joints' accelerations.
+
+**A stop near a wall.** Braking a joint for its stop may itself drive the tip toward a
+wall (a folded arm sliding along the floor into β's stop: β braking turns the tip down,
+and α alone must turn it back, through a reach half β's). Then the other joints give
+the wall what that braking takes from it, and the stop brakes at what they can give
+(:func:`stop_accel`), so the two fit in the joints' accelerations together.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ import functools
 import math
 import operator
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -135,6 +141,9 @@ def braking_distance(speed: float, accel: float, dt: float) -> float:
 #: its arithmetic), and a matrix as a tuple of its rows.
 Vec = tuple[float, ...]
 Rows = tuple[Vec, ...]
+
+#: A wall at a pose: its row g (g·q̇ is the tip's speed toward it) and the distance left.
+WallAt = tuple[Vec, float]
 
 
 def dot(a: Floats, b: Floats) -> float:
@@ -253,6 +262,18 @@ class Limit(ABC):
         two ends, the key of the end it is nearer."""
         return self.key
 
+    def walls_at(self, model: ArmModel, q: Vec, p: Vec, jac: Rows) -> list[WallAt]:
+        """For a limit on the tip (floor, box, keep-out): each of its walls at the pose q
+        (task point p, Jacobian ``jac`` by rows) as its row g (g·q̇ is the tip's speed
+        toward it, m/s) and the distance left to it, m, in an order fixed by the limit.
+        Empty for the others."""
+        return []
+
+    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
+        """The braking speed toward this limit's wall of row g at ``distance`` (m/s) at
+        the tick's pose, or ``cap`` where that is less than it."""
+        return cap
+
 
 #: A wall never brakes at less than this share of the tip's deceleration, however
 #: little the joints can give toward it (else a joint on its stop could freeze the tip
@@ -272,6 +293,96 @@ def wall_accel(accel: float, push: Push | None, q: Vec, g: Vec, dt: float) -> fl
     if push is not None:
         accel = max(PUSH_FLOOR * accel, min(accel, push(q, g, dt)))
     return BRAKE_SHARE * accel
+
+
+def capped_wall_speed(
+    ctx: StepContext, g: Vec, distance: float, accel: float, push: Push | None, cap: float
+) -> float:
+    """The braking speed toward a wall of row g at ``distance`` (m), braking at
+    :func:`wall_accel` of ``accel`` and ``push``; ``cap`` where that is less (from the
+    distance braking from ``cap`` needs at the least deceleration on, without ``push``)."""
+    dt = ctx.dt
+    least = BRAKE_SHARE * accel * (1.0 if push is None else PUSH_FLOOR)
+    if distance >= braking_distance(cap, least, dt) * (1.0 + 1e-9):
+        return cap
+    return min(cap, braking_speed(distance, wall_accel(accel, push, ctx.q, g, dt), dt))
+
+
+def most_decel(w: Vec, g: Vec, accel: Floats) -> float:
+    """The largest w·q̈ the joints give (each |q̈_j| ≤ ``accel[j]``) with g·q̈ ≤ 0: how
+    fast a stop can turn down its speed −w·q̇ while the tip's speed toward the wall of
+    row g does not grow. From the box's best corner, the joints give g·q̈ back in the
+    order of what that costs of w·q̈ (the least first) until g·q̈ ≤ 0."""
+    x = [
+        math.copysign(a, wj) if wj else -math.copysign(a, gj)
+        for wj, gj, a in zip(w, g, accel, strict=True)
+    ]
+    over = dot(g, x)
+    best = dot(w, x)
+    if over <= 0.0:
+        return best
+    costs = sorted(
+        (abs(wj / gj), 2.0 * a * abs(gj))
+        for wj, gj, a in zip(w, g, accel, strict=True)
+        if wj and gj and (wj > 0.0) == (gj > 0.0)
+    )
+    for cost, room in costs:
+        back = min(room, over)
+        best -= cost * back
+        over -= back
+        if over <= 0.0:
+            break
+    return best
+
+
+def stop_accel(
+    ctx: StepContext,
+    n: Vec,
+    accel: float,
+    joint_accel: Floats,
+    walls: Sequence[Limit],
+    distance: float,
+) -> float:
+    """The deceleration a stop brakes at: :data:`BRAKE_SHARE` of ``accel`` (its own,
+    in the units of n·q), or of less where braking it drives the tip into a wall.
+
+    n·q̇ is the joints' speed toward the stop, ``distance`` (n·q units) the distance
+    left, ``joint_accel`` the joints' accelerations, ``walls`` the limits on the tip.
+    For each wall of row g, bringing the stop's speed v to rest adds u = −g·n·v/|n|² to
+    the tip's speed s = g·q̇ toward the wall (u > 0: it drives the tip toward it); the
+    wall's braking speed v_w at the pose absorbs what that leaves under it. The share
+    c = (s + u − v_w)/u of u it cannot absorb (clipped to 0..1) must come from the other
+    joints: the stop then brakes at (1 − c)·accel + c·L, L what the joints can give it
+    with the tip's speed toward the wall not growing (:func:`most_decel`), the less of L
+    at the pose and at the pose on the stop (the reach a folded arm turns the tip by
+    shrinks toward the stop). Never below :data:`PUSH_FLOOR` of ``accel``: a wall does
+    not freeze a joint far from its stop."""
+    toward = dot(n, ctx.rate)
+    if toward <= 0.0 or not walls:
+        return BRAKE_SHARE * accel
+    norm2 = dot(n, n)
+    w = tuple([-x for x in n])
+    decel = accel
+    on_stop: list[list[WallAt]] | None = None
+    for k, wall in enumerate(walls):
+        for j, (g, dist) in enumerate(wall.walls_at(ctx.model, ctx.q, ctx.p, ctx.jac)):
+            u = -dot(g, n) * toward / norm2
+            if u <= 0.0:
+                continue
+            s = dot(g, ctx.rate)
+            c = (s + u - wall.wall_speed(ctx, g, dist, s + u)) / u
+            if c <= 0.0:
+                continue
+            most = most_decel(w, g, joint_accel)
+            if on_stop is None:
+                q = tuple([qi + x * distance / norm2 for qi, x in zip(ctx.q, n, strict=True)])
+                p, jac = ctx.model.forward_floats(q), ctx.model.jacobian_floats(q)
+                on_stop = [lim.walls_at(ctx.model, q, p, jac) for lim in walls]
+            if j < len(on_stop[k]):
+                most = min(most, most_decel(w, on_stop[k][j][0], joint_accel))
+            c = min(c, 1.0)
+            decel = min(decel, (1.0 - c) * accel + c * most)
+    return BRAKE_SHARE * max(PUSH_FLOOR * accel, decel)
 
 
 def wall_rows(

@@ -7,6 +7,7 @@ elbow: a fixed linear function c·q of the joints.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -20,12 +21,15 @@ from armjog.control.limits.limit import (
     braking_speed,
     dot,
     range_approach_caps,
+    stop_accel,
 )
 from armjog.core.model import ArmModel, Floats
 
 
 class LinkAngle(Limit):
-    """lo ≤ c·q ≤ hi (rad; either end may be None), braking at ``accel`` rad/s²."""
+    """lo ≤ c·q ≤ hi (rad; either end may be None), braking at :data:`BRAKE_SHARE` of
+    ``accel`` rad/s²; at less where that braking drives the tip into a wall of
+    :attr:`walls` (:func:`stop_accel`)."""
 
     #: (either end: :meth:`breach_key` names the one a pose is at)
     key = "arm.link_angle_min_deg"
@@ -40,6 +44,16 @@ class LinkAngle(Limit):
         up = (c,) if hi is not None else ()
         down = (tuple(-x for x in c),) if lo is not None else ()
         self._c, self._g = c, up + down
+        #: The limits on the tip whose walls braking the link angle may drive it into,
+        #: and the joints' accelerations, rad/s² (:meth:`set_walls`).
+        self.walls: tuple[Limit, ...] = ()
+        self._joint_accel: tuple[float, ...] = ()
+
+    def set_walls(self, walls: Sequence[Limit], joint_accel: Sequence[float]) -> None:
+        """The limits on the tip (floor, box, keep-out) whose walls braking the link
+        angle may drive the tip into, and the joints' accelerations (rad/s²)."""
+        self.walls = tuple(walls)
+        self._joint_accel = tuple(float(a) for a in joint_accel)
 
     def value(self, q: Floats) -> float:
         return dot(self._c, q)
@@ -48,12 +62,20 @@ class LinkAngle(Limit):
         d = self.value(ctx.q)
         h, keys = [], []
         if self.hi is not None:
-            h.append(ctx.dt * braking_speed(self.hi - d, self._brake, ctx.dt))
+            accel = self._accel(ctx, self._g[0], self.hi - d)
+            h.append(ctx.dt * braking_speed(self.hi - d, accel, ctx.dt))
             keys.append("arm.link_angle_max_deg")
         if self.lo is not None:
-            h.append(ctx.dt * braking_speed(d - self.lo, self._brake, ctx.dt))
+            accel = self._accel(ctx, self._g[-1], d - self.lo)
+            h.append(ctx.dt * braking_speed(d - self.lo, accel, ctx.dt))
             keys.append("arm.link_angle_min_deg")
         return Constraint(self._g, tuple(h), tuple(keys))
+
+    def _accel(self, ctx: StepContext, n: tuple[float, ...], distance: float) -> float:
+        """The deceleration the end whose row is n (n·q̇ the speed toward it) brakes at."""
+        if not self.walls:
+            return self._brake
+        return stop_accel(ctx, n, self.accel, self._joint_accel, self.walls, distance)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         d = self.value(q)
