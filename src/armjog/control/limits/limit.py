@@ -137,6 +137,10 @@ def braking_distance(speed: float, accel: float, dt: float) -> float:
     return (stopping_distance(speed, accel, dt) + speed * dt) * (1.0 + 1e-9) + 1e-300
 
 
+#: :func:`braking_distance` without its cache, for speeds that change every tick.
+_braking_distance = braking_distance.__wrapped__
+
+
 #: A vector of plain floats (a tick works on these: a tiny numpy array costs more than
 #: its arithmetic), and a matrix as a tuple of its rows.
 Vec = tuple[float, ...]
@@ -303,7 +307,9 @@ def capped_wall_speed(
     distance braking from ``cap`` needs at the least deceleration on, without ``push``)."""
     dt = ctx.dt
     least = BRAKE_SHARE * accel * (1.0 if push is None else PUSH_FLOOR)
-    if distance >= braking_distance(cap, least, dt) * (1.0 + 1e-9):
+    # (not cached: the cap changes every tick, and would push out the cached distances
+    # of the walls' constant speeds)
+    if distance >= _braking_distance(cap, least, dt) * (1.0 + 1e-9):
         return cap
     return min(cap, braking_speed(distance, wall_accel(accel, push, ctx.q, g, dt), dt))
 
@@ -361,7 +367,7 @@ def stop_accel(
     if toward <= 0.0 or not walls:
         return BRAKE_SHARE * accel
     norm2 = dot(n, n)
-    w = tuple([-x for x in n])
+    w: Vec | None = None
     decel = accel
     on_stop: list[list[WallAt]] | None = None
     for k, wall in enumerate(walls):
@@ -373,6 +379,8 @@ def stop_accel(
             c = (s + u - wall.wall_speed(ctx, g, dist, s + u)) / u
             if c <= 0.0:
                 continue
+            if w is None:
+                w = tuple([-x for x in n])
             most = most_decel(w, g, joint_accel)
             if on_stop is None:
                 q = tuple([qi + x * distance / norm2 for qi, x in zip(ctx.q, n, strict=True)])
