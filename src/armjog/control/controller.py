@@ -972,11 +972,10 @@ class JogController:
             boxes.append((lo, hi))
         return boxes
 
-    def _singular_branch(self, goal: Vec, q: Vec) -> tuple[float, Vec | None]:
+    def _singular_branch(self, goal: Vec, q: Vec) -> tuple[float, Vec]:
         """The branch to leave a straight or folded pose on: the arm file's
         ``elbow_preference``, unless a joint on its stop keeps the elbow from bending
-        that way and the other way is free; and the joint step to ``goal`` on it, when
-        worked out."""
+        that way and the other way is free; and the joint step to ``goal`` on it."""
         preferred = self.model.preferred_branch(goal, self.settings.elbow_preference)
         inverse = self.model.inverse_floats
         step = _sub(inverse(goal, preferred, q), q)

@@ -33,17 +33,14 @@ class Layout(NamedTuple):
     ticks: :func:`build` keeps each it meets). ``keys[i]`` names row i's limit,
     ``owner[i]`` is the index of the limit that made it, ``soft`` lists the rows the
     solve may give up, and ``bounds[i]`` is the box side it is, for a row that bounds
-    one joint (else None); ``free`` lists the other rows, and ``sides`` the rows of
-    each box side (in row order, the sides in the order they first come). ``checked``
-    lists, in row order, the free rows and those alone on their box side; ``shared``
-    the box sides of more than one row."""
+    one joint (else None). ``checked`` lists, in row order, the other rows and those
+    alone on their box side; ``shared`` the rows of each box side of more than one (in
+    row order, the sides in the order they first come)."""
 
     keys: tuple[str, ...]
     owner: tuple[int, ...]
     soft: tuple[int, ...]
     bounds: tuple[Bound | None, ...]
-    free: tuple[int, ...]
-    sides: tuple[tuple[int, ...], ...]
     checked: tuple[int, ...]
     shared: tuple[tuple[int, ...], ...]
 
@@ -179,8 +176,6 @@ def _layout(made: tuple[_Made, ...]) -> Layout:
         tuple(owner),
         tuple(soft),
         tuple(bounds),
-        tuple(free),
-        tuple(tuple(rows) for rows in sides.values()),
         tuple(sorted(free + alone)),
         tuple(tuple(rows) for rows in sides.values() if len(rows) > 1),
     )
