@@ -321,6 +321,7 @@ class JogController:
         self._close_reach = SNAP * 1e3 * self.model.reach
         #: The tip's last step along the command at least this (m): not moving back.
         self._back_tol = -SNAP * self.model.reach
+        self._yielded = False  # whether the last tick's jog rule gave way
         self.band = s.singular_band
         #: Whether the model's rates say the pose is in the band.
         self._rates_banded: Callable[[Vec, Vec], bool] = self.model.rates_banded
@@ -576,8 +577,9 @@ class JogController:
         if speed > 0.0:
             tip_v = _pick(v, self._tip_part)
             u = _div(tip_v, _norm(tip_v))
-            # not while the tip is already moving back (braking after a change)
-            if dot(u, _pick(self._last, self._tip_part)) >= self._back_tol:
+            # not while the tip is already moving back (braking after a change), unless
+            # it is the rule's own giving way last tick
+            if self._yielded or dot(u, _pick(self._last, self._tip_part)) >= self._back_tol:
                 back = (NoGoingBack(self.model.tip_axes, u),)
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
@@ -695,12 +697,13 @@ class JogController:
         problem = build(ctx, target, weigh, limits)
         sol = solver.solve(problem, self._warm)
         self._warm = sol.rows
+        self._yielded = sol.yielded
         checked = self._nonlinear
         if extra:  # (a loop: a comprehension is a call of its own)
             checked = list(checked)
             n = len(self.limits)
             for j, lim in enumerate(extra):
-                if not lim.linear:
+                if not lim.linear and not (sol.yielded and lim.yields):  # (one given way)
                     checked.append((n + j, lim))
         step, active, p_new = self._exact(ctx, problem, sol, checked)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)

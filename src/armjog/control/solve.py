@@ -23,10 +23,15 @@ the rows G·Δq ≤ h. Most ticks it is found in closed form:
   are last tick's, so the report does not flicker between equal answers.
 
 Otherwise (three or more rows active on a longer arm, or rows that cannot all hold)
-the small QP goes to DAQP, a dual active-set solver for dense problems of this size;
-if the hard rows and the soft ones (accelerations) cannot all hold, it is solved again
-with the hard rows alone, and the result says so (``relaxed``). The rows at their
-bounds in the answer (non-zero multipliers) are the active limits.
+the small QP goes to DAQP, a dual active-set solver for dense problems of this size.
+If the rows cannot all hold, they give way in order: first a rule's (the jog rule
+no_going_back), by as little as the rest allows and no more than the rule's
+``give_way`` (its bound is raised by a slack 0 ≤ s ≤ give weighed
+:data:`SLACK_WEIGHT`·s² in the objective: the least s, to within the weight), and the
+result says ``yielded``; then, if the rest still cannot hold, the soft ones
+(accelerations: solved with the hard rows alone, the rule's among them, and the result
+says ``relaxed``). The rows at their bounds in the answer (non-zero multipliers) are
+the active limits.
 """
 
 from __future__ import annotations
@@ -55,6 +60,15 @@ PARALLEL = 1e-8
 
 _NO_LOWER = -1e30
 
+#: The weight of a row's slack s (m or rad), against the step's distance from the target
+#: in the metric (m² per m² or rad²): 1 mm of slack costs as much as 1 km of distance,
+#: so the slack is the least the other rows allow, to within ~1e-12.
+SLACK_WEIGHT = 1e12
+
+#: A row of a solve with slacks holds within this (m or rad per tick): DAQP's own test
+#: is off there, the slacks' weight being what it is, so the answer is checked.
+SLACK_TOL = 1e-10
+
 # dot's sum for vectors longer than the planar pair's, written where a tick calls it
 # most (a call of dot costs more than the sum)
 _sum, _mul, _minus = sum, operator.mul, operator.sub
@@ -62,14 +76,16 @@ _sum, _mul, _minus = sum, operator.mul, operator.sub
 
 class Solution(NamedTuple):
     """The step to take, rad; the keys of the rows active in it (in row order, each
-    once); whether the soft rows were given up; whether a QP was solved at all; and
-    the rows of a closed-form answer, as :data:`RowIds` (the next tick's warm start)."""
+    once); whether the soft rows were given up; whether a QP was solved at all; the
+    rows of a closed-form answer, as :data:`RowIds` (the next tick's warm start); and
+    whether a rule's rows were given up (the soft ones kept)."""
 
     step: Vec
     active: tuple[str, ...]
     relaxed: bool
     solved: bool
     rows: RowIds = ((), (), ())
+    yielded: bool = False
 
 
 #: Rows named across ticks (their indices change as limits' rows come and go): the
@@ -91,16 +107,21 @@ def solve(problem: Problem, warm: RowIds = ((), (), ())) -> Solution:
     checks = _checks(problem)
     broken = _broken_by(checks, target, ROW_TOL)
     if not broken:
-        return tuple_new(Solution, (target, (), False, False, _NO_ROWS))  # (Solution(...))
+        return tuple_new(Solution, (target, (), False, False, _NO_ROWS, False))  # (Solution(...))
     W = problem.weigh()
     closed = _closed_form(problem, W, checks, broken, _find(problem, warm))
     if closed is not None:
         x, rows = closed
         # (the rows found by their keys as they were: last tick's names)
         names = warm[2] if rows is warm[1] else _names(problem, sorted(rows))
-        found = (x, names, False, True, (problem.keys, rows, names))
+        found = (x, names, False, True, (problem.keys, rows, names), False)
         return tuple_new(Solution, found)  # (Solution(*found))
     step, lam = _qp(problem, W, None)
+    yielding = problem.layout.yielding
+    if step is None and yielding:
+        step, lam = _qp_slack(problem, W, yielding, problem.give)
+        if step is not None:
+            return Solution(step, _names(problem, _rows(lam > 0.0)), False, True, _NO_ROWS, True)
     relaxed = False
     if step is None:
         relaxed = True
@@ -355,6 +376,31 @@ def _qp(
     lam = np.zeros(len(problem.h))
     lam[np.flatnonzero(mask)] = info["lam"]
     return step, lam
+
+
+def _qp_slack(
+    problem: Problem, metric: Rows, rows: Sequence[int], most: Sequence[float]
+) -> tuple[Vec | None, np.ndarray]:
+    """DAQP on every row, the rows ``rows`` each raised by a slack sᵣ ≤ ``most``ᵣ weighed
+    :data:`SLACK_WEIGHT`·sᵣ² (never negative in the answer: that would only tighten its
+    row). Variables: the step, then the slacks; the multipliers returned are the rows'."""
+    n, k, m = len(problem.target), len(rows), len(problem.h)
+    W = np.array(metric)
+    H = np.zeros((n + k, n + k))
+    H[:n, :n] = W
+    H[range(n, n + k), range(n, n + k)] = SLACK_WEIGHT
+    f = np.zeros(n + k)
+    f[:n] = -np.dot(W, problem.target)
+    G = np.zeros((m + k, n + k))
+    G[:m, :n] = problem.G
+    G[list(rows), range(n, n + k)] = -1.0
+    G[range(m, m + k), range(n, n + k)] = 1.0
+    h = np.concatenate([problem.h, most])
+    x, _, exitflag, info = daqp.solve(H, f, G, h, _no_lower(len(h)), primal_tol=PRIMAL_TOL)
+    # (the slacks' weight puts DAQP's own test of the rows off: they are checked here)
+    if exitflag < 1 or np.max(G @ x - h) > SLACK_TOL:
+        return None, np.zeros(m)
+    return tuple(np.asarray(x[:n], dtype=float).tolist()), np.asarray(info["lam"][:m])
 
 
 _LOWER: dict[int, np.ndarray] = {}

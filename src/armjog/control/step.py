@@ -32,14 +32,16 @@ class Layout(NamedTuple):
     """What a problem's rows are, by the limits that made them (the same on most
     ticks: :func:`build` keeps each it meets). ``keys[i]`` names row i's limit,
     ``owner[i]`` is the index of the limit that made it, ``soft`` lists the rows the
-    solve may give up, and ``bounds[i]`` is the box side it is, for a row that bounds
-    one joint (else None). ``checked`` lists, in row order, the other rows and those
-    alone on their box side; ``shared`` the rows of each box side of more than one (in
-    row order, the sides in the order they first come)."""
+    solve may give up, ``yielding`` those it lets give way first (a rule's), and
+    ``bounds[i]`` is the box side it is, for a row that bounds one joint (else None).
+    ``checked`` lists, in row order, the other rows and those alone on their box side;
+    ``shared`` the rows of each box side of more than one (in row order, the sides in
+    the order they first come)."""
 
     keys: tuple[str, ...]
     owner: tuple[int, ...]
     soft: tuple[int, ...]
+    yielding: tuple[int, ...]
     bounds: tuple[Bound | None, ...]
     checked: tuple[int, ...]
     shared: tuple[tuple[int, ...], ...]
@@ -60,6 +62,8 @@ class Problem(NamedTuple):
     soft: tuple[int, ...]
     bounds: tuple[Bound | None, ...]
     layout: Layout
+    #: For each of the layout's yielding rows, the most its bound may be raised
+    give: Vec = ()
 
     @property
     def hard(self) -> tuple[bool, ...]:
@@ -67,13 +71,20 @@ class Problem(NamedTuple):
         soft = self.soft
         return tuple(r not in soft for r in range(len(self.h)))
 
+    @property
+    def firm(self) -> tuple[bool, ...]:
+        """Per row, whether it is kept when the rule rows give way (all but those)."""
+        yielding = self.layout.yielding
+        return tuple(r not in yielding for r in range(len(self.h)))
+
     def with_h(self, h: Vec) -> Problem:
         """The same problem with other bounds."""
         return self._replace(h=h)
 
 
-#: What a limit's rows are: its index, whether it is hard, and its rows' keys and bounds.
-_Made = tuple[int, bool, tuple[str, ...], tuple[Bound, ...] | None]
+#: What a limit's rows are: its index, whether it is hard, whether it yields, and its
+#: rows' keys and bounds.
+_Made = tuple[int, bool, bool, tuple[str, ...], tuple[Bound, ...] | None]
 
 #: The layouts :func:`build` has met, by what made them (see there); at most
 #: :data:`LAYOUTS` (then it starts again: a few recur).
@@ -120,13 +131,17 @@ def build(
     G: list[Vec] = []
     h: list[float] = []
     made: list[_Made] = []
+    give: list[float] = []
     for i, limit in enumerate(limits):
         c = limit.constraint(ctx)
         if c is None:
             continue
         G += c.G
         h += c.h
-        made.append((i, limit.hard, c.keys, c.bounds))
+        yields = limit.yields
+        if yields:
+            give += [limit.give_way(ctx)] * len(c.h)
+        made.append((i, limit.hard, yields, c.keys, c.bounds))
     what = tuple(made)
     layout = _layouts.get(what)
     if layout is None:
@@ -146,6 +161,7 @@ def build(
             layout.soft,
             layout.bounds,
             layout,
+            tuple(give),
         ),
     )
 
@@ -155,11 +171,14 @@ def _layout(made: tuple[_Made, ...]) -> Layout:
     keys: list[str] = []
     owner: list[int] = []
     soft: list[int] = []
+    yielding: list[int] = []
     bounds: list[Bound | None] = []
-    for i, hard, c_keys, c_bounds in made:
+    for i, hard, yields, c_keys, c_bounds in made:
         m = len(c_keys)
         if not hard:
             soft += range(len(keys), len(keys) + m)
+        if yields:
+            yielding += range(len(keys), len(keys) + m)
         keys += c_keys
         owner += (i,) * m
         bounds += c_bounds or (None,) * m
@@ -175,6 +194,7 @@ def _layout(made: tuple[_Made, ...]) -> Layout:
         tuple(keys),
         tuple(owner),
         tuple(soft),
+        tuple(yielding),
         tuple(bounds),
         tuple(sorted(free + alone)),
         tuple(tuple(rows) for rows in sides.values() if len(rows) > 1),

@@ -217,12 +217,21 @@ class Limit(ABC):
     #: False for limits the solve may give up when nothing else is feasible (the
     #: acceleration limits: a wall outranks them).
     hard: bool = True
+    #: True for a rule that gives way first, before the soft limits, when the rows
+    #: cannot all hold, by at most :meth:`give_way` (the jog rule no_going_back: a jump
+    #: in the joints' rates is worse than a step a hair back).
+    yields: bool = False
     #: True when the rows are exact (the limit is linear in q): no check on the pose.
     linear: bool = True
 
     @abstractmethod
     def constraint(self, ctx: StepContext) -> Constraint | None:
         """The rows this limit puts on the next step, or None when it cannot bind."""
+
+    def give_way(self, ctx: StepContext) -> float:
+        """For a limit that :attr:`yields`: the most its rows' bounds may be raised by
+        this tick (their units)."""
+        return 0.0
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         """How far the pose q (task point p) is past this limit (m or rad; ≤ 0: inside).

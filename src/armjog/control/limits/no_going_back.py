@@ -10,8 +10,10 @@ Exactly, −û·(tip(q′) − tip(q)) ≤ b; the row, −ûᵀ·Jₜ·Δq ≤ m
 the tick's target Δq* (the exact inverse kinematics of p_ref, whose first-order step
 differs from the exact one by the second-order term), so the rule alone never changes
 the target. Where the only motion left would go back (a joint on its stop, the elbow
-kept on its branch), the tip stops instead. Not a key of the arm file: a rule of
-jogging.
+kept on its branch), the tip stops instead. Where the rows of the tick cannot all hold
+with this one (a wall and the joints' accelerations leave no step that does not go
+back), it gives way first, before the accelerations, by as little as the others allow
+and at most :data:`GIVE_WAY_MPS`·Δt. Not a key of the arm file: a rule of jogging.
 """
 
 from __future__ import annotations
@@ -21,6 +23,10 @@ from collections.abc import Sequence
 from typing import TypeVar
 
 from armjog.control.limits.limit import Constraint, Limit, StepContext, Vec, dot, tuple_new
+
+#: How fast the tip may go back, m/s, where the rule gives way (the tick's rows cannot all
+#: hold with it): what is left over that, the joints' accelerations give.
+GIVE_WAY_MPS = 6e-4
 
 #: How far back one step may go exactly, as a share of the reach: the second-order term
 #: of a step along a wall at right angles to the command (straight down onto the floor,
@@ -40,6 +46,7 @@ class NoGoingBack(Limit):
     key = "no_going_back"
     _keys = (key,)  # (its row's)
     linear = False
+    yields = True
 
     def __init__(self, axes: tuple[int, ...], direction: Sequence[float]) -> None:
         """``direction``: a unit vector of floats over ``axes`` (not copied)."""
@@ -75,6 +82,9 @@ class NoGoingBack(Limit):
             g = tuple([-dot(u, column) for column in zip(*jac)])  # noqa: B905
         h = self.allowed if self._target is None else max(self.allowed, dot(g, self._target))
         return tuple_new(Constraint, ((g,), (h,), self._keys, None))
+
+    def give_way(self, ctx: StepContext) -> float:
+        return GIVE_WAY_MPS * ctx.dt
 
     def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
         rows = self._rows
