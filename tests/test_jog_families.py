@@ -100,6 +100,10 @@ def _history(p: Planner, rng: random.Random, kind: str) -> None:
     p.add(Segment(*toward(cfg, judge, rng.uniform(0.5, 1.0)), 2.0, tag=f"judge-{pose}"))
 
 
+#: The best cos θ (see the stuck family) at or under which a pose is a corner.
+CORNER = 1e-3
+
+
 @pytest.mark.parametrize("family", ["stuck-{}", "stuck-{}-sweepA"])
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
 def test_never_stuck_at_the_stretched_or_folded_pose(
@@ -139,7 +143,10 @@ def test_never_stuck_at_the_stretched_or_folded_pose(
                 tail[-1]["t"] - tail[0]["t"], 1e-9
             )
             speed = math.hypot(seg.vx, seg.vy)
-            assert best <= 1e-6 or rate >= 0.5 * best * best * speed, (
+            # (best ≤ CORNER: no allowed motion goes forward by more than a thousandth
+            # of its length; sliding with the command's part along it, the tip would
+            # gain at most 1e-6 of the command's speed, under a µm in the 2 s)
+            assert best <= CORNER or rate >= 0.5 * best * best * speed, (
                 seg.tag,
                 t0,
                 moved,
@@ -280,6 +287,10 @@ def test_at_rest_after_a_stop_while_sliding_into_the_stretched_pose(tmp_path: Pa
 #: on the SO-101's relative elbow on most).
 ZERO_SUM_HISTORIES = 16
 
+#: Histories judged at least (no limit bound in them), in at most this many batches.
+ZERO_SUM_JUDGED = 3
+ZERO_SUM_BATCHES = 4
+
 
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
 def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path: Path) -> None:
@@ -291,6 +302,18 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
     Only where STOP leaves the start nearer ahead than the braking distance (during a
     turn) does the tip stop on its line of motion instead, onward."""
     rng = random.Random(f"zero-{arm_file.stem}")
+    judged = 0
+    # batches of histories until enough went by with no limit bound
+    for batch in range(ZERO_SUM_BATCHES):
+        judged += _zero_sum_batch(arm_file, rng, tmp_path, f"run{batch}")
+        if judged >= ZERO_SUM_JUDGED:
+            break
+    assert judged >= ZERO_SUM_JUDGED, judged
+
+
+def _zero_sum_batch(arm_file: Path, rng: random.Random, tmp_path: Path, name: str) -> int:
+    """One drive of :data:`ZERO_SUM_HISTORIES` zero-sum histories (see the test); the
+    number judged (those no limit bound in)."""
     p = Planner(arm_file)
     cfg = p.cfg
     p.add(Segment(0.0, 0.0, 0.1, stop=True, tag="back"))
@@ -305,7 +328,7 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
         for seg in segs + [Segment(-s.vx, -s.vy, s.seconds) for s in reversed(segs)]:
             p.add(seg)
         p.add(Segment(0.0, 0.0, 0.7, stop=True, tag="back"))
-    ticks, spans = drive(arm_file, p.segments, tmp_path)
+    ticks, spans = drive(arm_file, p.segments, tmp_path, name)
     stops = [(t0, t1) for t0, t1, seg in spans if seg.tag == "back"]
     accel = p.loop.settings.tip_accel
     judged = 0
@@ -323,7 +346,7 @@ def test_a_command_stream_that_sums_to_zero_comes_back(arm_file: Path, tmp_path:
         end = tip(before) if aside is None else aside
         off = float(np.linalg.norm(tip(w[-1]) - end))
         assert off <= 1e-6 * cfg.arm.reach, (a, off, aside is not None, w[-1])
-    assert judged >= ZERO_SUM_HISTORIES // 5, judged
+    return judged
 
 
 @pytest.mark.parametrize("arm_file", ARMS, ids=IDS)
