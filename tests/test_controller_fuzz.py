@@ -196,11 +196,11 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
     assert ticks >= TICKS
     # The acceleration limit gives way on few ticks: where two limits braking at once
     # (each at half its own deceleration, a wall at half of what the joints can give
-    # toward it) still ask the joints for more than they have, under commands up to
-    # twice the speed limit. Measured: 17 of 143,279 ticks on the boxed test arm (1 in
-    # 8,428; 33 before the stops braked within what the joints give near a wall, 108
-    # before the walls braked within the joints' push), 41 of 144,783 on the desk arm,
-    # 8 on the relative arm, 1 or 2 on each example arm.
+    # toward it) still ask the joints for more than they have, and the jog rule's giving
+    # way (at most 0.6 mm/s back) is not enough, under commands up to twice the speed
+    # limit. Measured: 10 of 143,279 ticks on the boxed test arm (1 in 14,328; 17 before
+    # the rule gave way first), 18 of 144,783 on the desk arm (41 before), none on the
+    # relative arm (8 before), 0 to 2 on each example arm.
     # The issue: fewer than 1 in 2,300.
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
     assert relaxed * 2300 < ticks, (relaxed, ticks)
