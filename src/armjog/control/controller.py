@@ -703,7 +703,8 @@ class JogController:
             checked = list(checked)
             n = len(self.limits)
             for j, lim in enumerate(extra):
-                if not lim.linear and not (sol.yielded and lim.yields):  # (one given way)
+                # (a rule that gave way is not held to its row)
+                if not lim.linear and not (sol.yielded and lim.yields):
                     checked.append((n + j, lim))
         step, active, p_new = self._exact(ctx, problem, sol, checked)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)

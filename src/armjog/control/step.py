@@ -62,7 +62,7 @@ class Problem(NamedTuple):
     soft: tuple[int, ...]
     bounds: tuple[Bound | None, ...]
     layout: Layout
-    #: For each of the layout's yielding rows, the most its bound may be raised
+    #: For each of the layout's yielding rows, the most its bound may be raised.
     give: Vec = ()
 
     @property
@@ -70,12 +70,6 @@ class Problem(NamedTuple):
         """Per row, whether the solve must keep it."""
         soft = self.soft
         return tuple(r not in soft for r in range(len(self.h)))
-
-    @property
-    def firm(self) -> tuple[bool, ...]:
-        """Per row, whether it is kept when the rule rows give way (all but those)."""
-        yielding = self.layout.yielding
-        return tuple(r not in yielding for r in range(len(self.h)))
 
     def with_h(self, h: Vec) -> Problem:
         """The same problem with other bounds."""
