@@ -13,6 +13,9 @@ printed too. ``--speed 0.05 --no-floor`` repeats it at a slow jog away from the 
 It also counts the ticks on which a joint's acceleration went over its limit (the
 controller gives the acceleration up where a position limit cannot be kept otherwise,
 and reports the tick ``relaxed``): the issue's target is fewer than 1 tick in 2,300.
+Column ``worst x`` is the largest such change of a joint's rate in one tick, as a
+multiple of what its acceleration allows (a jump a servo feels, where the count does
+not tell 1.01× from 60×).
 
 Deterministic (seeded); run: ``python benchmarks/bench_reversal.py``.
 """
@@ -80,16 +83,19 @@ def start_pose(cfg: ArmConfig, rng: random.Random) -> tuple[float, float]:
 
 def measure(
     cfg: ArmConfig, streams: int, segments: int, speed: float | None, settle_s: float, seed: int
-) -> tuple[int, int, float, int, int]:
+) -> tuple[int, int, float, int, int, float]:
     """Returns (segments, reversals over the threshold, worst reversal m, ticks, ticks
-    with an acceleration over its limit)."""
+    with an acceleration over its limit, the largest change of a joint's rate in one tick
+    as a multiple of what its acceleration allows)."""
     rng = random.Random(seed)
     dt = cfg.dt
     settle = round(settle_s / dt)
     count = worst_n = 0
     worst = 0.0
     ticks = over = 0
+    jump = 0.0
     accel_step = np.array([cfg.joints[j].max_accel for j in ("alpha", "beta")]) * dt
+    jump_step = accel_step.copy()
     accel_step *= 1.0 + 1e-9
     for _ in range(streams):
         ctl = JogController(cfg, *start_pose(cfg, rng))
@@ -105,8 +111,10 @@ def measure(
             for i in range(n):
                 t = ctl.step(v * ux, v * uy, dt)
                 ticks += 1
-                if np.any(np.abs(t.rate - rate) > accel_step):
+                change = np.abs(t.rate - rate)
+                if np.any(change > accel_step):
                     over += 1
+                    jump = max(jump, float(np.max(change / jump_step)))
                 rate = t.rate
                 if i + 1 == settle:
                     x0, y0 = t.x, t.y
@@ -118,7 +126,7 @@ def measure(
             if back > THRESHOLD_M:
                 worst_n += 1
             worst = max(worst, back)
-    return count, worst_n, worst, ticks, over
+    return count, worst_n, worst, ticks, over, jump
 
 
 def main() -> None:
@@ -138,18 +146,19 @@ def main() -> None:
     )
     print(
         f"{'arm':<10} {'segments':>8} {'> 0.1 mm':>9} {'worst mm':>9} {'us/tick':>8} "
-        f"{'ticks':>8} {'accel over':>10} {'1 in':>8}"
+        f"{'ticks':>8} {'accel over':>10} {'1 in':>8} {'worst x':>8}"
     )
     for i, (name, cfg) in enumerate(arms(args.no_floor).items()):
         t0 = time.process_time()
-        n, bad, worst, ticks, over = measure(
+        n, bad, worst, ticks, over, jump = measure(
             cfg, args.streams, args.segments, args.speed, args.settle, args.seed + i
         )
         us = (time.process_time() - t0) / ticks * 1e6
         one_in = f"{ticks // over:>8}" if over else f"{'-':>8}"
+        worst_x = f"{jump:>8.2f}" if over else f"{'-':>8}"
         print(
             f"{name:<10} {n:>8} {bad:>9} {worst * 1000:>9.2f} {us:>8.1f} "
-            f"{ticks:>8} {over:>10} {one_in}"
+            f"{ticks:>8} {over:>10} {one_in} {worst_x}"
         )
 
 
