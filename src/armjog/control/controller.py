@@ -321,7 +321,6 @@ class JogController:
         self._close_reach = SNAP * 1e3 * self.model.reach
         #: The tip's last step along the command at least this (m): not moving back.
         self._back_tol = -SNAP * self.model.reach
-        self._yielded = False  # whether the last tick's jog rule gave way
         self.band = s.singular_band
         #: Whether the model's rates say the pose is in the band.
         self._rates_banded: Callable[[Vec, Vec], bool] = self.model.rates_banded
@@ -348,6 +347,7 @@ class JogController:
         self._last: Vec = self._v
         #: The rows active in the last tick's solve (the next one tries them first).
         self._warm: solver.RowIds = ((), (), ())
+        self._yielded = False  # whether the last tick's jog rule gave way
         self._walls = ()
         #: The last tick was commanded to move, by a jog or a planned move (the next
         #: still one is STOP's first).

@@ -30,6 +30,7 @@ from armjog.control.limits import (
     Limit,
     LinkAngle,
     Reach,
+    TipWall,
 )
 from armjog.core.model import ArmModel
 from armjog.core.planar import PlanarModel
@@ -125,9 +126,8 @@ def jog_settings(config: ArmConfig, extra: Sequence[Limit] = ()) -> JogSettings:
         limits.append(Box(bounds, tip_accel, speed, joint_position.push))
     if config.keep_out_radius is not None:
         limits.append(KeepOut(config.keep_out_radius, tip_accel, speed, joint_position.push))
-    # A joint's or the link angle's braking for its stop may drive the tip into these:
-    # the limits that say their walls (Limit.walls_at)
-    walls = [lim for lim in limits if type(lim).walls_at is not Limit.walls_at]
+    # A joint's or the link angle's braking for its stop may drive the tip into these
+    walls = [lim for lim in limits if isinstance(lim, TipWall)]
     joint_position.set_walls(walls)
     for lim in limits:
         if isinstance(lim, LinkAngle):

@@ -12,6 +12,7 @@ from armjog.control.limits.limit import (
     Constraint,
     Limit,
     StepContext,
+    TipWall,
     braking_speed,
     stopping_distance,
 )
@@ -33,6 +34,7 @@ __all__ = [
     "MotorRange",
     "Reach",
     "StepContext",
+    "TipWall",
     "braking_speed",
     "stopping_distance",
 ]

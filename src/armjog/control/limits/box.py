@@ -8,20 +8,19 @@ from armjog.control.limits.limit import (
     TOL,
     Array,
     Constraint,
-    Limit,
     Push,
     Rows,
     StepContext,
+    TipWall,
     Vec,
     WallAt,
-    capped_wall_speed,
     wall_caps,
     wall_rows,
 )
 from armjog.core.model import ArmModel, Floats
 
 
-class Box(Limit):
+class Box(TipWall):
     """lo_k ≤ p[axis_k] ≤ hi_k for each bounded axis (m), braking at ``accel`` m/s².
 
     Args:
@@ -65,9 +64,6 @@ class Box(Limit):
             out.append((jac[axis], hi - p[axis]))
             out.append((tuple([-x for x in jac[axis]]), p[axis] - lo))
         return out
-
-    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
-        return capped_wall_speed(ctx, g, distance, self.accel, self.push, cap)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return max(max(float(p[a]) - hi, lo - float(p[a])) for a, lo, hi in self.bounds)

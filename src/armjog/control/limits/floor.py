@@ -6,20 +6,19 @@ from armjog.control.limits.limit import (
     TOL,
     Array,
     Constraint,
-    Limit,
     Push,
     Rows,
     StepContext,
+    TipWall,
     Vec,
     WallAt,
-    capped_wall_speed,
     wall_caps,
     wall_rows,
 )
 from armjog.core.model import ArmModel, Floats
 
 
-class Floor(Limit):
+class Floor(TipWall):
     """p[up_axis] ≥ floor (m), braking at ``accel`` m/s² toward it; ``speed`` is the
     tip's speed limit, m/s (far from the floor the row cannot bind)."""
 
@@ -43,9 +42,6 @@ class Floor(Limit):
     def walls_at(self, model: ArmModel, q: Vec, p: Vec, jac: Rows) -> list[WallAt]:
         up = model.up_axis
         return [(tuple([-x for x in jac[up]]), p[up] - self.floor_m)]
-
-    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
-        return capped_wall_speed(ctx, g, distance, self.accel, self.push, cap)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.floor_m - float(p[model.up_axis])

@@ -17,6 +17,7 @@ from armjog.control.limits.limit import (
     Limit,
     Rows,
     StepContext,
+    TipWall,
     box_rows,
     braking_distance,
     braking_speed,
@@ -63,10 +64,10 @@ class JointPosition(Limit):
         #: Per joint, the whole acceleration the braking share is of (for :meth:`push`).
         self._full = [a / BRAKE_SHARE for _, _, a in self._bounds]
         #: The limits on the tip whose walls a joint's braking may drive it into.
-        self.walls: tuple[Limit, ...] = ()
+        self.walls: tuple[TipWall, ...] = ()
         self._least_far: dict[float, list[float]] = {}  # by Δt: see constraint
 
-    def set_walls(self, walls: Sequence[Limit]) -> None:
+    def set_walls(self, walls: Sequence[TipWall]) -> None:
         """The limits on the tip (floor, box, keep-out) whose walls the joints' braking
         for their stops may drive the tip into."""
         self.walls = tuple(walls)

@@ -14,22 +14,21 @@ from armjog.control.limits.limit import (
     TOL,
     Array,
     Constraint,
-    Limit,
     Push,
     Rows,
     StepContext,
+    TipWall,
     Vec,
     WallAt,
     braking_distance,
     braking_speed,
-    capped_wall_speed,
     range_approach_caps,
     wall_accel,
 )
 from armjog.core.model import ArmModel, Floats
 
 
-class KeepOut(Limit):
+class KeepOut(TipWall):
     """hypot(x, y) ≥ ``radius_m`` for the tool point (task axes 0 and 1 about the yaw
     axis at x = y = 0), braking toward it at :func:`~armjog.control.limits.limit.wall_accel`
     of ``accel`` (the tip's deceleration, m/s²) and ``push`` (what the joints can give
@@ -68,9 +67,6 @@ class KeepOut(Limit):
         if r == 0.0:  # on the axis: every step goes out (or stays)
             return []
         return [(_row(jac, p[0], p[1], r), r - self.radius)]
-
-    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
-        return capped_wall_speed(ctx, g, distance, self.accel, self.push, cap)
 
     def excess(self, model: ArmModel, q: Floats, p: Floats) -> float:
         return self.radius - math.hypot(float(p[0]), float(p[1]))

@@ -275,18 +275,6 @@ class Limit(ABC):
         two ends, the key of the end it is nearer."""
         return self.key
 
-    def walls_at(self, model: ArmModel, q: Vec, p: Vec, jac: Rows) -> list[WallAt]:
-        """For a limit on the tip (floor, box, keep-out): each of its walls at the pose q
-        (task point p, Jacobian ``jac`` by rows) as its row g (g·q̇ is the tip's speed
-        toward it, m/s) and the distance left to it, m, in an order fixed by the limit.
-        Empty for the others."""
-        return []
-
-    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
-        """The braking speed toward this limit's wall of row g at ``distance`` (m/s) at
-        the tick's pose, or ``cap`` where that is less than it."""
-        return cap
-
 
 #: A wall never brakes at less than this share of the tip's deceleration, however
 #: little the joints can give toward it (else a joint on its stop could freeze the tip
@@ -323,6 +311,27 @@ def capped_wall_speed(
     return min(cap, braking_speed(distance, wall_accel(accel, push, ctx.q, g, dt), dt))
 
 
+class TipWall(Limit):
+    """A limit on the tip (floor, box, keep-out): it brakes the tip toward each of its
+    walls at :func:`wall_accel` of ``accel`` (the tip's deceleration, m/s²) and ``push``
+    (what the joints can give toward it). A joint stop whose braking drives the tip
+    toward one of them brakes at less (:func:`stop_accel`)."""
+
+    accel: float
+    push: Push | None
+
+    @abstractmethod
+    def walls_at(self, model: ArmModel, q: Vec, p: Vec, jac: Rows) -> list[WallAt]:
+        """Each wall at the pose q (task point p, Jacobian ``jac`` by rows) as its row g
+        (g·q̇ is the tip's speed toward it, m/s) and the distance left to it, m, in an
+        order fixed by the limit."""
+
+    def wall_speed(self, ctx: StepContext, g: Vec, distance: float, cap: float) -> float:
+        """The braking speed toward the wall of row g at ``distance`` (m/s) at the tick's
+        pose, or ``cap`` where that is less than it."""
+        return capped_wall_speed(ctx, g, distance, self.accel, self.push, cap)
+
+
 def most_decel(w: Vec, g: Vec, accel: Floats) -> float:
     """The largest w·q̈ the joints give (each |q̈_j| ≤ ``accel[j]``) with g·q̈ ≤ 0: how
     fast a stop can turn down its speed −w·q̇ while the tip's speed toward the wall of
@@ -355,7 +364,7 @@ def stop_accel(
     n: Vec,
     accel: float,
     joint_accel: Floats,
-    walls: Sequence[Limit],
+    walls: Sequence[TipWall],
     distance: float,
 ) -> float:
     """The deceleration a stop brakes at: :data:`BRAKE_SHARE` of ``accel`` (its own,

@@ -18,6 +18,7 @@ from armjog.control.limits.limit import (
     Constraint,
     Limit,
     StepContext,
+    TipWall,
     braking_speed,
     dot,
     range_approach_caps,
@@ -46,10 +47,10 @@ class LinkAngle(Limit):
         self._c, self._g = c, up + down
         #: The limits on the tip whose walls braking the link angle may drive it into,
         #: and the joints' accelerations, rad/s² (:meth:`set_walls`).
-        self.walls: tuple[Limit, ...] = ()
+        self.walls: tuple[TipWall, ...] = ()
         self._joint_accel: tuple[float, ...] = ()
 
-    def set_walls(self, walls: Sequence[Limit], joint_accel: Sequence[float]) -> None:
+    def set_walls(self, walls: Sequence[TipWall], joint_accel: Sequence[float]) -> None:
         """The limits on the tip (floor, box, keep-out) whose walls braking the link
         angle may drive the tip into, and the joints' accelerations (rad/s²)."""
         self.walls = tuple(walls)
