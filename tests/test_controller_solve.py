@@ -14,14 +14,18 @@ from __future__ import annotations
 import itertools
 import math
 import random
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from armjog.config import load_config
 from armjog.control.limits.limit import Constraint, Limit, StepContext
 from armjog.control.limits.no_going_back import GIVE_WAY_MPS, NoGoingBack
+from armjog.control.settings import jog_settings
 from armjog.control.solve import solve
 from armjog.control.step import build
+from family_support import planar_examples, spatial_examples
 
 #: A row holds in the reference within this (rad or m per tick).
 TOL = 1e-11
@@ -175,9 +179,26 @@ def test_the_solve_gives_way_in_order_on_random_problems(seed: int) -> None:
     assert all(n >= 20 for n in seen.values()), seen
 
 
-def test_the_jog_rule_gives_way_by_at_most_its_speed_a_tick() -> None:
-    """NoGoingBack yields, and by GIVE_WAY_MPS·Δt at most."""
-    rule = NoGoingBack((0, 1), (1.0, 0.0))
-    ctx = StepContext(None, (0.0, 0.0), (0.0, 0.0), 0.005, (0.0, 0.0), ((1, 0), (0, 1)), 1.0)
-    assert rule.yields and not any(lim.yields for lim in [FixedRows("wall", [[1, 0]], [0.0])])
-    assert rule.give_way(ctx) == pytest.approx(GIVE_WAY_MPS * 0.005)
+#: Every example arm file, planar and cylindrical.
+ARM_FILES = planar_examples() + spatial_examples()
+
+
+@pytest.mark.parametrize("arm_file", ARM_FILES, ids=lambda p: p.stem)
+def test_only_the_jog_rule_gives_way_and_by_its_speed_a_tick(arm_file: Path) -> None:
+    """On every example arm, the problem built from the arm's limits and the jog rule
+    (at a pose near its start) lets the rule's row alone give way, by GIVE_WAY_MPS·Δt."""
+    cfg = load_config(arm_file)
+    s = jog_settings(cfg)
+    model = s.model
+    q = tuple(float(cfg.start[name]) + 0.01 for name in model.joint_names)
+    p = model.forward_floats(q)
+    dt = cfg.dt
+    u = [0.0] * len(model.tip_axes)
+    u[0] = 1.0
+    rule = NoGoingBack(model.tip_axes, tuple(u))
+    rate = (0.0,) * len(q)
+    ctx = StepContext(model, q, rate, dt, p, model.jacobian_floats(q), model.branch(q) or 1.0)
+    problem = build(ctx, rate, lambda: (), (*s.limits, rule))
+    rule_rows = tuple(r for r, key in enumerate(problem.keys) if key == NoGoingBack.key)
+    assert rule_rows and problem.layout.yielding == rule_rows
+    assert problem.give == pytest.approx((GIVE_WAY_MPS * dt,) * len(rule_rows))
