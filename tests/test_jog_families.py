@@ -413,6 +413,18 @@ def _went_back(ticks: list[dict], t0: float, t1: float, seg: Segment) -> float |
     return max(b - x for b, x in zip(itertools.accumulate(s, max), s, strict=True))
 
 
+def _desk_from(tmp_path: Path, alpha_deg: float, beta_deg: float) -> Path:
+    """The desk arm's file with its start pose at (alpha_deg, beta_deg)."""
+    text = (EXAMPLES / "desk_arm.toml").read_text()
+    start = "[start]\nalpha_deg = 60.0\nbeta_deg = 120.0\n"
+    assert start in text
+    arm_file = tmp_path / "desk_arm.toml"
+    arm_file.write_text(
+        text.replace(start, f"[start]\nalpha_deg = {alpha_deg!r}\nbeta_deg = {beta_deg!r}\n")
+    )
+    return arm_file
+
+
 def test_no_going_back_where_a_joint_stop_is_met_during_a_turn(tmp_path: Path) -> None:
     """The desk arm from a pose by the elbow's straight pose (alpha 82.5°, beta 90.4°):
     five commands, then a turn at 0.24 m/s whose new command points mostly into alpha's
@@ -420,13 +432,7 @@ def test_no_going_back_where_a_joint_stop_is_met_during_a_turn(tmp_path: Path) -
     it must turn round along that circle within 0.3 s. (The reference turned toward a
     command mostly into the stop, its part along the circle at 0.6 of its acceleration:
     the tip went back 0.38 mm after the 0.3 s. bench_reversal's desk stream 22.)"""
-    text = (EXAMPLES / "desk_arm.toml").read_text()
-    start = "[start]\nalpha_deg = 60.0\nbeta_deg = 120.0\n"
-    assert start in text
-    arm_file = tmp_path / "desk_arm.toml"
-    arm_file.write_text(
-        text.replace(start, "[start]\nalpha_deg = 82.52166197562383\nbeta_deg = 90.4374516532506\n")
-    )
+    arm_file = _desk_from(tmp_path, 82.52166197562383, 90.4374516532506)
     commands = [
         (-0.05938495688579821, -0.16824264656950685, 0.88),
         (0.06654299121075237, -0.137214392866014, 1.195),
@@ -434,6 +440,27 @@ def test_no_going_back_where_a_joint_stop_is_met_during_a_turn(tmp_path: Path) -
         (0.10642035393289451, -0.004153358867380655, 0.79),
         (0.21862608951003126, -0.08715484504046908, 0.865),
         (-0.13274801338085573, -0.10002179189720439, 0.815),
+    ]
+    segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
+    ticks, spans = drive(arm_file, segments, tmp_path)
+    for t0, t1, seg in spans:
+        back = _went_back(ticks, t0, t1, seg)
+        assert back is not None and back <= 1e-4, (t0, seg, back)
+
+
+def test_no_going_back_after_sliding_along_the_floor_folded(tmp_path: Path) -> None:
+    """The desk arm from by the folded pose: the tip slides along the floor with the
+    elbow folded, where it follows its reference slowly (its motion along the links is
+    second order there), and the command changes. The reference ran on at its own
+    speed, 100 times the tip's; after the change it braked from there, and the tip,
+    following, still went back 0.30 mm after the 0.3 s. bench_reversal's desk stream 55
+    with ``--seed 9``."""
+    arm_file = _desk_from(tmp_path, 20.64547361396884, 207.13521102434592)
+    commands = [
+        (0.03169614962637028, -0.12220175226588985, 0.88),
+        (-0.20963199688645864, 0.08519218111017561, 1.04),
+        (0.19141176666027207, -0.05404966847207728, 0.56),
+        (-0.08729944733813737, -0.06678676179743841, 0.77),
     ]
     segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
     ticks, spans = drive(arm_file, segments, tmp_path)

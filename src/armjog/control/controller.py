@@ -119,6 +119,10 @@ FOLLOW_BISECTIONS = 8
 #: wall binds every tick and the solve keeps the tip on it exactly.
 WALL_PRESS = 0.1
 
+#: After a limited tick the reference leads the tip along its motion by at most the
+#: speed its acceleration gives in this time, s (:meth:`JogController._followed`).
+FOLLOW_LEAD_S = 0.1
+
 #: Re-solves with tightened rows before a step that still breaks a Cartesian limit
 #: exactly is shortened by bisection.
 RESOLVES = 4
@@ -744,7 +748,7 @@ class JogController:
             # would come to rest braking from there: nothing to catch up later.
             self._walls = self._wall_normals(ctx, problem, step)
             self._split = None
-            self._v = v_ref
+            self._v = v_ref = self._followed(v_ref, dt)
             cmd = list(p_new)
             for axes, _, accel, _ in self._parts:
                 part = _pick(v_ref, axes)
@@ -780,6 +784,28 @@ class JogController:
             k,
             relaxed,
         )
+
+    def _followed(self, v_ref: Vec, dt: float) -> Vec:
+        """The reference's velocity after a limited tick: along the tip's last step, each
+        part (tool point, pitch) no faster than the tip went by more than its
+        acceleration gives in :data:`FOLLOW_LEAD_S`; across that step (into a wall, or
+        turning) as it is. A reference that ran on at a speed the tip did not follow
+        (at the folded pose on the floor, the tip slid at 1% of it) would, after a
+        change of command, brake from that speed while the tip, following, still went
+        back."""
+        out: list[float] | None = None
+        for axes, _, accel, _ in self._parts:
+            moved = _pick(self._last, axes)
+            length = _norm(moved)
+            if length == 0.0:
+                continue
+            over = dot(_pick(v_ref, axes), moved) / length - length / dt - accel * FOLLOW_LEAD_S
+            if over > 0.0:
+                if out is None:
+                    out = list(v_ref)
+                for i, x in zip(axes, moved, strict=True):
+                    out[i] -= over * x / length
+        return v_ref if out is None else tuple(out)
 
     def _followable(
         self, goal: Vec, branch: float, dt: float, banded: bool, full_step: Vec | None = None
