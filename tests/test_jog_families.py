@@ -467,3 +467,25 @@ def test_no_going_back_after_sliding_along_the_floor_folded(tmp_path: Path) -> N
     for t0, t1, seg in spans:
         back = _went_back(ticks, t0, t1, seg)
         assert back is not None and back <= 1e-4, (t0, seg, back)
+
+
+def test_no_going_back_after_a_full_speed_reversal_at_the_stretched_pose(tmp_path: Path) -> None:
+    """The desk arm slides along the reach circle at nearly top speed, stretched, and the
+    command turns round (inward and back along the circle). At the stretched pose the
+    tip lags its reference while the elbow starts to bend at alpha's acceleration, and
+    the tip was still moving back 0.16 mm after the 0.3 s, when the reference itself
+    no longer went back: the jog rule was off, the tip moving back. It holds from the
+    reference's braking time from top speed on. bench_reversal's desk stream 50 with
+    ``--seed 7``."""
+    arm_file = _desk_from(tmp_path, 71.214025279049, 75.97370830388637)
+    commands = [
+        (-0.051794081839516004, 0.08328361597141662, 0.735),
+        (-0.2263477745685929, 0.09696846074634329, 1.065),
+        (0.18180885117713927, -0.1109874869919264, 1.095),
+        (0.1448682116677863, 0.05067292992002232, 1.17),
+    ]
+    segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
+    ticks, spans = drive(arm_file, segments, tmp_path)
+    for t0, t1, seg in spans:
+        back = _went_back(ticks, t0, t1, seg)
+        assert back is not None and back <= 1e-4, (t0, seg, back)

@@ -325,6 +325,9 @@ class JogController:
         self._close_reach = SNAP * 1e3 * self.model.reach
         #: The tip's last step along the command at least this (m): not moving back.
         self._back_tol = -SNAP * self.model.reach
+        #: The longest the reference takes to turn round, s: its braking time from top
+        #: speed (after that, a tip moving back against the command is not braking).
+        self._turn_s = self.v_max / self.a_tip if self.a_tip > 0.0 else math.inf
         self.band = s.singular_band
         #: Whether the model's rates say the pose is in the band.
         self._rates_banded: Callable[[Vec, Vec], bool] = self.model.rates_banded
@@ -352,6 +355,9 @@ class JogController:
         #: The rows active in the last tick's solve (the next one tries them first).
         self._warm: solver.RowIds = ((), (), ())
         self._yielded = False  # whether the last tick's jog rule gave way
+        #: The jog's direction (the tool point's unit command), and how long it has held, s.
+        self._u: Vec | None = None
+        self._held = 0.0
         self._walls = ()
         #: The last tick was commanded to move, by a jog or a planned move (the next
         #: still one is STOP's first).
@@ -581,10 +587,21 @@ class JogController:
         if speed > 0.0:
             tip_v = _pick(v, self._tip_part)
             u = _div(tip_v, _norm(tip_v))
-            # not while the tip is already moving back (braking after a change), unless
-            # it is the rule's own giving way last tick
-            if self._yielded or dot(u, _pick(self._last, self._tip_part)) >= self._back_tol:
+            if self._u is not None and dot(u, self._u) >= 1.0 - 1e-12:
+                self._held += dt
+            else:
+                self._u, self._held = u, 0.0
+            # not while the tip is already moving back (braking after a change, for at
+            # most the reference's braking time from top speed), unless it is the
+            # rule's own giving way last tick
+            if (
+                self._yielded
+                or self._held > self._turn_s
+                or dot(u, _pick(self._last, self._tip_part)) >= self._back_tol
+            ):
                 back = (NoGoingBack(self.model.tip_axes, u),)
+        else:
+            self._u = None
         return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
 
     def _sliding_over(self, v: Vec) -> tuple[float, bool]:
