@@ -479,6 +479,7 @@ class JogController:
         goal[: len(xy)] = [float(x) for x in xy]
         zero = (0.0,) * len(self._p)
         self._jogging, self._split = True, None  # (a STOP next lands onward: _landing)
+        self._u = None  # (a jog after the move starts its direction afresh)
         return self._advance(tuple(goal), float(dt), None, (), False, 1.0, zero)
 
     def _jog(self, v: Vec, dt: float) -> Tick:
@@ -669,7 +670,7 @@ class JogController:
 
     def _rest(self, status: Status, limits: tuple[str, ...]) -> Tick:
         self._last = zero = (0.0,) * len(self._p)
-        self._walls = ()
+        self._walls, self._u = (), None
         return Tick(
             self._q,
             (0.0,) * len(self._q),
