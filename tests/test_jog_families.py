@@ -425,6 +425,16 @@ def _desk_from(tmp_path: Path, alpha_deg: float, beta_deg: float) -> Path:
     return arm_file
 
 
+def _never_goes_back(arm_file: Path, commands: list[tuple[float, float, float]], tmp: Path) -> None:
+    """Drive the constant commands (vx, vy, seconds) one straight after the other and
+    check that in none the tip goes back more than 0.1 mm from 0.3 s after its start."""
+    segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
+    ticks, spans = drive(arm_file, segments, tmp)
+    for t0, t1, seg in spans:
+        back = _went_back(ticks, t0, t1, seg)
+        assert back is not None and back <= 1e-4, (t0, seg, back)
+
+
 def test_no_going_back_where_a_joint_stop_is_met_during_a_turn(tmp_path: Path) -> None:
     """The desk arm from a pose by the elbow's straight pose (alpha 82.5°, beta 90.4°):
     five commands, then a turn at 0.24 m/s whose new command points mostly into alpha's
@@ -441,11 +451,7 @@ def test_no_going_back_where_a_joint_stop_is_met_during_a_turn(tmp_path: Path) -
         (0.21862608951003126, -0.08715484504046908, 0.865),
         (-0.13274801338085573, -0.10002179189720439, 0.815),
     ]
-    segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
-    ticks, spans = drive(arm_file, segments, tmp_path)
-    for t0, t1, seg in spans:
-        back = _went_back(ticks, t0, t1, seg)
-        assert back is not None and back <= 1e-4, (t0, seg, back)
+    _never_goes_back(arm_file, commands, tmp_path)
 
 
 def test_no_going_back_after_sliding_along_the_floor_folded(tmp_path: Path) -> None:
@@ -462,11 +468,7 @@ def test_no_going_back_after_sliding_along_the_floor_folded(tmp_path: Path) -> N
         (0.19141176666027207, -0.05404966847207728, 0.56),
         (-0.08729944733813737, -0.06678676179743841, 0.77),
     ]
-    segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
-    ticks, spans = drive(arm_file, segments, tmp_path)
-    for t0, t1, seg in spans:
-        back = _went_back(ticks, t0, t1, seg)
-        assert back is not None and back <= 1e-4, (t0, seg, back)
+    _never_goes_back(arm_file, commands, tmp_path)
 
 
 def test_no_going_back_after_a_full_speed_reversal_at_the_stretched_pose(tmp_path: Path) -> None:
@@ -484,8 +486,4 @@ def test_no_going_back_after_a_full_speed_reversal_at_the_stretched_pose(tmp_pat
         (0.18180885117713927, -0.1109874869919264, 1.095),
         (0.1448682116677863, 0.05067292992002232, 1.17),
     ]
-    segments = [Segment(vx, vy, secs, tag="judge") for vx, vy, secs in commands]
-    ticks, spans = drive(arm_file, segments, tmp_path)
-    for t0, t1, seg in spans:
-        back = _went_back(ticks, t0, t1, seg)
-        assert back is not None and back <= 1e-4, (t0, seg, back)
+    _never_goes_back(arm_file, commands, tmp_path)

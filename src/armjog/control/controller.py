@@ -327,7 +327,7 @@ class JogController:
         self._back_tol = -SNAP * self.model.reach
         #: The longest the reference takes to turn round, s: its braking time from top
         #: speed (after that, a tip moving back against the command is not braking).
-        self._turn_s = self.v_max / self.a_tip if self.a_tip > 0.0 else math.inf
+        self._turn_s = self.v_max / self.a_tip
         self.band = s.singular_band
         #: Whether the model's rates say the pose is in the band.
         self._rates_banded: Callable[[Vec, Vec], bool] = self.model.rates_banded
