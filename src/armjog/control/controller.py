@@ -134,53 +134,26 @@ _SPEED_KEYS = ("max_rate_dps", "max_accel_dps2", "max_tip_speed_mps", "joint_rat
 _NO_WALLS = (NoGoingBack.key, "reach")
 
 
-class Tick:
-    """What one controller tick did: joint angles q (rad) and rates (rad/s) in the
-    model's joint order; task points p and ``ref`` (m, the reference's goal); the
-    command after its caps, m/s; the status, every active limit's key (first: the one
-    to report), the command's scale, and whether the accelerations were given up.
+class Tick(NamedTuple):
+    """What one controller tick did: joint angles (rad) and rates (rad/s) in the
+    model's joint order; task points (m: where the tool point is, and the reference's
+    goal); the command after its caps, m/s; the status, every active limit's key
+    (first: the one to report), the command's scale, and whether the accelerations were
+    given up.
 
-    It holds the vectors as given (the controller's tuples of floats); ``q``, ``rate``,
-    ``p``, ``ref`` and ``v`` give each as a new array (a tick made per period and read
-    in part costs less so). Read-only."""
+    The vectors are held as given (the controller's tuples of floats, ``*_floats``);
+    ``q``, ``rate``, ``p``, ``ref`` and ``v`` give each as a new array (a tick made per
+    period and read in part costs less so)."""
 
-    __slots__ = ("_p", "_q", "_rate", "_ref", "_v", "limits", "relaxed", "scale", "status")
-
-    _q: Sequence[float]
-    _rate: Sequence[float]
-    _p: Sequence[float]
-    _ref: Sequence[float]
-    _v: Sequence[float]
+    q_floats: Sequence[float]
+    rate_floats: Sequence[float]
+    p_floats: Sequence[float]
+    ref_floats: Sequence[float]
+    v_floats: Sequence[float]
     status: str
     limits: tuple[str, ...]
     scale: float
-    relaxed: bool
-
-    def __init__(
-        self,
-        q: Sequence[float] | Array,
-        rate: Sequence[float] | Array,
-        p: Sequence[float] | Array,
-        ref: Sequence[float] | Array,
-        v: Sequence[float] | Array,
-        status: str,
-        limits: tuple[str, ...],
-        scale: float,
-        relaxed: bool = False,
-    ) -> None:
-        put = object.__setattr__  # (read-only: see __setattr__)
-        put(self, "_q", q)
-        put(self, "_rate", rate)
-        put(self, "_p", p)
-        put(self, "_ref", ref)
-        put(self, "_v", v)
-        put(self, "status", status)
-        put(self, "limits", limits)
-        put(self, "scale", scale)
-        put(self, "relaxed", relaxed)
-
-    def __setattr__(self, name: str, value: object) -> None:
-        raise AttributeError(f"a Tick is read-only: {name} cannot be set")
+    relaxed: bool = False
 
     def __repr__(self) -> str:
         return (
@@ -191,23 +164,23 @@ class Tick:
 
     @property
     def q(self) -> Array:
-        return np.array(self._q, dtype=float)
+        return np.array(self.q_floats, dtype=float)
 
     @property
     def rate(self) -> Array:
-        return np.array(self._rate, dtype=float)
+        return np.array(self.rate_floats, dtype=float)
 
     @property
     def p(self) -> Array:
-        return np.array(self._p, dtype=float)
+        return np.array(self.p_floats, dtype=float)
 
     @property
     def ref(self) -> Array:
-        return np.array(self._ref, dtype=float)
+        return np.array(self.ref_floats, dtype=float)
 
     @property
     def v(self) -> Array:
-        return np.array(self._v, dtype=float)
+        return np.array(self.v_floats, dtype=float)
 
     @property
     def limit(self) -> str | None:
@@ -217,43 +190,43 @@ class Tick:
     # The planar arm's names, for its telemetry.
     @property
     def alpha(self) -> float:
-        return float(self._q[0])
+        return float(self.q_floats[0])
 
     @property
     def beta(self) -> float:
-        return float(self._q[1])
+        return float(self.q_floats[1])
 
     @property
     def alpha_rate(self) -> float:
-        return float(self._rate[0])
+        return float(self.rate_floats[0])
 
     @property
     def beta_rate(self) -> float:
-        return float(self._rate[1])
+        return float(self.rate_floats[1])
 
     @property
     def x(self) -> float:
-        return float(self._p[0])
+        return float(self.p_floats[0])
 
     @property
     def y(self) -> float:
-        return float(self._p[1])
+        return float(self.p_floats[1])
 
     @property
     def ref_x(self) -> float:
-        return float(self._ref[0])
+        return float(self.ref_floats[0])
 
     @property
     def ref_y(self) -> float:
-        return float(self._ref[1])
+        return float(self.ref_floats[1])
 
     @property
     def vx(self) -> float:
-        return float(self._v[0])
+        return float(self.v_floats[0])
 
     @property
     def vy(self) -> float:
-        return float(self._v[1])
+        return float(self.v_floats[1])
 
 
 class JogController:
@@ -282,10 +255,8 @@ class JogController:
         self.a_tip = s.tip_accel
         self.max_rate, self.max_accel = s.max_rate, s.max_accel
         self._tip = list(self.model.tip_axes)
-        #: The tool point's part of a task vector: a slice where its axes lead (on
-        #: every model), else the axes.
-        lead = self._tip == list(range(len(self._tip)))
-        self._tip_part: slice | list[int] = slice(0, len(self._tip)) if lead else self._tip
+        #: The tool point's part of a task vector, as a tuple.
+        self._tip_of = _picker(self._tip)
         #: A wrist arm's pitch: its task index, rate limit (rad/s) and the key naming it.
         self._pitch = s.pitch_axis
         self.w_max = s.max_pitch_rate or 0.0
@@ -294,11 +265,12 @@ class JogController:
         self._row_scale = [1.0] * len(self._rows)
         # The reference's parts, each with its own speed and acceleration: the tool
         # point (m), and the pitch (rad).
-        self._parts = [(self._tip, self.v_max, self.a_tip, SNAP * self.model.reach)]
+        self._parts = [(self._tip, self._tip_of, self.v_max, self.a_tip, SNAP * self.model.reach)]
         if self._pitch is not None:
             self._row_scale[-1] = self.model.reach
             self._pitch_key = JointRate.joint_key(self.model.joint_names[-1])
-            self._parts.append(([self._pitch], self.w_max, s.pitch_accel or 0.0, SNAP))
+            pitch = [self._pitch]
+            self._parts.append((pitch, _picker(pitch), self.w_max, s.pitch_accel or 0.0, SNAP))
         #: J square over the tool point's axes (no pitch axis): see :meth:`_wall_normals`.
         self._square = len(self._rows) == len(self._tip) == len(self.model.joint_names)
         self._wall_rows: dict[tuple[tuple[str, ...], tuple[int, ...]], list[tuple[int, bool]]] = {}
@@ -452,7 +424,7 @@ class JogController:
 
     def tip(self) -> tuple[float, ...]:
         """The tool point of the current pose, m (the task point's Cartesian part)."""
-        return _pick(self._p, self._tip_part)
+        return self._tip_of(self._p)
 
     # ------------------------------------------------------------------ ticks
     def step(self, *command: float, dt: float | None = None) -> Tick:
@@ -460,12 +432,12 @@ class JogController:
         ``step(vx, vy, dt)``. A stop is all zeros. The caller validates the command."""
         if dt is None:
             *vel, dt = command
+            v = tuple(map(float, vel))
         else:
-            vel = list(command)
-        v = list(map(float, vel))
+            v = tuple(map(float, command))
         if len(v) < len(self._p):  # (the axes not given: 0)
-            v += [0.0] * (len(self._p) - len(v))
-        return self._jog(tuple(v), float(dt))
+            v += (0.0,) * (len(self._p) - len(v))
+        return self._jog(v, float(dt))
 
     def track(self, *point: float, dt: float | None = None) -> Tick:
         """Advance one tick with the reference placed at ``point`` directly:
@@ -490,7 +462,7 @@ class JogController:
             return self._rest(Status.STOPPED, ())
         # 1. The command: speed cap, then the joints' rate limits, direction kept.
         caps: list[str] = []
-        speed = _norm(_pick(v, self._tip_part))
+        speed = _hypot(*self._tip_of(v))
         if speed > self.v_max:
             v = _scale(v, self.v_max / speed)
             caps.append("workspace.max_tip_speed_mps")
@@ -498,7 +470,7 @@ class JogController:
         if self._pitch is not None and abs(v[self._pitch]) > self.w_max:
             v = _scale(v, self.w_max / abs(v[self._pitch]))
             caps.append(self._pitch_key)
-            speed = _norm(_pick(v, self._tip_part))
+            speed = _hypot(*self._tip_of(v))
         k, banded = 1.0, False
         if any(v):
             if self._sliding:
@@ -524,16 +496,15 @@ class JogController:
             # turns along the wall with all its acceleration (a command mostly into
             # the wall would turn it at a fraction, and the tip, sliding on, would go
             # back against the command past the 0.3 s the jog rule allows).
-            ahead = (
-                _into_walls(v, self._tip, self._walls, _div(self._last, dt), WALL_PRESS)
-                if self._walls
-                else v
-            )
+            ahead = v
+            if self._walls:
+                last_v = _div(self._last, dt)
+                ahead = _into_walls(v, self._tip, self._tip_of, self._walls, last_v, WALL_PRESS)
             cmd = [c + x * dt for c, x in zip(self._cmd, ahead)]  # noqa: B905 (per task axis)
-            for axes, top, accel, _ in self._parts:
+            for axes, pick, top, accel, _ in self._parts:
                 lag = [cmd[i] - self._p[i] for i in axes]
-                dist = _norm(lag)
-                most = _lead_within_braking(_norm(_pick(self._v, axes)), top, accel, dt)
+                dist = _hypot(*lag)
+                most = _lead_within_braking(_hypot(*pick(self._v)), top, accel, dt)
                 if dist > most:
                     for i, x in zip(axes, lag, strict=True):
                         cmd[i] = self._p[i] + x * (most / dist)
@@ -544,9 +515,9 @@ class JogController:
             # is nothing to brake from; it brakes from the tip's own motion, onward.
             self._v = _div(self._last, dt)
             cmd = list(self._p)
-            for axes, _, accel, _ in self._parts:
-                part = _pick(self._v, axes)
-                moving = _norm(part)
+            for axes, pick, _, accel, _ in self._parts:
+                part = pick(self._v)
+                moving = _hypot(*part)
                 if moving > 0.0:
                     for i, x in zip(axes, part, strict=True):
                         cmd[i] += x * (stopping_distance(moving, accel, dt) / moving)
@@ -561,7 +532,7 @@ class JogController:
         p = self._p
         e = _sub(self._cmd, p)
         if len(self._parts) == 1 and self._split is None:
-            v_ref, on = _reference(e, self._v, self.v_max, self.a_tip, dt, self._parts[0][3])
+            v_ref, on = _reference(e, self._v, self.v_max, self.a_tip, dt, self._parts[0][4])
             goal = tuple([a + b * dt for a, b in zip(p, v_ref)])  # noqa: B905 (per task axis)
             if on:
                 goal, v_ref = self._cmd, (0.0,) * len(v_ref)
@@ -569,8 +540,8 @@ class JogController:
             ref = [0.0] * len(e)
             parts = []
             splits = self._split or [None] * len(self._parts)
-            for (axes, top, accel, snap), split in zip(self._parts, splits, strict=True):
-                e_part, v_part = _pick(e, axes), _pick(self._v, axes)
+            for (axes, pick, top, accel, snap), split in zip(self._parts, splits, strict=True):
+                e_part, v_part = pick(e), pick(self._v)
                 if split is None:
                     part, on = _reference(e_part, v_part, top, accel, dt, snap)
                 else:
@@ -586,8 +557,8 @@ class JogController:
             goal, v_ref = tuple(target), tuple(ref)
         back: tuple[Limit, ...] = ()
         if speed > 0.0:
-            tip_v = _pick(v, self._tip_part)
-            u = _div(tip_v, _norm(tip_v))
+            tip_v = self._tip_of(v)
+            u = _div(tip_v, _hypot(*tip_v))
             if self._u is not None and dot(u, self._u) >= 1.0 - 1e-12:
                 self._held += dt
             else:
@@ -598,7 +569,7 @@ class JogController:
             if (
                 self._yielded
                 or self._held > self._turn_s
-                or dot(u, _pick(self._last, self._tip_part)) >= self._back_tol
+                or dot(u, self._tip_of(self._last)) >= self._back_tol
             ):
                 back = (NoGoingBack(self.model.tip_axes, u),)
         else:
@@ -610,9 +581,9 @@ class JogController:
         :data:`RATE_MARGIN` of their rates (> 1: by that factor; 0 when it has none),
         and whether the pose is in the singular band (the model's rates say it of the
         pose, whatever the velocity)."""
-        moved = _pick(self._last, self._tip_part)
-        length = _norm(moved)
-        along = 0.0 if length == 0.0 else dot(_pick(v, self._tip_part), moved) / length
+        moved = self._tip_of(self._last)
+        length = _hypot(*moved)
+        along = 0.0 if length == 0.0 else dot(self._tip_of(v), moved) / length
         if along <= 0.0:
             return 0.0, self._rates_banded(self._q, v)
         part = list(v)
@@ -647,7 +618,7 @@ class JogController:
             return ()
         n = _solve_transposed(ctx.jac, wall)
         tip = [n[i] for i in self._tip]
-        size = _norm(tip)
+        size = _hypot(*tip)
         return (_div(tip, size),) if size > 0.0 else ()
 
     def _wall_rows_of(self, problem: Problem) -> list[tuple[int, bool]]:
@@ -759,7 +730,7 @@ class JogController:
             self._v = _div(self._last, dt)
             self._cmd = p_new
             self._walls = ()
-        elif active or not _norm(_sub(p_new, goal)) <= self._close_reach:
+        elif active or not _dist(p_new, goal) <= self._close_reach:
             # A limit changed the step: the reference is where the joints went; its
             # velocity goes on (a wall takes what it cannot give, so sliding along it
             # keeps the command's part along it), and the commanded point is where it
@@ -768,9 +739,9 @@ class JogController:
             self._split = None
             self._v = v_ref = self._followed(v_ref, dt)
             cmd = list(p_new)
-            for axes, _, accel, _ in self._parts:
-                part = _pick(v_ref, axes)
-                speed = _norm(part)
+            for axes, pick, _, accel, _ in self._parts:
+                part = pick(v_ref)
+                speed = _hypot(*part)
                 if speed > 0.0:
                     ahead = stopping_distance(speed, accel, dt) / speed
                     for i, x in zip(axes, part):  # noqa: B905 (per axis)
@@ -783,25 +754,12 @@ class JogController:
             self.relaxed_ticks += 1
         rate = _div(step, dt)
         self._q, self._p, self._rate = q_new, p_new, rate
-        if (
-            not any(rate)
-            and not any(self._v)
-            and _norm(_sub(self._cmd, p_new)) <= self._close_reach
-        ):
+        if not any(rate) and not any(self._v) and _dist(self._cmd, p_new) <= self._close_reach:
             self._cmd = p_new
         status, reported = self._status(active, caps, banded, any(step) or any(v))
         self._sliding = status is Status.AT_LIMIT
-        return Tick(
-            q_new,
-            rate,
-            p_new,
-            reached,
-            v,
-            status._value_,  # (.value, a property, costs a µs)
-            reported,
-            k,
-            relaxed,
-        )
+        found = (q_new, rate, p_new, reached, v, status._value_, reported, k, relaxed)
+        return tuple_new(Tick, found)  # (Tick(*found); .value, a property, costs a µs)
 
     def _followed(self, v_ref: Vec, dt: float) -> Vec:
         """The reference's velocity after a limited tick: along the tip's last step, each
@@ -812,12 +770,12 @@ class JogController:
         change of command, brake from that speed while the tip, following, still went
         back."""
         out: list[float] | None = None
-        for axes, _, accel, _ in self._parts:
-            moved = _pick(self._last, axes)
-            length = _norm(moved)
+        for axes, pick, _, accel, _ in self._parts:
+            moved = pick(self._last)
+            length = _hypot(*moved)
             if length == 0.0:
                 continue
-            over = dot(_pick(v_ref, axes), moved) / length - length / dt - accel * FOLLOW_LEAD_S
+            over = dot(pick(v_ref), moved) / length - length / dt - accel * FOLLOW_LEAD_S
             if over > 0.0:
                 if out is None:
                     out = list(v_ref)
@@ -844,7 +802,7 @@ class JogController:
         """
         model, q, p = self.model, self._q, self._p
         to_goal = _sub(goal, p)
-        distance = _norm(to_goal)
+        distance = _hypot(*to_goal)
         if distance <= self._snap_reach:
             # The goal is the tip itself: hold. (At a straight pose the inverse of the
             # tip's own point, a few ulps off the circle, bends the elbow by √ulps: the
@@ -933,14 +891,14 @@ class JogController:
         point off its line, where braking onto it curves, overshoots and comes back.)"""
         cmd = list(self._cmd)
         splits: list[_Split | None] = []
-        for axes, top, accel, snap in self._parts:
+        for axes, pick, top, accel, snap in self._parts:
             splits.append(None)
-            v = _pick(self._v, axes)
-            speed = _norm(v)
+            v = pick(self._v)
+            speed = _hypot(*v)
             if speed == 0.0 or accel <= 0.0:
                 continue
             e = tuple([self._cmd[i] - self._p[i] for i in axes])
-            u = _pick(self._last, axes)
+            u = pick(self._last)
             u = u if any(u) else v
             ticks = int(top / (accel * dt)) + 3
             if _lands_onward(
@@ -1119,7 +1077,7 @@ class JogController:
         for _ in range(3):
             if p_new is None:
                 p_new = self.model.forward_floats(_add(ctx.q, step))
-            chord = _norm(_pick(_sub(p_new, ctx.p), self._tip_part))
+            chord = _dist(self._tip_of(p_new), self._tip_of(ctx.p))
             if chord <= limit:
                 break
             step = _scale(step, self.v_max * ctx.dt / chord)
@@ -1135,17 +1093,17 @@ def _reference(
     velocity ``v`` now: toward the point at most ``top`` and the braking speed for the
     distance, changed by at most ``accel``·Δt; and whether it is on the point (within
     ``snap``, and moving less)."""
-    dist = _norm(e)
+    dist = _hypot(*e)
     want = (0.0,) * len(e)
     if dist > snap:
         w = min(top, braking_speed(dist, accel, dt), dist / dt)
         want = _scale(e, w / dist)
     dv = _sub(want, v)
-    dv_norm = _norm(dv)
+    dv_norm = _hypot(*dv)
     if dv_norm > accel * dt:
         dv = _scale(dv, accel * dt / dv_norm)
     v_ref = _add(v, dv)
-    return v_ref, dist <= snap and _norm(v_ref) * dt <= snap
+    return v_ref, dist <= snap and _hypot(*v_ref) * dt <= snap
 
 
 def _lands_onward(
@@ -1194,11 +1152,11 @@ def _split_for(e: Vec, v: Vec, top: float, accel: float, dt: float) -> _Split | 
     acceleration along the motion that stops it within the point's distance along it
     (found by bisection), the rest across. None when that takes all of ``accel`` (the
     point is nearer ahead than the braking distance) or the point is on the line."""
-    speed = _norm(v)
+    speed = _hypot(*v)
     along = _div(v, speed)
     ahead = dot(e, along)
     side = _sub(e, _scale(along, ahead))
-    width = _norm(side)
+    width = _hypot(*side)
     if width == 0.0 or stopping_distance(speed, accel, dt) >= ahead:
         return None
     lo, hi = 0.0, accel  # (stopping within ``ahead`` at hi, not at lo)
@@ -1233,12 +1191,17 @@ def _split_reference(e: Vec, v: Vec, split: _Split, dt: float, snap: float) -> t
 
 
 def _into_walls(
-    v: Vec, axes: Sequence[int], walls: tuple[Vec, ...], tip_v: Vec, press: float
+    v: Vec,
+    axes: Sequence[int],
+    pick: Callable[[Sequence[float]], Vec],
+    walls: tuple[Vec, ...],
+    tip_v: Vec,
+    press: float,
 ) -> Vec:
-    """``v`` moving into each wall (a unit normal over ``axes``) no faster than the
-    tip (velocity ``tip_v``) does, and ``press`` of the rest."""
+    """``v`` moving into each wall (a unit normal over ``axes``, whose entries ``pick``
+    gives) no faster than the tip (velocity ``tip_v``) does, and ``press`` of the rest."""
     for normal in walls:
-        excess = (1.0 - press) * (dot(_pick(v, axes), normal) - dot(_pick(tip_v, axes), normal))
+        excess = (1.0 - press) * (dot(pick(v), normal) - dot(pick(tip_v), normal))
         if excess > 0.0:
             out = list(v)
             for i, n in zip(axes, normal, strict=True):
@@ -1327,15 +1290,18 @@ def _blocked(q: Vec, step: Vec, lo: Vec, hi: Vec) -> bool:
     return False
 
 
-def _pick(a: Vec, axes: Sequence[int] | slice) -> Vec:
-    """The entries ``axes`` of ``a`` (a slice: those it spans)."""
-    if isinstance(axes, slice):
-        return a[axes]
-    return tuple(map(a.__getitem__, axes))
+def _picker(axes: Sequence[int]) -> Callable[[Sequence[float]], Vec]:
+    """A getter of the entries ``axes`` of a tuple, as a tuple (a slice where they are
+    contiguous; a C call, not one of Python: a tick picks parts a dozen times)."""
+    first = axes[0]
+    if list(axes) == list(range(first, first + len(axes))):
+        return operator.itemgetter(slice(first, first + len(axes)))
+    return operator.itemgetter(*axes)  # (two or more: a tuple)
 
 
-def _norm(v: Sequence[float]) -> float:
-    return math.hypot(*v)
+# The norm of a vector and the distance of two (as math.hypot of their difference:
+# the same operations), called as they are.
+_hypot, _dist = math.hypot, math.dist
 
 
 __all__ = ["TICK_STATUSES", "JogController", "Status", "Tick", "braking_speed"]
