@@ -74,7 +74,7 @@ from armjog.control.limits import (
 from armjog.control.limits.limit import Array, Vec, dot, tuple_new
 from armjog.control.limits.no_going_back import NoGoingBack
 from armjog.control.settings import JogSettings, jog_settings
-from armjog.control.step import Metric, Problem, build
+from armjog.control.step import Builder, Metric, Problem
 from armjog.core import TwoLinkArm
 
 
@@ -280,6 +280,14 @@ class JogController:
         ]
         #: The limits whose rows are not exact (checked on the pose), with their index.
         self._nonlinear = [(i, lim) for i, lim in enumerate(self.limits) if not lim.linear]
+        #: The jog rule (its direction set on each tick it holds), the limits with it,
+        #: and those checked on the pose with it.
+        tip_axes = self.model.tip_axes
+        self._rule = NoGoingBack(tip_axes, (1.0,) + (0.0,) * (len(tip_axes) - 1))
+        self._ruled = (*self.limits, self._rule)
+        self._nonlinear_ruled = [*self._nonlinear, (len(self.limits), self._rule)]
+        #: The tick's problem, without the rule and with it.
+        self._build, self._build_ruled = Builder(self.limits), Builder(self._ruled)
         self._rate_list = np.asarray(s.max_rate, dtype=float).tolist()
         #: The rates the command's scaling keeps within (:data:`RATE_MARGIN` of each).
         self._rate_cap = [RATE_MARGIN * m for m in self._rate_list]
@@ -452,7 +460,7 @@ class JogController:
         zero = (0.0,) * len(self._p)
         self._jogging, self._split = True, None  # (a STOP next lands onward: _landing)
         self._u = None  # (a jog after the move starts its direction afresh)
-        return self._advance(tuple(goal), float(dt), None, (), False, 1.0, zero)
+        return self._advance(tuple(goal), float(dt), None, None, False, 1.0, zero)
 
     def _jog(self, v: Vec, dt: float) -> Tick:
         if not any(v) and self.at_rest():
@@ -555,7 +563,7 @@ class JogController:
                     for i in axes:
                         target[i], ref[i] = self._cmd[i], 0.0
             goal, v_ref = tuple(target), tuple(ref)
-        back: tuple[Limit, ...] = ()
+        rule: NoGoingBack | None = None
         if speed > 0.0:
             tip_v = self._tip_of(v)
             u = _div(tip_v, _hypot(*tip_v))
@@ -571,10 +579,11 @@ class JogController:
                 or self._held > self._turn_s
                 or dot(u, self._tip_of(self._last)) >= self._back_tol
             ):
-                back = (NoGoingBack(self.model.tip_axes, u),)
+                rule = self._rule
+                rule.u = u
         else:
             self._u = None
-        return self._advance(goal, dt, v_ref, back, banded, k, v, tuple(caps))
+        return self._advance(goal, dt, v_ref, rule, banded, k, v, tuple(caps))
 
     def _sliding_over(self, v: Vec) -> tuple[float, bool]:
         """How far the command's part along the tip's last step asks the joints past
@@ -658,14 +667,15 @@ class JogController:
         goal: Vec,
         dt: float,
         v_ref: Vec | None,
-        extra: tuple[Limit, ...],
+        rule: NoGoingBack | None,
         banded: bool,
         k: float,
         v: Vec,
         caps: tuple[str, ...] = (),
     ) -> Tick:
         """Steps 4–6: the target to the goal, the solve, the reference after it.
-        ``v_ref`` is the reference's velocity (None for a planned move)."""
+        ``v_ref`` is the reference's velocity (None for a planned move); ``rule``
+        the jog rule, aimed along the command, where it holds."""
         model = self.model
         q, p = self._q, self._p
         reached = model.project_reach_floats(goal)
@@ -682,23 +692,17 @@ class JogController:
         ctx = tuple_new(
             StepContext, (model, q, self._rate, dt, p, model.jacobian_floats(q), branch)
         )  # (StepContext(...), without the call of Python its __new__ is)
-        for rule in extra:  # the jog rule admits the reference's own step
-            if isinstance(rule, NoGoingBack):
-                rule.follow(_sub(reached, p), target)
-        limits = (*self.limits, *extra) if extra else self.limits
+        build = self._build
+        if rule is not None:
+            rule.follow(_sub(reached, p), target)  # it admits the reference's own step
+            build = self._build_ruled
         weigh = functools.partial(self._metric, ctx.jac)
-        problem = build(ctx, target, weigh, limits)
+        problem = build(ctx, target, weigh)
         sol = solver.solve(problem, self._warm)
         self._warm = sol.rows
         self._yielded = sol.yielded
-        checked = self._nonlinear
-        if extra:  # (a loop: a comprehension is a call of its own)
-            checked = list(checked)
-            n = len(self.limits)
-            for j, lim in enumerate(extra):
-                # (a rule that gave way is not held to its row)
-                if not lim.linear and not (sol.yielded and lim.yields):
-                    checked.append((n + j, lim))
+        # (a rule that gave way is not held to its row)
+        checked = self._nonlinear_ruled if rule and not sol.yielded else self._nonlinear
         step, active, p_new = self._exact(ctx, problem, sol, checked)
         step, p_new, slowed = self._tip_speed(ctx, step, p_new)
         if slowed:

@@ -30,7 +30,7 @@ NULL_WEIGHT = 1e-3
 
 class Layout(NamedTuple):
     """What a problem's rows are, by the limits that made them (the same on most
-    ticks: :func:`build` keeps each it meets). ``keys[i]`` names row i's limit,
+    ticks: :class:`Builder` keeps each it meets). ``keys[i]`` names row i's limit,
     ``owner[i]`` is the index of the limit that made it, ``soft`` lists the rows the
     solve may give up, ``yielding`` those it lets give way first (a rule's), and
     ``bounds[i]`` is the box side it is, for a row that bounds one joint (else None).
@@ -76,13 +76,11 @@ class Problem(NamedTuple):
         return self._replace(h=h)
 
 
-#: What a limit's rows are: its index, whether it is hard, whether it yields, and its
-#: rows' keys and bounds.
-_Made = tuple[int, bool, bool, tuple[str, ...], tuple[Bound, ...] | None]
+#: What made a problem's rows: per limit that gave some, its index and its rows' keys
+#: and bounds.
+_Made = tuple[tuple[int, tuple[str, ...], tuple[Bound, ...] | None], ...]
 
-#: The layouts :func:`build` has met, by what made them (see there); at most
-#: :data:`LAYOUTS` (then it starts again: a few recur).
-_layouts: dict[tuple[_Made, ...], Layout] = {}
+#: A builder keeps at most this many layouts (then it starts again: a few recur).
 LAYOUTS = 1024
 
 
@@ -117,79 +115,96 @@ class Metric:
         return tuple(map(tuple, w))
 
 
+class Builder:
+    """Builds a tick's problem for one set of limits, in their order: ``Builder(limits)
+    (ctx, target, weigh)``. What does not change from tick to tick (each limit's
+    constraint, whether it is hard and whether it yields, the layouts of the rows met) is
+    worked out once."""
+
+    def __init__(self, limits: Sequence[Limit]) -> None:
+        self.limits = tuple(limits)
+        self._each = [
+            (i, lim.constraint, lim.hard, lim.yields, lim) for i, lim in enumerate(self.limits)
+        ]
+        self._layouts: dict[_Made, Layout] = {}
+
+    def __call__(self, ctx: StepContext, target: Vec, weigh: Callable[[], Rows]) -> Problem:
+        """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q +
+        target``; ``weigh`` gives the metric W (:class:`Metric`) when the solve needs it."""
+        G: list[Vec] = []
+        h: list[float] = []
+        made = []
+        give: list[float] = []
+        for i, constraint, _, yields, limit in self._each:
+            c = constraint(ctx)
+            if c is None:
+                continue
+            G += c.G
+            h += c.h
+            if yields:
+                give += [limit.give_way(ctx)] * len(c.h)
+            made.append((i, c.keys, c.bounds))
+        what = tuple(made)
+        layout = self._layouts.get(what)
+        if layout is None:
+            layout = self._layout(what)
+            if len(self._layouts) >= LAYOUTS:
+                self._layouts.clear()
+            self._layouts[what] = layout
+        return tuple_new(
+            Problem,
+            (
+                target,
+                weigh,
+                tuple(G),
+                tuple(h),
+                layout.keys,
+                layout.owner,
+                layout.soft,
+                layout.bounds,
+                layout,
+                tuple(give),
+            ),
+        )
+
+    def _layout(self, made: _Made) -> Layout:
+        """The layout of the rows ``made`` says of (:meth:`__call__`)."""
+        keys: list[str] = []
+        owner: list[int] = []
+        soft: list[int] = []
+        yielding: list[int] = []
+        bounds: list[Bound | None] = []
+        for i, c_keys, c_bounds in made:
+            _, _, hard, yields, _ = self._each[i]
+            m = len(c_keys)
+            if not hard:
+                soft += range(len(keys), len(keys) + m)
+            if yields:
+                yielding += range(len(keys), len(keys) + m)
+            keys += c_keys
+            owner += (i,) * m
+            bounds += c_bounds or (None,) * m
+        sides: dict[int, list[int]] = {}
+        free = []
+        for r, side in enumerate(bounds):
+            if side is None:
+                free.append(r)
+            else:
+                sides.setdefault(side, []).append(r)
+        alone = [rows[0] for rows in sides.values() if len(rows) == 1]
+        return Layout(
+            tuple(keys),
+            tuple(owner),
+            tuple(soft),
+            tuple(yielding),
+            tuple(bounds),
+            tuple(sorted(free + alone)),
+            tuple(tuple(rows) for rows in sides.values() if len(rows) > 1),
+        )
+
+
 def build(
     ctx: StepContext, target: Vec, weigh: Callable[[], Rows], limits: Sequence[Limit]
 ) -> Problem:
-    """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q + target``;
-    ``weigh`` gives the metric W (:func:`metric`) when the solve needs it."""
-    G: list[Vec] = []
-    h: list[float] = []
-    made: list[_Made] = []
-    give: list[float] = []
-    for i, limit in enumerate(limits):
-        c = limit.constraint(ctx)
-        if c is None:
-            continue
-        G += c.G
-        h += c.h
-        yields = limit.yields
-        if yields:
-            give += [limit.give_way(ctx)] * len(c.h)
-        made.append((i, limit.hard, yields, c.keys, c.bounds))
-    what = tuple(made)
-    layout = _layouts.get(what)
-    if layout is None:
-        layout = _layout(what)
-        if len(_layouts) >= LAYOUTS:
-            _layouts.clear()
-        _layouts[what] = layout
-    return tuple_new(
-        Problem,
-        (
-            target,
-            weigh,
-            tuple(G),
-            tuple(h),
-            layout.keys,
-            layout.owner,
-            layout.soft,
-            layout.bounds,
-            layout,
-            tuple(give),
-        ),
-    )
-
-
-def _layout(made: tuple[_Made, ...]) -> Layout:
-    """The layout of the rows of the limits ``made`` says of (:func:`build`)."""
-    keys: list[str] = []
-    owner: list[int] = []
-    soft: list[int] = []
-    yielding: list[int] = []
-    bounds: list[Bound | None] = []
-    for i, hard, yields, c_keys, c_bounds in made:
-        m = len(c_keys)
-        if not hard:
-            soft += range(len(keys), len(keys) + m)
-        if yields:
-            yielding += range(len(keys), len(keys) + m)
-        keys += c_keys
-        owner += (i,) * m
-        bounds += c_bounds or (None,) * m
-    sides: dict[int, list[int]] = {}
-    free = []
-    for r, side in enumerate(bounds):
-        if side is None:
-            free.append(r)
-        else:
-            sides.setdefault(side, []).append(r)
-    alone = [rows[0] for rows in sides.values() if len(rows) == 1]
-    return Layout(
-        tuple(keys),
-        tuple(owner),
-        tuple(soft),
-        tuple(yielding),
-        tuple(bounds),
-        tuple(sorted(free + alone)),
-        tuple(tuple(rows) for rows in sides.values() if len(rows) > 1),
-    )
+    """:class:`Builder` of ``limits`` on one tick (a controller keeps its builders)."""
+    return Builder(limits)(ctx, target, weigh)
