@@ -719,11 +719,7 @@ class JogController:
         # itself, taken as it is, keeps every row.)
         relaxed = sol.relaxed
         if not relaxed and (sol.solved or step is not sol.step):
-            G, h = problem.G, problem.h
-            for r in problem.soft:
-                if dot(G[r], step) > h[r] + 1e-12:
-                    relaxed = True
-                    break
+            relaxed = solver.breaks(problem, problem.soft, step, 1e-12)
         q_new = _add(q, step)
         if p_new is None:
             p_new = model.forward_floats(q_new)

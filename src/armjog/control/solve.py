@@ -100,6 +100,22 @@ def keeps(problem: Problem, step: Sequence[float], tol: float = ROW_TOL) -> bool
     return all(dot(g, step) <= h + tol for g, h in zip(problem.G, problem.h, strict=True))
 
 
+def breaks(problem: Problem, rows: Sequence[int], step: Sequence[float], tol: float) -> bool:
+    """Whether ``step`` breaks one of the problem's rows ``rows`` by more than ``tol``
+    (a row that bounds one joint read off the joint's step: the same value its dot
+    product gives)."""
+    G, h, bounds = problem.G, problem.h, problem.bounds
+    for r in rows:
+        side = bounds[r]
+        if side is None:
+            value = dot(G[r], step)
+        else:
+            value = -step[side >> 1] if side & 1 else step[side >> 1]
+        if value > h[r] + tol:
+            return True
+    return False
+
+
 def solve(problem: Problem, warm: RowIds = ((), (), ())) -> Solution:
     """The step closest to the target in the problem's metric that keeps its rows.
     ``warm``: the rows active in the last tick's answer, tried first."""
@@ -305,17 +321,17 @@ _Checks = list[tuple[int, Vec, float]]
 def _checks(problem: Problem) -> _Checks:
     G, h = problem.G, problem.h
     layout = problem.layout
-    if not layout.shared:  # (every box side one row: the rows are the layout's)
-        return [(r, G[r], h[r]) for r in layout.checked]
-    rows = list(layout.checked)
-    for side in layout.shared:  # the first of its rows with the least h
-        k = side[0]
-        for r in side:
-            if h[r] < h[k]:
-                k = r
-        rows.append(k)
-    rows.sort()
-    return [(r, G[r], h[r]) for r in rows]
+    rows: Sequence[int] = layout.checked  # (every box side one row: the layout's)
+    if layout.shared:
+        rows = list(rows)
+        for side in layout.shared:  # the first of its rows with the least h
+            k = side[0]
+            for r in side:
+                if h[r] < h[k]:
+                    k = r
+            rows.append(k)
+        rows.sort()
+    return list(zip(rows, map(G.__getitem__, rows), map(h.__getitem__, rows)))  # noqa: B905
 
 
 def _broken_by(checks: _Checks, x: Vec, tol: float, *on: int) -> list[tuple[int, float]]:

@@ -84,16 +84,20 @@ class JointPosition(Limit):
         rows: list[int] = []
         h: list[float] = []
         n = len(self.names)
+        walls = bool(self.walls)
         for i, (v, (lo, hi, a), m, far_i, wide_i, r) in enumerate(
             zip(ctx.q, self._bounds, self.max_rate, far, wide, ctx.rate)  # noqa: B905
         ):
+            # (moving toward an end near a wall, it brakes at :meth:`_toward`'s)
             if hi - v < (wide_i if r > 0.0 else far_i):
-                up = braking_speed(hi - v, self._accel(ctx, i, a, hi - v, r > 0.0), dt)
+                toward = self._toward(ctx, i, hi - v) if r > 0.0 and walls else a
+                up = braking_speed(hi - v, toward, dt)
                 if up < m:
                     rows.append(i)
                     h.append(dt * up)
             if v - lo < (wide_i if r < 0.0 else far_i):
-                down = braking_speed(v - lo, self._accel(ctx, n + i, a, v - lo, r < 0.0), dt)
+                toward = self._toward(ctx, n + i, v - lo) if r < 0.0 and walls else a
+                down = braking_speed(v - lo, toward, dt)
                 if down < m:
                     rows.append(n + i)
                     h.append(dt * down)
@@ -127,11 +131,9 @@ class JointPosition(Limit):
             total += abs(gi) * full * share
         return total
 
-    def _accel(self, ctx: StepContext, row: int, a: float, distance: float, toward: bool) -> float:
-        """The deceleration the end of ``row`` brakes at: ``a`` (the share), or
-        :func:`stop_accel`'s for a joint moving toward it near a wall."""
-        if not toward or not self.walls:
-            return a
+    def _toward(self, ctx: StepContext, row: int, distance: float) -> float:
+        """The deceleration the end of ``row`` brakes at with the joint moving toward it
+        and walls to mind: :func:`stop_accel`'s."""
         full = self._full[row % len(self.names)]
         # (row's G is n of n·q̇, the joint's speed toward its end)
         return stop_accel(ctx, self._g[row], full, self._full, self.walls, distance)

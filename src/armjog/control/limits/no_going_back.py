@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Sequence
-from typing import TypeVar
 
 from armjog.control.limits.limit import Constraint, Limit, StepContext, Vec, dot, tuple_new
 
@@ -36,8 +35,6 @@ SLACK = 1e-7
 
 _LEADING = tuple(range(8))
 
-_T = TypeVar("_T")
-
 
 class NoGoingBack(Limit):
     """The tip's step along the unit command direction ``direction`` (task axes
@@ -52,9 +49,14 @@ class NoGoingBack(Limit):
         """``direction``: a unit vector of floats over ``axes`` (not copied)."""
         self.axes = list(axes)
         self.u = direction
-        # the tip's rows: a slice when they lead the task point (they do on every model)
+        # the tip's rows of a task vector or the Jacobian, as a tuple (a slice when
+        # they lead the task point: they do on every model)
         lead = tuple(axes) == _LEADING[: len(axes)]
-        self._rows: slice | list[int] = slice(0, len(axes)) if lead else self.axes
+        self._tip = (
+            operator.itemgetter(slice(0, len(axes)))
+            if lead
+            else operator.itemgetter(*self.axes)  # (a tuple: a tip has two axes or more)
+        )
         #: How far back the step may go along the command, m (≥ 0): see :meth:`follow`.
         self.allowed = 0.0
         self._target: Sequence[float] | None = None
@@ -65,14 +67,9 @@ class NoGoingBack(Limit):
         self.allowed = max(0.0, -dot(self.u, self._tip(reference)))
         self._target = target
 
-    def _tip(self, values: Sequence[_T]) -> Sequence[_T]:
-        rows = self._rows
-        return values[rows] if isinstance(rows, slice) else [values[i] for i in rows]
-
     def constraint(self, ctx: StepContext) -> Constraint:
         u = self.u
-        rows = self._rows
-        jac = ctx.jac[rows] if isinstance(rows, slice) else self._tip(ctx.jac)
+        jac = self._tip(ctx.jac)
         g: Vec
         if len(u) == 2 and len(jac[0]) == 2:  # (the planar pair's dots written out)
             u0, u1 = u
@@ -87,10 +84,6 @@ class NoGoingBack(Limit):
         return GIVE_WAY_MPS * ctx.dt
 
     def step_excess(self, ctx: StepContext, q_new: Vec, p_new: Vec) -> float:
-        rows = self._rows
-        if isinstance(rows, slice):
-            moved = list(map(operator.sub, p_new[rows], ctx.p[rows]))
-        else:
-            moved = list(map(operator.sub, self._tip(p_new), self._tip(ctx.p)))
+        moved = tuple(map(operator.sub, self._tip(p_new), self._tip(ctx.p)))
         back = -dot(self.u, moved)
         return back - self.allowed - SLACK * ctx.model.reach
