@@ -684,7 +684,7 @@ class JogController:
         if not branch:
             branch, full_step = self._singular_branch(reached, q)
         reached, target, followed = self._followable(
-            reached, branch, dt, self._banded(q), full_step
+            reached, branch, dt, model.singularity(q) < self.band, full_step
         )
         onward = None
         if v_ref is not None and not any(v) and not any(v_ref):
@@ -994,16 +994,15 @@ class JogController:
                 return -preferred, other
         return preferred, step
 
-    def _banded(self, q: Vec) -> bool:
-        """Whether the pose is in the singular band (stretched or folded, nearly)."""
-        return self.model.singularity(q) < self.band
-
     def _status(
         self, active: list[str], caps: tuple[str, ...], banded: bool, moving: bool
     ) -> tuple[Status, tuple[str, ...]]:
         """The tick's status and its limits: a pose outside names the limit it is past
         first; walls before the jog rule; speed limits only when no wall is active."""
-        walls = [key for key in active if not key.endswith(_SPEED_KEYS)]
+        walls = []
+        for key in active:  # (a loop: a comprehension is a call of its own)
+            if not key.endswith(_SPEED_KEYS):
+                walls.append(key)
         if len(walls) > 1 and NoGoingBack.key in walls:
             walls.sort(key=lambda key: key == NoGoingBack.key)
         broken = self.broken() if self._was_outside else []

@@ -331,7 +331,7 @@ def _checks(problem: Problem) -> _Checks:
                     k = r
             rows.append(k)
         rows.sort()
-    return list(zip(rows, map(G.__getitem__, rows), map(h.__getitem__, rows)))  # noqa: B905
+    return [(r, G[r], h[r]) for r in rows]
 
 
 def _broken_by(checks: _Checks, x: Vec, tol: float, *on: int) -> list[tuple[int, float]]:
