@@ -123,10 +123,13 @@ class Builder:
 
     def __init__(self, limits: Sequence[Limit]) -> None:
         self.limits = tuple(limits)
+        #: Per limit, its index, its constraint, and the limit where it yields.
         self._each = [
-            (i, lim.constraint, lim.hard, lim.yields, lim) for i, lim in enumerate(self.limits)
+            (i, lim.constraint, lim if lim.yields else None) for i, lim in enumerate(self.limits)
         ]
         self._layouts: dict[_Made, Layout] = {}
+        #: The last tick's rows and layout (the next has the same on most ticks).
+        self._last: tuple[_Made, Layout] | None = None
 
     def __call__(self, ctx: StepContext, target: Vec, weigh: Callable[[], Rows]) -> Problem:
         """Gather every limit's rows for the step from ``ctx.q`` toward ``ctx.q +
@@ -135,22 +138,28 @@ class Builder:
         h: list[float] = []
         made = []
         give: list[float] = []
-        for i, constraint, _, yields, limit in self._each:
+        for i, constraint, yielding in self._each:
             c = constraint(ctx)
             if c is None:
                 continue
             G += c.G
             h += c.h
-            if yields:
-                give += [limit.give_way(ctx)] * len(c.h)
+            if yielding is not None:
+                give += [yielding.give_way(ctx)] * len(c.h)
             made.append((i, c.keys, c.bounds))
         what = tuple(made)
-        layout = self._layouts.get(what)
-        if layout is None:
-            layout = self._layout(what)
-            if len(self._layouts) >= LAYOUTS:
-                self._layouts.clear()
-            self._layouts[what] = layout
+        last = self._last
+        if last is not None and last[0] == what:  # (an equality costs less than a hash)
+            layout = last[1]
+        else:
+            kept = self._layouts.get(what)
+            if kept is None:
+                kept = self._layout(what)
+                if len(self._layouts) >= LAYOUTS:
+                    self._layouts.clear()
+                self._layouts[what] = kept
+            layout = kept
+            self._last = (what, layout)
         return tuple_new(
             Problem,
             (
@@ -175,7 +184,8 @@ class Builder:
         yielding: list[int] = []
         bounds: list[Bound | None] = []
         for i, c_keys, c_bounds in made:
-            _, _, hard, yields, _ = self._each[i]
+            limit = self.limits[i]
+            hard, yields = limit.hard, limit.yields
             m = len(c_keys)
             if not hard:
                 soft += range(len(keys), len(keys) + m)

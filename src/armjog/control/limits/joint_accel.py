@@ -6,8 +6,6 @@ a wall it was not braking for), the solve gives these rows up for that tick and 
 
 from __future__ import annotations
 
-import operator
-
 import numpy as np
 
 from armjog.control.limits.limit import Constraint, Limit, StepContext, box_rows, tuple_new
@@ -35,8 +33,10 @@ class JointAccel(Limit):
         room = self._room.get(dt)
         if room is None:
             room = self._room[dt] = (self.max_accel * dt * dt).tolist()
-        # (now + room, room − now) with now = q̇·Δt, the last step (``map`` over
-        # lists of one length: a tick's cheapest loop)
-        now = list(map(dt.__rmul__, ctx.rate))  # (r·Δt: a map, no comprehension's call)
-        h = (*map(operator.add, now, room), *map(operator.sub, room, now))
-        return tuple_new(Constraint, (self._g, h, self._keys, self._sides))
+        # (now + room, room − now) with now = q̇·Δt, the last step
+        up, down = [], []
+        for r, m in zip(ctx.rate, room):  # noqa: B905 (per joint)
+            now = r * dt
+            up.append(now + m)
+            down.append(m - now)
+        return tuple_new(Constraint, (self._g, (*up, *down), self._keys, self._sides))

@@ -442,12 +442,9 @@ def wall_rows(
         least = BRAKE_SHARE * (PUSH_FLOOR * accel)
         if distance >= braking_distance(top, least, dt) * (1.0 + 1e-9):
             return None
-        g = tuple(map(side.__mul__, ctx.jac[axis]))
+        g = tuple([side * x for x in ctx.jac[axis]])
         # (wall_accel(accel, push, ctx.q, g, dt), written out)
         accel = BRAKE_SHARE * max(PUSH_FLOOR * accel, min(accel, push(ctx.q, g, dt)))
-        far = stopping_distance(top, accel, dt) + top * dt
-        if distance >= far * (1.0 + 1e-9):
-            return None
     v = braking_speed(distance, accel, dt)
     if v > top:
         return None
