@@ -44,11 +44,13 @@ class Reach(Limit):
 
     key = "reach"
     _keys = (key,)  # (a row's)
+    _keys2 = (key, key)  # (both rows')
 
     def __init__(self, accel: float, max_rate: Array | None = None) -> None:
         self.accel = accel
         self._brake = accel  # the pair's own: the elbow alone straightens or folds
-        self._g: dict[float, Rows] = {}  # the rows' G by branch
+        #: By branch: the rows' G (to the straight end, to the folded), and each alone.
+        self._g: dict[float, tuple[Rows, Rows, Rows]] = {}
         self._c: Vec | None = None  # the model's pair_angle
         self._max_rate = None if max_rate is None else np.asarray(max_rate, dtype=float)
         #: By Δt: the distance to an end from which on its row cannot bind.
@@ -59,9 +61,11 @@ class Reach(Limit):
         if c is None:
             c = self._c = tuple(ctx.model.pair_angle.tolist())
         s = ctx.branch
-        g = self._g.get(s)
-        if g is None:
-            g = self._g[s] = (tuple(-s * x for x in c), tuple(s * x for x in c))
+        rows = self._g.get(s)
+        if rows is None:
+            g = (tuple(-s * x for x in c), tuple(s * x for x in c))
+            rows = self._g[s] = (g, g[:1], g[1:])
+        both, straight, folded = rows
         sd = math.remainder(s * dot(c, ctx.q), _TAU)  # s·d in [−π, π]
         if sd < 0.0:  # a hair on the other side of a straight or folded pose: on its end
             sd = math.pi if sd < -0.5 * math.pi else 0.0
@@ -72,13 +76,13 @@ class Reach(Limit):
         if sd < far and math.pi - sd < far:
             to_straight = dt * braking_speed(sd, self._brake, dt)
             to_folded = dt * braking_speed(math.pi - sd, self._brake, dt)
-            return tuple_new(Constraint, (g, (to_straight, to_folded), self._keys * 2, None))
+            return tuple_new(Constraint, (both, (to_straight, to_folded), self._keys2, None))
         if sd < far:
             h = dt * braking_speed(sd, self._brake, dt)
-            return tuple_new(Constraint, (g[:1], (h,), self._keys, None))
+            return tuple_new(Constraint, (straight, (h,), self._keys, None))
         if math.pi - sd < far:
             h = dt * braking_speed(math.pi - sd, self._brake, dt)
-            return tuple_new(Constraint, (g[1:], (h,), self._keys, None))
+            return tuple_new(Constraint, (folded, (h,), self._keys, None))
         return None
 
     def _far_from_ends(self, c: Vec, dt: float) -> float:
