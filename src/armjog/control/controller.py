@@ -274,6 +274,8 @@ class JogController:
         #: J square over the tool point's axes (no pitch axis): see :meth:`_wall_normals`.
         self._square = len(self._rows) == len(self._tip) == len(self.model.joint_names)
         self._wall_rows: dict[tuple[tuple[str, ...], tuple[int, ...]], list[tuple[int, bool]]] = {}
+        #: The last layout :meth:`_wall_normals` met, and its wall rows.
+        self._last_wall_rows: tuple[object, list[tuple[int, bool]]] = (None, [])
         self._metric = Metric(self.model, self._rows, self._row_scale)
         self._position = [
             lim for lim in self.limits if not isinstance(lim, (JointRate, JointAccel))
@@ -612,9 +614,11 @@ class JogController:
         ticks). The reach is not one: at the straight or folded pose J is singular."""
         if not self._square:
             return ()
-        rows = self._wall_rows.get((problem.keys, problem.soft))
-        if rows is None:
-            rows = self._wall_rows_of(problem)
+        last_layout, rows = self._last_wall_rows
+        if problem.layout is not last_layout:  # (the same layout as last tick's, mostly)
+            kept = self._wall_rows.get((problem.keys, problem.soft))
+            rows = self._wall_rows_of(problem) if kept is None else kept
+            self._last_wall_rows = (problem.layout, rows)
         wall: Vec | None = None
         G, h = problem.G, problem.h
         for r, cartesian in rows:
@@ -626,7 +630,7 @@ class JogController:
         if wall is None:
             return ()
         n = _solve_transposed(ctx.jac, wall)
-        tip = [n[i] for i in self._tip]
+        tip = self._tip_of(n)
         size = _hypot(*tip)
         return (_div(tip, size),) if size > 0.0 else ()
 

@@ -66,27 +66,26 @@ class JointPosition(Limit):
         #: The limits on the tip whose walls a joint's braking may drive it into.
         self.walls: tuple[TipWall, ...] = ()
         self._least_far: dict[float, list[float]] = {}  # by Δt: see constraint
+        #: By Δt: what :meth:`constraint` reads of each joint (:meth:`_joints_for`).
+        self._joints: dict[float, list[tuple[float, float, float, float, float, float]]] = {}
 
     def set_walls(self, walls: Sequence[TipWall]) -> None:
         """The limits on the tip (floor, box, keep-out) whose walls the joints' braking
         for their stops may drive the tip into."""
         self.walls = tuple(walls)
+        self._joints.clear()  # (what it reads of each joint depends on the walls)
 
     def constraint(self, ctx: StepContext) -> Constraint | None:
         """Rows only for the ends whose braking speed is under the joint's rate limit
         (further away, the rate limit is the tighter bound)."""
         dt = ctx.dt
-        # from this distance on the braking speed is over the joint's rate limit
-        far = self._far.get(dt) or self._far_for(dt)
-        # and from this one on braking at the least deceleration (of a joint moving
-        # toward the end, near a wall)
-        wide = (self._least_far.get(dt) or self._least_far_for(dt)) if self.walls else far
+        joints = self._joints.get(dt) or self._joints_for(dt)
         rows: list[int] = []
         h: list[float] = []
         n = len(self.names)
         walls = bool(self.walls)
-        for i, (v, (lo, hi, a), m, far_i, wide_i, r) in enumerate(
-            zip(ctx.q, self._bounds, self.max_rate, far, wide, ctx.rate)  # noqa: B905
+        for i, (v, r, (lo, hi, a, m, far_i, wide_i)) in enumerate(
+            zip(ctx.q, ctx.rate, joints)  # noqa: B905 (per joint)
         ):
             # (moving toward an end near a wall, it brakes at :meth:`_toward`'s)
             if hi - v < (wide_i if r > 0.0 else far_i):
@@ -137,6 +136,21 @@ class JointPosition(Limit):
         full = self._full[row % len(self.names)]
         # (row's G is n of n·q̇, the joint's speed toward its end)
         return stop_accel(ctx, self._g[row], full, self._full, self.walls, distance)
+
+    def _joints_for(self, dt: float) -> list[tuple[float, float, float, float, float, float]]:
+        """Per joint: its range (lo, hi), its braking share of deceleration, its rate
+        limit, the distance from an end beyond which its braking speed is over that
+        limit, and the same braking at the least deceleration :func:`stop_accel` gives
+        (of a joint moving toward the end near a wall; where there are walls)."""
+        far = self._far_for(dt)
+        wide = self._least_far_for(dt) if self.walls else far
+        joints = self._joints[dt] = [
+            (lo, hi, a, m, far_i, wide_i)
+            for (lo, hi, a), m, far_i, wide_i in zip(
+                self._bounds, self.max_rate, far, wide, strict=True
+            )
+        ]
+        return joints
 
     def _least_far_for(self, dt: float) -> list[float]:
         """Per joint, the distance from a stop beyond which its braking speed at the least
