@@ -7,7 +7,7 @@ on an otherwise idle machine. Run: ``python benchmarks/bench_loop.py``.
 
 ``--against SRC`` measures the controller tick of another version of the package too (a
 source directory holding ``armjog``, run in child processes), in rounds alternating with
-this one, and prints both with their ratios.
+this one (``--rounds``, 4 unless given), and prints both with their ratios.
 
 ``--realtime PRIORITY`` also measures the lateness with the ticking thread under
 SCHED_FIFO (what ``control.realtime_priority`` does; Linux, needs the permission), in
@@ -107,6 +107,13 @@ def main() -> None:
         metavar="SRC",
         help="also measure the controller tick of the package under SRC, alternately",
     )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=4,
+        help="alternating rounds of each version with --against (more: steadier medians "
+        "on a shared machine)",
+    )
     parser.add_argument("--controller-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.controller_only:  # a child of --against: one round, as JSON
@@ -116,7 +123,7 @@ def main() -> None:
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, python {platform.python_version()}"
     )
     if args.against is not None:
-        side_by_side(args.against, args.ticks)
+        side_by_side(args.against, args.ticks, args.rounds)
         return
     runs = [controller_tick_us(args.ticks) for _ in range(3)]
     limited_us = statistics.median(r[0] for r in runs)
