@@ -1,5 +1,6 @@
 """The tick's solve (armjog.control.solve) against a brute-force answer, on seeded random
-two-joint problems built through armjog.control.step.build from limit objects.
+two-joint problems built through armjog.control.step.build from limit objects; and the
+builder a controller keeps against a new one on every tick of seeded jogs.
 
 The reference enumerates every active set of at most two rows (on two joints the
 minimiser of a strictly convex quadratic over half-planes lies on at most two of their
@@ -202,3 +203,42 @@ def test_only_the_jog_rule_gives_way_and_by_its_speed_a_tick(arm_file: Path) -> 
     rule_rows = tuple(r for r, key in enumerate(problem.keys) if key == NoGoingBack.key)
     assert rule_rows and problem.layout.yielding == rule_rows
     assert problem.give == pytest.approx((GIVE_WAY_MPS * dt,) * len(rule_rows))
+
+
+class _BuiltFresh:
+    """A controller's problem builder that also builds each tick's problem anew (a new
+    builder, nothing kept across ticks) and counts where the two differ."""
+
+    def __init__(self, kept) -> None:
+        self.kept, self.limits = kept, kept.limits
+        self.ticks = self.differ = 0
+
+    def __call__(self, ctx, target, weigh):
+        got = self.kept(ctx, target, weigh)
+        self.ticks += 1
+        self.differ += got != build(ctx, target, weigh, self.limits)
+        return got
+
+
+@pytest.mark.parametrize("arm_file", ARM_FILES, ids=lambda p: p.stem)
+def test_a_kept_builder_builds_every_tick_as_a_new_one_would(arm_file: Path) -> None:
+    """The builder a controller keeps reuses what it found on earlier ticks (the limits'
+    constraints, the rows' layouts, last tick's layout): over a seeded random jog with
+    stops, on every example arm, each tick's problem equals the one a new builder makes
+    (rows, bounds, keys, owners, soft and yielding rows, how far the rule may give way)."""
+    from armjog.control.controller import JogController
+
+    cfg = load_config(arm_file)
+    ctl = JogController(cfg, *[cfg.start[name] for name in jog_settings(cfg).model.joint_names])
+    ctl._build = plain = _BuiltFresh(ctl._build)
+    ctl._build_ruled = ruled = _BuiltFresh(ctl._build_ruled)
+    rng = random.Random(f"kept-builder-{arm_file.stem}")
+    axes = len(ctl.model.task_names)
+    for _ in range(40):
+        v = [0.0] * axes
+        if rng.random() > 0.2:  # (else a stop)
+            v = [rng.uniform(-0.15, 0.15) for _ in range(axes)]
+        for _ in range(rng.randint(5, 60)):
+            ctl.step(*v, cfg.dt)
+    assert plain.ticks > 100 and ruled.ticks > 100
+    assert plain.differ == ruled.differ == 0
