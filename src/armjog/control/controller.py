@@ -1097,10 +1097,11 @@ def _reference(
     distance, changed by at most ``accel``·Δt; and whether it is on the point (within
     ``snap``, and moving less)."""
     dist = _hypot(*e)
-    want = (0.0,) * len(e)
     if dist > snap:
         w = min(top, braking_speed(dist, accel, dt), dist / dt)
         want = _scale(e, w / dist)
+    else:
+        want = (0.0,) * len(e)
     dv = _sub(want, v)
     dv_norm = _hypot(*dv)
     if dv_norm > accel * dt:

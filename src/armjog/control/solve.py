@@ -250,6 +250,20 @@ def _closed_form(
             x = tuple(map(_minus, map(_minus, x, map(li.__mul__, wi)), map(lj.__mul__, wj)))
         return None if _broken_by(checks, x, PRIMAL_TOL, i, j) else x
 
+    past_tol = [(r, v) for r, v in broken if v > h[r] + PRIMAL_TOL]
+    if not past_tol:
+        return t, ()
+    if len(warm) == 1:
+        i = warm[0]
+        if dot(G[i], t) > h[i] + PRIMAL_TOL:  # (λ > 0)
+            x, past = on_one(i)
+            if not past:
+                return x, warm
+    elif len(warm) == 2:
+        x2 = on_two(*warm)
+        if x2 is not None:
+            return x2, warm
+    # (the search, where last tick's rows do not give the answer)
     norms: dict[int, float] = {}
 
     def distance(rv: tuple[int, float]) -> float:  # (hᵣ − gᵣ·x)/‖gᵣ‖ in W⁻¹
@@ -266,19 +280,6 @@ def _closed_form(
             rows = sorted(rows, key=distance)
         return [r for r, _ in rows]
 
-    past_tol = [(r, v) for r, v in broken if v > h[r] + PRIMAL_TOL]
-    if not past_tol:
-        return t, ()
-    if len(warm) == 1:
-        i = warm[0]
-        if dot(G[i], t) > h[i] + PRIMAL_TOL:  # (λ > 0)
-            x, past = on_one(i)
-            if not past:
-                return x, warm
-    elif len(warm) == 2:
-        x2 = on_two(*warm)
-        if x2 is not None:
-            return x2, warm
     pairs = []
     for i in furthest_first(past_tol):
         x, past = on_one(i)
