@@ -71,7 +71,7 @@ from armjog.control.limits import (
     braking_speed,
     stopping_distance,
 )
-from armjog.control.limits.limit import Array, Vec, dot, tuple_new
+from armjog.control.limits.limit import Array, Vec, dot, picker, tuple_new
 from armjog.control.limits.no_going_back import NoGoingBack
 from armjog.control.settings import JogSettings, jog_settings
 from armjog.control.step import Builder, Metric, Problem
@@ -132,6 +132,10 @@ _SPEED_KEYS = ("max_rate_dps", "max_accel_dps2", "max_tip_speed_mps", "joint_rat
 
 #: Limits whose rows are no wall to slide along (:meth:`JogController._wall_normals`).
 _NO_WALLS = (NoGoingBack.key, "reach")
+
+
+#: A getter of some entries of a vector of floats, as a tuple (:func:`picker`).
+_Pick = Callable[[Sequence[float]], Vec]
 
 
 class Tick(NamedTuple):
@@ -256,7 +260,7 @@ class JogController:
         self.max_rate, self.max_accel = s.max_rate, s.max_accel
         self._tip = list(self.model.tip_axes)
         #: The tool point's part of a task vector, as a tuple.
-        self._tip_of = _picker(self._tip)
+        self._tip_of: _Pick = picker(self._tip)
         #: A wrist arm's pitch: its task index, rate limit (rad/s) and the key naming it.
         self._pitch = s.pitch_axis
         self.w_max = s.max_pitch_rate or 0.0
@@ -265,12 +269,14 @@ class JogController:
         self._row_scale = [1.0] * len(self._rows)
         # The reference's parts, each with its own speed and acceleration: the tool
         # point (m), and the pitch (rad).
-        self._parts = [(self._tip, self._tip_of, self.v_max, self.a_tip, SNAP * self.model.reach)]
+        self._parts: list[tuple[list[int], _Pick, float, float, float]] = [
+            (self._tip, self._tip_of, self.v_max, self.a_tip, SNAP * self.model.reach)
+        ]
         if self._pitch is not None:
             self._row_scale[-1] = self.model.reach
             self._pitch_key = JointRate.joint_key(self.model.joint_names[-1])
             pitch = [self._pitch]
-            self._parts.append((pitch, _picker(pitch), self.w_max, s.pitch_accel or 0.0, SNAP))
+            self._parts.append((pitch, picker(pitch), self.w_max, s.pitch_accel or 0.0, SNAP))
         #: J square over the tool point's axes (no pitch axis): see :meth:`_wall_normals`.
         self._square = len(self._rows) == len(self._tip) == len(self.model.joint_names)
         self._wall_rows: dict[tuple[tuple[str, ...], tuple[int, ...]], list[tuple[int, bool]]] = {}
@@ -1197,7 +1203,7 @@ def _split_reference(e: Vec, v: Vec, split: _Split, dt: float, snap: float) -> t
 def _into_walls(
     v: Vec,
     axes: Sequence[int],
-    pick: Callable[[Sequence[float]], Vec],
+    pick: _Pick,
     walls: tuple[Vec, ...],
     tip_v: Vec,
     press: float,
@@ -1292,15 +1298,6 @@ def _blocked(q: Vec, step: Vec, lo: Vec, hi: Vec) -> bool:
         if (v >= high - 1e-9 and s > 0.0) or (v <= low + 1e-9 and s < 0.0):
             return True
     return False
-
-
-def _picker(axes: Sequence[int]) -> Callable[[Sequence[float]], Vec]:
-    """A getter of the entries ``axes`` of a tuple, as a tuple (a slice where they are
-    contiguous; a C call, not one of Python: a tick picks parts a dozen times)."""
-    first = axes[0]
-    if list(axes) == list(range(first, first + len(axes))):
-        return operator.itemgetter(slice(first, first + len(axes)))
-    return operator.itemgetter(*axes)  # (two or more: a tuple)
 
 
 # The norm of a vector and the distance of two (as math.hypot of their difference:

@@ -118,8 +118,7 @@ class Metric:
 class Builder:
     """Builds a tick's problem for one set of limits, in their order: ``Builder(limits)
     (ctx, target, weigh)``. What does not change from tick to tick (each limit's
-    constraint, whether it is hard and whether it yields, the layouts of the rows met) is
-    worked out once."""
+    constraint and whether it yields, the layouts of the rows met, last tick's) is kept."""
 
     def __init__(self, limits: Sequence[Limit]) -> None:
         self.limits = tuple(limits)

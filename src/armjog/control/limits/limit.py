@@ -32,7 +32,7 @@ import math
 import operator
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -156,6 +156,19 @@ def dot(a: Floats, b: Floats) -> float:
     if len(a) == 2:
         return 0.0 + a[0] * b[0] + a[1] * b[1]
     return sum(map(operator.mul, a, b))
+
+
+_T = TypeVar("_T")
+
+
+def picker(axes: Sequence[int]) -> Callable[[Sequence[_T]], tuple[_T, ...]]:
+    """A getter of the entries ``axes`` of a tuple, as a tuple: a slice where they are
+    contiguous (the tool point's lead the task point on every model). A C call, not one
+    of Python: a tick picks parts a dozen times."""
+    first = axes[0]
+    if list(axes) == list(range(first, first + len(axes))):
+        return operator.itemgetter(slice(first, first + len(axes)))
+    return operator.itemgetter(*axes)  # (two or more: a tuple)
 
 
 class StepContext(NamedTuple):

@@ -21,7 +21,15 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 
-from armjog.control.limits.limit import Constraint, Limit, StepContext, Vec, dot, tuple_new
+from armjog.control.limits.limit import (
+    Constraint,
+    Limit,
+    StepContext,
+    Vec,
+    dot,
+    picker,
+    tuple_new,
+)
 
 #: How fast the tip may go back, m/s, where the rule gives way (the tick's rows cannot all
 #: hold with it): what is left over that, the joints' accelerations give.
@@ -31,9 +39,6 @@ GIVE_WAY_MPS = 6e-4
 #: of a step along a wall at right angles to the command (straight down onto the floor,
 #: the tip sliding along it), which no first-order row can remove (35 nm on a 0.35 m arm).
 SLACK = 1e-7
-
-
-_LEADING = tuple(range(8))
 
 
 class NoGoingBack(Limit):
@@ -49,14 +54,8 @@ class NoGoingBack(Limit):
         """``direction``: a unit vector of floats over ``axes`` (not copied)."""
         self.axes = list(axes)
         self.u = direction
-        # the tip's rows of a task vector or the Jacobian, as a tuple (a slice when
-        # they lead the task point: they do on every model)
-        lead = tuple(axes) == _LEADING[: len(axes)]
-        self._tip = (
-            operator.itemgetter(slice(0, len(axes)))
-            if lead
-            else operator.itemgetter(*self.axes)  # (a tuple: a tip has two axes or more)
-        )
+        #: The tip's rows of a task vector or of the Jacobian, as a tuple.
+        self._tip = picker(self.axes)
         #: How far back the step may go along the command, m (≥ 0): see :meth:`follow`.
         self.allowed = 0.0
         self._target: Sequence[float] | None = None
