@@ -198,10 +198,10 @@ def test_a_hundred_thousand_random_ticks_keep_every_limit(name: str) -> None:
     # (each at half its own deceleration, a wall at half of what the joints can give
     # toward it) still ask the joints for more than they have, and the jog rule's giving
     # way (at most 0.6 mm/s back) is not enough, under commands up to twice the speed
-    # limit. Measured: 21 of 143,279 ticks on the boxed test arm (1 in 6,822; 17 before
-    # the rule gave way first, 10 before it held from the reference's braking time on),
-    # 22 of 144,783 on the desk arm (41, 18), 4 on the relative arm (8, 0), 0 to 4 on
-    # each example arm.
+    # limit. Measured: 12 of 144,783 ticks on the desk arm (1 in 12,065; 22 before the
+    # reach braked at half the pair's deceleration and the reference's motion off the
+    # command was braked after a limited tick), 23 of 143,279 on the boxed test arm
+    # (21 before), 5 on the relative arm (4), 2 to 4 on each example arm.
     # The issue: fewer than 1 in 2,300.
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
     assert relaxed * 2300 < ticks, (relaxed, ticks)
@@ -318,7 +318,9 @@ def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
     relaxed = sum(r for _, r in parts)
     assert ticks >= SPATIAL_TICKS
     # More often than on the planar arms (commands up to twice the speed limit and the
-    # wrist's rate, the yaw near its axis). Measured: 2,138 of 1,001,227 ticks on the
-    # PincherX 100 (1 in 468), 11 of 1,001,498 on the MeArm.
+    # wrist's rate, the yaw near its axis). Measured: 1,571 of 1,001,227 ticks on the
+    # PincherX 100 (1 in 637; 2,138 on the code before the reach braked at half the
+    # pair's deceleration), 1,295 of 1,001,139 on the SO-101, 10 of 1,001,498 on the
+    # MeArm (11).
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
     assert relaxed <= ticks // 100, (relaxed, ticks)

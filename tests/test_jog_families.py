@@ -263,14 +263,14 @@ def test_after_stop_the_arm_rests_onward_within_its_braking(
 
 
 def test_at_rest_after_a_stop_while_sliding_into_the_stretched_pose(tmp_path: Path) -> None:
-    """The stop family's history with seed suffix -sweepG on the desk arm: jogs that end
-    sliding along the reach circle, then STOP; the tip brakes onto the stretched pose
-    (the link angle 3e-8 rad short of straight). From 0.5 s after STOP nothing moves.
+    """A stop-family history (seed suffix -sw10) on the desk arm: jogs that end sliding
+    along the reach circle, then STOP; the tip brakes onto the stretched pose (the link
+    angle 3e-8 rad short of straight). From 0.5 s after STOP nothing moves.
     (The inverse kinematics of the tip's own point there bent the elbow by √ulps: the
     joints dithered at 1.5e-6 rad/s, the tip by under 1e-12 m, and never came to rest.)"""
     arm_file = next(a for a in ARMS if a.stem == "desk_arm")
     p = Planner(arm_file)
-    _stop_history(p, random.Random("stop-desk_arm-sweepG"))
+    _stop_history(p, random.Random("stop-desk_arm-sw10"))
     ticks, spans = drive(arm_file, p.segments, tmp_path)
     t0, t1, seg = spans[-1]
     assert seg.tag == "stop"
@@ -413,11 +413,15 @@ def _went_back(ticks: list[dict], t0: float, t1: float, seg: Segment) -> float |
     return max(b - x for b, x in zip(itertools.accumulate(s, max), s, strict=True))
 
 
-def _desk_from(tmp_path: Path, alpha_deg: float, beta_deg: float) -> Path:
-    """The desk arm's file with its start pose at (alpha_deg, beta_deg)."""
+def _desk_from(tmp_path: Path, alpha_deg: float, beta_deg: float, floor: bool = True) -> Path:
+    """The desk arm's file with its start pose at (alpha_deg, beta_deg), and without
+    its floor where ``floor`` is false."""
     text = (EXAMPLES / "desk_arm.toml").read_text()
     start = "[start]\nalpha_deg = 60.0\nbeta_deg = 120.0\n"
     assert start in text
+    if not floor:
+        line = next(x for x in text.splitlines(keepends=True) if x.startswith("floor_m ="))
+        text = text.replace(line, "")
     arm_file = tmp_path / "desk_arm.toml"
     arm_file.write_text(
         text.replace(start, f"[start]\nalpha_deg = {alpha_deg!r}\nbeta_deg = {beta_deg!r}\n")
@@ -485,5 +489,48 @@ def test_no_going_back_after_a_full_speed_reversal_at_the_stretched_pose(tmp_pat
         (-0.2263477745685929, 0.09696846074634329, 1.065),
         (0.18180885117713927, -0.1109874869919264, 1.095),
         (0.1448682116677863, 0.05067292992002232, 1.17),
+    ]
+    _never_goes_back(arm_file, commands, tmp_path)
+
+
+def test_no_going_back_after_a_turn_while_folded_on_the_reach(tmp_path: Path) -> None:
+    """The desk arm without its floor, folded: the tip slides round the inner reach
+    circle, pushed into it, and the command turns (down along the circle). On every
+    tick the reach binds, the reference is put where the tip went, and the commanded
+    point where the reference would come to rest: it pulled the reference round by one
+    tick's command alone, at about a third of its acceleration, and the tip, following,
+    went on back up the circle 2.2 mm after the 0.3 s. bench_reversal's desk stream
+    37 with ``--seed 14 --no-floor``."""
+    arm_file = _desk_from(tmp_path, 155.42193462549798, -27.13521102434588, floor=False)
+    commands = [
+        (-0.0696641986568002, -0.17199211613778925, 0.58),
+        (0.1513563128413122, -0.10392710700504619, 0.675),
+        (-0.11798618796110967, 0.08756308427763235, 0.81),
+        (-0.053782316844825, -0.05454126538802976, 0.99),
+        (0.14332620065665025, 0.19675533581990406, 0.745),
+        (0.0008957233518447096, -0.05904921328941296, 0.79),
+    ]
+    _never_goes_back(arm_file, commands, tmp_path)
+
+
+def test_no_going_back_after_a_turn_mostly_into_the_folded_reach(tmp_path: Path) -> None:
+    """As above, with a new command mostly into the inner reach circle, its part along
+    the circle against the tip's motion there: the reference's velocity turned toward
+    it as slowly, and the tip went on along the circle, against the command, 0.37 mm
+    after the 0.3 s, until beta met its stop. bench_reversal's desk stream 12 with
+    ``--seed 18 --no-floor``."""
+    arm_file = _desk_from(tmp_path, 64.78419116295262, -27.13521102434588, floor=False)
+    commands = [
+        (-0.11189829303776787, 0.0022765262108278275, 1.17),
+        (0.17480822741681165, 0.1565058068986312, 0.715),
+        (0.05117276857461844, -0.029402012035360303, 0.985),
+        (-0.1712116520644231, 0.023729202670039598, 0.56),
+        (-0.08729534486658273, 0.08627852657950871, 0.89),
+        (-0.0470605760058804, -0.23540220922971158, 0.705),
+        (0.08300494328530486, 0.0246449845338664, 1.14),
+        (-0.17471026224284356, -0.05584239180024829, 1.2),
+        (0.04654884564690245, -0.16134708163437864, 1.045),
+        (0.10616947488959481, 0.18591836207352866, 0.62),
+        (0.16195753911808794, -0.14919121484357864, 0.9),
     ]
     _never_goes_back(arm_file, commands, tmp_path)

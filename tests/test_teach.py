@@ -170,9 +170,9 @@ def test_teach_refuses_a_log_of_another_arm() -> None:
 #: ("up"), so the elbow ends on the other branch than it started on.
 OVER_THE_TOP = [
     {"t": 0.0, "vx": 0.0, "vy": 0.1},
-    {"t": 0.8, "vx": -0.1, "vy": 0.0},
-    {"t": 0.95, "vx": 0.0, "vy": -0.1},
-    {"t": 1.95, "stop": True},
+    {"t": 1.1, "vx": -0.1, "vy": 0.0},
+    {"t": 1.25, "vx": 0.0, "vy": -0.1},
+    {"t": 2.25, "stop": True},
 ]
 
 

@@ -694,7 +694,7 @@ class JogController:
         if not branch:
             branch, full_step = self._singular_branch(reached, q)
         reached, target, followed = self._followable(
-            reached, branch, dt, model.singularity(q) < self.band, full_step
+            reached, branch, dt, model.singularity(q) < self.band, full_step, v_ref is None
         )
         onward = None
         if v_ref is not None and not any(v) and not any(v_ref):
@@ -747,7 +747,10 @@ class JogController:
             # would come to rest braking from there: nothing to catch up later.
             self._walls = self._wall_normals(ctx, problem, step)
             self._split = None
+            before = self._v
             self._v = v_ref = self._followed(v_ref, dt)
+            if any(v):
+                self._v = v_ref = self._turned(v_ref, before, v, dt)
             cmd = list(p_new)
             for axes, pick, _, accel, _ in self._parts:
                 part = pick(v_ref)
@@ -793,8 +796,46 @@ class JogController:
                     out[i] -= over * x / length
         return v_ref if out is None else tuple(out)
 
+    def _turned(self, v_ref: Vec, before: Vec, v: Vec, dt: float) -> Vec:
+        """The reference's velocity after a limited tick, each part's motion that is not
+        along the command ``v`` (across it, or back against it) braked by what the
+        part's acceleration gives in a tick beyond the change from ``before`` (its
+        velocity last tick) this tick's reference made; its speed along the command is
+        left to the reference. (The commanded point, set anew where the reference would
+        come to rest, pulls it round by one tick's command alone: so slowly that, after
+        a change of command, the tip went on back along the inner reach circle past the
+        jog rule's time.)"""
+        out: list[float] | None = None
+        for axes, pick, _, accel, _ in self._parts:
+            part = pick(v_ref)
+            room = accel * dt - _dist(part, pick(before))
+            if room <= 0.0:
+                continue
+            want = pick(v)
+            speed2 = dot(want, want)
+            if speed2 == 0.0:
+                continue
+            along = max(0.0, dot(part, want) / speed2)
+            dv: Vec = tuple([along * x - y for x, y in zip(want, part, strict=True)])
+            size = _hypot(*dv)
+            if size == 0.0:
+                continue
+            if size > room:
+                dv = _scale(dv, room / size)
+            if out is None:
+                out = list(v_ref)
+            for i, x in zip(axes, dv, strict=True):
+                out[i] += x
+        return v_ref if out is None else tuple(out)
+
     def _followable(
-        self, goal: Vec, branch: float, dt: float, banded: bool, full_step: Vec | None = None
+        self,
+        goal: Vec,
+        branch: float,
+        dt: float,
+        banded: bool,
+        full_step: Vec | None = None,
+        planned: bool = False,
     ) -> tuple[Vec, Vec, bool]:
         """The reference's next point as far toward ``goal`` as the joints can follow.
 
@@ -808,7 +849,8 @@ class JogController:
         at the exact pose of a point of it. Where no f works (a joint on its stop, or
         braking from speed) the full target goes to the solve. Returns the point, the
         target step and whether f = 1. ``full_step``: the joint step to ``goal`` on the
-        branch, when the caller has it already.
+        branch, when the caller has it already; ``planned``: the goal is a planned
+        move's point.
         """
         model, q, p = self.model, self._q, self._p
         to_goal = _sub(goal, p)
@@ -816,7 +858,14 @@ class JogController:
         if distance <= self._snap_reach:
             # The goal is the tip itself: hold. (At a straight pose the inverse of the
             # tip's own point, a few ulps off the circle, bends the elbow by √ulps: the
-            # joints would dither there at rest.)
+            # joints would dither there at rest.) But a planned move's pose a hair off
+            # the straight or folded pose, on a branch still, whose point is on it (to
+            # change branch there) takes the step: the tip's motion there is second
+            # order, and holding would leave the elbow on the old branch.
+            if planned and banded and model.branch(q):
+                step = _sub(model.inverse_floats(goal, branch, q), q)
+                if not model.branch(_add(q, step)):
+                    return goal, step, True
             return goal, (0.0,) * len(q), True
         inverse = model.inverse_floats
         if full_step is None:  # (else given: the joint step to the goal on the branch)
@@ -1064,7 +1113,10 @@ class JogController:
                     if problem.keys[r] not in active:
                         active.append(problem.keys[r])
             problem = problem.with_h(tuple(h))
-            step = solver.solve(problem).step
+            again = solver.solve(problem)
+            step = again.step
+            if again.yielded:  # (a rule that gave way is not held to its row)
+                checked = [(i, lim) for i, lim in checked if not lim.yields]
         lo, hi = 0.0, 1.0
         for _ in range(30):
             mid = 0.5 * (lo + hi)

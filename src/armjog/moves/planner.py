@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armjog.config import ArmConfig
-from armjog.control.limits import JointPosition, Limit
+from armjog.control.limits import JointPosition, Limit, Reach
 from armjog.control.settings import JogSettings, jog_settings
 from armjog.core.model import ArmModel
 from armjog.core.spatial import CylindricalArm
@@ -281,6 +281,11 @@ class Planner:
         pose_limits = [lim for lim in s.limits if _is_pose_limit(lim)]
         self.checks: list[Limit] = [lim for lim in pose_limits if not lim.linear] + [
             lim for lim in pose_limits if lim.linear
+        ]
+        #: The limits whose braking a run's speed keeps within: the pose limits, and
+        #: the reach (the elbow arriving at the straight pose to change branch).
+        self.braking: list[Limit] = self.checks + [
+            lim for lim in s.limits if isinstance(lim, Reach)
         ]
         self.joint_range = next((lim for lim in s.limits if isinstance(lim, JointPosition)), None)
         self.joint_rate = tuple(float(v) for v in s.max_rate)
@@ -1006,7 +1011,7 @@ class Planner:
         dp = np.gradient(task, s, axis=0, edge_order=2)
         dt = self.config.dt
         cap = np.full(len(s), np.inf)
-        for lim in self.checks:
+        for lim in self.braking:
             caps = lim.approach_caps(self.model, q, task, dq, dp, dt, ACCEL_MARGIN)
             cap = np.minimum(cap, caps)
         return cap

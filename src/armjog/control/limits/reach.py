@@ -5,9 +5,14 @@ The pair's end (the wrist point, or the tip of a planar arm) is within
 d = β_abs − α the angle between the links (``model.pair_angle``·q). The ends of that
 range are the stretched pose (d = 0) and the folded one (d = ±π), where the tick's
 elbow branch s (the sign of sin d) ends. So the limit is, in joint space,
-0 ≤ s·d ≤ π (s·d taken in (−π, π]), braking at the pair's joint acceleration: the elbow
-arrives at the straight pose at rest, and the tip slides along the reach circle instead
-of stopping dead on it. Linear in q, so its rows are exact.
+0 ≤ s·d ≤ π (s·d taken in (−π, π]), braking at :data:`BRAKE_SHARE` of the pair's joint
+acceleration, as every position limit does: the elbow arrives at the straight pose at
+rest, and the tip slides along the reach circle instead of stopping dead on it. (An
+absolute elbow's d = β − α turns by both joints, so a joint braking for its own stop
+may drive d toward an end: β braking for its lower stop while the folded arm turns
+toward it. At the pair's whole acceleration the other joint would then have to
+give the reach's deceleration and undo β's, 1.5 times its own.) Linear in q, so its
+rows are exact.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import math
 import numpy as np
 
 from armjog.control.limits.limit import (
+    BRAKE_SHARE,
     Array,
     Constraint,
     Limit,
@@ -48,7 +54,7 @@ class Reach(Limit):
 
     def __init__(self, accel: float, max_rate: Array | None = None) -> None:
         self.accel = accel
-        self._brake = accel  # the pair's own: the elbow alone straightens or folds
+        self._brake = BRAKE_SHARE * accel
         #: By branch: the rows' G (to the straight end, to the folded), and each alone.
         self._g: dict[float, tuple[Rows, Rows, Rows]] = {}
         self._c: Vec | None = None  # the model's pair_angle
