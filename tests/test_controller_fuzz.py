@@ -318,9 +318,9 @@ def test_random_ticks_keep_every_limit_on_a_cylindrical_arm(name: str) -> None:
     relaxed = sum(r for _, r in parts)
     assert ticks >= SPATIAL_TICKS
     # More often than on the planar arms (commands up to twice the speed limit and the
-    # wrist's rate, the yaw near its axis). Measured: 1,571 of 1,001,227 ticks on the
-    # PincherX 100 (1 in 637; 2,138 on the code before the reach braked at half the
-    # pair's deceleration), 1,295 of 1,001,139 on the SO-101, 10 of 1,001,498 on the
+    # wrist's rate, the yaw near its axis). Measured: 1,565 of 1,001,227 ticks on the
+    # PincherX 100 (1 in 639; 2,138 on the code before the reach braked at half the
+    # pair's deceleration), 1,293 of 1,001,139 on the SO-101, 10 of 1,001,498 on the
     # MeArm (11).
     print(f"{name}: {ticks} ticks, acceleration given up on {relaxed}")
     assert relaxed <= ticks // 100, (relaxed, ticks)
