@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from armjog.config import load_config
+from armjog.control.controller import JogController
 from armjog.control.limits.limit import Constraint, Limit, StepContext
 from armjog.control.limits.no_going_back import GIVE_WAY_MPS, NoGoingBack
 from armjog.control.settings import jog_settings
@@ -226,8 +227,6 @@ def test_a_kept_builder_builds_every_tick_as_a_new_one_would(arm_file: Path) -> 
     constraints, the rows' layouts, last tick's layout): over a seeded random jog with
     stops, on every example arm, each tick's problem equals the one a new builder makes
     (rows, bounds, keys, owners, soft and yielding rows, how far the rule may give way)."""
-    from armjog.control.controller import JogController
-
     cfg = load_config(arm_file)
     ctl = JogController(cfg, *[cfg.start[name] for name in jog_settings(cfg).model.joint_names])
     ctl._build = plain = _BuiltFresh(ctl._build)

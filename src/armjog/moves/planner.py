@@ -1004,9 +1004,10 @@ class Planner:
         return [q for _, q in out]
 
     def _approach_caps(self, s: Array, q: Array, task: Array) -> Array:
-        """The largest ṡ at each sample of a run at which no position limit brakes it:
-        the speed toward each within its braking speed at :data:`ACCEL_MARGIN` of the
-        deceleration the controller brakes at (so the controller follows the plan)."""
+        """The largest ṡ at each sample of a run at which no position limit, nor the
+        reach, brakes it (:attr:`braking`): the speed toward each within its braking
+        speed at :data:`ACCEL_MARGIN` of the deceleration the controller brakes at (so
+        the controller follows the plan)."""
         dq = np.gradient(q, s, axis=0, edge_order=2)
         dp = np.gradient(task, s, axis=0, edge_order=2)
         dt = self.config.dt
